@@ -1,0 +1,17 @@
+# CHOLMOD (SuiteSparse) is optional: Debian's SuiteSparse 5 ships no CMake config, so look for it by hand.
+# Defines the imported target facsmap::cholmod and FACSMAP_HAVE_CHOLMOD when found.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse)
+find_library(CHOLMOD_LIBRARY cholmod)
+find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig)
+if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY AND SUITESPARSE_CONFIG_LIBRARY)
+  set(FACSMAP_HAVE_CHOLMOD ON)
+  add_library(facsmap_cholmod INTERFACE)
+  add_library(facsmap::cholmod ALIAS facsmap_cholmod)
+  target_include_directories(facsmap_cholmod INTERFACE ${CHOLMOD_INCLUDE_DIR})
+  target_link_libraries(facsmap_cholmod INTERFACE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
+  target_compile_definitions(facsmap_cholmod INTERFACE FACSMAP_HAVE_CHOLMOD=1)
+  message(STATUS "CHOLMOD found: ${CHOLMOD_LIBRARY}")
+else()
+  set(FACSMAP_HAVE_CHOLMOD OFF)
+  message(STATUS "CHOLMOD not found: sparse solves use Eigen's SimplicialLDLT")
+endif()

@@ -1,0 +1,14 @@
+# The facsmap CLI. Each subcommand lives in its own cmd_<name>.cpp and registers itself in main.cpp.
+add_executable(facsmap
+  facsmap/main.cpp
+  facsmap/terminal_progress.cpp
+  facsmap/bench_harness.cpp
+  facsmap/cmd_bench.cpp
+  facsmap/bench_io.cpp
+)
+target_link_libraries(facsmap PRIVATE facsmap_solver CLI11::CLI11 benchmark::benchmark nlohmann_json::nlohmann_json
+                      facsmap_warnings facsmap_sanitizers)
+if(FACSMAP_BUILD_ENGINE)
+  target_link_libraries(facsmap PRIVATE facsmap_engine)
+endif()
+install(TARGETS facsmap RUNTIME DESTINATION bin)

@@ -1,0 +1,10 @@
+#pragma once
+// The benches `facsmap bench NAME` knows. Each lives in its own bench_<name>.cpp.
+
+#include "bench_harness.hpp"
+
+namespace facsmap::cli {
+
+void benchIo(BenchEnv& env);
+
+} // namespace facsmap::cli

@@ -1,0 +1,11 @@
+#pragma once
+// Every facsmap subcommand registers itself on the CLI11 app through one of these functions.
+// A subcommand's callback throws facsmap::Error on failure; main() turns it into one line and exit 1.
+
+#include <CLI/CLI.hpp>
+
+namespace facsmap::cli {
+
+void addBenchCommand(CLI::App& app);
+
+} // namespace facsmap::cli

@@ -1,0 +1,30 @@
+// facsmap: map FACS Action Units from a captured face onto any other face, animate it with Vulkan compute.
+// This is the one place where errors are caught: one line on stderr, non-zero exit, no partial output.
+
+#include "commands.hpp"
+
+#include "facsmap/solver/error.hpp"
+
+#include <iostream>
+
+int main(int argc, char** argv) {
+    CLI::App app{"facsmap: map facial expressions (FACS Action Units) from a captured face onto any other face\n"
+                 "and animate them in real time with Vulkan compute."};
+    app.require_subcommand(1);
+    app.failure_message(CLI::FailureMessage::simple);
+
+    facsmap::cli::addBenchCommand(app);
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);
+    } catch (const facsmap::Error& e) {
+        std::cerr << "facsmap: " << e.what() << '\n';
+        return 1;
+    } catch (const std::exception& e) {
+        std::cerr << "facsmap: internal error: " << e.what() << '\n';
+        return 2;
+    }
+    return 0;
+}

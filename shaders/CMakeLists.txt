@@ -1,0 +1,32 @@
+# GLSL shaders compiled at build time by glslangValidator into SPIR-V C headers in the build tree
+# (never committed, never read from disk at run time). Each `name.comp` becomes
+# <facsmap/shaders/name_comp.h> declaring `const uint32_t name_comp[]`. Includes are tracked through depfiles.
+
+set(FACSMAP_SHADERS
+  blend.comp
+)
+
+set(_gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")
+set(_headers "")
+foreach(_shader IN LISTS FACSMAP_SHADERS)
+  get_filename_component(_name "${_shader}" NAME_WE)
+  get_filename_component(_ext "${_shader}" EXT)
+  string(SUBSTRING "${_ext}" 1 -1 _stage)
+  set(_var "${_name}_${_stage}")
+  set(_out "${_gen_dir}/facsmap/shaders/${_var}.h")
+  add_custom_command(
+    OUTPUT "${_out}"
+    COMMAND ${CMAKE_COMMAND} -E make_directory "${_gen_dir}/facsmap/shaders"
+    COMMAND ${GLSLANG_VALIDATOR} --quiet --target-env vulkan1.1 -I${CMAKE_CURRENT_SOURCE_DIR}
+            --depfile "${_out}.d" --vn ${_var} -o "${_out}" "${CMAKE_CURRENT_SOURCE_DIR}/${_shader}"
+    DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${_shader}"
+    DEPFILE "${_out}.d"
+    COMMENT "glslang: ${_shader}"
+    VERBATIM)
+  list(APPEND _headers "${_out}")
+endforeach()
+
+add_custom_target(facsmap_shader_headers DEPENDS ${_headers})
+add_library(facsmap_shaders INTERFACE)
+add_dependencies(facsmap_shaders facsmap_shader_headers)
+target_include_directories(facsmap_shaders INTERFACE "${_gen_dir}")
