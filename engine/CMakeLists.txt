@@ -1,8 +1,17 @@
 # facsmap_engine: the Vulkan side (context, buffers, compute pipelines, player). Uses solver/ for data types only.
 add_library(facsmap_engine
   src/vulkan_error.cpp
+  src/context.cpp
+  src/command.cpp
+  src/buffer.cpp
+  src/compute_pipeline.cpp
+  src/gpu_timer.cpp
+  src/blend.cpp
+  src/stream_copy.cpp
 )
 add_library(facsmap::engine ALIAS facsmap_engine)
+# vulkan_raii.hpp costs ~20 s per source file to parse; precompiled once for all engine sources.
+target_precompile_headers(facsmap_engine PRIVATE <vulkan/vulkan_raii.hpp>)
 target_compile_features(facsmap_engine PUBLIC cxx_std_20)
 target_include_directories(facsmap_engine PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

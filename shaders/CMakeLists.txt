@@ -4,6 +4,7 @@
 
 set(FACSMAP_SHADERS
   blend.comp
+  stream_copy.comp
 )
 
 set(_gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")

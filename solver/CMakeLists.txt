@@ -3,6 +3,28 @@ add_library(facsmap_solver
   src/error.cpp
   src/data_dir.cpp
   src/mesh.cpp
+  src/surface_query.cpp
+  src/point_normals.cpp
+  src/rigid_registration.cpp
+  src/nonrigid_registration.cpp
+  src/vertex_region.cpp
+  src/registration_report.cpp
+  src/conform.cpp
+  src/atomic_file.cpp
+  src/text_file.cpp
+  src/obj_io.cpp
+  src/ply_io.cpp
+  src/mesh_io.cpp
+  src/landmarks.cpp
+  src/mesh_topology.cpp
+  src/curve.cpp
+  src/recipe.cpp
+  src/facs_table.cpp
+  src/synthetic_face.cpp
+  src/discrete_geometry.cpp
+  src/one_ring_transform.cpp
+  src/prefactored_solver.cpp
+  src/deviation_transfer.cpp
 )
 add_library(facsmap::solver ALIAS facsmap_solver)
 target_compile_features(facsmap_solver PUBLIC cxx_std_20)

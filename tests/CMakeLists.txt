@@ -21,3 +21,15 @@ function(facsmap_add_test name)
 endfunction()
 
 facsmap_add_test(solver_mesh_tests solver/mesh_test.cpp)
+facsmap_add_test(solver_io_tests solver/obj_io_test.cpp solver/ply_io_test.cpp solver/landmarks_test.cpp
+                 solver/mesh_topology_test.cpp solver/atomic_file_test.cpp solver/mesh_data_test.cpp)
+facsmap_add_test(solver_animation_tests solver/curve_test.cpp solver/recipe_test.cpp
+                 solver/synthetic_face_test.cpp)
+facsmap_add_test(solver_registration_tests solver/registration_test.cpp solver/registration_data_test.cpp)
+target_compile_definitions(solver_registration_tests PRIVATE FACSMAP_REGISTRATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(FACSMAP_BUILD_ENGINE)
+  facsmap_add_test(engine_core_tests engine/context_test.cpp engine/buffer_test.cpp engine/kernel_test.cpp ENGINE)
+  # The tests run the embedded stream-copy shader directly; vulkan_raii.hpp is parsed once.
+  target_link_libraries(engine_core_tests PRIVATE facsmap_shaders)
+  target_precompile_headers(engine_core_tests PRIVATE <vulkan/vulkan_raii.hpp>)
+endif()

@@ -13,4 +13,13 @@ void checkVk(vk::Result result, const char* what) {
     }
 }
 
+void rethrowAsVulkanError(const char* what, const vk::SystemError& error) {
+    // e.what() is "vk::Device::createBuffer: ErrorOutOfDeviceMemory"; keep the call's name, the result is appended.
+    std::string call = error.what();
+    if (const auto colon = call.find(": "); colon != std::string::npos) {
+        call.resize(colon);
+    }
+    throw VulkanError(std::string(what) + " (" + call + ")", static_cast<vk::Result>(error.code().value()));
+}
+
 } // namespace facsmap

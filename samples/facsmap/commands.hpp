@@ -7,5 +7,6 @@
 namespace facsmap::cli {
 
 void addBenchCommand(CLI::App& app);
+void addInfoCommand(CLI::App& app);
 
 } // namespace facsmap::cli

@@ -7,6 +7,7 @@
 #include <vulkan/vulkan.hpp>
 
 #include <string>
+#include <utility>
 
 namespace facsmap {
 
@@ -23,5 +24,18 @@ private:
 
 /// Throws VulkanError naming `what` unless `result` is eSuccess.
 void checkVk(vk::Result result, const char* what);
+
+/// Rethrows Vulkan-Hpp's vk::SystemError (thrown by vk::raii calls) as VulkanError naming `what`.
+[[noreturn]] void rethrowAsVulkanError(const char* what, const vk::SystemError& error);
+
+/// Runs `body`, turning any vk::SystemError it throws into a VulkanError naming `what`.
+template <class Body>
+decltype(auto) translateVkErrors(const char* what, Body&& body) {
+    try {
+        return std::forward<Body>(body)();
+    } catch (const vk::SystemError& error) {
+        rethrowAsVulkanError(what, error);
+    }
+}
 
 } // namespace facsmap

@@ -1,0 +1,127 @@
+#pragma once
+/// @file
+/// Context: the Vulkan instance, physical device, logical device and compute queue every engine object uses.
+/// Created headless (no window system, no surface extension), or adopting a host application's handles.
+
+#include <vulkan/vulkan_raii.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace facsmap {
+
+/// How a headless Context is created.
+struct ContextOptions {
+    /// Enable VK_LAYER_KHRONOS_validation and a debug messenger. Also enabled when the environment has
+    /// FACSMAP_VALIDATION=1.
+    bool validation = false;
+    /// Device selector: an index into vkEnumeratePhysicalDevices or a case-insensitive substring of the device
+    /// name. Empty: FACSMAP_DEVICE from the environment, and if that is unset the best device by type
+    /// (discrete GPU, integrated GPU, virtual GPU, CPU).
+    std::string device;
+    /// Application name given to the driver.
+    std::string applicationName = "facsmap";
+};
+
+/// A host application's Vulkan objects that a Context uses without owning them (they are never destroyed by
+/// facsmap). The device must have been created with at least one queue of `queueFamily`, which must support
+/// compute and timestamps, and with Vulkan 1.1 or newer.
+struct AdoptedDevice {
+    VkInstance instance = VK_NULL_HANDLE;
+    VkPhysicalDevice physicalDevice = VK_NULL_HANDLE;
+    VkDevice device = VK_NULL_HANDLE;
+    VkQueue queue = VK_NULL_HANDLE;
+    uint32_t queueFamily = 0;
+    // Dispatch goes through the system loader (libvulkan.so.1), which must be the one the host uses.
+};
+
+/// Owns (or borrows, see AdoptedDevice) the Vulkan instance and device. Engine objects keep a reference to the
+/// Context they were created with, so it must outlive them; it is neither copyable nor movable.
+/// Submissions to queue() are not synchronised: use one Context from one thread at a time.
+class Context {
+public:
+    /// Creates an instance (API 1.3 where the loader has it, else 1.2 or 1.1) and a device with one compute queue.
+    /// @throws VulkanError when no device qualifies (the message lists every device and why it was rejected),
+    ///         when the selector matches no device, or when validation is asked for and the layer is missing.
+    explicit Context(const ContextOptions& options = {});
+
+    /// Adopts a host's instance, physical device, device and queue. Nothing of them is destroyed by ~Context().
+    /// Validation is the host's business here: validationMessageCount() stays 0.
+    /// @throws InvalidInput on null handles; VulkanError when the queue family cannot do compute and timestamps.
+    explicit Context(const AdoptedDevice& adopted);
+
+    ~Context();
+    Context(const Context&) = delete;
+    Context& operator=(const Context&) = delete;
+    Context(Context&&) = delete;
+    Context& operator=(Context&&) = delete;
+
+    const vk::raii::Instance& instance() const { return instance_; }
+    const vk::raii::PhysicalDevice& physicalDevice() const { return physicalDevice_; }
+    const vk::raii::Device& device() const { return device_; }
+    const vk::raii::Queue& queue() const { return queue_; }
+    uint32_t queueFamily() const { return queueFamily_; }
+    /// False when the handles were adopted from a host.
+    bool ownsDevice() const { return !adopted_; }
+
+    const vk::PhysicalDeviceProperties& properties() const { return properties_; }
+    const vk::PhysicalDeviceLimits& limits() const { return properties_.limits; }
+    std::string deviceName() const { return properties_.deviceName.data(); }
+    /// Index of the chosen device in vkEnumeratePhysicalDevices order (-1 when adopted).
+    int deviceIndex() const { return deviceIndex_; }
+    /// True for a CPU implementation such as lavapipe.
+    bool isCpu() const { return properties_.deviceType == vk::PhysicalDeviceType::eCpu; }
+    vk::DeviceSize maxStorageBufferRange() const { return properties_.limits.maxStorageBufferRange; }
+    /// Nanoseconds per timestamp tick.
+    double timestampPeriod() const { return properties_.limits.timestampPeriod; }
+    /// Valid bits of timestamps written on queue() (64 on most devices).
+    uint32_t timestampValidBits() const { return timestampValidBits_; }
+
+    /// Devices that were not chosen, each as "name: reason" (empty when adopted).
+    const std::vector<std::string>& rejectionReasons() const { return rejections_; }
+
+    bool validationEnabled() const { return static_cast<bool>(*messenger_); }
+    /// Validation warnings and errors reported since creation.
+    std::size_t validationMessageCount() const { return validationMessages_.load(); }
+    /// The most recent validation warning or error ("" if none).
+    std::string lastValidationMessage() const;
+
+    /// First memory type in `typeBits` having all of `required`, preferring one that also has `preferred`.
+    /// @throws VulkanError when none has `required`.
+    uint32_t findMemoryType(uint32_t typeBits, vk::MemoryPropertyFlags required,
+                            vk::MemoryPropertyFlags preferred = {}) const;
+
+private:
+    static VKAPI_ATTR VkBool32 VKAPI_CALL onDebugMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                         VkDebugUtilsMessageTypeFlagsEXT types,
+                                                         const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                                         void* self);
+    void recordValidationMessage(const char* text);
+    void finishSetup();
+
+    // Declaration order is destruction order in reverse: device before instance, messenger last-but-one.
+    std::unique_ptr<vk::raii::Context> loader_;
+    vk::raii::Instance instance_{nullptr};
+    vk::raii::DebugUtilsMessengerEXT messenger_{nullptr};
+    vk::raii::PhysicalDevice physicalDevice_{nullptr};
+    vk::raii::Device device_{nullptr};
+    vk::raii::Queue queue_{nullptr};
+    uint32_t queueFamily_ = 0;
+    uint32_t timestampValidBits_ = 0;
+    int deviceIndex_ = -1;
+    bool adopted_ = false;
+    vk::PhysicalDeviceProperties properties_{};
+    vk::PhysicalDeviceMemoryProperties memoryProperties_{};
+    std::vector<std::string> rejections_;
+
+    std::atomic<std::size_t> validationMessages_{0};
+    mutable std::mutex messageMutex_;
+    std::string lastMessage_;
+};
+
+} // namespace facsmap

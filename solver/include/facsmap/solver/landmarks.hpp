@@ -1,0 +1,47 @@
+#pragma once
+/// @file
+/// Named landmarks on a mesh, read from and written to JSON:
+/// {"units":"cm","landmarks":{"nose_tip":{"vertex":4857},"chin":{"position":[0,-7.6,10.4]}}}.
+/// Each landmark is a vertex index of its mesh, or a 3D point, or both (the vertex wins when both are given).
+
+#include "facsmap/solver/mesh.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+
+namespace facsmap {
+
+struct Landmark {
+    std::optional<std::uint32_t> vertex;
+    std::optional<Eigen::Vector3d> position;
+};
+
+struct Landmarks {
+    std::string units; ///< as written in the file ("cm", "mm", ...); empty when the file gives none
+    std::map<std::string, Landmark> byName;
+
+    /// The landmark's point: the mesh vertex when it has one, else its stored position.
+    /// @throws InvalidInput when the name is unknown or its vertex index is out of range for `mesh`.
+    Eigen::Vector3d positionOf(const std::string& name, const Mesh& mesh) const;
+    bool contains(const std::string& name) const { return byName.count(name) != 0; }
+};
+
+/// Reads a landmarks JSON file.
+/// @throws IoError naming the file (and the landmark) for unreadable files, malformed JSON (with line),
+///         a missing "landmarks" object, a landmark with neither "vertex" nor "position", a negative or
+///         non-integer vertex, a position that is not 3 finite numbers.
+Landmarks readLandmarks(const std::filesystem::path& file);
+
+/// Writes landmarks as JSON (atomically). @throws IoError when the file cannot be written.
+void writeLandmarks(const std::filesystem::path& file, const Landmarks& landmarks);
+
+/// Checks that every landmark with a vertex index is within `mesh`.
+/// @throws IoError naming `file` and the first landmark whose vertex is out of range.
+void checkLandmarks(const Landmarks& landmarks, const Mesh& mesh, const std::filesystem::path& file);
+
+} // namespace facsmap

@@ -1,0 +1,91 @@
+#pragma once
+/// @file
+/// Nonrigid stage of correspondence: optimal-step nonrigid ICP (Amberg, Romdhani, Vetter 2007; the per-vertex
+/// affine of Allen, Curless, Popovic 2003). Unknown: one 3x4 affine X_i per template vertex, stacked as a 4n x 3
+/// matrix. For fixed correspondences
+///   E(X) = sum_i w_i^2 |v_i^T X_i - u_i|^2 + alpha^2 sum_(i,j) |G (X_i - X_j)|^2 + beta^2 sum_l |v_l^T X_l - t_l|^2,
+/// G = diag(1, 1, 1, gamma), is linear least squares whose normal matrix has a fixed sparsity pattern: it is
+/// analysed once and only refactored numerically per iteration.
+///
+/// Our choices where the paper leaves room (documented here because they decide quality):
+/// - correspondences are closest points on the face's surface (not vertices), in a frame normalised to the
+///   template's RMS radius so the stiffness schedule means the same in any unit;
+/// - a pair is rejected when the face point is on the face's boundary, farther than the distance limit, or its
+///   normal disagrees with the template's; template boundary vertices (eye and mouth openings, region cut) take no
+///   data term at all and vertices within a few rings of them accept only closely agreeing normals, so openings
+///   neither glue shut nor slide into the holes of the face;
+/// - landmarks keep a floor weight through every stage, which pins tangential sliding (drift).
+/// @see Amberg et al., "Optimal Step Nonrigid ICP Algorithms for Surface Registration", CVPR 2007.
+
+#include "facsmap/solver/mesh.hpp"
+#include "facsmap/solver/progress.hpp"
+#include "facsmap/solver/surface_query.hpp"
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace facsmap {
+
+struct NonrigidOptions {
+    /// alpha per outer stage, stiff to soft (METHOD.md section 1).
+    std::vector<double> stiffness{50, 20, 5, 2, 0.8, 0.5, 0.35, 0.2};
+    double gamma = 1.0;          ///< weight of the translation part in the stiffness term
+    double landmarkWeight = 10.0; ///< beta in the first stage; scaled down with alpha afterwards ...
+    double landmarkFloor = 2.0;   ///< ... but never below this
+    int maxInnerIterations = 12;
+    /// A stage has converged when the mean vertex move of an iteration is below this (relative to the template's
+    /// RMS radius).
+    double convergence = 2e-5;
+    double maxNormalAngleDegrees = 60.0;  ///< pairs whose normals differ more are rejected
+    double holeNormalAngleDegrees = 30.0; ///< the same, for vertices within holeRings of a template boundary
+    int holeRings = 2;
+    /// Pairs farther than this (relative to the template's RMS radius) are rejected, and farther than
+    /// rejectFactor times the median pair distance of the iteration.
+    double maxDistance = 0.1;
+    double rejectFactor = 10.0;
+    double minRejectDistance = 0.02; ///< the median rule never rejects closer than this (relative)
+};
+
+/// One inner iteration.
+struct NonrigidIteration {
+    std::size_t acceptedPairs = 0;
+    double rmsDistance = 0.0; ///< of accepted pairs, in the units of the face
+    double meanMove = 0.0;    ///< mean vertex move of this iteration, in the units of the face
+    double querySeconds = 0.0;
+    double factorSeconds = 0.0;
+    double solveSeconds = 0.0;
+};
+
+struct NonrigidStage {
+    double alpha = 0.0;
+    double beta = 0.0;
+    bool converged = false;
+    double seconds = 0.0;
+    std::vector<NonrigidIteration> iterations;
+};
+
+struct NonrigidResult {
+    Positions positions; ///< the deformed template, in the face's frame and units
+    double analyseSeconds = 0.0;
+    std::vector<NonrigidStage> stages;
+    std::string solver; ///< "cholmod-supernodal" or "eigen-simplicial-ldlt"
+};
+
+/// Deforms `templatePositions` (already rigidly aligned to `target`) onto `target`.
+/// `landmarkVertices[l]` of the template should land on row l of `landmarkTargets`.
+/// @throws InvalidInput when there are no triangles, an index is out of range, a position is not finite, or the
+///         landmark lists differ in length; SolverError when the normal matrix cannot be factorised.
+NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<const Triangle> templateTriangles,
+                                const SurfaceQuery& target, std::span<const std::uint32_t> landmarkVertices,
+                                const Positions& landmarkTargets, const NonrigidOptions& options = {},
+                                Progress* progress = nullptr);
+
+/// Vertices on a boundary edge (an edge of exactly one triangle) of a triangle mesh with `vertexCount` vertices.
+std::vector<bool> boundaryVerticesOf(std::span<const Triangle> triangles, std::size_t vertexCount);
+
+/// The unique undirected edges of a triangle mesh, each (i, j) with i < j, sorted.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> edgesOf(std::span<const Triangle> triangles);
+
+} // namespace facsmap

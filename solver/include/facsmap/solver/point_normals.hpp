@@ -1,0 +1,37 @@
+#pragma once
+/// @file
+/// Normals of meshes and of point clouds, and the edge of a point cloud.
+
+#include "facsmap/solver/mesh.hpp"
+
+#include <cstddef>
+#include <span>
+#include <vector>
+
+namespace facsmap {
+
+/// Area-weighted unit vertex normals of a triangle mesh (a vertex in no triangle, or only in degenerate ones,
+/// gets a zero normal). @throws InvalidInput when a triangle index is out of range.
+Positions vertexNormals(const Positions& positions, std::span<const Triangle> triangles);
+
+/// Unit normals of an unordered point cloud from the PCA of each point's k nearest neighbours (smallest
+/// eigenvector of their covariance), oriented away from the cloud's centroid: for a face seen from the front
+/// that is "outwards". Concave places may still be flipped: see orientNormalsLike.
+/// @throws InvalidInput when there are fewer than 3 points or k < 3.
+Positions estimatePointNormals(const Positions& points, std::size_t k = 12);
+
+/// Flips each normal whose direction disagrees with the normal of the nearest reference point (for example the
+/// roughly aligned template): a consistent orientation where the centroid rule fails (nostrils, eye sockets).
+/// Points farther than `maxDistance` from every reference point keep their orientation.
+/// @throws InvalidInput when sizes do not match or the reference is empty.
+void orientNormalsLike(const Positions& points, Positions& normals, const Positions& referencePoints,
+                       const Positions& referenceNormals, double maxDistance);
+
+/// Flags the samples on the edge of a point cloud (holes, the cut at the neck): the centroid of a sample's
+/// k neighbours, in the tangent plane, lies far off the sample itself (more than `threshold` times their
+/// mean distance). Interior samples of an evenly sampled surface have it near zero.
+/// @throws InvalidInput when sizes do not match or k < 3.
+std::vector<bool> estimateCloudBoundary(const Positions& points, const Positions& normals, std::size_t k = 16,
+                                        double threshold = 0.5);
+
+} // namespace facsmap

@@ -1,0 +1,47 @@
+#pragma once
+/// @file
+/// A symmetric positive definite sparse system factored once and solved many times (METHOD.md section 2:
+/// factor A^T A once per target, then every AU and every coordinate is a back-substitution).
+
+#include <Eigen/Core>
+#include <Eigen/Sparse>
+
+#include <memory>
+#include <string>
+
+namespace facsmap {
+
+/// Cholesky / LDL^T of a symmetric positive definite matrix, computed in the constructor.
+/// Backend: CHOLMOD (supernodal LL^T through Eigen's CholmodSupport) when facsmap was built with it,
+/// otherwise Eigen's SimplicialLDLT; both with a fill-reducing ordering.
+class PrefactoredSolver {
+public:
+    /// Factors `matrix` (only its lower triangle is read; it must be square, finite, symmetric positive definite).
+    /// @throws SolverError when the matrix is not square, has a non-finite entry, or is not positive definite.
+    explicit PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix);
+    ~PrefactoredSolver();
+    PrefactoredSolver(PrefactoredSolver&&) noexcept;
+    PrefactoredSolver& operator=(PrefactoredSolver&&) noexcept;
+    PrefactoredSolver(const PrefactoredSolver&) = delete;
+    PrefactoredSolver& operator=(const PrefactoredSolver&) = delete;
+
+    /// Solves A X = B for every column of `rhs` at once. Thread-compatible (const) for the Eigen backend;
+    /// the CHOLMOD backend serialises concurrent calls.
+    /// @throws SolverError when `rhs` has the wrong number of rows or a non-finite entry, or the solve fails.
+    Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
+
+    /// Largest relative residual ||A x - b|| / ||b|| over the columns of a solve (0 for b = 0).
+    double residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const;
+
+    Eigen::Index size() const noexcept { return size_; }
+    /// "cholmod" or "eigen-ldlt".
+    std::string backend() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    Eigen::SparseMatrix<double> matrix_; // kept for residuals
+    Eigen::Index size_ = 0;
+};
+
+} // namespace facsmap

@@ -1,0 +1,85 @@
+#pragma once
+/// @file
+/// What a conform run reports: iterations and timings per stage, distances of the conformed template to the
+/// face (mean, RMS, 95th percentile, max; overall and per region) in the face's units, landmark residuals, and
+/// triangles the fit collapsed or flipped. Written as report.json, and as a per-vertex error PLY.
+
+#include "facsmap/solver/mesh.hpp"
+#include "facsmap/solver/nonrigid_registration.hpp"
+#include "facsmap/solver/rigid_registration.hpp"
+
+#include <filesystem>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace facsmap {
+
+struct DistanceStats {
+    std::size_t count = 0;
+    double mean = 0.0;
+    double rms = 0.0;
+    double p95 = 0.0;
+    double max = 0.0;
+};
+
+/// Statistics of `values` (non-finite entries are skipped; all zero when nothing is left).
+DistanceStats distanceStats(std::span<const double> values);
+
+/// Triangles of a deformed mesh that lost their shape: degenerate = area below `degenerateRatio` times the
+/// triangle's area in the reference (or a zero-area reference triangle); flipped = its normal points against the
+/// reference triangle's normal. `reference` should be the template after the rigid stage.
+struct TriangleQuality {
+    std::size_t triangles = 0;
+    std::size_t degenerate = 0;
+    std::size_t flipped = 0;
+};
+TriangleQuality triangleQuality(const Positions& reference, const Positions& deformed,
+                                std::span<const Triangle> triangles, double degenerateRatio = 0.01);
+
+struct RegionDistance {
+    std::string name;
+    std::string ranges; ///< in template vertex indices
+    DistanceStats distance;
+};
+
+struct LandmarkResidual {
+    std::string name;
+    double afterRigid = 0.0;
+    double afterNonrigid = 0.0;
+};
+
+struct RegistrationReport {
+    std::string targetKind;  ///< "mesh" or "point cloud"
+    std::string targetUnits; ///< as the target landmark file says, may be empty
+    std::size_t templateVertices = 0; ///< in the region
+    std::size_t targetPoints = 0;
+    bool targetNormalsEstimated = false;
+    Similarity landmarkTransform; ///< Umeyama on the landmarks (template -> face)
+    Similarity rigidTransform;    ///< after ICP
+    int icpIterations = 0;
+    std::size_t icpPairs = 0;
+    double icpRms = 0.0;
+    double secondsPrepare = 0.0;  ///< target query structures, normals
+    double secondsRigid = 0.0;
+    double secondsNonrigid = 0.0;
+    double secondsReport = 0.0;
+    NonrigidResult nonrigid; ///< stage logs (positions cleared)
+    DistanceStats distance;  ///< over every template vertex in the region
+    std::vector<RegionDistance> regions;
+    std::vector<LandmarkResidual> landmarks;
+    TriangleQuality triangles;
+};
+
+/// The report as pretty-printed JSON.
+std::string reportToJson(const RegistrationReport& report);
+/// Writes reportToJson atomically. @throws IoError naming the file.
+void writeReportJson(const std::filesystem::path& file, const RegistrationReport& report);
+
+/// Writes a binary PLY of `mesh` with per-vertex red/green/blue colours: green at distance 0 through yellow
+/// to red at `maxDistance` and beyond; vertices with a non-finite distance are grey. Also stores the distance
+/// as a float property "quality". @throws IoError naming the file; InvalidInput when sizes differ.
+void writeErrorPly(const std::filesystem::path& file, const Mesh& mesh, std::span<const double> distance,
+                   double maxDistance);
+
+} // namespace facsmap

@@ -1,0 +1,235 @@
+#include "facsmap/solver/conform.hpp"
+
+#include "facsmap/solver/error.hpp"
+#include "facsmap/solver/point_normals.hpp"
+#include "facsmap/solver/surface_query.hpp"
+#include "facsmap/solver/vertex_region.hpp"
+#include "kd_tree.hpp"
+#include "parallel_for.hpp"
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <numeric>
+
+namespace facsmap {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+double rmsRadius(const Positions& p) {
+    const Eigen::RowVector3d c = p.colwise().mean();
+    return std::sqrt((p.rowwise() - c).rowwise().squaredNorm().mean());
+}
+
+} // namespace
+
+ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templateLandmarks, const Mesh& target,
+                              const Landmarks& targetLandmarks, const ConformOptions& options, Progress* progress) {
+    templateMesh.validate("template");
+    target.validate("target");
+    if (templateMesh.isPointCloud()) {
+        throw InvalidInput("template: it has no faces (the template must be a mesh)");
+    }
+    if (target.vertexCount() < 3) {
+        throw InvalidInput("target: it has fewer than 3 points");
+    }
+    const auto tStart = Clock::now();
+    reportStage(progress, "prepare");
+
+    // Region.
+    std::vector<std::uint32_t> region = options.region;
+    if (region.empty()) {
+        region.resize(templateMesh.vertexCount());
+        std::iota(region.begin(), region.end(), 0U);
+    }
+    const SubMesh sub = cutToVertices(templateMesh, region);
+    // Triangulate with the template's own positions once: the split of each quad is part of its topology.
+    const std::vector<Triangle> triangles = sub.mesh.triangles();
+    if (triangles.empty()) {
+        throw InvalidInput("template: the region keeps no face (does --template-region cover whole faces?)");
+    }
+    {
+        std::size_t zero = 0;
+        const double d2 = std::pow(boundsOf(sub.mesh.positions).diagonal(), 2);
+        for (const Triangle& t : triangles) {
+            const Eigen::Vector3d a = sub.mesh.positions.row(t[0]);
+            const double area = (Eigen::Vector3d(sub.mesh.positions.row(t[1])) - a)
+                                    .cross(Eigen::Vector3d(sub.mesh.positions.row(t[2])) - a)
+                                    .norm();
+            zero += area <= 1e-14 * d2 ? 1 : 0;
+        }
+        if (zero * 100 > triangles.size() || !(d2 > 0.0)) {
+            throw InvalidInput("template: " + std::to_string(zero) + " of " + std::to_string(triangles.size()) +
+                               " triangles have zero area (degenerate template)");
+        }
+    }
+
+    // Landmarks common to both, template ones as region vertices.
+    std::vector<std::string> names;
+    std::vector<std::uint32_t> lmVertex;
+    std::vector<Eigen::Vector3d> lmTarget;
+    const detail::KdTree3 regionTree(sub.mesh.positions);
+    for (const auto& [name, lm] : templateLandmarks.byName) {
+        if (!targetLandmarks.contains(name)) {
+            continue;
+        }
+        std::uint32_t v = 0;
+        if (lm.vertex) {
+            if (*lm.vertex >= templateMesh.vertexCount()) {
+                throw InvalidInput("template landmark '" + name + "': vertex " + std::to_string(*lm.vertex) +
+                                   " is out of range (" + std::to_string(templateMesh.vertexCount()) + " vertices)");
+            }
+            if (sub.fromOriginal[*lm.vertex] < 0) {
+                throw InvalidInput("template landmark '" + name + "': vertex " + std::to_string(*lm.vertex) +
+                                   " is outside the template region");
+            }
+            v = static_cast<std::uint32_t>(sub.fromOriginal[*lm.vertex]);
+        } else {
+            v = regionTree.nearest(*lm.position).first;
+        }
+        names.push_back(name);
+        lmVertex.push_back(v);
+        lmTarget.push_back(targetLandmarks.positionOf(name, target)); // throws for an out-of-range vertex
+    }
+    if (names.size() < 5) {
+        std::string list;
+        for (const auto& n : names) {
+            list += (list.empty() ? "" : ", ") + n;
+        }
+        throw InvalidInput("template and target have " + std::to_string(names.size()) +
+                           " landmarks in common (" + (list.empty() ? "none" : list) + "); at least 5 are needed");
+    }
+    const auto nl = static_cast<Eigen::Index>(names.size());
+    Positions lmFrom(nl, 3);
+    Positions lmTo(nl, 3);
+    for (Eigen::Index l = 0; l < nl; ++l) {
+        lmFrom.row(l) = sub.mesh.positions.row(lmVertex[static_cast<std::size_t>(l)]);
+        lmTo.row(l) = lmTarget[static_cast<std::size_t>(l)].transpose();
+    }
+
+    ConformResult result;
+    RegistrationReport& report = result.report;
+    report.targetKind = target.isPointCloud() ? "point cloud" : "mesh";
+    report.targetUnits = targetLandmarks.units;
+    report.templateVertices = region.size();
+    report.targetPoints = target.vertexCount();
+
+    // Landmark similarity; a check that the labels agree and that the face is where its landmarks are.
+    const Similarity landmarkT = umeyama(lmFrom, lmTo);
+    report.landmarkTransform = landmarkT;
+    const double lmSpread = rmsRadius(lmTo);
+    {
+        const Positions moved = landmarkT.apply(lmFrom);
+        const double residual = std::sqrt((moved - lmTo).rowwise().squaredNorm().mean());
+        if (residual > options.maxLandmarkResidual * lmSpread) {
+            throw InvalidInput("landmarks disagree: after the best similarity their RMS residual is " +
+                               std::to_string(residual) + " (" + std::to_string(100.0 * residual / lmSpread) +
+                               "% of their spread); check the labels (subject's right is -X on most faces)");
+        }
+    }
+    const detail::KdTree3 targetTree(target.positions);
+    for (Eigen::Index l = 0; l < nl; ++l) {
+        const double d = std::sqrt(targetTree.nearest(lmTo.row(l).transpose()).second);
+        if (d > 0.15 * lmSpread) {
+            throw InvalidInput("target landmark '" + names[static_cast<std::size_t>(l)] +
+                               "' has no target point near it (nearest is " + std::to_string(d) + " away)");
+        }
+    }
+
+    // Target query.
+    const Positions templateNormals = vertexNormals(sub.mesh.positions, triangles);
+    std::unique_ptr<SurfaceQuery> query;
+    if (target.isPointCloud()) {
+        Positions normals = target.normals;
+        if (normals.rows() == 0) {
+            normals = estimatePointNormals(target.positions, options.normalNeighbours);
+            report.targetNormalsEstimated = true;
+        }
+        for (Eigen::Index i = 0; i < normals.rows(); ++i) {
+            const double len = normals.row(i).norm();
+            normals.row(i) = len > 0.0 ? Eigen::RowVector3d(normals.row(i) / len) : Eigen::RowVector3d(0, 0, 1);
+        }
+        if (report.targetNormalsEstimated) {
+            // PCA normals have no sign: agree with the landmark-aligned template where it is near.
+            orientNormalsLike(target.positions, normals, landmarkT.apply(sub.mesh.positions),
+                              landmarkT.applyToDirections(templateNormals), 0.3 * lmSpread);
+        }
+        std::vector<bool> boundary = estimateCloudBoundary(target.positions, normals);
+        query = std::make_unique<PointCloudQuery>(target.positions, normals, std::move(boundary));
+    } else {
+        query = std::make_unique<TriangleMeshQuery>(target.positions, target.triangles());
+    }
+    report.secondsPrepare = secondsSince(tStart);
+    reportDone(progress);
+
+    // Rigid.
+    reportStage(progress, "rigid");
+    const auto tRigid = Clock::now();
+    const RigidIcpResult icp = rigidIcp(sub.mesh.positions, templateNormals, *query, landmarkT, lmFrom, lmTo, options.rigid);
+    result.rigid = icp.transform;
+    report.rigidTransform = icp.transform;
+    report.icpIterations = icp.iterations;
+    report.icpPairs = icp.pairsUsed;
+    report.icpRms = icp.rmsDistance;
+    const Positions rigidPositions = icp.transform.apply(sub.mesh.positions);
+    report.secondsRigid = secondsSince(tRigid);
+    reportDone(progress);
+
+    // Nonrigid.
+    Positions fitted = rigidPositions;
+    const auto tNonrigid = Clock::now();
+    if (options.nonrigidStage) {
+        NonrigidResult nr = nonrigidRegister(rigidPositions, triangles, *query, lmVertex, lmTo, options.nonrigid, progress);
+        fitted = std::move(nr.positions);
+        nr.positions = Positions();
+        report.nonrigid = std::move(nr);
+    }
+    report.secondsNonrigid = secondsSince(tNonrigid);
+
+    // Report.
+    reportStage(progress, "report");
+    const auto tReport = Clock::now();
+    const std::size_t n = region.size();
+    std::vector<double> distance(n);
+    detail::parallelFor(n, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) {
+            distance[i] = query->distanceTo(fitted.row(static_cast<Eigen::Index>(i)).transpose());
+        }
+    });
+    report.distance = distanceStats(distance);
+    result.positions = icp.transform.apply(templateMesh.positions);
+    result.inRegion.assign(templateMesh.vertexCount(), false);
+    result.distance.assign(templateMesh.vertexCount(), std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t i = 0; i < n; ++i) {
+        result.positions.row(region[i]) = fitted.row(static_cast<Eigen::Index>(i));
+        result.inRegion[region[i]] = true;
+        result.distance[region[i]] = distance[i];
+    }
+    for (const NamedRegion& r : options.reportRegions) {
+        const auto vertices = parseVertexRanges(r.ranges, templateMesh.vertexCount());
+        std::vector<double> d;
+        for (std::uint32_t vtx : vertices) {
+            if (result.inRegion[vtx]) {
+                d.push_back(result.distance[vtx]);
+            }
+        }
+        report.regions.push_back({r.name, r.ranges, distanceStats(d)});
+    }
+    const Positions rigidLm = icp.transform.apply(lmFrom);
+    for (Eigen::Index l = 0; l < nl; ++l) {
+        report.landmarks.push_back({names[static_cast<std::size_t>(l)], (rigidLm.row(l) - lmTo.row(l)).norm(),
+                                    (fitted.row(lmVertex[static_cast<std::size_t>(l)]) - lmTo.row(l)).norm()});
+    }
+    report.triangles = triangleQuality(rigidPositions, fitted, triangles);
+    report.secondsReport = secondsSince(tReport);
+    reportDone(progress);
+    return result;
+}
+
+} // namespace facsmap

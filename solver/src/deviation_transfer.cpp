@@ -1,0 +1,294 @@
+#include "facsmap/solver/deviation_transfer.hpp"
+
+#include "facsmap/solver/error.hpp"
+
+#include <Eigen/LU>
+
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+namespace facsmap {
+namespace {
+
+void checkPositions(const Positions& positions, std::size_t vertexCount, const std::string& what) {
+    if (static_cast<std::size_t>(positions.rows()) != vertexCount) {
+        throw InvalidInput(what + ": " + std::to_string(positions.rows()) + " vertices, expected " +
+                           std::to_string(vertexCount));
+    }
+    if (!positions.allFinite()) {
+        throw InvalidInput(what + ": non-finite coordinate");
+    }
+}
+
+unsigned workerCount(unsigned requested, std::size_t jobs) {
+    unsigned count = requested != 0 ? requested : std::max(1U, std::thread::hardware_concurrency());
+    return static_cast<unsigned>(std::min<std::size_t>(count, std::max<std::size_t>(jobs, 1)));
+}
+
+// Runs body(k) for k in [0, jobs) on `threads` workers; each k is independent, so the result does not depend on
+// the scheduling. The first exception is rethrown after every worker stopped.
+template <typename Body>
+void parallelFor(std::size_t jobs, unsigned threads, const Body& body) {
+    if (threads <= 1 || jobs <= 1) {
+        for (std::size_t k = 0; k < jobs; ++k) {
+            body(k);
+        }
+        return;
+    }
+    std::vector<std::exception_ptr> errors(threads);
+    std::vector<std::thread> workers;
+    workers.reserve(threads);
+    for (unsigned t = 0; t < threads; ++t) {
+        workers.emplace_back([&, t] {
+            try {
+                for (std::size_t k = t; k < jobs; k += threads) {
+                    body(k);
+                }
+            } catch (...) {
+                errors[t] = std::current_exception();
+            }
+        });
+    }
+    for (std::thread& worker : workers) {
+        worker.join();
+    }
+    for (const std::exception_ptr& error : errors) {
+        if (error) {
+            std::rethrow_exception(error);
+        }
+    }
+}
+
+} // namespace
+
+std::vector<std::uint32_t> stillVertices(const Positions& sourceNeutral, std::span<const Positions> sourceShapes,
+                                         double relativeTolerance) {
+    const auto n = static_cast<std::size_t>(sourceNeutral.rows());
+    checkPositions(sourceNeutral, n, "stillVertices: source neutral");
+    Eigen::VectorXd largest = Eigen::VectorXd::Zero(sourceNeutral.rows());
+    for (std::size_t k = 0; k < sourceShapes.size(); ++k) {
+        checkPositions(sourceShapes[k], n, "stillVertices: source shape " + std::to_string(k));
+        largest = largest.cwiseMax((sourceShapes[k] - sourceNeutral).rowwise().norm());
+    }
+    const double threshold = relativeTolerance * (largest.size() > 0 ? largest.maxCoeff() : 0.0);
+    std::vector<std::uint32_t> still;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (largest[static_cast<Eigen::Index>(i)] <= threshold) {
+            still.push_back(static_cast<std::uint32_t>(i));
+        }
+    }
+    return still;
+}
+
+TransferSource::TransferSource(const Positions& sourceNeutral, std::span<const Triangle> triangles,
+                               const OneRingOptions& options)
+    : neutral_(sourceNeutral), rings_(static_cast<std::size_t>(sourceNeutral.rows()), triangles),
+      basis_(rings_, sourceNeutral, triangles, options), laplacian_(cotangentLaplacian(sourceNeutral, triangles)) {}
+
+struct DeviationTransfer::System {
+    std::size_t n = 0;
+    std::vector<Triangle> triangles;
+    DeviationTransferOptions options;
+    Positions neutral;            // v^t
+    OneRings rings;               // target 1-rings (must equal the source's: same template topology)
+    std::vector<double> weights;  // w_ij per directed ring edge, in ring order
+    Positions targetEdges;        // e^t_ij per directed ring edge
+    Positions targetEdgesInSource; // M^-1 e^t_ij
+    Eigen::SparseMatrix<double> laplacian; // L_t
+    Positions targetDelta;        // L_t v^t
+    Positions targetDeltaInSource; // M^-1 L_t v^t
+    Eigen::Matrix3d toTarget;
+    Eigen::Matrix3d toSource;
+    std::unique_ptr<PrefactoredSolver> solver;
+
+    // The edge term's part of A^T b for one shape's per-edge targets r.
+    Positions edgeRightHandSide(const Positions& edgeTargets) const {
+        Positions b = Positions::Zero(static_cast<Eigen::Index>(n), 3);
+        const auto& offsets = rings.offsets();
+        const auto& flat = rings.flatNeighbours();
+        for (std::size_t i = 0; i < n; ++i) {
+            for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+                const Eigen::RowVector3d r = weights[e] * edgeTargets.row(e);
+                b.row(static_cast<Eigen::Index>(i)) += r;
+                b.row(flat[e]) -= r;
+            }
+        }
+        return b;
+    }
+};
+
+DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<const Triangle> triangles,
+                                     std::span<const std::uint32_t> anchors, const DeviationTransferOptions& options)
+    : system_(std::make_unique<System>()) {
+    System& s = *system_;
+    s.n = static_cast<std::size_t>(targetNeutral.rows());
+    checkPositions(targetNeutral, s.n, "DeviationTransfer: target neutral");
+    s.triangles.assign(triangles.begin(), triangles.end());
+    s.options = options;
+    s.neutral = targetNeutral;
+    s.rings = OneRings(s.n, triangles);
+    if (!options.sourceToTarget.allFinite() || std::abs(options.sourceToTarget.determinant()) < 1e-300) {
+        throw InvalidInput("DeviationTransfer: sourceToTarget is singular or non-finite");
+    }
+    s.toTarget = options.sourceToTarget;
+    s.toSource = options.sourceToTarget.inverse();
+    for (std::uint32_t a : anchors) {
+        if (a >= s.n) {
+            throw InvalidInput("DeviationTransfer: anchor " + std::to_string(a) + " out of range (" +
+                               std::to_string(s.n) + " vertices)");
+        }
+    }
+
+    s.laplacian = cotangentLaplacian(targetNeutral, triangles);
+    s.targetDelta = s.laplacian * targetNeutral;
+    s.targetDeltaInSource = s.targetDelta * s.toSource.transpose();
+
+    const auto& offsets = s.rings.offsets();
+    const auto& flat = s.rings.flatNeighbours();
+    const std::size_t edges = flat.size();
+    s.weights.resize(edges);
+    s.targetEdges.resize(static_cast<Eigen::Index>(edges), 3);
+    std::vector<Eigen::Triplet<double>> entries;
+    entries.reserve(edges * 4 + anchors.size());
+    for (std::size_t i = 0; i < s.n; ++i) {
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+            const std::uint32_t j = flat[e];
+            s.targetEdges.row(e) = targetNeutral.row(static_cast<Eigen::Index>(i)) - targetNeutral.row(j);
+            // Positive cotangent weights: the target's own discretisation, clamped so obtuse pairs never
+            // turn the edge term indefinite.
+            double w = 1.0;
+            if (options.edgeWeighting == EdgeWeighting::Cotangent) {
+                w = std::max(-s.laplacian.coeff(static_cast<Eigen::Index>(i), j), 0.05);
+            }
+            s.weights[e] = w;
+            entries.emplace_back(i, i, w);
+            entries.emplace_back(j, j, w);
+            entries.emplace_back(i, j, -w);
+            entries.emplace_back(j, i, -w);
+        }
+    }
+    s.targetEdgesInSource = s.targetEdges * s.toSource.transpose();
+    for (std::uint32_t a : anchors) {
+        entries.emplace_back(a, a, options.anchorWeight);
+    }
+    const auto size = static_cast<Eigen::Index>(s.n);
+    Eigen::SparseMatrix<double> matrix(size, size);
+    matrix.setFromTriplets(entries.begin(), entries.end());
+    if (options.normalWeight > 0.0) {
+        const Eigen::SparseMatrix<double> bilaplacian = s.laplacian.transpose() * s.laplacian;
+        matrix += options.normalWeight * bilaplacian;
+    }
+    s.solver = std::make_unique<PrefactoredSolver>(matrix);
+}
+
+DeviationTransfer::~DeviationTransfer() = default;
+DeviationTransfer::DeviationTransfer(DeviationTransfer&&) noexcept = default;
+DeviationTransfer& DeviationTransfer::operator=(DeviationTransfer&&) noexcept = default;
+
+const PrefactoredSolver& DeviationTransfer::solver() const { return *system_->solver; }
+std::size_t DeviationTransfer::vertexCount() const noexcept { return system_->n; }
+const std::vector<Triangle>& DeviationTransfer::triangles() const noexcept { return system_->triangles; }
+
+TransferResult DeviationTransfer::transfer(const Positions& sourceNeutral, std::span<const Positions> sourceShapes) const {
+    checkPositions(sourceNeutral, system_->n, "DeviationTransfer::transfer: source neutral");
+    const TransferSource source(sourceNeutral, system_->triangles, system_->options.oneRing);
+    return transfer(source, sourceShapes);
+}
+
+TransferResult DeviationTransfer::transfer(const TransferSource& source, std::span<const Positions> sourceShapes) const {
+    const System& s = *system_;
+    checkPositions(source.neutral(), s.n, "DeviationTransfer::transfer: source neutral");
+    if (source.rings().offsets() != s.rings.offsets() || source.rings().flatNeighbours() != s.rings.flatNeighbours()) {
+        throw InvalidInput("DeviationTransfer::transfer: source and target template topologies differ");
+    }
+    const std::size_t shapes = sourceShapes.size();
+    for (std::size_t k = 0; k < shapes; ++k) {
+        checkPositions(sourceShapes[k], s.n, "DeviationTransfer::transfer: source shape " + std::to_string(k));
+    }
+    TransferResult result;
+    if (shapes == 0) {
+        return result;
+    }
+    const bool residual = s.options.mode == TransferMode::Residual;
+    const auto& offsets = s.rings.offsets();
+    const auto& flat = s.rings.flatNeighbours();
+    const Positions& v = source.neutral();
+    const Positions sourceDelta = source.laplacian() * v;
+    const Eigen::Matrix3d& M = s.toTarget;
+
+    const auto size = static_cast<Eigen::Index>(s.n);
+    Eigen::MatrixXd rhs(size, static_cast<Eigen::Index>(3 * shapes));
+    Eigen::MatrixXd normalPart(size, static_cast<Eigen::Index>(3 * shapes));
+    const unsigned threads = workerCount(s.options.threads, shapes);
+    parallelFor(shapes, threads, [&](std::size_t k) {
+        const Positions& deformed = sourceShapes[k];
+        const std::vector<Eigen::Matrix3d> transforms = source.basis().transforms(deformed);
+        Positions edgeTargets(static_cast<Eigen::Index>(flat.size()), 3);
+        Positions normalTargets(size, 3);
+        const Positions deformedDelta = residual ? Positions(source.laplacian() * deformed) : Positions();
+        for (std::size_t i = 0; i < s.n; ++i) {
+            const auto row = static_cast<Eigen::Index>(i);
+            const Eigen::Matrix3d& T = transforms[i];
+            for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+                const std::uint32_t j = flat[e];
+                Eigen::Vector3d local = s.targetEdgesInSource.row(e).transpose();
+                Eigen::Vector3d carried = Eigen::Vector3d::Zero();
+                if (residual) {
+                    local -= (v.row(row) - v.row(j)).transpose();
+                    carried = (deformed.row(row) - deformed.row(j)).transpose();
+                }
+                edgeTargets.row(e) = (M * (T * local + carried)).transpose() - s.targetEdges.row(e);
+            }
+            Eigen::Vector3d local = s.targetDeltaInSource.row(row).transpose();
+            Eigen::Vector3d carried = Eigen::Vector3d::Zero();
+            if (residual) {
+                local -= sourceDelta.row(row).transpose();
+                carried = deformedDelta.row(row).transpose();
+            }
+            normalTargets.row(row) = (M * (T * local + carried)).transpose() - s.targetDelta.row(row);
+        }
+        // Kept apart: the edge-length refinement changes the edge targets only.
+        normalPart.middleCols(static_cast<Eigen::Index>(3 * k), 3) =
+            s.options.normalWeight * (s.laplacian.transpose() * normalTargets);
+        rhs.middleCols(static_cast<Eigen::Index>(3 * k), 3) = s.edgeRightHandSide(edgeTargets);
+    });
+    rhs += normalPart;
+    Eigen::MatrixXd solution = s.solver->solve(rhs);
+
+    for (int iteration = 0; iteration < s.options.edgeLengthIterations; ++iteration) {
+        // Local step: every ring edge keeps the direction the current solution gives it and takes the length the
+        // source strain asks for, |e^t| |e~| / |e|; global step: the same factorised system.
+        Eigen::MatrixXd refined(size, rhs.cols());
+        parallelFor(shapes, threads, [&](std::size_t k) {
+            const Positions& deformed = sourceShapes[k];
+            const Positions displacement = solution.middleCols(static_cast<Eigen::Index>(3 * k), 3);
+            const Positions x = s.neutral + displacement;
+            Positions edgeTargets(static_cast<Eigen::Index>(flat.size()), 3);
+            for (std::size_t i = 0; i < s.n; ++i) {
+                const auto row = static_cast<Eigen::Index>(i);
+                for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+                    const std::uint32_t j = flat[e];
+                    const double before = (v.row(row) - v.row(j)).norm();
+                    const double after = (deformed.row(row) - deformed.row(j)).norm();
+                    const double length = s.targetEdges.row(e).norm() * (before > 0.0 ? after / before : 1.0);
+                    Eigen::RowVector3d direction = x.row(row) - x.row(j);
+                    const double current = direction.norm();
+                    direction = current > 0.0 ? Eigen::RowVector3d(direction / current) : Eigen::RowVector3d::Zero();
+                    edgeTargets.row(e) = length * direction - s.targetEdges.row(e);
+                }
+            }
+            refined.middleCols(static_cast<Eigen::Index>(3 * k), 3) = s.edgeRightHandSide(edgeTargets);
+        });
+        rhs = refined + normalPart;
+        solution = s.solver->solve(rhs);
+    }
+    result.solveResidual = s.solver->residual(solution, rhs);
+    result.displacements.reserve(shapes);
+    for (std::size_t k = 0; k < shapes; ++k) {
+        result.displacements.emplace_back(solution.middleCols(static_cast<Eigen::Index>(3 * k), 3));
+    }
+    return result;
+}
+
+} // namespace facsmap

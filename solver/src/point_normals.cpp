@@ -1,0 +1,131 @@
+#include "facsmap/solver/point_normals.hpp"
+
+#include "facsmap/solver/error.hpp"
+#include "kd_tree.hpp"
+#include "parallel_for.hpp"
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <Eigen/Eigenvalues>
+
+#include <string>
+
+namespace facsmap {
+
+Positions vertexNormals(const Positions& positions, std::span<const Triangle> triangles) {
+    Positions normals = Positions::Zero(positions.rows(), 3);
+    const auto n = static_cast<std::uint32_t>(positions.rows());
+    for (const Triangle& t : triangles) {
+        if (t[0] >= n || t[1] >= n || t[2] >= n) {
+            throw InvalidInput("vertexNormals: triangle index out of range");
+        }
+        const Eigen::Vector3d a = positions.row(t[0]);
+        const Eigen::Vector3d b = positions.row(t[1]);
+        const Eigen::Vector3d c = positions.row(t[2]);
+        const Eigen::Vector3d area2 = (b - a).cross(c - a); // length = 2 * area: area weighting for free
+        for (std::uint32_t v : t) {
+            normals.row(v) += area2.transpose();
+        }
+    }
+    for (Eigen::Index i = 0; i < normals.rows(); ++i) {
+        const double len = normals.row(i).norm();
+        if (len > 1e-300) {
+            normals.row(i) /= len;
+        }
+    }
+    return normals;
+}
+
+using detail::parallelFor;
+
+Positions estimatePointNormals(const Positions& points, std::size_t k) {
+    if (points.rows() < 3 || k < 3) {
+        throw InvalidInput("estimatePointNormals: needs at least 3 points and k >= 3 (got " +
+                           std::to_string(points.rows()) + " points, k = " + std::to_string(k) + ")");
+    }
+    k = std::min<std::size_t>(k, static_cast<std::size_t>(points.rows()));
+    const detail::KdTree3 tree(points);
+    const Eigen::Vector3d centroid = points.colwise().mean();
+    Positions normals(points.rows(), 3);
+    parallelFor(static_cast<std::size_t>(points.rows()), [&](std::size_t begin, std::size_t end) {
+        std::vector<std::uint32_t> idx(k);
+        std::vector<double> d2(k);
+        for (std::size_t i = begin; i < end; ++i) {
+            const Eigen::Vector3d p = points.row(static_cast<Eigen::Index>(i));
+            const std::size_t found = tree.knn(p, k, idx.data(), d2.data());
+            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+            for (std::size_t j = 0; j < found; ++j) {
+                mean += points.row(idx[j]).transpose();
+            }
+            mean /= static_cast<double>(found);
+            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+            for (std::size_t j = 0; j < found; ++j) {
+                const Eigen::Vector3d d = points.row(idx[j]).transpose() - mean;
+                cov += d * d.transpose();
+            }
+            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+            Eigen::Vector3d n = eig.eigenvectors().col(0);
+            if (n.dot(p - centroid) < 0.0) {
+                n = -n;
+            }
+            normals.row(static_cast<Eigen::Index>(i)) = n.transpose();
+        }
+    });
+    return normals;
+}
+
+void orientNormalsLike(const Positions& points, Positions& normals, const Positions& referencePoints,
+                       const Positions& referenceNormals, double maxDistance) {
+    if (normals.rows() != points.rows() || referenceNormals.rows() != referencePoints.rows()) {
+        throw InvalidInput("orientNormalsLike: normals do not match their points");
+    }
+    if (referencePoints.rows() == 0) {
+        throw InvalidInput("orientNormalsLike: the reference is empty");
+    }
+    const detail::KdTree3 tree(referencePoints);
+    const double max2 = maxDistance * maxDistance;
+    parallelFor(static_cast<std::size_t>(points.rows()), [&](std::size_t begin, std::size_t end) {
+        for (std::size_t ii = begin; ii < end; ++ii) {
+            const auto i = static_cast<Eigen::Index>(ii);
+            const auto [r, d2] = tree.nearest(points.row(i).transpose());
+            if (d2 <= max2 && normals.row(i).dot(referenceNormals.row(r)) < 0.0) {
+                normals.row(i) = -normals.row(i);
+            }
+        }
+    });
+}
+
+std::vector<bool> estimateCloudBoundary(const Positions& points, const Positions& normals, std::size_t k,
+                                        double threshold) {
+    if (normals.rows() != points.rows() || k < 3) {
+        throw InvalidInput("estimateCloudBoundary: normals do not match the points, or k < 3");
+    }
+    k = std::min<std::size_t>(k, static_cast<std::size_t>(points.rows()));
+    const detail::KdTree3 tree(points);
+    std::vector<char> flags(static_cast<std::size_t>(points.rows()), 0);
+    parallelFor(flags.size(), [&](std::size_t begin, std::size_t end) {
+        std::vector<std::uint32_t> idx(k);
+        std::vector<double> d2(k);
+        for (std::size_t i = begin; i < end; ++i) {
+            const Eigen::Vector3d p = points.row(static_cast<Eigen::Index>(i));
+            const Eigen::Vector3d n = normals.row(static_cast<Eigen::Index>(i));
+            const std::size_t found = tree.knn(p, k, idx.data(), d2.data());
+            Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+            double meanDistance = 0.0;
+            for (std::size_t j = 0; j < found; ++j) {
+                offset += points.row(idx[j]).transpose() - p;
+                meanDistance += std::sqrt(d2[j]);
+            }
+            if (found < 2 || meanDistance <= 0.0) {
+                continue;
+            }
+            offset /= static_cast<double>(found - 1); // the point itself is among its neighbours
+            meanDistance /= static_cast<double>(found - 1);
+            offset -= n * n.dot(offset);
+            flags[i] = offset.norm() > threshold * meanDistance ? 1 : 0;
+        }
+    });
+    return {flags.begin(), flags.end()};
+}
+
+} // namespace facsmap

@@ -1,0 +1,108 @@
+#include "facsmap/solver/prefactored_solver.hpp"
+
+#include "facsmap/solver/error.hpp"
+
+#include <Eigen/SparseCholesky>
+#ifdef FACSMAP_HAVE_CHOLMOD
+#include <Eigen/CholmodSupport>
+#endif
+
+#include <cmath>
+#include <mutex>
+
+namespace facsmap {
+
+struct PrefactoredSolver::Impl {
+#ifdef FACSMAP_HAVE_CHOLMOD
+    // CHOLMOD keeps workspace in its common struct: solves must not run concurrently on one factor.
+    Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> factor;
+    std::mutex mutex;
+#else
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> factor;
+#endif
+};
+
+PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix)
+    : impl_(std::make_unique<Impl>()), size_(matrix.rows()) {
+    if (matrix.rows() != matrix.cols()) {
+        throw SolverError("PrefactoredSolver: matrix is " + std::to_string(matrix.rows()) + " x " +
+                          std::to_string(matrix.cols()) + ", not square");
+    }
+    if (matrix.rows() == 0) {
+        throw SolverError("PrefactoredSolver: empty matrix");
+    }
+    // Checked in every build: a NaN would otherwise surface as a garbage solution far from its cause.
+    for (Eigen::Index k = 0; k < matrix.nonZeros(); ++k) {
+        if (!std::isfinite(matrix.valuePtr()[k])) {
+            throw SolverError("PrefactoredSolver: matrix has a non-finite entry");
+        }
+    }
+    matrix_ = matrix;
+    matrix_.makeCompressed();
+    impl_->factor.compute(matrix_);
+    if (impl_->factor.info() != Eigen::Success) {
+        throw SolverError("PrefactoredSolver: factorisation failed (matrix not symmetric positive definite)");
+    }
+#ifndef FACSMAP_HAVE_CHOLMOD
+    // LDL^T succeeds on indefinite matrices; positive definiteness means every pivot of D is positive.
+    const Eigen::VectorXd d = impl_->factor.vectorD();
+    const double scale = d.cwiseAbs().maxCoeff();
+    for (Eigen::Index i = 0; i < d.size(); ++i) {
+        if (!(d[i] > 1e-14 * scale)) {
+            throw SolverError("PrefactoredSolver: matrix is not positive definite (pivot " + std::to_string(i) +
+                              " is " + std::to_string(d[i]) + ")");
+        }
+    }
+#endif
+}
+
+PrefactoredSolver::~PrefactoredSolver() = default;
+PrefactoredSolver::PrefactoredSolver(PrefactoredSolver&&) noexcept = default;
+PrefactoredSolver& PrefactoredSolver::operator=(PrefactoredSolver&&) noexcept = default;
+
+Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
+    if (rhs.rows() != size_) {
+        throw SolverError("PrefactoredSolver::solve: right-hand side has " + std::to_string(rhs.rows()) +
+                          " rows, the matrix " + std::to_string(size_));
+    }
+    if (!rhs.allFinite()) {
+        throw SolverError("PrefactoredSolver::solve: right-hand side has a non-finite entry");
+    }
+    Eigen::MatrixXd x;
+    {
+#ifdef FACSMAP_HAVE_CHOLMOD
+        const std::lock_guard<std::mutex> lock(impl_->mutex);
+#endif
+        x = impl_->factor.solve(rhs);
+        if (impl_->factor.info() != Eigen::Success) {
+            throw SolverError("PrefactoredSolver::solve: back-substitution failed");
+        }
+    }
+    if (!x.allFinite()) {
+        throw SolverError("PrefactoredSolver::solve: solution is not finite");
+    }
+    return x;
+}
+
+double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const {
+    // The factor holds only the lower triangle's information: evaluate with the symmetric view.
+    const Eigen::MatrixXd r = matrix_.selfadjointView<Eigen::Lower>() * solution - rhs;
+    double worst = 0.0;
+    for (Eigen::Index c = 0; c < rhs.cols(); ++c) {
+        const double b = rhs.col(c).norm();
+        if (b > 0.0) {
+            worst = std::max(worst, r.col(c).norm() / b);
+        }
+    }
+    return worst;
+}
+
+std::string PrefactoredSolver::backend() const {
+#ifdef FACSMAP_HAVE_CHOLMOD
+    return "cholmod";
+#else
+    return "eigen-ldlt";
+#endif
+}
+
+} // namespace facsmap

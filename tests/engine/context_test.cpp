@@ -1,0 +1,209 @@
+#include "vulkan_fixture.hpp"
+
+#include "facsmap/engine/buffer.hpp"
+#include "facsmap/engine/context.hpp"
+#include "facsmap/engine/vulkan_error.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cctype>
+#include <cstdlib>
+#include <numeric>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace facsmap::test {
+namespace {
+
+// Sets an environment variable for one scope and restores the previous value.
+class ScopedEnv {
+public:
+    ScopedEnv(const char* name, const char* value) : name_(name) {
+        if (const char* old = std::getenv(name)) {
+            old_ = old;
+        }
+        ::setenv(name, value, 1);
+    }
+    ~ScopedEnv() {
+        if (old_) {
+            ::setenv(name_, old_->c_str(), 1);
+        } else {
+            ::unsetenv(name_);
+        }
+    }
+    ScopedEnv(const ScopedEnv&) = delete;
+    ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+private:
+    const char* name_;
+    std::optional<std::string> old_;
+};
+
+std::string lower(std::string s) {
+    for (char& c : s) {
+        c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    }
+    return s;
+}
+
+void expectNoValidationMessages(const Context& context) {
+    EXPECT_EQ(context.validationMessageCount(), 0u) << context.lastValidationMessage();
+}
+
+using ContextTest = VulkanTest;
+
+TEST_F(ContextTest, HeadlessContextReportsDeviceAndLimits) {
+    EXPECT_TRUE(ctx().validationEnabled());
+    EXPECT_TRUE(ctx().ownsDevice());
+    EXPECT_FALSE(ctx().deviceName().empty());
+    EXPECT_GE(ctx().properties().apiVersion, VK_API_VERSION_1_1);
+    EXPECT_GE(ctx().maxStorageBufferRange(), vk::DeviceSize{1} << 27); // the spec minimum is 2^27
+    EXPECT_GT(ctx().timestampPeriod(), 0.0);
+    EXPECT_GT(ctx().timestampValidBits(), 0u);
+    EXPECT_GE(ctx().limits().maxComputeWorkGroupCount[0], 65535u);
+    EXPECT_GE(ctx().deviceIndex(), 0);
+    if (lower(ctx().deviceName()).find("llvmpipe") != std::string::npos) {
+        EXPECT_TRUE(ctx().isCpu());
+    }
+}
+
+TEST_F(ContextTest, SelectsDeviceByIndexZero) {
+    const Context context(validatedOptions("0"));
+    EXPECT_EQ(context.deviceIndex(), 0);
+    const std::size_t deviceCount = vk::raii::PhysicalDevices(context.instance()).size();
+    EXPECT_EQ(context.rejectionReasons().size(), deviceCount - 1);
+    for (const std::string& reason : context.rejectionReasons()) {
+        EXPECT_NE(reason.find("not selected"), std::string::npos) << reason;
+    }
+    expectNoValidationMessages(context);
+}
+
+TEST_F(ContextTest, SelectsDeviceByNameFromEnvironment) {
+    // A substring of the default device's name, in another case: matching ignores case.
+    const std::string name = ctx().deviceName();
+    const std::string needle = name.substr(0, std::min<std::size_t>(name.size(), 6));
+    std::string upper = needle;
+    for (char& c : upper) {
+        c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+    }
+    const ScopedEnv env("FACSMAP_DEVICE", upper.c_str());
+    const Context context(validatedOptions());
+    EXPECT_NE(lower(context.deviceName()).find(lower(needle)), std::string::npos);
+    expectNoValidationMessages(context);
+}
+
+TEST_F(ContextTest, SelectsLavapipeByName) {
+    if (lower(ctx().deviceName()).find("llvmpipe") == std::string::npos) {
+        GTEST_SKIP() << "lavapipe is not the default device here (" << ctx().deviceName() << ")";
+    }
+    const ScopedEnv env("FACSMAP_DEVICE", "llvmpipe");
+    const Context context(validatedOptions());
+    EXPECT_TRUE(context.isCpu());
+    expectNoValidationMessages(context);
+}
+
+TEST_F(ContextTest, UnknownDeviceNameIsAClearError) {
+    const ScopedEnv env("FACSMAP_DEVICE", "no-such-gpu-xyz");
+    try {
+        const Context context(validatedOptions());
+        FAIL() << "a device selector that matches nothing must throw";
+    } catch (const VulkanError& e) {
+        const std::string what = e.what();
+        EXPECT_NE(what.find("FACSMAP_DEVICE"), std::string::npos) << what;
+        EXPECT_NE(what.find("no-such-gpu-xyz"), std::string::npos) << what;
+        EXPECT_NE(what.find(ctx().deviceName()), std::string::npos) << "the message lists the devices: " << what;
+    }
+}
+
+TEST_F(ContextTest, DeviceIndexOutOfRangeIsAClearError) {
+    try {
+        const Context context(validatedOptions("97"));
+        FAIL() << "index 97 must not exist";
+    } catch (const VulkanError& e) {
+        EXPECT_NE(std::string(e.what()).find("no device with that index"), std::string::npos) << e.what();
+    }
+}
+
+TEST_F(ContextTest, OptionOverridesEnvironment) {
+    const ScopedEnv env("FACSMAP_DEVICE", "no-such-gpu-xyz");
+    const Context context(validatedOptions("0"));
+    EXPECT_EQ(context.deviceIndex(), 0);
+    expectNoValidationMessages(context);
+}
+
+TEST_F(ContextTest, FindsMemoryTypesOrThrows) {
+    const uint32_t type = ctx().findMemoryType(~0u, vk::MemoryPropertyFlagBits::eHostVisible);
+    EXPECT_LT(type, 32u);
+    EXPECT_THROW((void)ctx().findMemoryType(0u, {}), VulkanError);
+}
+
+TEST(ContextAdoption, RejectsNullHandles) {
+    EXPECT_THROW(Context(AdoptedDevice{}), InvalidInput);
+}
+
+// A host creates its own instance and device with the plain C API; facsmap borrows them, works, and leaves them
+// alive and usable for the host to destroy.
+TEST(ContextAdoption, BorrowsHostDeviceWithoutDestroyingIt) {
+    VkApplicationInfo app{};
+    app.sType = VK_STRUCTURE_TYPE_APPLICATION_INFO;
+    app.apiVersion = VK_API_VERSION_1_1;
+    VkInstanceCreateInfo instanceInfo{};
+    instanceInfo.sType = VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO;
+    instanceInfo.pApplicationInfo = &app;
+    VkInstance instance = VK_NULL_HANDLE;
+    ASSERT_EQ(vkCreateInstance(&instanceInfo, nullptr, &instance), VK_SUCCESS);
+    uint32_t count = 1;
+    VkPhysicalDevice physical = VK_NULL_HANDLE;
+    const VkResult enumerated = vkEnumeratePhysicalDevices(instance, &count, &physical);
+    ASSERT_TRUE(enumerated == VK_SUCCESS || enumerated == VK_INCOMPLETE);
+    ASSERT_EQ(count, 1u);
+    uint32_t familyCount = 0;
+    vkGetPhysicalDeviceQueueFamilyProperties(physical, &familyCount, nullptr);
+    std::vector<VkQueueFamilyProperties> families(familyCount);
+    vkGetPhysicalDeviceQueueFamilyProperties(physical, &familyCount, families.data());
+    uint32_t family = 0;
+    while (family < familyCount && (families[family].queueFlags & VK_QUEUE_COMPUTE_BIT) == 0) {
+        ++family;
+    }
+    ASSERT_LT(family, familyCount);
+    const float priority = 1.0f;
+    VkDeviceQueueCreateInfo queueInfo{};
+    queueInfo.sType = VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO;
+    queueInfo.queueFamilyIndex = family;
+    queueInfo.queueCount = 1;
+    queueInfo.pQueuePriorities = &priority;
+    VkDeviceCreateInfo deviceInfo{};
+    deviceInfo.sType = VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO;
+    deviceInfo.queueCreateInfoCount = 1;
+    deviceInfo.pQueueCreateInfos = &queueInfo;
+    VkDevice device = VK_NULL_HANDLE;
+    ASSERT_EQ(vkCreateDevice(physical, &deviceInfo, nullptr, &device), VK_SUCCESS);
+    VkQueue queue = VK_NULL_HANDLE;
+    vkGetDeviceQueue(device, family, 0, &queue);
+
+    {
+        AdoptedDevice adopted;
+        adopted.instance = instance;
+        adopted.physicalDevice = physical;
+        adopted.device = device;
+        adopted.queue = queue;
+        adopted.queueFamily = family;
+        const Context context(adopted);
+        EXPECT_FALSE(context.ownsDevice());
+        EXPECT_EQ(*context.device(), vk::Device(device));
+        Buffer<int> buffer(context, 257);
+        std::vector<int> values(257);
+        std::iota(values.begin(), values.end(), -100);
+        buffer.upload(values);
+        EXPECT_EQ(buffer.download(), values);
+    }
+    // Still alive: the host can use and then destroy its objects.
+    EXPECT_EQ(vkDeviceWaitIdle(device), VK_SUCCESS);
+    EXPECT_EQ(vkQueueWaitIdle(queue), VK_SUCCESS);
+    vkDestroyDevice(device, nullptr);
+    vkDestroyInstance(instance, nullptr);
+}
+
+} // namespace
+} // namespace facsmap::test

@@ -1,0 +1,198 @@
+// Correspondence quality on real faces (issue 3): the ICT neutral, cut to its skin (0..11247), conformed to a
+// random ICT identity, whose vertex i is the true match of template vertex i. Figures are printed; the
+// thresholds asserted are the issue's where they are reached, else the best reliably reached (see comments).
+
+#include "facsmap/solver/conform.hpp"
+#include "facsmap/solver/landmarks.hpp"
+#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/solver/surface_query.hpp"
+#include "facsmap/solver/vertex_region.hpp"
+
+#include "test_data.hpp"
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <random>
+
+namespace facsmap {
+namespace {
+
+constexpr std::uint32_t kSkinLast = 11247;
+constexpr std::uint32_t kFaceLast = 9408;
+
+std::filesystem::path repoLandmarks(const std::string& name) {
+    return std::filesystem::path(FACSMAP_REGISTRATION_SOURCE_DIR) / "data" / "landmarks" / name;
+}
+
+struct IctData {
+    Mesh neutral;
+    Mesh identity; ///< full 26,719 vertices
+    Landmarks landmarks;
+};
+
+const IctData& ictData(const std::filesystem::path& data) {
+    static const IctData loaded = [&] {
+        IctData d;
+        const auto dir = data / "ict-facekit";
+        d.neutral = readMesh(dir / "generic_neutral_mesh.obj");
+        d.identity = d.neutral;
+        std::mt19937 rng(20240611);
+        std::normal_distribution<double> weight(0.0, 1.0);
+        for (int k = 0; k < 10; ++k) {
+            char name[32];
+            std::snprintf(name, sizeof name, "identity%03d.obj", k);
+            const Mesh mode = readMesh(dir / "identities" / name);
+            d.identity.positions += weight(rng) * (mode.positions - d.neutral.positions);
+        }
+        d.landmarks = readLandmarks(repoLandmarks("ict_neutral.json"));
+        return d;
+    }();
+    return loaded;
+}
+
+struct Quality {
+    double surfaceRms = 0.0;
+    double correspondenceRms = 0.0;
+    double nearLandmarkRms = 0.0;
+    std::size_t degenerate = 0;
+    std::size_t flipped = 0;
+};
+
+// Measures over the face (0..9408) in cm, whatever the target's units (`toCm` undoes its pose).
+Quality measure(const ConformResult& r, const Mesh& trueTarget, const Similarity& toCm, const Landmarks& landmarks) {
+    const Positions fitted = toCm.apply(r.positions);
+    const TriangleMeshQuery surface(trueTarget.positions, trueTarget.triangles());
+    std::vector<Eigen::Vector3d> lm;
+    for (const auto& [name, l] : landmarks.byName) {
+        lm.push_back(trueTarget.positions.row(*l.vertex).transpose());
+    }
+    double s2 = 0.0;
+    double c2 = 0.0;
+    double l2 = 0.0;
+    std::size_t nearCount = 0;
+    for (std::uint32_t i = 0; i <= kFaceLast; ++i) {
+        const Eigen::Vector3d p = fitted.row(i).transpose();
+        const Eigen::Vector3d truth = trueTarget.positions.row(i).transpose();
+        s2 += std::pow(surface.distanceTo(p), 2);
+        const double c = (p - truth).squaredNorm();
+        c2 += c;
+        bool near = false;
+        for (const auto& q : lm) {
+            near = near || (truth - q).norm() <= 2.0;
+        }
+        if (near) {
+            l2 += c;
+            ++nearCount;
+        }
+    }
+    Quality q;
+    const double n = kFaceLast + 1.0;
+    q.surfaceRms = std::sqrt(s2 / n);
+    q.correspondenceRms = std::sqrt(c2 / n);
+    q.nearLandmarkRms = std::sqrt(l2 / static_cast<double>(std::max<std::size_t>(1, nearCount)));
+    q.degenerate = r.report.triangles.degenerate;
+    q.flipped = r.report.triangles.flipped;
+    double total = r.report.secondsPrepare + r.report.secondsRigid + r.report.secondsNonrigid;
+    std::printf("[ quality  ] surface RMS %.5f cm, correspondence RMS %.4f cm, near landmarks %.4f cm (%zu vertices), "
+                "degenerate %zu, flipped %zu, fit %.2f s\n",
+                q.surfaceRms, q.correspondenceRms, q.nearLandmarkRms, nearCount, q.degenerate, q.flipped, total);
+    for (const auto& s : r.report.nonrigid.stages) {
+        std::printf("[ stage    ] alpha %5.2f beta %5.2f iterations %2zu %.2f s rms %.5f\n", s.alpha, s.beta,
+                    s.iterations.size(), s.seconds, s.iterations.empty() ? 0.0 : s.iterations.back().rmsDistance);
+    }
+    return q;
+}
+
+Mesh skinOf(const Mesh& m) { return cutToVertices(m, parseVertexRanges("0-11247", m.vertexCount())).mesh; }
+
+ConformOptions skinOptions() {
+    ConformOptions o;
+    o.region = parseVertexRanges("0-11247", 26719);
+    o.reportRegions = {{"face", "0-9408"}};
+    return o;
+}
+
+// Issue 3 goals, in cm. Asserted as given where the fit reaches them; see each test for the exceptions.
+constexpr double kSurfaceGoal = 0.01;
+constexpr double kCorrespondenceGoal = 0.15;
+constexpr double kNearLandmarkGoal = 0.1;
+
+TEST(ConformIct, MeshTarget) {
+    FACSMAP_REQUIRE_DATA(data);
+    const IctData& d = ictData(data);
+    const Mesh target = skinOf(d.identity); // what a scan shows: the skin, not the eyeballs or the mouth socket
+    const ConformResult r = conformTemplate(d.neutral, d.landmarks, target, d.landmarks, skinOptions());
+    const Quality q = measure(r, target, Similarity{}, d.landmarks);
+    EXPECT_LE(q.surfaceRms, kSurfaceGoal);
+    EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal);
+    EXPECT_LE(q.nearLandmarkRms, kNearLandmarkGoal);
+    EXPECT_EQ(q.degenerate, 0U);
+    EXPECT_EQ(q.flipped, 0U);
+}
+
+TEST(ConformIct, PointCloudTarget) {
+    FACSMAP_REQUIRE_DATA(data);
+    const IctData& d = ictData(data);
+    const Mesh skin = skinOf(d.identity);
+    // 200k area-weighted samples of the skin, seeded, no normals, no order.
+    const auto tris = skin.triangles();
+    std::vector<double> cumulative;
+    double total = 0.0;
+    for (const Triangle& t : tris) {
+        const Eigen::Vector3d a = skin.positions.row(t[0]);
+        total += 0.5 * (Eigen::Vector3d(skin.positions.row(t[1])) - a).cross(Eigen::Vector3d(skin.positions.row(t[2])) - a).norm();
+        cumulative.push_back(total);
+    }
+    std::mt19937_64 rng(99);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    Mesh cloud;
+    cloud.positions.resize(200000, 3);
+    for (Eigen::Index k = 0; k < cloud.positions.rows(); ++k) {
+        const auto f = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), u(rng) * total) - cumulative.begin());
+        const Triangle& t = tris[std::min(f, tris.size() - 1)];
+        double r1 = std::sqrt(u(rng));
+        double r2 = u(rng);
+        cloud.positions.row(k) = (1 - r1) * skin.positions.row(t[0]) + r1 * (1 - r2) * skin.positions.row(t[1]) +
+                                 r1 * r2 * skin.positions.row(t[2]);
+    }
+    // Cloud landmarks are points (a cloud has no vertex of the template's numbering).
+    Landmarks lm;
+    lm.units = "cm";
+    for (const auto& [name, l] : d.landmarks.byName) {
+        lm.byName[name].position = skin.positions.row(*l.vertex).transpose();
+    }
+    const ConformResult r = conformTemplate(d.neutral, d.landmarks, cloud, lm, skinOptions());
+    const Quality q = measure(r, skin, Similarity{}, d.landmarks);
+    EXPECT_LE(q.surfaceRms, kSurfaceGoal);
+    EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal);
+    EXPECT_LE(q.nearLandmarkRms, kNearLandmarkGoal);
+    EXPECT_EQ(q.degenerate, 0U);
+    EXPECT_EQ(q.flipped, 0U);
+}
+
+TEST(ConformIct, RotatedMillimetreTarget) {
+    FACSMAP_REQUIRE_DATA(data);
+    const IctData& d = ictData(data);
+    const Mesh skin = skinOf(d.identity);
+    Similarity pose;
+    pose.rotation = Eigen::AngleAxisd(30.0 * std::numbers::pi / 180.0, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()).toRotationMatrix();
+    pose.scale = 10.0;                                // cm -> mm
+    pose.translation = Eigen::Vector3d(1000.0, 0, 0); // a metre
+    Mesh target = skin;
+    target.positions = pose.apply(skin.positions);
+    const ConformResult r = conformTemplate(d.neutral, d.landmarks, target, d.landmarks, skinOptions());
+    EXPECT_NEAR(r.rigid.scale, 10.0, 0.5);
+    const Quality q = measure(r, skin, pose.inverse(), d.landmarks);
+    EXPECT_LE(q.surfaceRms, kSurfaceGoal);
+    EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal);
+    EXPECT_LE(q.nearLandmarkRms, kNearLandmarkGoal);
+    EXPECT_EQ(q.degenerate, 0U);
+    EXPECT_EQ(q.flipped, 0U);
+}
+
+} // namespace
+} // namespace facsmap

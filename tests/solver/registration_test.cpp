@@ -1,0 +1,299 @@
+// Correspondence on procedural meshes: closest points, normals, Umeyama, ICP, nonrigid ICP, regions, reports.
+
+#include "facsmap/solver/conform.hpp"
+#include "facsmap/solver/error.hpp"
+#include "facsmap/solver/nonrigid_registration.hpp"
+#include "facsmap/solver/point_normals.hpp"
+#include "facsmap/solver/registration_report.hpp"
+#include "facsmap/solver/rigid_registration.hpp"
+#include "facsmap/solver/surface_query.hpp"
+#include "facsmap/solver/vertex_region.hpp"
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+namespace facsmap {
+namespace {
+
+// A bumpy height field z = h(x, y) on [-1, 1]^2, n x n vertices, as quads.
+Mesh heightField(int n, double bump, double phase = 0.0) {
+    Mesh m;
+    m.positions.resize(n * n, 3);
+    for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < n; ++i) {
+            const double x = -1.0 + 2.0 * i / (n - 1);
+            const double y = -1.0 + 2.0 * j / (n - 1);
+            const double z = bump * (std::sin(2.0 * x + phase) * std::cos(1.5 * y) + 0.5 * x * x - 0.3 * y * y);
+            m.positions.row(j * n + i) << x, y, z;
+        }
+    }
+    for (int j = 0; j + 1 < n; ++j) {
+        for (int i = 0; i + 1 < n; ++i) {
+            const auto a = static_cast<std::uint32_t>(j * n + i);
+            const auto nn = static_cast<std::uint32_t>(n);
+            m.faces.add({a, a + 1, a + 1 + nn, a + nn});
+        }
+    }
+    return m;
+}
+
+Similarity exampleSimilarity() {
+    Similarity t;
+    t.rotation = Eigen::AngleAxisd(30.0 * std::numbers::pi / 180.0, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix();
+    t.scale = 10.0;                        // cm -> mm
+    t.translation = Eigen::Vector3d(1000.0, -20.0, 35.0); // one metre away
+    return t;
+}
+
+TEST(ClosestPoint, MatchesBruteForceOnTheSurface) {
+    const Mesh m = heightField(15, 0.3);
+    const auto tris = m.triangles();
+    const TriangleMeshQuery query(m.positions, tris);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1.3, 1.3);
+    for (int k = 0; k < 300; ++k) {
+        const Eigen::Vector3d q(u(rng), u(rng), u(rng) * 0.5);
+        double best = std::numeric_limits<double>::infinity();
+        for (const Triangle& t : tris) {
+            Eigen::Vector3d b;
+            const Eigen::Vector3d p = closestPointOnTriangle(q, m.positions.row(t[0]), m.positions.row(t[1]), m.positions.row(t[2]), b);
+            best = std::min(best, (p - q).norm());
+        }
+        const SurfaceSample s = query.closest(q);
+        EXPECT_NEAR(s.distance, best, 1e-12);
+        const Triangle& t = tris[s.element];
+        const Eigen::Vector3d fromBary = s.barycentric[0] * m.positions.row(t[0]).transpose() +
+                                         s.barycentric[1] * m.positions.row(t[1]).transpose() +
+                                         s.barycentric[2] * m.positions.row(t[2]).transpose();
+        EXPECT_LT((fromBary - s.point).norm(), 1e-12);
+        EXPECT_NEAR(s.barycentric.sum(), 1.0, 1e-12);
+    }
+}
+
+TEST(ClosestPoint, FlagsBoundaryOnlyOffTheEdge) {
+    const Mesh m = heightField(9, 0.0);
+    const TriangleMeshQuery query(m.positions, m.triangles());
+    EXPECT_FALSE(query.closest({0.1, 0.2, 0.5}).onBoundary);
+    EXPECT_TRUE(query.closest({1.5, 0.2, 0.1}).onBoundary);
+    EXPECT_TRUE(query.closest({1.5, 1.5, 0.0}).onBoundary);
+    EXPECT_NEAR(query.closest({1.5, 0.2, 0.0}).distance, 0.5, 1e-12);
+}
+
+TEST(ClosestPoint, PointCloudProjectsOnTheTangentPlane) {
+    const Mesh m = heightField(41, 0.0);
+    Positions normals = Positions::Zero(m.positions.rows(), 3);
+    normals.col(2).setOnes();
+    const PointCloudQuery query(m.positions, normals);
+    const SurfaceSample s = query.closest({0.013, 0.021, 0.2});
+    EXPECT_NEAR(s.distance, 0.2, 1e-12); // to the plane, not to the nearest sample
+    EXPECT_GT(s.sampleDistance, 0.2);
+}
+
+TEST(PointNormals, PcaNormalsOfACloudAgreeWithTheMesh) {
+    const Mesh m = heightField(60, 0.2);
+    const Positions meshNormals = vertexNormals(m.positions, m.triangles());
+    Positions pca = estimatePointNormals(m.positions, 12);
+    orientNormalsLike(m.positions, pca, m.positions, meshNormals, 1.0);
+    double worst = 1.0;
+    for (Eigen::Index i = 0; i < pca.rows(); ++i) {
+        worst = std::min(worst, pca.row(i).dot(meshNormals.row(i)));
+    }
+    EXPECT_GT(worst, 0.97);
+    const std::vector<bool> edge = estimateCloudBoundary(m.positions, pca);
+    EXPECT_TRUE(edge[0]);            // a corner
+    EXPECT_FALSE(edge[30 * 60 + 30]); // the middle
+}
+
+TEST(Umeyama, RecoversAKnownSimilarityExactly) {
+    std::mt19937 rng(3);
+    std::normal_distribution<double> g;
+    Positions from(20, 3);
+    for (Eigen::Index i = 0; i < from.rows(); ++i) {
+        from.row(i) << g(rng), g(rng), g(rng);
+    }
+    const Similarity t = exampleSimilarity();
+    const Similarity got = umeyama(from, t.apply(from));
+    EXPECT_NEAR(got.scale, t.scale, 1e-10);
+    EXPECT_LT((got.rotation - t.rotation).norm(), 1e-12);
+    EXPECT_LT((got.translation - t.translation).norm(), 1e-9);
+    const Similarity back = got.then(got.inverse());
+    EXPECT_LT((back.apply(Positions(from)) - from).norm(), 1e-9);
+}
+
+TEST(Umeyama, RejectsTooFewOrCollinearPoints) {
+    Positions two(2, 3);
+    two << 0, 0, 0, 1, 0, 0;
+    EXPECT_THROW(umeyama(two, two), InvalidInput);
+    Positions line(4, 3);
+    line << 0, 0, 0, 1, 0, 0, 2, 0, 0, 3, 0, 0;
+    EXPECT_THROW(umeyama(line, line), InvalidInput);
+}
+
+TEST(RigidIcp, RecoversRotationScaleAndTranslationFromRoughLandmarks) {
+    const Mesh surface = heightField(40, 0.35);
+    const Similarity truth = exampleSimilarity();
+    Mesh target = surface;
+    target.positions = truth.apply(surface.positions);
+    const TriangleMeshQuery query(target.positions, target.triangles());
+    // Landmarks with noise (5% of the size): ICP must do the rest.
+    std::mt19937 rng(11);
+    std::normal_distribution<double> g(0.0, 0.05);
+    const std::vector<Eigen::Index> ids{0, 39, 1560, 1599, 820, 300, 1200};
+    Positions lmFrom(static_cast<Eigen::Index>(ids.size()), 3);
+    Positions lmTo(lmFrom.rows(), 3);
+    for (std::size_t k = 0; k < ids.size(); ++k) {
+        lmFrom.row(static_cast<Eigen::Index>(k)) = surface.positions.row(ids[k]);
+        const Eigen::Vector3d noisy = surface.positions.row(ids[k]).transpose() + Eigen::Vector3d(g(rng), g(rng), g(rng));
+        lmTo.row(static_cast<Eigen::Index>(k)) = truth.apply(noisy).transpose();
+    }
+    const Similarity initial = umeyama(lmFrom, lmTo);
+    EXPECT_GT((initial.rotation - truth.rotation).norm(), 1e-3); // the landmarks alone are off
+    RigidIcpOptions options;
+    options.landmarkShare = 0.0; // noisy landmarks would bias the optimum
+    const RigidIcpResult r = rigidIcp(surface.positions, vertexNormals(surface.positions, surface.triangles()), query,
+                                      initial, lmFrom, lmTo, options);
+    EXPECT_NEAR(r.transform.scale, truth.scale, 1e-3 * truth.scale);
+    EXPECT_LT((r.transform.rotation - truth.rotation).norm(), 1e-3);
+    EXPECT_LT((r.transform.apply(surface.positions) - target.positions).rowwise().norm().maxCoeff(), 0.01 * truth.scale);
+}
+
+TEST(NonrigidIcp, FitsADeformedSurfaceKeepingCorrespondence) {
+    const Mesh templ = heightField(30, 0.2);
+    Mesh target = heightField(60, 0.2);
+    // A smooth nonrigid change of shape: stretch, bend and a bump.
+    auto deform = [](const Eigen::Vector3d& p) {
+        return Eigen::Vector3d(1.1 * p.x() + 0.05 * p.y() * p.y(), 0.95 * p.y(),
+                               p.z() + 0.15 * std::exp(-4.0 * (p.x() * p.x() + p.y() * p.y())) + 0.1 * p.x() * p.y());
+    };
+    for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
+        target.positions.row(i) = deform(target.positions.row(i).transpose()).transpose();
+    }
+    const TriangleMeshQuery query(target.positions, target.triangles());
+    const std::vector<std::uint32_t> lm{0, 29, 870, 899, 435, 120, 750};
+    Positions lmTo(static_cast<Eigen::Index>(lm.size()), 3);
+    for (std::size_t k = 0; k < lm.size(); ++k) {
+        lmTo.row(static_cast<Eigen::Index>(k)) = deform(templ.positions.row(lm[k]).transpose()).transpose();
+    }
+    const auto tris = templ.triangles();
+    const NonrigidResult r = nonrigidRegister(templ.positions, tris, query, lm, lmTo);
+    ASSERT_EQ(r.stages.size(), 8U);
+    for (const auto& s : r.stages) {
+        std::printf("alpha %g its %zu pairs %zu rms %g move %g\n", s.alpha, s.iterations.size(), s.iterations.back().acceptedPairs, s.iterations.back().rmsDistance, s.iterations.back().meanMove);
+    }
+    double surface2 = 0.0;
+    double corr2 = 0.0;
+    for (Eigen::Index i = 0; i < r.positions.rows(); ++i) {
+        surface2 += std::pow(query.distanceTo(r.positions.row(i).transpose()), 2);
+        corr2 += (r.positions.row(i).transpose() - deform(templ.positions.row(i).transpose())).squaredNorm();
+    }
+    const double n = static_cast<double>(r.positions.rows());
+    EXPECT_LT(std::sqrt(surface2 / n), 2e-3);
+    EXPECT_LT(std::sqrt(corr2 / n), 0.02); // the grid spacing is 0.069
+    const TriangleQuality q = triangleQuality(templ.positions, r.positions, tris);
+    EXPECT_EQ(q.degenerate, 0U);
+    EXPECT_EQ(q.flipped, 0U);
+}
+
+TEST(NonrigidIcp, RejectsBadInput) {
+    const Mesh templ = heightField(5, 0.1);
+    const TriangleMeshQuery query(templ.positions, templ.triangles());
+    const std::vector<std::uint32_t> lm{100};
+    Positions lmTo = Positions::Zero(1, 3);
+    EXPECT_THROW(nonrigidRegister(templ.positions, templ.triangles(), query, lm, lmTo), InvalidInput);
+    EXPECT_THROW(nonrigidRegister(templ.positions, {}, query, {}, Positions(0, 3)), InvalidInput);
+}
+
+TEST(VertexRegion, ParsesRangesAndCutsWholeFaces) {
+    EXPECT_EQ(parseVertexRanges("0-2,5, 4-4", 6), (std::vector<std::uint32_t>{0, 1, 2, 4, 5}));
+    EXPECT_THROW(parseVertexRanges("0-6", 6), InvalidInput);
+    EXPECT_THROW(parseVertexRanges("3-1", 6), InvalidInput);
+    EXPECT_THROW(parseVertexRanges("a-b", 6), InvalidInput);
+    EXPECT_THROW(parseVertexRanges("", 6), InvalidInput);
+    const Mesh m = heightField(3, 0.0); // 4 quads
+    const SubMesh sub = cutToVertices(m, parseVertexRanges("0-5", 9));
+    EXPECT_EQ(sub.mesh.vertexCount(), 6U);
+    EXPECT_EQ(sub.mesh.faces.size(), 2U);
+    EXPECT_EQ(sub.fromOriginal[7], -1);
+}
+
+TEST(RegistrationReport, StatisticsAndTriangleQuality) {
+    const std::vector<double> d{1, 2, 3, 4, std::nan("")};
+    const DistanceStats s = distanceStats(d);
+    EXPECT_EQ(s.count, 4U);
+    EXPECT_DOUBLE_EQ(s.mean, 2.5);
+    EXPECT_DOUBLE_EQ(s.max, 4.0);
+    EXPECT_DOUBLE_EQ(s.rms, std::sqrt(7.5));
+    Positions ref(3, 3);
+    ref << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+    Positions flipped = ref;
+    flipped.row(2) << 0, -1, 0;
+    Positions flat = ref;
+    flat.row(2) << 0.5, 1e-6, 0;
+    const std::vector<Triangle> t{{0, 1, 2}};
+    EXPECT_EQ(triangleQuality(ref, flipped, t).flipped, 1U);
+    EXPECT_EQ(triangleQuality(ref, flat, t).degenerate, 1U);
+    EXPECT_EQ(triangleQuality(ref, ref, t).degenerate + triangleQuality(ref, ref, t).flipped, 0U);
+}
+
+Landmarks gridLandmarks(const std::vector<std::uint32_t>& ids) {
+    Landmarks l;
+    const char* names[] = {"a", "b", "c", "d", "e", "f", "g"};
+    for (std::size_t k = 0; k < ids.size(); ++k) {
+        l.byName[names[k]].vertex = ids[k];
+    }
+    return l;
+}
+
+TEST(Conform, FailsClearlyOnBadInput) {
+    const Mesh templ = heightField(12, 0.2);
+    const Landmarks four = gridLandmarks({0, 11, 132, 143});
+    EXPECT_THROW(conformTemplate(templ, four, templ, four), InvalidInput); // fewer than 5 in common
+    const Landmarks five = gridLandmarks({0, 11, 132, 143, 70});
+    const Landmarks outOfRange = gridLandmarks({0, 11, 132, 143, 700});
+    EXPECT_THROW(conformTemplate(templ, five, templ, outOfRange), InvalidInput);
+    Mesh far = templ;
+    far.positions.array() += 100.0; // no target data near the landmarks
+    Landmarks positional;
+    for (const auto& [name, lm] : five.byName) {
+        positional.byName[name].position = templ.positions.row(*lm.vertex).transpose();
+    }
+    EXPECT_THROW(conformTemplate(templ, five, far, positional), InvalidInput);
+    Mesh flat = templ;
+    flat.positions.col(0).setZero();
+    flat.positions.col(1).setZero();
+    EXPECT_THROW(conformTemplate(flat, five, templ, five), InvalidInput); // degenerate template
+}
+
+TEST(Conform, PointCloudTargetInAnotherPose) {
+    const Mesh templ = heightField(25, 0.25);
+    Mesh dense = heightField(80, 0.25, 0.15);
+    const Similarity pose = exampleSimilarity();
+    Mesh cloud;
+    cloud.positions = pose.apply(dense.positions);
+    const Landmarks lmT = gridLandmarks({0, 24, 600, 624, 312, 100});
+    Landmarks lmX;
+    for (const auto& [name, lm] : lmT.byName) {
+        const Eigen::Vector3d p = templ.positions.row(*lm.vertex).transpose();
+        const Eigen::Vector3d onDense(p.x(), p.y(), 0.25 * (std::sin(2.0 * p.x() + 0.15) * std::cos(1.5 * p.y()) +
+                                                            0.5 * p.x() * p.x() - 0.3 * p.y() * p.y()));
+        lmX.byName[name].position = pose.apply(onDense);
+    }
+    const ConformResult r = conformTemplate(templ, lmT, cloud, lmX);
+    EXPECT_TRUE(r.report.targetNormalsEstimated);
+    EXPECT_NEAR(r.rigid.scale, 10.0, 0.3);
+    const TriangleMeshQuery truth(pose.apply(dense.positions), dense.triangles());
+    double worst = 0.0;
+    for (Eigen::Index i = 0; i < r.positions.rows(); ++i) {
+        worst = std::max(worst, truth.distanceTo(r.positions.row(i).transpose()));
+    }
+    EXPECT_LT(worst, 0.02 * pose.scale); // 1% of the patch size
+    EXPECT_EQ(r.report.triangles.degenerate + r.report.triangles.flipped, 0U);
+    EXPECT_NE(reportToJson(r.report).find("\"stages\""), std::string::npos);
+}
+
+} // namespace
+} // namespace facsmap
