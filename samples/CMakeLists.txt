@@ -5,6 +5,7 @@ add_executable(facsmap
   facsmap/bench_harness.cpp
   facsmap/cmd_bench.cpp
   facsmap/bench_io.cpp
+  facsmap/bench_blend.cpp
   facsmap/cmd_info.cpp
 )
 target_link_libraries(facsmap PRIVATE facsmap_solver CLI11::CLI11 benchmark::benchmark nlohmann_json::nlohmann_json

@@ -1,7 +1,8 @@
 #version 450
 // x = v + sum_k w_k D_k over one chunk of vertices. The chunk's positions are a flat float array viewed as vec4
 // (4 floats per invocation, whatever vertex they belong to), so every load and store is a full, coalesced vec4.
-// Displacements of the chunk are set-major: set k's vec4s start at k * vec4Count.
+// Displacements of the chunk are blocked per workgroup: workgroup g's block holds, set after set, the
+// gl_WorkGroupSize.x vec4s of its invocations (see blend.hpp).
 
 layout(local_size_x_id = 0) in;
 
@@ -23,10 +24,10 @@ void main() {
         return;
     }
     vec4 x = base[i];
-    uint at = i;
+    uint at = group * pc.setCount * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
     for (uint k = 0; k < pc.setCount; ++k) {
         x += weights[k] * displacements[at];
-        at += pc.vec4Count;
+        at += gl_WorkGroupSize.x;
     }
     blended[i] = x;
 }

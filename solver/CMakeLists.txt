@@ -25,6 +25,8 @@ add_library(facsmap_solver
   src/one_ring_transform.cpp
   src/prefactored_solver.cpp
   src/deviation_transfer.cpp
+  src/surface_binding.cpp
+  src/rig_file.cpp
 )
 add_library(facsmap::solver ALIAS facsmap_solver)
 target_compile_features(facsmap_solver PUBLIC cxx_std_20)

@@ -30,10 +30,14 @@ BlendKernel::Layout BlendKernel::plan(const Context& context, uint32_t vertexCou
     if (options.maxBindingBytes > 0) {
         maxBinding = std::min(maxBinding, options.maxBindingBytes);
     }
-    // Chunk sizes in vertices are multiples of `granule`: a multiple of 4 (whole vec4s) whose byte size is a
-    // multiple of minStorageBufferOffsetAlignment (a power of two <= 256), so every chunk's offset is aligned.
+    if (options.workgroupSize == 0) {
+        throw InvalidInput("BlendKernel: workgroup size 0");
+    }
+    // Chunk sizes in vertices are multiples of `granule`: whole blocks (4 * workgroupSize vertices are
+    // 3 * workgroupSize vec4s) whose byte size is a multiple of minStorageBufferOffsetAlignment (a power of
+    // two <= 256: 4 * 12 * 64 bytes are), so every chunk's offset is aligned.
     const auto alignment = static_cast<uint32_t>(context.limits().minStorageBufferOffsetAlignment);
-    const uint32_t granule = std::max<uint32_t>(4, alignment / 4);
+    const uint32_t granule = std::max<uint32_t>(4 * options.workgroupSize, alignment / 4);
     const vk::DeviceSize bytesPerVertexOfChunk = kVertexBytes * setCount; // the displacement binding dominates
     const vk::DeviceSize fit = maxBinding / bytesPerVertexOfChunk / granule * granule;
     if (fit == 0) {
@@ -42,14 +46,22 @@ BlendKernel::Layout BlendKernel::plan(const Context& context, uint32_t vertexCou
                           context.deviceName());
     }
     Layout layout;
+    layout.blockVec4 = options.workgroupSize;
     layout.chunkVertices = static_cast<uint32_t>(std::min<vk::DeviceSize>(fit, roundUp(vertexCount, 4)));
     for (uint32_t first = 0; first < vertexCount; first += layout.chunkVertices) {
         Chunk chunk;
         chunk.firstVertex = first;
         chunk.vertices = std::min(layout.chunkVertices, vertexCount - first);
         chunk.paddedVertices = roundUp(chunk.vertices, 4);
+        chunk.blocks = (chunk.paddedVertices * 3 / 4 + layout.blockVec4 - 1) / layout.blockVec4;
         chunk.displacementOffset = layout.displacementBytes;
-        layout.displacementBytes += kVertexBytes * setCount * chunk.paddedVertices;
+        chunk.displacementBytes = vk::DeviceSize{16} * layout.blockVec4 * setCount * chunk.blocks;
+        if (chunk.displacementBytes > maxBinding) {
+            throw VulkanError("BlendKernel: a chunk of " + std::to_string(chunk.vertices) + " vertices x " +
+                              std::to_string(setCount) + " sets exceeds one binding of " + std::to_string(maxBinding) +
+                              " bytes on " + context.deviceName());
+        }
+        layout.displacementBytes += chunk.displacementBytes;
         layout.positionBytes += kVertexBytes * chunk.paddedVertices;
         layout.chunks.push_back(chunk);
     }
@@ -75,7 +87,7 @@ BlendKernel::BlendKernel(const Context& context, uint32_t vertexCount, uint32_t 
         const vk::DeviceSize positionBytes = kVertexBytes * chunk.paddedVertices;
         const BufferRange ranges[] = {
             base_.range(positionOffset, positionBytes),
-            displacements_.range(chunk.displacementOffset, positionBytes * setCount),
+            displacements_.range(chunk.displacementOffset, chunk.displacementBytes),
             weights_.range(0, weights_.size()),
             output_.range(positionOffset, positionBytes),
         };
@@ -100,13 +112,25 @@ void BlendKernel::setDisplacements(std::span<const float> displacements) {
                            std::to_string(setCount_) + " sets of " + std::to_string(vertexCount_) +
                            " vertices (want 3 per vertex per set)");
     }
+    // Block b of set k in a chunk holds the chunk's floats [4 B b, 4 B (b + 1)) of set k (B = blockVec4);
+    // a block may start inside a vertex, which the flat float view does not care about.
     StagingUploader uploader(*context_);
+    const std::size_t blockFloats = std::size_t{4} * layout_.blockVec4;
     for (const Chunk& chunk : layout_.chunks) {
-        for (uint32_t k = 0; k < setCount_; ++k) {
-            const std::span<const float> part =
-                displacements.subspan(perSet * k + std::size_t{3} * chunk.firstVertex, std::size_t{3} * chunk.vertices);
-            uploader.write(displacements_, chunk.displacementOffset + kVertexBytes * chunk.paddedVertices * k,
-                           std::as_bytes(part));
+        const std::size_t chunkFloats = std::size_t{3} * chunk.vertices;
+        for (uint32_t b = 0; b < chunk.blocks; ++b) {
+            const std::size_t first = blockFloats * b;
+            if (first >= chunkFloats) {
+                break; // padding blocks stay zero
+            }
+            const std::size_t n = std::min(blockFloats, chunkFloats - first);
+            for (uint32_t k = 0; k < setCount_; ++k) {
+                const std::span<const float> part =
+                    displacements.subspan(perSet * k + std::size_t{3} * chunk.firstVertex + first, n);
+                const vk::DeviceSize at =
+                    chunk.displacementOffset + vk::DeviceSize{16} * layout_.blockVec4 * (std::size_t{setCount_} * b + k);
+                uploader.write(displacements_, at, std::as_bytes(part));
+            }
         }
     }
     uploader.flush();

@@ -128,7 +128,16 @@ void StagingUploader::write(const DeviceBuffer& destination, vk::DeviceSize offs
         }
         const vk::DeviceSize n = std::min<vk::DeviceSize>(bytes.size() - done, staging_.size() - used_);
         std::memcpy(staging_.mapped() + used_, bytes.data() + done, n);
-        pending_.push_back(Pending{destination.handle(), vk::BufferCopy(used_, offset + done, n)});
+        // Writes in destination order merge into one region: copies with thousands of regions are slow to
+        // validate and to execute.
+        Pending* last = pending_.empty() ? nullptr : &pending_.back();
+        if (last != nullptr && last->destination == destination.handle() &&
+            last->region.srcOffset + last->region.size == used_ &&
+            last->region.dstOffset + last->region.size == offset + done) {
+            last->region.size += n;
+        } else {
+            pending_.push_back(Pending{destination.handle(), vk::BufferCopy(used_, offset + done, n)});
+        }
         used_ += n;
         done += n;
     }

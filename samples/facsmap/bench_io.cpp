@@ -21,7 +21,8 @@ void benchIo(BenchEnv& env) {
     std::vector<fs::path> expressions;
     if (fs::is_directory(ict / "expressions")) {
         for (const auto& entry : fs::directory_iterator(ict / "expressions")) {
-            if (isMeshFile(entry.path())) expressions.push_back(entry.path());
+            if (isMeshFile(entry.path()))
+                expressions.push_back(entry.path());
         }
     }
     std::sort(expressions.begin(), expressions.end());
@@ -35,27 +36,34 @@ void benchIo(BenchEnv& env) {
     options.minTimeSeconds = env.quick ? 0.05 : 0.3;
 
     const double neutralBytes = static_cast<double>(fs::file_size(neutral));
-    const Timing one = measure("io/ict-neutral", [&](benchmark::State& state) {
-        for (auto _ : state) {
-            Mesh mesh = readMesh(neutral);
-            benchmark::DoNotOptimize(mesh.positions.data());
-        }
-    }, options);
+    const Timing one = measure(
+        "io/ict-neutral",
+        [&](benchmark::State& state) {
+            for (auto _ : state) {
+                Mesh mesh = readMesh(neutral);
+                benchmark::DoNotOptimize(mesh.positions.data());
+            }
+        },
+        options);
     env.report.add({"io", "ict-neutral", "read_ms", one.median * 1e3, "ms", device});
     env.report.add({"io", "ict-neutral", "read_MBps", neutralBytes / one.median / 1e6, "MB/s", device});
 
     double allBytes = 0.0;
-    for (const fs::path& file : expressions) allBytes += static_cast<double>(fs::file_size(file));
+    for (const fs::path& file : expressions)
+        allBytes += static_cast<double>(fs::file_size(file));
     MeasureOptions allOptions = options;
     allOptions.minTimeSeconds = 0.01; // one pass is already ~1 s of work: one iteration per repetition
-    const Timing all = measure("io/ict-expressions", [&](benchmark::State& state) {
-        for (auto _ : state) {
-            for (const fs::path& file : expressions) {
-                Mesh mesh = readMesh(file);
-                benchmark::DoNotOptimize(mesh.positions.data());
+    const Timing all = measure(
+        "io/ict-expressions",
+        [&](benchmark::State& state) {
+            for (auto _ : state) {
+                for (const fs::path& file : expressions) {
+                    Mesh mesh = readMesh(file);
+                    benchmark::DoNotOptimize(mesh.positions.data());
+                }
             }
-        }
-    }, allOptions);
+        },
+        allOptions);
     const std::string caseName = "ict-" + std::to_string(expressions.size()) + "-expressions";
     env.report.add({"io", caseName, "read_s", all.median, "s", device});
     env.report.add({"io", caseName, "read_MBps", allBytes / all.median / 1e6, "MB/s", device});

@@ -6,5 +6,6 @@
 namespace facsmap::cli {
 
 void benchIo(BenchEnv& env);
+void benchBlend(BenchEnv& env);
 
 } // namespace facsmap::cli

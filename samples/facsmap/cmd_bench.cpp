@@ -18,6 +18,7 @@ using BenchFn = void (*)(BenchEnv&);
 const std::vector<std::pair<std::string, BenchFn>>& benches() {
     static const std::vector<std::pair<std::string, BenchFn>> table = {
         {"io", benchIo},
+        {"blend", benchBlend},
     };
     return table;
 }

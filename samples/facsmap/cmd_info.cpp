@@ -22,8 +22,10 @@ struct InfoOptions {
 };
 
 std::string arityName(std::size_t arity) {
-    if (arity == 3) return "triangles";
-    if (arity == 4) return "quads";
+    if (arity == 3)
+        return "triangles";
+    if (arity == 4)
+        return "quads";
     return std::to_string(arity) + "-gons";
 }
 
@@ -33,7 +35,8 @@ nlohmann::ordered_json toJson(const std::string& file, const Mesh& mesh, const M
     json["vertices"] = stats.vertices;
     json["faces"] = stats.faces;
     nlohmann::ordered_json arity = nlohmann::ordered_json::object();
-    for (const auto& [n, count] : stats.facesByArity) arity[std::to_string(n)] = count;
+    for (const auto& [n, count] : stats.facesByArity)
+        arity[std::to_string(n)] = count;
     json["faces_by_arity"] = arity;
     if (stats.bounds) {
         json["bounds"] = {{"min", {stats.bounds->min.x(), stats.bounds->min.y(), stats.bounds->min.z()}},
@@ -93,7 +96,8 @@ void runInfo(const InfoOptions& options) {
 
 void addInfoCommand(CLI::App& app) {
     auto options = std::make_shared<InfoOptions>();
-    CLI::App* sub = app.add_subcommand("info", "Print vertex/face counts, bounds, a unit guess and topology of mesh files");
+    CLI::App* sub =
+        app.add_subcommand("info", "Print vertex/face counts, bounds, a unit guess and topology of mesh files");
     sub->add_option("files", options->files, "OBJ or PLY files")->required();
     sub->add_flag("--json", options->json, "One JSON object per line per file");
     sub->callback([options] { runInfo(*options); });

@@ -9,7 +9,8 @@
 namespace facsmap {
 namespace {
 
-[[noreturn]] void badParameter(std::string_view au, std::string_view parameter, double value, std::string_view problem) {
+[[noreturn]] void badParameter(std::string_view au, std::string_view parameter, double value,
+                               std::string_view problem) {
     std::ostringstream message;
     message << "curve of " << au << ": " << parameter << " = " << value << " " << problem;
     throw InvalidInput(message.str());
@@ -24,7 +25,9 @@ double hermiteValue(double s, double h, double p0, double p1, double m0, double 
 
 double hermiteSlope(double s, double h, double p0, double p1, double m0, double m1) {
     const double s2 = s * s;
-    return ((6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * h * m0 + (-6 * s2 + 6 * s) * p1 + (3 * s2 - 2 * s) * h * m1) / h;
+    return ((6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * h * m0 + (-6 * s2 + 6 * s) * p1 +
+            (3 * s2 - 2 * s) * h * m1) /
+           h;
 }
 
 // The knot tangent of a rise or fall split at `knot` into two pieces whose outer tangents are 0.
@@ -45,8 +48,8 @@ double knotTangent(double secantBefore, double secantAfter) {
 
 void validateCurveParams(const CurveParams& p, std::string_view au) {
     const std::pair<const char*, double> all[] = {
-        {"onset latency", p.onsetLatency}, {"acceleration", p.acceleration},   {"peak amplitude", p.peakAmplitude},
-        {"peak latency", p.peakLatency},   {"deceleration", p.deceleration},   {"offset latency", p.offsetLatency},
+        {"onset latency", p.onsetLatency}, {"acceleration", p.acceleration}, {"peak amplitude", p.peakAmplitude},
+        {"peak latency", p.peakLatency},   {"deceleration", p.deceleration}, {"offset latency", p.offsetLatency},
         {"sustainment", p.sustainment}};
     for (const auto& [name, value] : all) {
         if (!std::isfinite(value)) {
@@ -139,9 +142,9 @@ CurveSegments AuCurve::segments(double start) const {
     CurveSegments packed;
     for (std::size_t i = 0; i < pieces_.size(); ++i) {
         const Piece& p = pieces_[i];
-        packed.pieces[i] = CurveSegment{static_cast<float>(start + p.t0), static_cast<float>(start + p.t1),
-                                        static_cast<float>(p.p0),         static_cast<float>(p.p1),
-                                        static_cast<float>(p.m0),         static_cast<float>(p.m1)};
+        packed.pieces[i] =
+            CurveSegment{static_cast<float>(start + p.t0), static_cast<float>(start + p.t1), static_cast<float>(p.p0),
+                         static_cast<float>(p.p1),         static_cast<float>(p.m0),         static_cast<float>(p.m1)};
     }
     return packed;
 }
@@ -155,8 +158,8 @@ float evaluateSegments(const CurveSegments& segments, float t) {
             const float s = std::clamp((t - c.t0) / h, 0.0f, 1.0f);
             const float s2 = s * s;
             const float s3 = s2 * s;
-            v = (2.0f * s3 - 3.0f * s2 + 1.0f) * c.p0 + (s3 - 2.0f * s2 + s) * h * c.m0 + (-2.0f * s3 + 3.0f * s2) * c.p1 +
-                (s3 - s2) * h * c.m1;
+            v = (2.0f * s3 - 3.0f * s2 + 1.0f) * c.p0 + (s3 - 2.0f * s2 + s) * h * c.m0 +
+                (-2.0f * s3 + 3.0f * s2) * c.p1 + (s3 - s2) * h * c.m1;
         }
     }
     return v;

@@ -60,6 +60,22 @@ void parallelFor(std::size_t jobs, unsigned threads, const Body& body) {
     }
 }
 
+std::vector<Eigen::Matrix3d> smoothTransforms(std::vector<Eigen::Matrix3d> transforms, const OneRings& rings, int passes) {
+    std::vector<Eigen::Matrix3d> next(transforms.size());
+    for (int pass = 0; pass < passes; ++pass) {
+        for (std::size_t i = 0; i < transforms.size(); ++i) {
+            Eigen::Matrix3d sum = transforms[i];
+            const auto ring = rings.neighbours(i);
+            for (std::uint32_t j : ring) {
+                sum += transforms[j];
+            }
+            next[i] = sum / static_cast<double>(ring.size() + 1);
+        }
+        transforms.swap(next);
+    }
+    return transforms;
+}
+
 } // namespace
 
 std::vector<std::uint32_t> stillVertices(const Positions& sourceNeutral, std::span<const Positions> sourceShapes,
@@ -172,6 +188,7 @@ DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<c
     for (std::uint32_t a : anchors) {
         entries.emplace_back(a, a, options.anchorWeight);
     }
+
     const auto size = static_cast<Eigen::Index>(s.n);
     Eigen::SparseMatrix<double> matrix(size, size);
     matrix.setFromTriplets(entries.begin(), entries.end());
@@ -223,7 +240,8 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, std::sp
     const unsigned threads = workerCount(s.options.threads, shapes);
     parallelFor(shapes, threads, [&](std::size_t k) {
         const Positions& deformed = sourceShapes[k];
-        const std::vector<Eigen::Matrix3d> transforms = source.basis().transforms(deformed);
+        const std::vector<Eigen::Matrix3d> transforms =
+            smoothTransforms(source.basis().transforms(deformed), s.rings, s.options.transformSmoothing);
         Positions edgeTargets(static_cast<Eigen::Index>(flat.size()), 3);
         Positions normalTargets(size, 3);
         const Positions deformedDelta = residual ? Positions(source.laplacian() * deformed) : Positions();

@@ -232,25 +232,6 @@ Positions meanCurvatureNormals(const Positions& positions, std::span<const Trian
     return normals;
 }
 
-Positions vertexNormals(const Positions& positions, std::span<const Triangle> triangles) {
-    checkFinite(positions);
-    checkTriangles(static_cast<std::size_t>(positions.rows()), triangles);
-    Positions normals = Positions::Zero(positions.rows(), 3);
-    for (const Triangle& tri : triangles) {
-        const Eigen::RowVector3d a = positions.row(tri[0]);
-        // The cross product's length is twice the area: exactly the area weighting wanted.
-        const Eigen::RowVector3d n = (positions.row(tri[1]) - a).cross(positions.row(tri[2]) - a);
-        for (std::uint32_t v : tri) {
-            normals.row(v) += n;
-        }
-    }
-    for (Eigen::Index i = 0; i < normals.rows(); ++i) {
-        const double length = normals.row(i).norm();
-        normals.row(i) = length > 0.0 ? Eigen::RowVector3d(normals.row(i) / length) : Eigen::RowVector3d::Zero();
-    }
-    return normals;
-}
-
 Eigen::VectorXd meanRingEdgeLengths(const Positions& positions, const OneRings& rings) {
     Eigen::VectorXd lengths = Eigen::VectorXd::Zero(positions.rows());
     for (std::size_t i = 0; i < rings.vertexCount(); ++i) {

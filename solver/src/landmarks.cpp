@@ -38,7 +38,9 @@ Landmarks readLandmarks(const std::filesystem::path& file) {
     } catch (const nlohmann::json::parse_error& e) {
         // nlohmann reports a byte offset; turn it into the line a person looks at.
         const std::size_t byte = std::min<std::size_t>(e.byte, text.size());
-        const std::size_t line = 1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(byte > 0 ? byte - 1 : 0), '\n'));
+        const std::size_t line =
+            1 + static_cast<std::size_t>(std::count(
+                    text.begin(), text.begin() + static_cast<std::ptrdiff_t>(byte > 0 ? byte - 1 : 0), '\n'));
         throw IoError::atLine(file, line, std::string("malformed JSON: ") + e.what());
     }
     if (!json.is_object()) {
@@ -46,7 +48,8 @@ Landmarks readLandmarks(const std::filesystem::path& file) {
     }
     Landmarks landmarks;
     if (json.contains("units")) {
-        if (!json["units"].is_string()) throw IoError(file, "\"units\" must be a string");
+        if (!json["units"].is_string())
+            throw IoError(file, "\"units\" must be a string");
         landmarks.units = json["units"].get<std::string>();
     }
     if (!json.contains("landmarks") || !json["landmarks"].is_object()) {
@@ -97,7 +100,8 @@ void writeLandmarks(const std::filesystem::path& file, const Landmarks& landmark
     json["landmarks"] = nlohmann::ordered_json::object();
     for (const auto& [name, landmark] : landmarks.byName) {
         nlohmann::ordered_json entry = nlohmann::ordered_json::object();
-        if (landmark.vertex) entry["vertex"] = *landmark.vertex;
+        if (landmark.vertex)
+            entry["vertex"] = *landmark.vertex;
         if (landmark.position) {
             entry["position"] = {(*landmark.position)[0], (*landmark.position)[1], (*landmark.position)[2]};
         }
@@ -105,14 +109,16 @@ void writeLandmarks(const std::filesystem::path& file, const Landmarks& landmark
     }
     // nlohmann prints doubles with enough digits to read back exactly.
     const std::string text = json.dump(2) + "\n";
-    writeFileAtomically(file, [&text](std::ostream& out) { out << text; }, false);
+    writeFileAtomically(
+        file, [&text](std::ostream& out) { out << text; }, false);
 }
 
 void checkLandmarks(const Landmarks& landmarks, const Mesh& mesh, const std::filesystem::path& file) {
     for (const auto& [name, landmark] : landmarks.byName) {
         if (landmark.vertex && *landmark.vertex >= mesh.vertexCount()) {
             throw IoError(file, "landmark '" + name + "': vertex " + std::to_string(*landmark.vertex) +
-                                    " is out of range (the mesh has " + std::to_string(mesh.vertexCount()) + " vertices)");
+                                    " is out of range (the mesh has " + std::to_string(mesh.vertexCount()) +
+                                    " vertices)");
         }
     }
 }

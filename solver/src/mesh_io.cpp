@@ -19,8 +19,10 @@ std::string lowerExtension(const std::filesystem::path& file) {
 
 MeshFormat meshFormatOf(const std::filesystem::path& file) {
     const std::string extension = lowerExtension(file);
-    if (extension == ".obj") return MeshFormat::Obj;
-    if (extension == ".ply") return MeshFormat::Ply;
+    if (extension == ".obj")
+        return MeshFormat::Obj;
+    if (extension == ".ply")
+        return MeshFormat::Ply;
     throw IoError(file, "unknown mesh format '" + file.extension().string() + "' (expected .obj or .ply)");
 }
 
@@ -33,7 +35,9 @@ Mesh readMesh(const std::filesystem::path& file) {
     return meshFormatOf(file) == MeshFormat::Obj ? readObj(file) : readPly(file);
 }
 
-void writeMesh(const std::filesystem::path& file, const Mesh& mesh) { writeMesh(file, mesh, PlyWriteOptions{}); }
+void writeMesh(const std::filesystem::path& file, const Mesh& mesh) {
+    writeMesh(file, mesh, PlyWriteOptions{});
+}
 
 void writeMesh(const std::filesystem::path& file, const Mesh& mesh, const PlyWriteOptions& plyOptions) {
     if (meshFormatOf(file) == MeshFormat::Obj) {

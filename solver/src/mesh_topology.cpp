@@ -43,7 +43,8 @@ std::vector<std::uint64_t> sortedEdgeKeys(const Faces& faces) {
         for (std::size_t k = 0; k < polygon.size(); ++k) {
             std::uint32_t a = polygon[k];
             std::uint32_t b = polygon[(k + 1) % polygon.size()];
-            if (a > b) std::swap(a, b);
+            if (a > b)
+                std::swap(a, b);
             keys.push_back((std::uint64_t{a} << 32U) | b);
         }
     }
@@ -58,7 +59,8 @@ std::vector<Edge> edgesOf(const Faces& faces) {
     std::vector<Edge> edges;
     for (std::size_t i = 0; i < keys.size();) {
         std::size_t j = i;
-        while (j < keys.size() && keys[j] == keys[i]) ++j;
+        while (j < keys.size() && keys[j] == keys[i])
+            ++j;
         edges.push_back({static_cast<std::uint32_t>(keys[i] >> 32U), static_cast<std::uint32_t>(keys[i] & 0xffffffffU),
                          static_cast<std::uint32_t>(j - i)});
         i = j;
@@ -95,7 +97,8 @@ VertexAdjacency vertexAdjacency(const Faces& faces, std::size_t vertexCount) {
         adjacency.neighbours[fill[edge.b]++] = edge.a;
     }
     for (std::size_t v = 0; v < vertexCount; ++v) {
-        std::sort(adjacency.neighbours.begin() + adjacency.offsets[v], adjacency.neighbours.begin() + adjacency.offsets[v + 1]);
+        std::sort(adjacency.neighbours.begin() + adjacency.offsets[v],
+                  adjacency.neighbours.begin() + adjacency.offsets[v + 1]);
     }
     return adjacency;
 }
@@ -120,7 +123,8 @@ Components connectedComponents(const Faces& faces, std::size_t vertexCount) {
             labelOfRoot[root] = static_cast<std::uint32_t>(components.count++);
         }
         components.label[v] = labelOfRoot[root];
-        if (!used[v]) ++components.isolated;
+        if (!used[v])
+            ++components.isolated;
     }
     return components;
 }
@@ -189,7 +193,8 @@ MeshStats analyseMesh(const Mesh& mesh) {
         }
     }
     for (std::uint32_t v = 0; v < stats.vertices; ++v) {
-        if (onBoundary[v] && boundarySets.find(v) == v) ++stats.boundaryLoops;
+        if (onBoundary[v] && boundarySets.find(v) == v)
+            ++stats.boundaryLoops;
     }
     const Components components = connectedComponents(mesh.faces, stats.vertices);
     stats.isolatedVertices = components.isolated;

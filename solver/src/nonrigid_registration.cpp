@@ -90,7 +90,7 @@ public:
     }
     static const char* name() {
 #ifdef FACSMAP_HAVE_CHOLMOD
-        return "cholmod-supernodal";
+        return "cholmod-simplicial-ldlt";
 #else
         return "eigen-simplicial-ldlt";
 #endif
@@ -104,7 +104,7 @@ private:
         }
     }
 #ifdef FACSMAP_HAVE_CHOLMOD
-    Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> solver_;
+    Eigen::CholmodSimplicialLDLT<SparseMatrix, Eigen::Lower> solver_;
 #else
     Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> solver_;
 #endif
@@ -259,6 +259,11 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
     const double cosHole = std::cos(options.holeNormalAngleDegrees * std::numbers::pi / 180.0);
     constexpr double tikhonov = 1e-8; // keeps vertices with neither data nor neighbours well posed
     std::vector<double> weight(n, 0.0);
+    std::vector<double> factoredWeight(n, 0.0);
+    auto homogeneous = [&](std::size_t i) {
+        const auto ii = static_cast<Eigen::Index>(i);
+        return Eigen::Vector4d(v(ii, 0), v(ii, 1), v(ii, 2), 1.0);
+    };
     Positions goal(static_cast<Eigen::Index>(n), 3);
     std::vector<double> distance(n, 0.0);
     std::vector<char> candidate(n, 0);
@@ -326,39 +331,60 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             log.rmsDistance = log.acceptedPairs > 0 ? std::sqrt(sum2 / static_cast<double>(log.acceptedPairs)) * scale : 0.0;
             log.querySeconds = secondsSince(tq);
 
-            // Numeric assembly into the fixed pattern.
-            const auto tf = Clock::now();
-            double* values = matrix.valuePtr();
-            const double a2 = alpha * alpha;
-            for (Eigen::Index k = 0; k < stiffnessValues.size(); ++k) {
-                values[k] = a2 * stiffnessValues[k];
+            // The matrix depends on alpha, beta and which pairs are accepted, not on where they point: refactor
+            // only at a stage's start or when enough pairs changed status. In between, a pair dropped since the
+            // factorisation pulls towards its own current position (no force) and a new pair waits.
+            std::size_t changed = 0;
+            for (std::size_t i = 0; i < n; ++i) {
+                changed += (weight[i] > 0.0) != (factoredWeight[i] > 0.0) ? 1 : 0;
             }
-            Eigen::MatrixXd rhs = tikhonov * x;
-            auto addPoint = [&](std::size_t i, double w2, const Eigen::RowVector3d& u) {
-                const Eigen::Vector4d vh(v(static_cast<Eigen::Index>(i), 0), v(static_cast<Eigen::Index>(i), 1),
-                                         v(static_cast<Eigen::Index>(i), 2), 1.0);
-                const Eigen::Matrix4d outer = w2 * vh * vh.transpose();
-                for (int a = 0; a < 4; ++a) {
-                    for (int b = 0; b < 4; ++b) {
-                        values[blockAt[i][static_cast<std::size_t>(4 * a + b)]] += outer(a, b);
+            const bool refactor = it == 0 || static_cast<double>(changed) > options.refactorShare * static_cast<double>(n);
+            const auto tf = Clock::now();
+            if (refactor) {
+                factoredWeight = weight;
+                double* values = matrix.valuePtr();
+                const double a2 = alpha * alpha;
+                for (Eigen::Index k = 0; k < stiffnessValues.size(); ++k) {
+                    values[k] = a2 * stiffnessValues[k];
+                }
+                auto addBlock = [&](std::size_t i, double w2) {
+                    const Eigen::Vector4d vh = homogeneous(i);
+                    const Eigen::Matrix4d outer = w2 * vh * vh.transpose();
+                    for (int ra = 0; ra < 4; ++ra) {
+                        for (int cb = 0; cb < 4; ++cb) {
+                            values[blockAt[i][static_cast<std::size_t>(4 * ra + cb)]] += outer(ra, cb);
+                        }
+                    }
+                };
+                for (std::size_t i = 0; i < n; ++i) {
+                    for (int ra = 0; ra < 4; ++ra) {
+                        values[blockAt[i][static_cast<std::size_t>(5 * ra)]] += tikhonov;
+                    }
+                    if (factoredWeight[i] > 0.0) {
+                        addBlock(i, factoredWeight[i] * factoredWeight[i]);
                     }
                 }
-                rhs.block<4, 3>(static_cast<Eigen::Index>(4 * i), 0) += w2 * vh * u;
+                for (std::size_t l = 0; l < landmarkVertices.size(); ++l) {
+                    addBlock(landmarkVertices[l], beta * beta);
+                }
+                solver.factorise(matrix);
+                ++stage.factorisations;
+            }
+            log.factorSeconds = secondsSince(tf);
+            const auto ts = Clock::now();
+            Eigen::MatrixXd rhs = tikhonov * x;
+            auto addRhs = [&](std::size_t i, double w2, const Eigen::RowVector3d& u) {
+                rhs.block<4, 3>(static_cast<Eigen::Index>(4 * i), 0) += w2 * homogeneous(i) * u;
             };
             for (std::size_t i = 0; i < n; ++i) {
-                for (int a = 0; a < 4; ++a) {
-                    values[blockAt[i][static_cast<std::size_t>(5 * a)]] += tikhonov;
-                }
-                if (weight[i] > 0.0) {
-                    addPoint(i, weight[i] * weight[i], goal.row(static_cast<Eigen::Index>(i)));
+                if (factoredWeight[i] > 0.0) {
+                    const auto ii = static_cast<Eigen::Index>(i);
+                    addRhs(i, factoredWeight[i] * factoredWeight[i], weight[i] > 0.0 ? goal.row(ii) : current.row(ii));
                 }
             }
             for (std::size_t l = 0; l < landmarkVertices.size(); ++l) {
-                addPoint(landmarkVertices[l], beta * beta, landmarkGoal.row(static_cast<Eigen::Index>(l)));
+                addRhs(landmarkVertices[l], beta * beta, landmarkGoal.row(static_cast<Eigen::Index>(l)));
             }
-            solver.factorise(matrix);
-            log.factorSeconds = secondsSince(tf);
-            const auto ts = Clock::now();
             x = solver.solve(rhs);
             const Positions next = deformed(x);
             log.solveSeconds = secondsSince(ts);

@@ -16,7 +16,9 @@
 namespace facsmap {
 namespace {
 
-bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+bool isBlank(char c) {
+    return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v';
+}
 
 // One line of the file, consumed token by token.
 struct LineCursor {
@@ -111,8 +113,8 @@ struct ObjParser {
         if (value < 0) {
             const long long resolved = static_cast<long long>(count) + value;
             if (resolved < 0) {
-                fail(std::string("face: relative ") + what + " index " + std::to_string(value) + " points before the first " +
-                     what + " (only " + std::to_string(count) + " so far)");
+                fail(std::string("face: relative ") + what + " index " + std::to_string(value) +
+                     " points before the first " + what + " (only " + std::to_string(count) + " so far)");
             }
             return static_cast<std::uint64_t>(resolved);
         }
@@ -139,7 +141,8 @@ struct ObjParser {
             std::int32_t vn = -1;
             if (slash1 != nullptr) {
                 const char* tFirst = slash1 + 1;
-                const char* slash2 = static_cast<const char*>(std::memchr(tFirst, '/', static_cast<std::size_t>(last - tFirst)));
+                const char* slash2 =
+                    static_cast<const char*>(std::memchr(tFirst, '/', static_cast<std::size_t>(last - tFirst)));
                 const char* tEnd = slash2 != nullptr ? slash2 : last;
                 if (tEnd > tFirst) {
                     const std::uint64_t t = resolve(tFirst, tEnd, texcoords.size() / 2, "texture coordinate");
@@ -292,7 +295,8 @@ struct ObjParser {
             mesh.normals.resize(static_cast<Eigen::Index>(vertexCount), 3);
             for (std::size_t v = 0; v < vertexCount; ++v) {
                 for (int k = 0; k < 3; ++k) {
-                    mesh.normals(static_cast<Eigen::Index>(v), k) = normals[static_cast<std::size_t>(mapping[v]) * 3 + k];
+                    mesh.normals(static_cast<Eigen::Index>(v), k) =
+                        normals[static_cast<std::size_t>(mapping[v]) * 3 + k];
                 }
             }
         }
@@ -382,7 +386,8 @@ void writeObj(const std::filesystem::path& file, const Mesh& mesh) {
         }
         out += '\n';
     }
-    writeFileAtomically(file, [&out](std::ostream& stream) { stream.write(out.data(), static_cast<std::streamsize>(out.size())); });
+    writeFileAtomically(
+        file, [&out](std::ostream& stream) { stream.write(out.data(), static_cast<std::streamsize>(out.size())); });
 }
 
 } // namespace facsmap

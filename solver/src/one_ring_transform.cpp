@@ -5,7 +5,6 @@
 #include <Eigen/LU>
 
 #include <cmath>
-#include <cstdlib>
 
 namespace facsmap {
 namespace {
@@ -42,8 +41,7 @@ Positions oneRingNormalColumns(const Positions& positions, std::span<const Trian
                 direction = mcn;
             }
         }
-        static const double TEMPSCALE = getenv("NSCALE") ? atof(getenv("NSCALE")) : 1.0; // TEMP
-        columns.row(i) = TEMPSCALE * edge[i] * direction;
+        columns.row(i) = edge[i] * direction;
     }
     return columns;
 }
@@ -92,12 +90,6 @@ std::vector<Eigen::Matrix3d> OneRingBasis::transforms(const Positions& deformed)
             cross += d * e.transpose();
         }
         result[i] = (cross + eps_[i] * Eigen::Matrix3d::Identity()) * inverses_[i];
-    }
-    if (getenv("TSMOOTH")) { // TEMP
-        for (int it = 0; it < atoi(getenv("TSMOOTH")); ++it) {
-        std::vector<Eigen::Matrix3d> sm(result.size());
-        for (std::size_t i = 0; i < result.size(); ++i) { sm[i] = result[i]; for (auto j : rings_.neighbours(i)) sm[i] += result[j]; sm[i] /= double(rings_.neighbours(i).size() + 1); }
-        result.swap(sm); }
     }
     return result;
 }

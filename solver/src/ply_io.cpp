@@ -21,32 +21,46 @@ enum class Format { Ascii, BinaryLittleEndian, BinaryBigEndian };
 enum class Scalar { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
 
 std::optional<Scalar> scalarNamed(std::string_view name) {
-    if (name == "char" || name == "int8") return Scalar::Int8;
-    if (name == "uchar" || name == "uint8") return Scalar::UInt8;
-    if (name == "short" || name == "int16") return Scalar::Int16;
-    if (name == "ushort" || name == "uint16") return Scalar::UInt16;
-    if (name == "int" || name == "int32") return Scalar::Int32;
-    if (name == "uint" || name == "uint32") return Scalar::UInt32;
-    if (name == "float" || name == "float32") return Scalar::Float32;
-    if (name == "double" || name == "float64") return Scalar::Float64;
+    if (name == "char" || name == "int8")
+        return Scalar::Int8;
+    if (name == "uchar" || name == "uint8")
+        return Scalar::UInt8;
+    if (name == "short" || name == "int16")
+        return Scalar::Int16;
+    if (name == "ushort" || name == "uint16")
+        return Scalar::UInt16;
+    if (name == "int" || name == "int32")
+        return Scalar::Int32;
+    if (name == "uint" || name == "uint32")
+        return Scalar::UInt32;
+    if (name == "float" || name == "float32")
+        return Scalar::Float32;
+    if (name == "double" || name == "float64")
+        return Scalar::Float64;
     return std::nullopt;
 }
 
 std::size_t sizeOf(Scalar s) {
     switch (s) {
     case Scalar::Int8:
-    case Scalar::UInt8: return 1;
+    case Scalar::UInt8:
+        return 1;
     case Scalar::Int16:
-    case Scalar::UInt16: return 2;
+    case Scalar::UInt16:
+        return 2;
     case Scalar::Int32:
     case Scalar::UInt32:
-    case Scalar::Float32: return 4;
-    case Scalar::Float64: return 8;
+    case Scalar::Float32:
+        return 4;
+    case Scalar::Float64:
+        return 8;
     }
     return 0;
 }
 
-bool isInteger(Scalar s) { return s != Scalar::Float32 && s != Scalar::Float64; }
+bool isInteger(Scalar s) {
+    return s != Scalar::Float32 && s != Scalar::Float64;
+}
 
 struct Property {
     std::string name;
@@ -73,10 +87,13 @@ std::vector<std::string_view> splitWords(std::string_view line) {
     std::vector<std::string_view> words;
     std::size_t i = 0;
     while (i < line.size()) {
-        while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+        while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r'))
+            ++i;
         const std::size_t start = i;
-        while (i < line.size() && line[i] != ' ' && line[i] != '\t' && line[i] != '\r') ++i;
-        if (i > start) words.push_back(line.substr(start, i - start));
+        while (i < line.size() && line[i] != ' ' && line[i] != '\t' && line[i] != '\r')
+            ++i;
+        if (i > start)
+            words.push_back(line.substr(start, i - start));
     }
     return words;
 }
@@ -105,14 +122,20 @@ Header parseHeader(std::string_view bytes, const std::filesystem::path& file) {
             continue;
         }
         if (words[0] == "format") {
-            if (words.size() != 3) throw IoError::atLine(file, line, "malformed 'format' line");
-            if (words[1] == "ascii") header.format = Format::Ascii;
-            else if (words[1] == "binary_little_endian") header.format = Format::BinaryLittleEndian;
-            else if (words[1] == "binary_big_endian") header.format = Format::BinaryBigEndian;
-            else throw IoError::atLine(file, line, "unknown PLY format '" + std::string(words[1]) + "'");
+            if (words.size() != 3)
+                throw IoError::atLine(file, line, "malformed 'format' line");
+            if (words[1] == "ascii")
+                header.format = Format::Ascii;
+            else if (words[1] == "binary_little_endian")
+                header.format = Format::BinaryLittleEndian;
+            else if (words[1] == "binary_big_endian")
+                header.format = Format::BinaryBigEndian;
+            else
+                throw IoError::atLine(file, line, "unknown PLY format '" + std::string(words[1]) + "'");
             sawFormat = true;
         } else if (words[0] == "element") {
-            if (words.size() != 3) throw IoError::atLine(file, line, "malformed 'element' line");
+            if (words.size() != 3)
+                throw IoError::atLine(file, line, "malformed 'element' line");
             Element element;
             element.name = std::string(words[1]);
             element.headerLine = line;
@@ -122,20 +145,24 @@ Header parseHeader(std::string_view bytes, const std::filesystem::path& file) {
             }
             header.elements.push_back(std::move(element));
         } else if (words[0] == "property") {
-            if (header.elements.empty()) throw IoError::atLine(file, line, "'property' before any 'element'");
+            if (header.elements.empty())
+                throw IoError::atLine(file, line, "'property' before any 'element'");
             Property property;
             if (words.size() == 5 && words[1] == "list") {
                 const auto countType = scalarNamed(words[2]);
                 const auto itemType = scalarNamed(words[3]);
-                if (!countType || !itemType) throw IoError::atLine(file, line, "unknown property type in list");
-                if (!isInteger(*countType)) throw IoError::atLine(file, line, "list count type must be an integer type");
+                if (!countType || !itemType)
+                    throw IoError::atLine(file, line, "unknown property type in list");
+                if (!isInteger(*countType))
+                    throw IoError::atLine(file, line, "list count type must be an integer type");
                 property.isList = true;
                 property.countType = *countType;
                 property.type = *itemType;
                 property.name = std::string(words[4]);
             } else if (words.size() == 3) {
                 const auto type = scalarNamed(words[1]);
-                if (!type) throw IoError::atLine(file, line, "unknown property type '" + std::string(words[1]) + "'");
+                if (!type)
+                    throw IoError::atLine(file, line, "unknown property type '" + std::string(words[1]) + "'");
                 property.type = *type;
                 property.name = std::string(words[2]);
             } else {
@@ -143,7 +170,8 @@ Header parseHeader(std::string_view bytes, const std::filesystem::path& file) {
             }
             header.elements.back().properties.push_back(std::move(property));
         } else if (words[0] == "end_header") {
-            if (!sawFormat) throw IoError::atLine(file, line, "no 'format' line before 'end_header'");
+            if (!sawFormat)
+                throw IoError::atLine(file, line, "no 'format' line before 'end_header'");
             header.dataOffset = pos;
             header.dataLine = line + 1;
             return header;
@@ -155,7 +183,7 @@ Header parseHeader(std::string_view bytes, const std::filesystem::path& file) {
 
 // Reads values one at a time from the data section, ASCII or binary, and says where it is for error messages.
 class DataReader {
-public:
+  public:
     DataReader(std::string_view bytes, const Header& header, const std::filesystem::path& file)
         : bytes_(bytes), pos_(header.dataOffset), line_(header.dataLine), file_(file), format_(header.format),
           swap_((header.format == Format::BinaryBigEndian) == (std::endian::native == std::endian::little)) {}
@@ -187,20 +215,21 @@ public:
     }
     void markItem() { itemStart_ = pos_; }
 
-private:
+  private:
     void need(std::size_t n, const char* what) {
         if (bytes_.size() - pos_ < n) {
-            throw IoError::atByte(file_, pos_, std::string("truncated data: ") + what + " needs " + std::to_string(n) +
-                                                   " bytes, file has " + std::to_string(bytes_.size() - pos_) + " left");
+            throw IoError::atByte(file_, pos_,
+                                  std::string("truncated data: ") + what + " needs " + std::to_string(n) +
+                                      " bytes, file has " + std::to_string(bytes_.size() - pos_) + " left");
         }
     }
-    template <typename T>
-    T load() {
+    template <typename T> T load() {
         T value;
         unsigned char raw[sizeof(T)];
         std::memcpy(raw, bytes_.data() + pos_, sizeof(T));
         if (swap_) {
-            for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(raw[i], raw[sizeof(T) - 1 - i]);
+            for (std::size_t i = 0; i < sizeof(T) / 2; ++i)
+                std::swap(raw[i], raw[sizeof(T) - 1 - i]);
         }
         std::memcpy(&value, raw, sizeof(T));
         pos_ += sizeof(T);
@@ -209,14 +238,22 @@ private:
     double readBinary(Scalar type, const char* what) {
         need(sizeOf(type), what);
         switch (type) {
-        case Scalar::Int8: return load<std::int8_t>();
-        case Scalar::UInt8: return load<std::uint8_t>();
-        case Scalar::Int16: return load<std::int16_t>();
-        case Scalar::UInt16: return load<std::uint16_t>();
-        case Scalar::Int32: return load<std::int32_t>();
-        case Scalar::UInt32: return load<std::uint32_t>();
-        case Scalar::Float32: return load<float>();
-        case Scalar::Float64: return load<double>();
+        case Scalar::Int8:
+            return load<std::int8_t>();
+        case Scalar::UInt8:
+            return load<std::uint8_t>();
+        case Scalar::Int16:
+            return load<std::int16_t>();
+        case Scalar::UInt16:
+            return load<std::uint16_t>();
+        case Scalar::Int32:
+            return load<std::int32_t>();
+        case Scalar::UInt32:
+            return load<std::uint32_t>();
+        case Scalar::Float32:
+            return load<float>();
+        case Scalar::Float64:
+            return load<double>();
         }
         return 0.0;
     }
@@ -231,7 +268,8 @@ private:
             ++pos_;
         }
         if (pos_ >= bytes_.size()) {
-            throw IoError::atLine(file_, line_, std::string("truncated data: end of file where ") + what + " was expected");
+            throw IoError::atLine(file_, line_,
+                                  std::string("truncated data: end of file where ") + what + " was expected");
         }
         std::size_t end = pos_;
         while (end < bytes_.size() && bytes_[end] != ' ' && bytes_[end] != '\t' && bytes_[end] != '\r' &&
@@ -240,12 +278,14 @@ private:
         }
         const char* first = bytes_.data() + pos_;
         const char* last = bytes_.data() + end;
-        if (*first == '+') ++first;
+        if (*first == '+')
+            ++first;
         double value = 0.0;
         const auto [ptr, ec] = std::from_chars(first, last, value);
         if (ec != std::errc() || ptr != last) {
-            throw IoError::atLine(file_, line_, std::string(what) + ": '" + std::string(bytes_.data() + pos_, last) +
-                                                    "' is not a number");
+            throw IoError::atLine(file_, line_,
+                                  std::string(what) + ": '" + std::string(bytes_.data() + pos_, last) +
+                                      "' is not a number");
         }
         pos_ = end;
         return value;
@@ -263,7 +303,8 @@ private:
 int indexOf(const Element& element, std::initializer_list<std::string_view> names) {
     for (std::size_t i = 0; i < element.properties.size(); ++i) {
         for (std::string_view name : names) {
-            if (element.properties[i].name == name) return static_cast<int>(i);
+            if (element.properties[i].name == name)
+                return static_cast<int>(i);
         }
     }
     return -1;
@@ -273,8 +314,10 @@ void skipItem(DataReader& reader, const Element& element) {
     for (const Property& property : element.properties) {
         if (property.isList) {
             const long long count = reader.readInteger(property.countType, "list count");
-            if (count < 0) reader.fail("negative list count in element '" + element.name + "'");
-            for (long long k = 0; k < count; ++k) reader.skip(property.type, "list item");
+            if (count < 0)
+                reader.fail("negative list count in element '" + element.name + "'");
+            for (long long k = 0; k < count; ++k)
+                reader.skip(property.type, "list item");
         } else {
             reader.skip(property.type, "property");
         }
@@ -292,7 +335,8 @@ Mesh readPly(const std::filesystem::path& file) {
     const Header header = parseHeader(bytes, file);
     const Element* vertexElement = nullptr;
     for (const Element& element : header.elements) {
-        if (element.name == "vertex") vertexElement = &element;
+        if (element.name == "vertex")
+            vertexElement = &element;
     }
     if (vertexElement == nullptr) {
         throw IoError(file, "no 'element vertex' in the header");
@@ -321,14 +365,17 @@ Mesh readPly(const std::filesystem::path& file) {
     }
     if (vertexCount >= std::numeric_limits<std::uint32_t>::max() || vertexCount > bytes.size()) {
         // Every vertex takes at least one byte: a larger count can only be a corrupt header.
-        throw IoError::atLine(file, vertexElement->headerLine, "element vertex count " + std::to_string(vertexCount) +
-                                                                  " exceeds what the file can hold");
+        throw IoError::atLine(file, vertexElement->headerLine,
+                              "element vertex count " + std::to_string(vertexCount) +
+                                  " exceeds what the file can hold");
     }
 
     Mesh mesh;
     mesh.positions.resize(static_cast<Eigen::Index>(vertexCount), 3);
-    if (hasNormals) mesh.normals.resize(static_cast<Eigen::Index>(vertexCount), 3);
-    if (hasTex) mesh.texcoords.resize(static_cast<Eigen::Index>(vertexCount), 2);
+    if (hasNormals)
+        mesh.normals.resize(static_cast<Eigen::Index>(vertexCount), 3);
+    if (hasTex)
+        mesh.texcoords.resize(static_cast<Eigen::Index>(vertexCount), 2);
 
     DataReader reader(bytes, header, file);
     std::vector<double> values;
@@ -342,8 +389,10 @@ Mesh readPly(const std::filesystem::path& file) {
                     const Property& property = element.properties[p];
                     if (property.isList) {
                         const long long count = reader.readInteger(property.countType, "list count");
-                        if (count < 0) reader.fail("negative list count in vertex " + std::to_string(v));
-                        for (long long k = 0; k < count; ++k) reader.skip(property.type, "list item");
+                        if (count < 0)
+                            reader.fail("negative list count in vertex " + std::to_string(v));
+                        for (long long k = 0; k < count; ++k)
+                            reader.skip(property.type, "list item");
                     } else {
                         values[p] = reader.read(property.type, "vertex property");
                     }
@@ -385,8 +434,10 @@ Mesh readPly(const std::filesystem::path& file) {
                     if (static_cast<int>(p) != list) {
                         if (property.isList) {
                             const long long count = reader.readInteger(property.countType, "list count");
-                            if (count < 0) reader.fail("negative list count in face " + std::to_string(f));
-                            for (long long k = 0; k < count; ++k) reader.skip(property.type, "list item");
+                            if (count < 0)
+                                reader.fail("negative list count in face " + std::to_string(f));
+                            for (long long k = 0; k < count; ++k)
+                                reader.skip(property.type, "list item");
                         } else {
                             reader.skip(property.type, "face property");
                         }
@@ -425,7 +476,8 @@ void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWrit
     const bool hasNormals = mesh.normals.rows() != 0;
     const bool hasTex = mesh.texcoords.rows() != 0;
     std::size_t maxArity = 0;
-    for (std::size_t f = 0; f < mesh.faces.size(); ++f) maxArity = std::max(maxArity, mesh.faces.arity(f));
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f)
+        maxArity = std::max(maxArity, mesh.faces.arity(f));
     const bool byteCount = maxArity <= 255;
     const char* real = options.doublePrecision ? "double" : "float";
 
@@ -434,12 +486,15 @@ void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWrit
            : options.encoding == Encoding::BinaryLittleEndian ? "binary_little_endian"
                                                               : "binary_big_endian";
     out += " 1.0\ncomment written by facsmap\nelement vertex " + std::to_string(mesh.vertexCount()) + "\n";
-    for (const char* name : {"x", "y", "z"}) out += std::string("property ") + real + " " + name + "\n";
+    for (const char* name : {"x", "y", "z"})
+        out += std::string("property ") + real + " " + name + "\n";
     if (hasNormals) {
-        for (const char* name : {"nx", "ny", "nz"}) out += std::string("property ") + real + " " + name + "\n";
+        for (const char* name : {"nx", "ny", "nz"})
+            out += std::string("property ") + real + " " + name + "\n";
     }
     if (hasTex) {
-        for (const char* name : {"u", "v"}) out += std::string("property ") + real + " " + name + "\n";
+        for (const char* name : {"u", "v"})
+            out += std::string("property ") + real + " " + name + "\n";
     }
     if (!mesh.faces.empty()) {
         out += "element face " + std::to_string(mesh.faces.size()) + "\n";
@@ -452,15 +507,17 @@ void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWrit
         unsigned char raw[8];
         std::memcpy(raw, data, n);
         if (swap) {
-            for (std::size_t i = 0; i < n / 2; ++i) std::swap(raw[i], raw[n - 1 - i]);
+            for (std::size_t i = 0; i < n / 2; ++i)
+                std::swap(raw[i], raw[n - 1 - i]);
         }
         out.append(reinterpret_cast<const char*>(raw), n);
     };
     auto putReal = [&](double value) {
         if (options.encoding == Encoding::Ascii) {
             char buffer[32];
-            const auto [ptr, ec] = options.doublePrecision ? std::to_chars(buffer, buffer + 32, value)
-                                                           : std::to_chars(buffer, buffer + 32, static_cast<float>(value));
+            const auto [ptr, ec] = options.doublePrecision
+                                       ? std::to_chars(buffer, buffer + 32, value)
+                                       : std::to_chars(buffer, buffer + 32, static_cast<float>(value));
             out.append(buffer, ptr);
             out += ' ';
         } else if (options.doublePrecision) {
@@ -479,12 +536,19 @@ void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWrit
         }
     };
     const std::size_t perVertex = 3 + (hasNormals ? 3 : 0) + (hasTex ? 2 : 0);
-    out.reserve(out.size() + mesh.vertexCount() * perVertex * 8 + mesh.faces.indices().size() * 4 + mesh.faces.size() * 4);
+    out.reserve(out.size() + mesh.vertexCount() * perVertex * 8 + mesh.faces.indices().size() * 4 +
+                mesh.faces.size() * 4);
     for (Eigen::Index v = 0; v < mesh.positions.rows(); ++v) {
-        for (int k = 0; k < 3; ++k) putReal(mesh.positions(v, k));
-        if (hasNormals) for (int k = 0; k < 3; ++k) putReal(mesh.normals(v, k));
-        if (hasTex) for (int k = 0; k < 2; ++k) putReal(mesh.texcoords(v, k));
-        if (options.encoding == Encoding::Ascii) out.back() = '\n';
+        for (int k = 0; k < 3; ++k)
+            putReal(mesh.positions(v, k));
+        if (hasNormals)
+            for (int k = 0; k < 3; ++k)
+                putReal(mesh.normals(v, k));
+        if (hasTex)
+            for (int k = 0; k < 2; ++k)
+                putReal(mesh.texcoords(v, k));
+        if (options.encoding == Encoding::Ascii)
+            out.back() = '\n';
     }
     for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
         const auto polygon = mesh.faces[f];
@@ -498,10 +562,13 @@ void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWrit
             const auto count = static_cast<std::uint32_t>(polygon.size());
             putRaw(&count, 4);
         }
-        for (const std::uint32_t index : polygon) putIndex(index);
-        if (options.encoding == Encoding::Ascii) out.back() = '\n';
+        for (const std::uint32_t index : polygon)
+            putIndex(index);
+        if (options.encoding == Encoding::Ascii)
+            out.back() = '\n';
     }
-    writeFileAtomically(file, [&out](std::ostream& stream) { stream.write(out.data(), static_cast<std::streamsize>(out.size())); });
+    writeFileAtomically(
+        file, [&out](std::ostream& stream) { stream.write(out.data(), static_cast<std::streamsize>(out.size())); });
 }
 
 } // namespace facsmap

@@ -31,7 +31,9 @@ std::string joined(std::span<const std::string> names) {
     return text.empty() ? "none" : text;
 }
 
-int auNumber(std::string_view name) { return std::stoi(std::string(name.substr(2))); }
+int auNumber(std::string_view name) {
+    return std::stoi(std::string(name.substr(2)));
+}
 
 // ---- Built-in recipes ----------------------------------------------------------------------------------------------
 // EMFACS prototypes (METHOD.md). Hand-set timings for a ~2 s performance: onsets staggered by 0.05-0.15 s in the order
@@ -145,8 +147,8 @@ void parseExpression(const Json& expression, const std::string& where, std::vect
     const auto& table = builtinTable();
     const auto it = table.find(name.get<std::string>());
     if (it == table.end()) {
-        throw ParseProblem{where + ": unknown built-in recipe '" + name.get<std::string>() + "' (built-ins: " +
-                               joined(builtinRecipeNames()) + ")",
+        throw ParseProblem{where + ": unknown built-in recipe '" + name.get<std::string>() +
+                               "' (built-ins: " + joined(builtinRecipeNames()) + ")",
                            {}};
     }
     for (AuEvent event : it->second) {
@@ -208,8 +210,8 @@ std::optional<std::uint32_t> indexOf(std::span<const std::string> names, const s
 }
 
 [[noreturn]] void throwLacks(const Recipe& recipe, const std::string& au, std::span<const std::string> availableAus) {
-    throw InvalidInput("recipe '" + recipe.name + "' uses " + au + " which the rig lacks (rig has: " +
-                       joined(availableAus) + ")");
+    throw InvalidInput("recipe '" + recipe.name + "' uses " + au +
+                       " which the rig lacks (rig has: " + joined(availableAus) + ")");
 }
 
 } // namespace
@@ -281,8 +283,8 @@ Recipe builtinRecipe(std::string_view name) {
     const auto& table = builtinTable();
     const auto it = table.find(name);
     if (it == table.end()) {
-        throw InvalidInput("unknown built-in recipe '" + std::string(name) + "' (built-ins: " +
-                           joined(builtinRecipeNames()) + ")");
+        throw InvalidInput("unknown built-in recipe '" + std::string(name) +
+                           "' (built-ins: " + joined(builtinRecipeNames()) + ")");
     }
     return Recipe{std::string(name), it->second};
 }

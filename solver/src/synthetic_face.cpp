@@ -26,9 +26,13 @@ double smoothstep(double t) {
 }
 
 // 1 at 0, 0 from 1 on, C1.
-double fall(double t) { return 1.0 - smoothstep(t); }
+double fall(double t) {
+    return 1.0 - smoothstep(t);
+}
 
-double gauss(double dx, double dy, double sx, double sy) { return std::exp(-(dx * dx) / (sx * sx) - (dy * dy) / (sy * sy)); }
+double gauss(double dx, double dy, double sx, double sy) {
+    return std::exp(-(dx * dx) / (sx * sx) - (dy * dy) / (sy * sy));
+}
 
 // A Gaussian in y with different widths above and below its centre (brows pull the skin above more than below).
 double gaussTwoSided(double dx, double dy, double sx, double syUp, double syDown) {
@@ -37,11 +41,13 @@ double gaussTwoSided(double dx, double dy, double sx, double syUp, double syDown
 }
 
 // Smooth partition of the face into the subject's left (+X) and right: left + right = 1.
-double sideWeight(double x, double side) { return 0.5 * (1.0 + std::tanh(side * x / 0.4)); }
+double sideWeight(double x, double side) {
+    return 0.5 * (1.0 + std::tanh(side * x / 0.4));
+}
 
 struct Slit {
-    int row = 0;        // the hole is the cells (i, row) for i in [i0, i1)
-    int i0 = 0, i1 = 0; // hole columns; vertices i0..i1 of rows `row` (lower edge) and `row + 1` (upper edge)
+    int row = 0;               // the hole is the cells (i, row) for i in [i0, i1)
+    int i0 = 0, i1 = 0;        // hole columns; vertices i0..i1 of rows `row` (lower edge) and `row + 1` (upper edge)
     double xc = 0, xh = 0;     // centre and half width in x
     double up = 0, down = 0;   // how far the upper / lower edge bows open at the middle
     double pinch = 0;          // how far each edge moves toward the other at the corners
@@ -100,9 +106,9 @@ struct Layout {
                    std::sqrt(std::max(1e-3, 1.0 - (y / by) * (y / by)));
         for (double side : {-1.0, 1.0}) {
             const double cx = side * eyeCx;
-            z -= 0.9 * gauss(x - cx, y - eyeY, 1.6, 1.1);                      // eye socket
-            z += 0.25 * gauss(x - cx, y - eyeY, 1.4, 0.6);                     // the eyeball under the lids
-            z += 0.6 * gauss(x - side * (eyeCx + 0.2), y - browY, 2.2, 0.7);   // brow ridge
+            z -= 0.9 * gauss(x - cx, y - eyeY, 1.6, 1.1);                             // eye socket
+            z += 0.25 * gauss(x - cx, y - eyeY, 1.4, 0.6);                            // the eyeball under the lids
+            z += 0.6 * gauss(x - side * (eyeCx + 0.2), y - browY, 2.2, 0.7);          // brow ridge
             z += 0.7 * gauss(x - side * 3.6 * halfWidthMax / 7.0, y + 0.8, 1.8, 1.8); // cheekbone
             z += 0.6 * noseSize * gauss(x - side * 1.1 * noseSize, y - noseTipY - 0.3, 0.55, 0.5); // nose wing
         }
@@ -211,8 +217,8 @@ Layout makeLayout(const SyntheticFaceOptions& options) {
     m.lx = 1.0;
 
     // The holes must stay separate from each other and from the outline (one boundary loop each).
-    if (left.i1 - left.i0 < 2 || right.i1 >= left.i0 - 1 || right.i0 < 2 || left.i1 > L.cols - 2 ||
-        m.row < 2 || left.row > L.rows - 3 || left.row <= m.row + 2 || m.i0 < 2) {
+    if (left.i1 - left.i0 < 2 || right.i1 >= left.i0 - 1 || right.i0 < 2 || left.i1 > L.cols - 2 || m.row < 2 ||
+        left.row > L.rows - 3 || left.row <= m.row + 2 || m.i0 < 2) {
         throw InvalidInput("synthetic face: resolution " + std::to_string(options.resolution) +
                            " is too coarse for these proportions");
     }
@@ -233,7 +239,7 @@ struct Displacement {
 };
 
 class ShapeMaker {
-public:
+  public:
     ShapeMaker(const Layout& layout, const Positions& neutral) : L_(layout), neutral_(neutral) {}
 
     Displacement eval(const std::string& name, const Vertex& v) const {
@@ -278,9 +284,9 @@ public:
             const double g = gaussTwoSided(x - side * (L_.eyeCx - 0.3 * L_.eyeHalf), y - L_.browY, 1.8, 1.4, 0.9);
             d = Eigen::Vector3d(-side * 0.3 * g, -0.4 * g, 0.1 * g); // down and toward the middle
         } else if (name.starts_with("noseSneer")) {
-            const double g = gauss(x - side * 1.0 * L_.noseSize, y - (L_.noseTipY + 0.9), 0.8, 1.0);
-            d.y() = 0.3 * g;
-            d.z() = 0.1 * g;
+            const double g = gauss(x - side * 1.0 * L_.noseSize, y - (L_.noseTipY + 0.9), 0.9, 1.2);
+            d.y() = 0.5 * g;
+            d.z() = 0.15 * g;
         } else if (name.starts_with("mouthSmile")) {
             // Corners up and out; the Gaussian is centred on the slit so both lips move alike (the mouth stays open).
             const double g = gauss(x - side * L_.mouth.xh, y - L_.mouthY, 1.5, 1.3);
@@ -306,7 +312,7 @@ public:
             if (region(v, L_.mouth) == Region::Lower) {
                 const double across = std::exp(-std::pow(x / (0.8 * L_.mouth.xh), 2)) * sideWeight(x, side);
                 const double w = across * fall(distance(v, L_.mouth) / 1.6);
-                d = Eigen::Vector3d(0, -0.3 * w, 0.05 * w);
+                d = Eigen::Vector3d(0, -0.4 * w, 0.05 * w);
             }
         } else if (name.starts_with("mouthUpperUp")) {
             if (region(v, L_.mouth) == Region::Upper) {
@@ -320,7 +326,7 @@ public:
         return out;
     }
 
-private:
+  private:
     // Above or below the slit's row (a vertex is on exactly one side: the hole is one cell tall).
     static Region region(const Vertex& v, const Slit& s) { return v.j > s.row ? Region::Upper : Region::Lower; }
 
@@ -332,12 +338,18 @@ private:
     }
 
     // The lower face turns about a jaw axis along X behind the face: the lower lip and chin drop and move back. Below
-    // the slit the weight is 1; beyond the mouth corners it blends into a smooth vertical profile so the cheeks stretch.
+    // the slit the weight is 1, except that the lower lip lags toward the corners (which stay closed, so the mouth
+    // opens as a lens, not a box); beyond the corners it blends into a smooth vertical profile so the cheeks stretch.
     Eigen::Vector3d jawOpen(const Vertex& v) const {
         const Slit& m = L_.mouth;
-        const double a = m.taper(m.xi(v.p.x()));
+        const double xi = m.xi(v.p.x());
+        const double a = m.taper(xi);
         const double profile = fall((v.p.y() - (L_.mouthY - 1.8)) / 2.4);
-        const double w = region(v, m) == Region::Lower ? a + (1 - a) * profile : (1 - a) * profile;
+        double w = (1 - a) * profile;
+        if (region(v, m) == Region::Lower) {
+            const double lag = std::min(1.0, xi * xi) * fall(distance(v, m) / 1.5);
+            w += a * (1 - lag);
+        }
         const double angle = w * 13.0 * 3.14159265358979323846 / 180.0;
         const Eigen::Vector2d pivot(L_.eyeY - 1.0, -3.0 * L_.depth); // (y, z)
         const Eigen::Vector2d r = Eigen::Vector2d(v.p.y(), v.p.z()) - pivot;
@@ -353,11 +365,11 @@ private:
 
 std::string describe(const SyntheticIdentity& id) {
     char text[256];
-    std::snprintf(text, sizeof text,
-                  "synthetic-face (procedural, not a person; width %.3f height %.3f nose %.3f jaw %.3f eye-spacing %.3f "
-                  "eye-size %.3f mouth %.3f depth %.3f)",
-                  id.faceWidth, id.faceHeight, id.noseSize, id.jawWidth, id.eyeSpacing, id.eyeSize, id.mouthWidth,
-                  id.depth);
+    std::snprintf(
+        text, sizeof text,
+        "synthetic-face (procedural, not a person; width %.3f height %.3f nose %.3f jaw %.3f eye-spacing %.3f "
+        "eye-size %.3f mouth %.3f depth %.3f)",
+        id.faceWidth, id.faceHeight, id.noseSize, id.jawWidth, id.eyeSpacing, id.eyeSize, id.mouthWidth, id.depth);
     return text;
 }
 
@@ -381,9 +393,9 @@ SyntheticIdentity syntheticIdentityFromSeed(std::uint64_t seed) {
 
 std::vector<std::string> syntheticShapeNames() {
     std::vector<std::string> names;
-    for (const char* base : {"eyeBlink", "eyeWide", "eyeSquint", "cheekSquint", "browInnerUp", "browOuterUp",
-                             "browDown", "noseSneer", "mouthSmile", "mouthFrown", "mouthStretch", "mouthPress",
-                             "mouthLowerDown", "mouthUpperUp"}) {
+    for (const char* base :
+         {"eyeBlink", "eyeWide", "eyeSquint", "cheekSquint", "browInnerUp", "browOuterUp", "browDown", "noseSneer",
+          "mouthSmile", "mouthFrown", "mouthStretch", "mouthPress", "mouthLowerDown", "mouthUpperUp"}) {
         names.push_back(std::string(base) + "_L");
         names.push_back(std::string(base) + "_R");
     }

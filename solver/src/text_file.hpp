@@ -8,7 +8,7 @@
 namespace facsmap::detail {
 
 class FileBytes {
-public:
+  public:
     /// @throws IoError naming the file when it is missing, a directory or unreadable.
     explicit FileBytes(const std::filesystem::path& file);
     ~FileBytes();
@@ -17,7 +17,7 @@ public:
 
     std::string_view view() const noexcept { return {data_, size_}; }
 
-private:
+  private:
     const char* data_ = nullptr;
     std::size_t size_ = 0;
 };

@@ -138,6 +138,24 @@ TEST_F(ContextTest, FindsMemoryTypesOrThrows) {
     EXPECT_THROW((void)ctx().findMemoryType(0u, {}), VulkanError);
 }
 
+// The messenger must really count: an invalid call (a buffer with no usage flags) is reported.
+TEST(ContextValidation, CountsValidationErrors) {
+    const Context context(validatedOptions());
+    ASSERT_TRUE(context.validationEnabled());
+    EXPECT_EQ(context.validationMessageCount(), 0u);
+    VkBufferCreateInfo info{};
+    info.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
+    info.size = 64;
+    info.usage = 0; // VUID-VkBufferCreateInfo-usage-requiredbitmask
+    VkBuffer buffer = VK_NULL_HANDLE;
+    const VkDevice device = static_cast<VkDevice>(*context.device());
+    if (context.device().getDispatcher()->vkCreateBuffer(device, &info, nullptr, &buffer) == VK_SUCCESS) {
+        context.device().getDispatcher()->vkDestroyBuffer(device, buffer, nullptr);
+    }
+    EXPECT_GE(context.validationMessageCount(), 1u);
+    EXPECT_NE(context.lastValidationMessage().find("usage"), std::string::npos) << context.lastValidationMessage();
+}
+
 TEST(ContextAdoption, RejectsNullHandles) {
     EXPECT_THROW(Context(AdoptedDevice{}), InvalidInput);
 }

@@ -24,7 +24,8 @@ TEST(AtomicFile, WritesAndReplaces) {
     test::ScratchDir dir("atomic");
     writeFileAtomically(dir / "a.txt", [](std::ostream& out) { out << "first"; });
     EXPECT_EQ(contents(dir / "a.txt"), "first");
-    writeFileAtomically(dir / "a.txt", [](std::ostream& out) { out << "second"; }, false);
+    writeFileAtomically(
+        dir / "a.txt", [](std::ostream& out) { out << "second"; }, false);
     EXPECT_EQ(contents(dir / "a.txt"), "second");
     EXPECT_EQ(entries(dir.path()), 1u);
 }
@@ -44,7 +45,8 @@ TEST(AtomicFile, FailureKeepsTheOldFileAndRemovesTheTemporary) {
                                          throw InvalidInput("bad mesh");
                                      }),
                  InvalidInput);
-    EXPECT_THROW(writeFileAtomically(dir / "a.txt", [](std::ostream& out) { out.setstate(std::ios::badbit); }), IoError);
+    EXPECT_THROW(writeFileAtomically(dir / "a.txt", [](std::ostream& out) { out.setstate(std::ios::badbit); }),
+                 IoError);
     EXPECT_EQ(contents(dir / "a.txt"), "old");
     EXPECT_EQ(entries(dir.path()), 1u);
     EXPECT_THROW(writeFileAtomically(dir / "missing" / "a.txt", [](std::ostream& out) { out << "x"; }), IoError);

@@ -11,7 +11,9 @@
 namespace facsmap {
 namespace {
 
-CurveParams typical() { return CurveParams{0.2, 1.0, 0.8, 0.7, 1.0, 1.8, 0.0}; }
+CurveParams typical() {
+    return CurveParams{0.2, 1.0, 0.8, 0.7, 1.0, 1.8, 0.0};
+}
 
 // Control-point times of a curve (where pieces meet).
 std::vector<double> knots(const CurveParams& p) {
@@ -81,7 +83,8 @@ TEST(AuCurve, AccelerationMovesTheFastPartOfTheRise) {
     EXPECT_GT(AuCurve(fast).value(early), AuCurve(slow).value(early) + 0.1);
     CurveParams quickRelease = typical();
     quickRelease.deceleration = 3.0;
-    const double afterRelease = quickRelease.peakLatency + 0.25 * (quickRelease.offsetLatency - quickRelease.peakLatency);
+    const double afterRelease =
+        quickRelease.peakLatency + 0.25 * (quickRelease.offsetLatency - quickRelease.peakLatency);
     EXPECT_LT(AuCurve(quickRelease).value(afterRelease), AuCurve(typical()).value(afterRelease) - 0.05);
 }
 

@@ -18,7 +18,8 @@ inline std::filesystem::path writeBytes(const std::filesystem::path& file, const
     return file;
 }
 
-/// Runs `read`, expects an IoError naming `file`, at `where`/`position` (position 0 = any), whose message contains `words`.
+/// Runs `read`, expects an IoError naming `file`, at `where`/`position` (position 0 = any), whose message contains
+/// `words`.
 inline void expectIoError(const std::function<void()>& read, const std::filesystem::path& file, IoError::Where where,
                           std::size_t position, const std::string& words) {
     try {
@@ -32,7 +33,8 @@ inline void expectIoError(const std::function<void()>& read, const std::filesyst
         if (position != 0) {
             EXPECT_EQ(e.position(), position) << message;
         }
-        EXPECT_NE(message.find(words), std::string::npos) << "message: " << message << "\nexpected to contain: " << words;
+        EXPECT_NE(message.find(words), std::string::npos)
+            << "message: " << message << "\nexpected to contain: " << words;
     }
 }
 

@@ -58,7 +58,8 @@ TEST(Landmarks, WriteReadRoundTrip) {
 
 TEST(Landmarks, ErrorsNameTheFileAndTheLandmark) {
     ScratchDir dir("lm");
-    const auto syntax = writeBytes(dir / "syntax.json", "{\n  \"landmarks\": {\n    \"a\": {\"vertex\": 1},,\n  }\n}\n");
+    const auto syntax =
+        writeBytes(dir / "syntax.json", "{\n  \"landmarks\": {\n    \"a\": {\"vertex\": 1},,\n  }\n}\n");
     expectIoError([&] { readLandmarks(syntax); }, syntax, Where::Line, 3, "malformed JSON");
     const auto none = writeBytes(dir / "none.json", R"({"units":"cm"})");
     expectIoError([&] { readLandmarks(none); }, none, Where::None, 0, "no \"landmarks\"");

@@ -17,7 +17,8 @@ namespace fs = std::filesystem;
 std::vector<fs::path> meshFilesIn(const fs::path& dir) {
     std::vector<fs::path> files;
     for (const auto& entry : fs::directory_iterator(dir)) {
-        if (isMeshFile(entry.path())) files.push_back(entry.path());
+        if (isMeshFile(entry.path()))
+            files.push_back(entry.path());
     }
     std::sort(files.begin(), files.end());
     return files;

@@ -58,9 +58,10 @@ TEST(ObjRead, SlashFormsRelativeIndicesAndPerVertexAttributes) {
 TEST(ObjRead, InconsistentPerCornerAttributesAreDropped) {
     ScratchDir dir("obj");
     // Vertex 1 gets vt 1 in one face and vt 3 in the other: a seam, not representable per vertex.
-    const auto file = writeBytes(dir / "seam.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\n"
-                                                   "vn 0 0 1\nvn 1 0 0\n"
-                                                   "f 1/1 2/2 3/3\nf 1/3 4/4 3/3\nf 2//1 4//2 3//1\n");
+    const auto file =
+        writeBytes(dir / "seam.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\n"
+                                     "vn 0 0 1\nvn 1 0 0\n"
+                                     "f 1/1 2/2 3/3\nf 1/3 4/4 3/3\nf 2//1 4//2 3//1\n");
     const Mesh mesh = readMesh(file);
     EXPECT_EQ(mesh.faces.size(), 3u);
     EXPECT_EQ(mesh.texcoords.rows(), 0);
@@ -145,7 +146,8 @@ Mesh randomMesh(std::uint32_t seed, bool withNormals) {
     const int n = 200;
     mesh.positions.resize(n, 3);
     for (int i = 0; i < n; ++i) {
-        for (int k = 0; k < 3; ++k) mesh.positions(i, k) = unit(rng) * std::pow(10.0, exponent(rng));
+        for (int k = 0; k < 3; ++k)
+            mesh.positions(i, k) = unit(rng) * std::pow(10.0, exponent(rng));
     }
     mesh.positions(0, 0) = 0.1;
     mesh.positions(0, 1) = -0.0;
@@ -157,14 +159,16 @@ Mesh randomMesh(std::uint32_t seed, bool withNormals) {
     for (int f = 0; f < 150; ++f) {
         const std::size_t arity = 3 + static_cast<std::size_t>(f % 4);
         std::vector<std::uint32_t> polygon(arity);
-        for (auto& v : polygon) v = vertex(rng);
+        for (auto& v : polygon)
+            v = vertex(rng);
         mesh.faces.add(polygon);
     }
     return mesh;
 }
 
 bool bitEqual(const Positions& a, const Positions& b) {
-    return a.rows() == b.rows() && std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
+    return a.rows() == b.rows() &&
+           std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
 }
 
 TEST(MeshRoundTrip, ObjPlyObjIsBitExactInEveryPlyEncoding) {
@@ -187,7 +191,8 @@ TEST(MeshRoundTrip, ObjPlyObjIsBitExactInEveryPlyEncoding) {
     }
     // No temporary files are left behind.
     std::size_t files = 0;
-    for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(dir.path())) ++files;
+    for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(dir.path()))
+        ++files;
     EXPECT_EQ(files, 3u);
 }
 

@@ -18,21 +18,21 @@ using Where = IoError::Where;
 
 // Binary PLY bytes built by hand, so the reader is checked against the format, not against our writer.
 class Bytes {
-public:
+  public:
     explicit Bytes(bool bigEndian) : big_(bigEndian) {}
-    template <typename T>
-    Bytes& put(T value) {
+    template <typename T> Bytes& put(T value) {
         unsigned char raw[sizeof(T)];
         std::memcpy(raw, &value, sizeof(T));
         if (big_ == (std::endian::native == std::endian::little)) {
-            for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(raw[i], raw[sizeof(T) - 1 - i]);
+            for (std::size_t i = 0; i < sizeof(T) / 2; ++i)
+                std::swap(raw[i], raw[sizeof(T) - 1 - i]);
         }
         text.append(reinterpret_cast<const char*>(raw), sizeof(T));
         return *this;
     }
     std::string text;
 
-private:
+  private:
     bool big_;
 };
 

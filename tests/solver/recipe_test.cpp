@@ -34,7 +34,9 @@ std::string messageOf(const std::function<void()>& action) {
     return "(no error)";
 }
 
-bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+bool contains(const std::string& text, const std::string& part) {
+    return text.find(part) != std::string::npos;
+}
 
 TEST(Recipe, ParsesASequenceWithABuiltIn) {
     const Recipe recipe = parseRecipe(kSequence, "test");
@@ -123,8 +125,8 @@ TEST(Recipe, WeightsSumOverlappingEventsAndClamp) {
     EXPECT_FLOAT_EQ(atPeak[0], 0.0f);
     EXPECT_FLOAT_EQ(atPeak[1], 0.0f); // AU4 starts at 1.0
     const auto later = auWeightsAt(recipe, order, 1.5);
-    EXPECT_FLOAT_EQ(later[1], 0.7f);  // AU4 at its peak (1.0 + 0.5)
-    EXPECT_FLOAT_EQ(later[2], 0.0f);  // AU12 over
+    EXPECT_FLOAT_EQ(later[1], 0.7f); // AU4 at its peak (1.0 + 0.5)
+    EXPECT_FLOAT_EQ(later[2], 0.0f); // AU12 over
     const double t = 0.2;
     const double single = AuCurve(p).value(t);
     EXPECT_NEAR(auWeightsAt(recipe, order, t)[2], 2 * single, 1e-6);
@@ -197,7 +199,8 @@ TEST(Recipe, ReportsEachError) {
 TEST(Recipe, FileErrorsNameTheFile) {
     test::ScratchDir dir("recipe");
     const auto file = dir.path() / "broken.json";
-    std::ofstream(file) << "{\"aus\": {\n  \"AU12\": {\"onset\": 0.1, \"amplitude\": 2, \"peak\": 0.5, \"offset\": 1}}}";
+    std::ofstream(file)
+        << "{\"aus\": {\n  \"AU12\": {\"onset\": 0.1, \"amplitude\": 2, \"peak\": 0.5, \"offset\": 1}}}";
     EXPECT_THROW(readRecipe(file), IoError);
     const std::string message = messageOf([&] { readRecipe(file); });
     EXPECT_TRUE(contains(message, "broken.json")) << message;

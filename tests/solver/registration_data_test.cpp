@@ -101,8 +101,12 @@ Quality measure(const ConformResult& r, const Mesh& trueTarget, const Similarity
                 "degenerate %zu, flipped %zu, fit %.2f s\n",
                 q.surfaceRms, q.correspondenceRms, q.nearLandmarkRms, nearCount, q.degenerate, q.flipped, total);
     for (const auto& s : r.report.nonrigid.stages) {
-        std::printf("[ stage    ] alpha %5.2f beta %5.2f iterations %2zu %.2f s rms %.5f\n", s.alpha, s.beta,
-                    s.iterations.size(), s.seconds, s.iterations.empty() ? 0.0 : s.iterations.back().rmsDistance);
+        std::printf("[ stage    ] alpha %5.2f beta %5.2f iterations %2zu factorisations %d %.2f s rms %.5f\n", s.alpha, s.beta,
+                    s.iterations.size(), s.factorisations, s.seconds, s.iterations.empty() ? 0.0 : s.iterations.back().rmsDistance);
+        if (!s.iterations.empty()) {
+            std::printf("[ timing   ] query %.3f s factor %.3f s solve %.3f s (last iteration)\n", s.iterations.back().querySeconds,
+                        s.iterations.back().factorSeconds, s.iterations.back().solveSeconds);
+        }
     }
     return q;
 }

@@ -141,9 +141,9 @@ TEST(SyntheticFace, LandmarksAreWhereAFaceHasThem) {
     const SyntheticFace& face = defaultFace();
     const Positions& p = face.neutral.positions;
     EXPECT_EQ(face.landmarks.units, "cm");
-    for (const char* name : {"right_eye_outer", "right_eye_inner", "left_eye_inner", "left_eye_outer", "nose_tip",
-                             "mouth_corner_right", "mouth_corner_left", "upper_lip_top_center",
-                             "lower_lip_bottom_center", "chin"}) {
+    for (const char* name :
+         {"right_eye_outer", "right_eye_inner", "left_eye_inner", "left_eye_outer", "nose_tip", "mouth_corner_right",
+          "mouth_corner_left", "upper_lip_top_center", "lower_lip_bottom_center", "chin"}) {
         ASSERT_TRUE(face.landmarks.contains(name)) << name;
         ASSERT_TRUE(face.landmarks.byName.at(name).vertex.has_value()) << name;
         EXPECT_LT(*face.landmarks.byName.at(name).vertex, face.neutral.vertexCount()) << name;
@@ -179,7 +179,8 @@ TEST(SyntheticFace, BlinkClosesOneEye) {
     const Positions& blink = shape(face, "eyeBlink_L");
     const Positions& neutral = face.neutral.positions;
     const auto gap = [&](const Positions& p, const char* side) {
-        return (at(p, face, std::string(side) + "_upper_lid_center") - at(p, face, std::string(side) + "_lower_lid_center"))
+        return (at(p, face, std::string(side) + "_upper_lid_center") -
+                at(p, face, std::string(side) + "_lower_lid_center"))
             .norm();
     };
     EXPECT_GT(gap(neutral, "left"), 0.6);
@@ -205,7 +206,8 @@ TEST(SyntheticFace, JawOpenLowersTheChinAndPartsTheLips) {
     EXPECT_LT(at(jaw, face, "chin").y(), at(neutral, face, "chin").y() - 1.5);
     EXPECT_LT(at(jaw, face, "lower_lip_bottom_center").y(), at(neutral, face, "lower_lip_bottom_center").y() - 1.0);
     EXPECT_NEAR((at(jaw, face, "upper_lip_top_center") - at(neutral, face, "upper_lip_top_center")).norm(), 0.0, 1e-9);
-    const double opening = (at(jaw, face, "mouth_upper_inner_center") - at(jaw, face, "mouth_lower_inner_center")).norm();
+    const double opening =
+        (at(jaw, face, "mouth_upper_inner_center") - at(jaw, face, "mouth_lower_inner_center")).norm();
     EXPECT_GT(opening, 1.5);
 }
 
@@ -217,8 +219,8 @@ TEST(SyntheticFace, SmileRaisesAndWidensTheCorners) {
     EXPECT_GT(move.y(), 0.3);
     EXPECT_GT(move.x(), 0.2); // out, toward +X for the subject's left
     EXPECT_LT((at(smile, face, "mouth_corner_right") - at(neutral, face, "mouth_corner_right")).norm(), 0.1);
-    const Eigen::Vector3d moveR = at(shape(face, "mouthSmile_R"), face, "mouth_corner_right") -
-                                  at(neutral, face, "mouth_corner_right");
+    const Eigen::Vector3d moveR =
+        at(shape(face, "mouthSmile_R"), face, "mouth_corner_right") - at(neutral, face, "mouth_corner_right");
     EXPECT_GT(moveR.y(), 0.3);
     EXPECT_LT(moveR.x(), -0.2);
     EXPECT_LT((at(shape(face, "mouthFrown_L"), face, "mouth_corner_left") - at(neutral, face, "mouth_corner_left")).y(),
@@ -312,6 +314,41 @@ TEST(FacsTable, CoversTheBuiltInRecipesOnTheSyntheticFace) {
     EXPECT_EQ(names[find("AU23").shapes[0].shape], "mouthPress_L");
     EXPECT_EQ(find("AU25").shapes.size(), 4u);
     EXPECT_EQ(find("AU12").shapes.size(), 2u);
+}
+
+// Plays every built-in recipe on the synthetic face the way the player does (AU weights -> shape weights -> blended
+// deltas) and checks each frame: no face folds and the lids and lips never pass through each other.
+TEST(SyntheticFace, PlaysEveryBuiltInRecipeCleanly) {
+    const SyntheticFace& face = defaultFace();
+    const std::vector<ActionUnit> table = ictFacsTable(face.shapeNames);
+    std::vector<std::string> aus;
+    for (const ActionUnit& unit : table) {
+        aus.push_back(unit.name);
+    }
+    const Positions& neutral = face.neutral.positions;
+    for (const std::string& name : builtinRecipeNames()) {
+        const Recipe recipe = builtinRecipe(name);
+        double largest = 0;
+        for (double t = 0; t <= recipe.duration(); t += 0.1) {
+            const std::vector<float> weights = auWeightsAt(recipe, aus, t);
+            Positions frame = neutral;
+            for (std::size_t a = 0; a < table.size(); ++a) {
+                for (const AuShapeWeight& w : table[a].shapes) {
+                    frame += (weights[a] * w.weight) * (face.shapes[w.shape] - neutral);
+                }
+            }
+            largest = std::max(largest, (frame - neutral).rowwise().norm().maxCoeff());
+            ASSERT_GT(smallestProjectedArea(face.neutral.faces, frame), 0.0) << name << " t " << t;
+            for (const char* side : {"left", "right"}) {
+                EXPECT_GT(at(frame, face, std::string(side) + "_upper_lid_center").y(),
+                          at(frame, face, std::string(side) + "_lower_lid_center").y())
+                    << name << " t " << t;
+            }
+            EXPECT_GT(at(frame, face, "mouth_upper_inner_center").y(), at(frame, face, "mouth_lower_inner_center").y())
+                << name << " t " << t;
+        }
+        EXPECT_GT(largest, 0.3) << name << " barely moves the face";
+    }
 }
 
 TEST(FacsTable, LeavesOutMissingShapesAndEmptyAus) {

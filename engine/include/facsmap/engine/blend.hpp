@@ -4,9 +4,10 @@
 ///
 /// Layout, chosen for bandwidth: positions are flat xyz floats read as vec4s (no padding per vertex: 12 bytes a
 /// vertex, each invocation does one full vec4). The vertex range is cut into chunks small enough that every
-/// binding of a chunk fits maxStorageBufferRange (128 MiB on lavapipe); inside a chunk the displacements are
-/// set-major, so for every set the invocations of a workgroup read one contiguous run. A small problem is a
-/// single chunk, i.e. plain set-major data.
+/// binding of a chunk fits maxStorageBufferRange (128 MiB on lavapipe). Inside a chunk the displacements are
+/// blocked: one block per workgroup (workgroupSize vec4s), and inside a block set-major. A GPU's workgroup thus
+/// reads, for every set, one contiguous coalesced run, while a CPU driver (lavapipe) walks one nearly sequential
+/// stream instead of 35 far-apart ones, which its hardware prefetchers cannot all follow.
 
 #include "facsmap/engine/buffer.hpp"
 #include "facsmap/engine/command.hpp"
@@ -28,7 +29,7 @@ struct BlendOptions {
 
 /// Push constants of shaders/blend.comp.
 struct BlendPush {
-    uint32_t vec4Count = 0;
+    uint32_t vec4Count = 0; ///< vec4s of the chunk's positions
     uint32_t setCount = 0;
 };
 
@@ -75,9 +76,12 @@ private:
         uint32_t firstVertex = 0;
         uint32_t vertices = 0;       ///< real vertices
         uint32_t paddedVertices = 0; ///< multiple of 4
+        uint32_t blocks = 0;         ///< workgroup-sized blocks of vec4s
         vk::DeviceSize displacementOffset = 0;
+        vk::DeviceSize displacementBytes = 0;
     };
     struct Layout {
+        uint32_t blockVec4 = 0; ///< vec4s of one block = the workgroup size
         uint32_t chunkVertices = 0;
         std::vector<Chunk> chunks;
         vk::DeviceSize positionBytes = 0;

@@ -74,7 +74,8 @@ private:
 };
 
 /// Many writes into device buffers gathered into staging chunks: one copy submission per full chunk instead of
-/// one per write. Nothing reaches the device before flush() (or a chunk filling up).
+/// one per write, and writes that continue the previous one in the same buffer merge into one copy region.
+/// Nothing reaches the device before flush() (or a chunk filling up).
 class StagingUploader {
 public:
     /// @throws VulkanError when the staging buffer cannot be created.

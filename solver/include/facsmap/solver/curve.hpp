@@ -14,9 +14,10 @@
 /// cubic Hermite piece between two zero tangents has no shape left to control (it is the smoothstep), so we give the
 /// rise and the fall one interior knot each:
 ///   - the rise passes through A/2 at onset + (peak - onset) / (1 + acceleration): acceleration 1 puts the knot in the
-///     middle and reproduces the plain Hermite ease exactly; a larger acceleration reaches half amplitude sooner (a fast
-///     attack that eases into the peak), a smaller one later (a slow start that snaps into the peak);
-///   - the fall passes through A/2 at fallStart + (offset - fallStart) / (1 + deceleration), fallStart = peak + sustainment:
+///     middle and reproduces the plain Hermite ease exactly; a larger acceleration reaches half amplitude sooner (a
+///     fast attack that eases into the peak), a smaller one later (a slow start that snaps into the peak);
+///   - the fall passes through A/2 at fallStart + (offset - fallStart) / (1 + deceleration), fallStart = peak +
+///   sustainment:
 ///     a larger deceleration drops quickly after the release, a smaller one lets go slowly.
 /// The knot tangent is 1.5 x the harmonic mean of the two adjacent secants (this equals 1.5 A / duration wherever the
 /// knot is, and with the knot in the middle it is the plain Hermite's slope there). So acceleration moves where the
@@ -49,7 +50,8 @@ struct CurveParams {
 /// @throws InvalidInput naming the AU and the parameter.
 void validateCurveParams(const CurveParams& params, std::string_view au);
 
-/// One cubic Hermite piece in the packed form: on [t0, t1] the value goes from p0 to p1 with slopes m0, m1 (per second).
+/// One cubic Hermite piece in the packed form: on [t0, t1] the value goes from p0 to p1 with slopes m0, m1 (per
+/// second).
 struct CurveSegment {
     float t0, t1, p0, p1, m0, m1;
 };
@@ -64,12 +66,14 @@ struct CurveSegments {
     std::array<CurveSegment, kPieces> pieces{};
 };
 
+static_assert(sizeof(CurveSegments) == 24 * sizeof(float), "CurveSegments must stay 24 tightly packed floats");
+
 /// Evaluates the packed form exactly as the playback shader does (float arithmetic, same operation order).
 float evaluateSegments(const CurveSegments& segments, float t);
 
 /// The time course of one AU. Cheap to copy; validated once at construction.
 class AuCurve {
-public:
+  public:
     /// @throws InvalidInput (see validateCurveParams) naming `au`.
     explicit AuCurve(const CurveParams& params, std::string_view au = "AU");
 
@@ -84,7 +88,7 @@ public:
     /// The packed GPU form with every time shifted by `start` (the curve's start on the recipe's clock).
     CurveSegments segments(double start = 0.0) const;
 
-private:
+  private:
     struct Piece {
         double t0, t1, p0, p1, m0, m1;
     };

@@ -43,8 +43,19 @@ enum class TransferMode { Residual, Plain };
 
 struct DeviationTransferOptions {
     TransferMode mode = TransferMode::Residual;
-    EdgeWeighting edgeWeighting = EdgeWeighting::Cotangent;
-    double normalWeight = 1.0;  ///< lambda_n
+    /// Uniform by default: measured on ICT identity targets it is as accurate as the target's cotangent weights
+    /// (0.0289 vs 0.0304 median) and never degenerates on slivers.
+    EdgeWeighting edgeWeighting = EdgeWeighting::Uniform;
+    /// lambda_n. Off by default (documented choice): with the residual carried, the curvature-normal term changed the
+    /// ICT median error by < 0.001 for lambda_n in [0.3, 3], while its L^T L block triples the factor's fill
+    /// and the solve time. Set it > 0 to use METHOD.md's full energy.
+    double normalWeight = 0.0;
+    /// Passes of 1-ring averaging of the per-vertex transforms before they are applied (0 = raw 1-ring fits).
+    /// A 3x3 fitted to 6-7 vectors is noisy, and that noise multiplies the target-vs-source shape difference;
+    /// averaging measures the deformation gradient over a few rings instead (20 passes ~ a 4-5 ring radius).
+    /// Detail is not lost: the residual of the smoothed transform is carried. Larger values tend towards copying
+    /// the source displacement.
+    int transformSmoothing = 20;
     double anchorWeight = 10.0; ///< mu
     /// Optional local/global refinement towards the paper's edge lengths |e^t| |e~| / |e| (0 = off). The global
     /// step reuses the factorisation.

@@ -1,10 +1,10 @@
 #pragma once
 /// @file
 /// Discrete differential geometry on a triangle mesh (Meyer, Desbrun, Schroeder and Barr 2003):
-/// ordered 1-ring neighbourhoods, the cotangent Laplacian, mixed Voronoi areas, the mean curvature normal
-/// and area-weighted vertex normals. Used by deviation transfer (METHOD.md section 2) and binding (section 3).
+/// ordered 1-ring neighbourhoods, the cotangent Laplacian, mixed Voronoi areas and the mean curvature normal. Used by deviation transfer (METHOD.md section 2) and binding (section 3).
 
 #include "facsmap/solver/mesh.hpp"
+#include "facsmap/solver/point_normals.hpp"
 
 #include <Eigen/Sparse>
 
@@ -60,9 +60,7 @@ Eigen::VectorXd mixedVoronoiAreas(const Positions& positions, std::span<const Tr
 Positions meanCurvatureNormals(const Positions& positions, std::span<const Triangle> triangles,
                                const CotangentOptions& options = {});
 
-/// Unit vertex normals, each the normalised sum of incident triangle normals weighted by triangle area.
-/// A vertex with no (non-degenerate) incident triangle gets (0, 0, 0).
-Positions vertexNormals(const Positions& positions, std::span<const Triangle> triangles);
+// Area-weighted vertex normals: vertexNormals() of point_normals.hpp (included here).
 
 /// Mean length of the edges from each vertex to its 1-ring neighbours (0 for an isolated vertex).
 Eigen::VectorXd meanRingEdgeLengths(const Positions& positions, const OneRings& rings);

@@ -58,10 +58,10 @@ struct MeshStats {
     std::string unitGuess;                           ///< e.g. "cm (face/head-sized)", "dm (body-sized)", "unknown"
     std::size_t edges = 0;
     std::size_t boundaryEdges = 0;
-    std::size_t boundaryLoops = 0;      ///< connected chains of boundary edges (loops touching at a vertex count once)
-    std::size_t nonManifoldEdges = 0;   ///< edges used by more than two faces
-    std::size_t components = 0;         ///< connected components of faces (isolated vertices not counted)
-    std::size_t isolatedVertices = 0;   ///< vertices used by no face (all of them for a point cloud)
+    std::size_t boundaryLoops = 0;    ///< connected chains of boundary edges (loops touching at a vertex count once)
+    std::size_t nonManifoldEdges = 0; ///< edges used by more than two faces
+    std::size_t components = 0;       ///< connected components of faces (isolated vertices not counted)
+    std::size_t isolatedVertices = 0; ///< vertices used by no face (all of them for a point cloud)
 };
 
 /// Topology and size summary of `mesh`. @throws InvalidInput when a face index is out of range.

@@ -34,7 +34,10 @@ struct NonrigidOptions {
     double gamma = 1.0;          ///< weight of the translation part in the stiffness term
     double landmarkWeight = 10.0; ///< beta in the first stage; scaled down with alpha afterwards ...
     double landmarkFloor = 2.0;   ///< ... but never below this
-    int maxInnerIterations = 12;
+    int maxInnerIterations = 15;
+    /// Refactor within a stage when more than this share of the pairs changed acceptance since the last
+    /// factorisation (the matrix depends only on which pairs are accepted).
+    double refactorShare = 0.01;
     /// A stage has converged when the mean vertex move of an iteration is below this (relative to the template's
     /// RMS radius).
     double convergence = 2e-5;
@@ -62,6 +65,7 @@ struct NonrigidStage {
     double alpha = 0.0;
     double beta = 0.0;
     bool converged = false;
+    int factorisations = 0;
     double seconds = 0.0;
     std::vector<NonrigidIteration> iterations;
 };

@@ -32,7 +32,7 @@ namespace facsmap {
 
 /// One AU curve placed on the recipe's clock.
 struct AuEvent {
-    std::string au;    ///< "AU12"
+    std::string au;     ///< "AU12"
     CurveParams params; ///< times relative to `start`
     double start = 0.0; ///< seconds on the recipe's clock
     bool operator==(const AuEvent&) const = default;
@@ -62,14 +62,16 @@ std::vector<std::string> builtinRecipeNames();
 /// @throws InvalidInput for an unknown name (the message lists the built-ins).
 Recipe builtinRecipe(std::string_view name);
 
-/// Parses recipe JSON text (format above). `origin` names the text in messages; `defaultName` is used when it has no "name".
+/// Parses recipe JSON text (format above). `origin` names the text in messages; `defaultName` is used when it has no
+/// "name".
 /// @throws InvalidInput for malformed JSON or any invalid content, naming `origin`.
 Recipe parseRecipe(std::string_view jsonText, std::string_view origin, std::string_view defaultName = "recipe");
 
 /// Reads a recipe JSON file. @throws IoError naming the file for unreadable files and for every problem in them.
 Recipe readRecipe(const std::filesystem::path& file);
 
-/// A built-in name, else a JSON file. @throws InvalidInput when it is neither; IoError from readRecipe.
+/// A built-in name (which wins over a file of the same name), else a JSON file. @throws InvalidInput when it is
+/// neither; IoError from readRecipe.
 Recipe loadRecipe(const std::string& nameOrFile);
 
 /// Checks that every AU of the recipe is among `availableAus` (the rig's AUs).

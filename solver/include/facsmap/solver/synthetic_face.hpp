@@ -35,16 +35,16 @@ struct SyntheticIdentity {
 SyntheticIdentity syntheticIdentityFromSeed(std::uint64_t seed);
 
 struct SyntheticFaceOptions {
-    int resolution = 80;         ///< grid cells from chin to forehead (cells are roughly square); in [24, 2000]
-    SyntheticIdentity identity;  ///< proportions; see syntheticIdentityFromSeed
-    double unitsPerCm = 1.0;     ///< coordinates are multiplied by this (10 for mm)
-    std::string units = "cm";    ///< the name of the resulting unit, stored in the landmarks
-    bool triangles = false;      ///< split every quad into two triangles
+    int resolution = 80;        ///< grid cells from chin to forehead (cells are roughly square); in [24, 2000]
+    SyntheticIdentity identity; ///< proportions; see syntheticIdentityFromSeed
+    double unitsPerCm = 1.0;    ///< coordinates are multiplied by this (10 for mm)
+    std::string units = "cm";   ///< the name of the resulting unit, stored in the landmarks
+    bool triangles = false;     ///< split every quad into two triangles
 };
 
 struct SyntheticFace {
-    std::string name;                    ///< "synthetic-face ..." with its proportions, so it is never mistaken for data
-    Mesh neutral;                        ///< the face at rest
+    std::string name; ///< "synthetic-face ..." with its proportions, so it is never mistaken for data
+    Mesh neutral;     ///< the face at rest
     std::vector<std::string> shapeNames; ///< ICT-style names of the procedural AU shapes
     std::vector<Positions> shapes;       ///< per shape: the full positions at the shape's peak, same topology
     /// Vertex landmarks: the ARCHITECTURE.md names (right_eye_outer, right_eye_inner, left_eye_inner, left_eye_outer,

@@ -1,0 +1,191 @@
+#include "procedural_meshes.hpp"
+#include "test_data.hpp"
+
+#include "facsmap/solver/deviation_transfer.hpp"
+#include "facsmap/solver/error.hpp"
+#include "facsmap/solver/mesh_io.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <numeric>
+
+namespace facsmap {
+namespace {
+
+// A smooth local "expression" of a bumpy grid: a Gaussian push along z and a sideways slide.
+Positions expression(const Positions& neutral, double cx, double cy, double amount) {
+    Positions shape = neutral;
+    for (Eigen::Index i = 0; i < neutral.rows(); ++i) {
+        const double dx = neutral(i, 0) - cx, dy = neutral(i, 1) - cy;
+        const double g = std::exp(-40.0 * (dx * dx + dy * dy));
+        shape(i, 2) += amount * g;
+        shape(i, 0) += 0.5 * amount * g;
+    }
+    return shape;
+}
+
+TEST(DeviationTransfer, IdenticalTargetReproducesTheSource) {
+    const Mesh grid = test::bumpyGrid(25, 0.3);
+    const auto triangles = grid.triangles();
+    const std::vector<Positions> shapes = {expression(grid.positions, 0.4, 0.5, 0.1),
+                                           expression(grid.positions, 0.6, 0.4, -0.05)};
+    const auto anchors = stillVertices(grid.positions, shapes, 1e-3);
+    ASSERT_FALSE(anchors.empty());
+    for (const TransferMode mode : {TransferMode::Residual, TransferMode::Plain}) {
+        DeviationTransferOptions options;
+        options.mode = mode;
+        options.normalWeight = mode == TransferMode::Plain ? 1.0 : 0.0; // exercise both system shapes
+        const DeviationTransfer transfer(grid.positions, triangles, anchors, options);
+        const TransferResult result = transfer.transfer(grid.positions, shapes);
+        ASSERT_EQ(result.displacements.size(), 2u);
+        EXPECT_LT(result.solveResidual, 1e-8);
+        for (std::size_t k = 0; k < shapes.size(); ++k) {
+            const Positions reference = shapes[k] - grid.positions;
+            const double relative = (result.displacements[k] - reference).norm() / reference.norm();
+            if (mode == TransferMode::Residual) {
+                EXPECT_LT(relative, 1e-6) << "shape " << k;
+            } else {
+                EXPECT_LT(relative, 0.1) << "shape " << k; // the plain 1-ring fit loses some detail
+            }
+        }
+    }
+}
+
+TEST(DeviationTransfer, FollowsARotatedAndScaledTarget) {
+    const Mesh grid = test::bumpyGrid(21, 0.3);
+    const auto triangles = grid.triangles();
+    const std::vector<Positions> shapes = {expression(grid.positions, 0.5, 0.5, 0.1)};
+    const Eigen::Matrix3d similarity =
+        1.7 * Eigen::AngleAxisd(0.9, Eigen::Vector3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+    const Positions target = grid.positions * similarity.transpose();
+    DeviationTransferOptions options;
+    options.sourceToTarget = similarity;
+    const DeviationTransfer transfer(target, triangles, stillVertices(grid.positions, shapes), options);
+    const TransferResult result = transfer.transfer(grid.positions, shapes);
+    const Positions reference = (shapes[0] - grid.positions) * similarity.transpose();
+    EXPECT_LT((result.displacements[0] - reference).norm() / reference.norm(), 1e-6);
+}
+
+TEST(DeviationTransfer, RejectsBadInput) {
+    const Mesh grid = test::bumpyGrid(8, 0.3);
+    const auto triangles = grid.triangles();
+    const std::vector<std::uint32_t> outOfRange = {1000};
+    EXPECT_THROW(DeviationTransfer(grid.positions, triangles, outOfRange), InvalidInput);
+    const std::vector<std::uint32_t> none;
+    EXPECT_THROW(DeviationTransfer(grid.positions, triangles, none), SolverError); // no gauge: singular
+    const std::vector<std::uint32_t> one = {0};
+    const DeviationTransfer transfer(grid.positions, triangles, one);
+    const std::vector<Positions> wrong = {Positions::Zero(3, 3)};
+    EXPECT_THROW(transfer.transfer(grid.positions, wrong), InvalidInput);
+}
+
+// ICT: template = neutral skin region 0..11247 (faces inside it), source = ICT expressions, target = the peer
+// identity (10 modes, w = numpy default_rng(0).standard_normal(10)), same topology: the conformed template IS the target.
+struct IctCase {
+    Positions neutral;
+    std::vector<Triangle> triangles;
+    std::vector<Positions> shapes;
+    std::vector<std::string> names;
+    Positions target;
+};
+
+IctCase loadIct(const std::filesystem::path& data) {
+    namespace fs = std::filesystem;
+    const fs::path ict = data / "ict-facekit";
+    const Mesh neutral = readMesh(ict / "generic_neutral_mesh.obj");
+    constexpr Eigen::Index skin = 11248;
+    IctCase c;
+    c.neutral = neutral.positions.topRows(skin);
+    Faces faces;
+    for (std::size_t f = 0; f < neutral.faces.size(); ++f) {
+        const auto v = neutral.faces[f];
+        if (std::all_of(v.begin(), v.end(), [](std::uint32_t i) { return i < skin; })) faces.add(v);
+    }
+    c.triangles = faces.triangulate(c.neutral);
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::directory_iterator(ict / "expressions")) files.push_back(entry.path());
+    std::sort(files.begin(), files.end());
+    for (const fs::path& f : files) {
+        c.shapes.push_back(readMesh(f).positions.topRows(skin));
+        c.names.push_back(f.stem().string());
+    }
+    // numpy.random.default_rng(0).standard_normal(10): the weights of the peer figures.
+    const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012, -0.53566937,
+                                0.36159505, 1.30400005,  0.94708096, -0.70373524, -1.26542147};
+    c.target = c.neutral;
+    for (int k = 0; k < 10; ++k) {
+        char name[32];
+        std::snprintf(name, sizeof(name), "identity%03d.obj", k);
+        c.target += weights[k] * (readMesh(ict / "identities" / name).positions.topRows(skin) - c.neutral);
+    }
+    return c;
+}
+
+struct Scores {
+    double median = 0.0;
+    double worst = 0.0;
+    std::string worstName;
+};
+
+// rel_err over the face region 0..9408; the reference is target + (E - neutral).
+Scores score(const IctCase& c, const std::vector<Positions>& displacements) {
+    std::vector<double> errors;
+    for (std::size_t k = 0; k < c.shapes.size(); ++k) {
+        const Positions reference = (c.shapes[k] - c.neutral).topRows(9409);
+        errors.push_back((displacements[k].topRows(9409) - reference).norm() / reference.norm());
+    }
+    Scores s;
+    const auto worst = std::max_element(errors.begin(), errors.end());
+    s.worst = *worst;
+    s.worstName = c.names[static_cast<std::size_t>(worst - errors.begin())];
+    std::sort(errors.begin(), errors.end());
+    s.median = errors[errors.size() / 2];
+    return s;
+}
+
+TEST(DeviationTransferIct, SameTopologyTargetQualityAndGauge) {
+    FACSMAP_REQUIRE_DATA(data);
+    const IctCase c = loadIct(data);
+    ASSERT_EQ(c.shapes.size(), 35u);
+    const auto anchors = stillVertices(c.neutral, c.shapes, 1e-3);
+
+    const DeviationTransfer transfer(c.target, c.triangles, anchors);
+    const TransferResult result = transfer.transfer(c.neutral, c.shapes);
+    EXPECT_LT(result.solveResidual, 1e-8);
+    const Scores ours = score(c, result.displacements);
+
+    DeviationTransferOptions plainOptions;
+    plainOptions.mode = TransferMode::Plain;
+    plainOptions.transformSmoothing = 0;
+    plainOptions.normalWeight = 1.0;
+    plainOptions.edgeWeighting = EdgeWeighting::Cotangent;
+    const Scores plain = score(c, DeviationTransfer(c.target, c.triangles, anchors, plainOptions).transfer(c.neutral, c.shapes).displacements);
+
+    std::vector<Positions> copied;
+    for (const Positions& shape : c.shapes) copied.push_back(shape - c.neutral); // naive baseline
+    const Scores naive = score(c, copied);
+    std::printf("[ict same-topology] ours median %.4f worst %.4f (%s) | plain 1-ring median %.4f worst %.4f (%s) | "
+                "naive copy median %.4f worst %.4f\n",
+                ours.median, ours.worst, ours.worstName.c_str(), plain.median, plain.worst, plain.worstName.c_str(),
+                naive.median, naive.worst);
+    EXPECT_LE(ours.median, 0.03);
+    EXPECT_LE(ours.worst, 0.06);
+    EXPECT_LT(ours.median, plain.median);
+
+    // Gauge: the head and neck (9409..11247) must not drift: its mean translation, against the source's own, stays
+    // below 1% of the AU's largest motion. Blinks close the eye: the eyeBlink transfer error is within the goal too.
+    double worstDrift = 0.0;
+    for (std::size_t k = 0; k < c.shapes.size(); ++k) {
+        const Positions reference = c.shapes[k] - c.neutral;
+        const Eigen::RowVector3d drift =
+            (result.displacements[k] - reference).middleRows(9409, 11248 - 9409).colwise().mean();
+        worstDrift = std::max(worstDrift, drift.norm() / reference.rowwise().norm().maxCoeff());
+    }
+    std::printf("[ict gauge] worst far-region mean drift %.4f of the largest motion\n", worstDrift);
+    EXPECT_LT(worstDrift, 0.01);
+}
+
+} // namespace
+} // namespace facsmap
