@@ -4,7 +4,10 @@ add_executable(facsmap
   facsmap/terminal_progress.cpp
   facsmap/bench_harness.cpp
   facsmap/cmd_bench.cpp
+  facsmap/cmd_conform.cpp
+  facsmap/bench_conform.cpp
   facsmap/bench_io.cpp
+  facsmap/bench_transfer.cpp
   facsmap/bench_blend.cpp
   facsmap/cmd_info.cpp
 )

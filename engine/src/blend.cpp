@@ -127,8 +127,8 @@ void BlendKernel::setDisplacements(std::span<const float> displacements) {
             for (uint32_t k = 0; k < setCount_; ++k) {
                 const std::span<const float> part =
                     displacements.subspan(perSet * k + std::size_t{3} * chunk.firstVertex + first, n);
-                const vk::DeviceSize at =
-                    chunk.displacementOffset + vk::DeviceSize{16} * layout_.blockVec4 * (std::size_t{setCount_} * b + k);
+                const vk::DeviceSize at = chunk.displacementOffset +
+                                          vk::DeviceSize{16} * layout_.blockVec4 * (std::size_t{setCount_} * b + k);
                 uploader.write(displacements_, at, std::as_bytes(part));
             }
         }

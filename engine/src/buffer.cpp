@@ -28,7 +28,8 @@ DeviceBuffer::DeviceBuffer(const Context& context, vk::DeviceSize bytes, MemoryP
         const vk::BufferUsageFlags usage = vk::BufferUsageFlagBits::eStorageBuffer |
                                            vk::BufferUsageFlagBits::eTransferSrc |
                                            vk::BufferUsageFlagBits::eTransferDst | extraUsage;
-        buffer_ = vk::raii::Buffer(context.device(), vk::BufferCreateInfo({}, bytes, usage, vk::SharingMode::eExclusive));
+        buffer_ =
+            vk::raii::Buffer(context.device(), vk::BufferCreateInfo({}, bytes, usage, vk::SharingMode::eExclusive));
         const vk::MemoryRequirements req = buffer_.getMemoryRequirements();
         uint32_t type = 0;
         if (placement == MemoryPlacement::DeviceLocal) {
@@ -50,7 +51,8 @@ DeviceBuffer::DeviceBuffer(const Context& context, vk::DeviceSize bytes, MemoryP
 void DeviceBuffer::checkRange(vk::DeviceSize offset, vk::DeviceSize bytes, const char* what) const {
     if (offset > size_ || bytes > size_ - offset) {
         throw InvalidInput(std::string(what) + ": bytes [" + std::to_string(offset) + ", " +
-                           std::to_string(offset + bytes) + ") outside a buffer of " + std::to_string(size_) + " bytes");
+                           std::to_string(offset + bytes) + ") outside a buffer of " + std::to_string(size_) +
+                           " bytes");
     }
 }
 

@@ -9,9 +9,11 @@ namespace facsmap {
 CommandRunner::CommandRunner(const Context& context) : context_(&context) {
     translateVkErrors("creating a command buffer", [&] {
         const vk::raii::Device& device = context.device();
-        pool_ = vk::raii::CommandPool(
-            device, vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer, context.queueFamily()));
-        vk::raii::CommandBuffers buffers(device, vk::CommandBufferAllocateInfo(*pool_, vk::CommandBufferLevel::ePrimary, 1));
+        pool_ =
+            vk::raii::CommandPool(device, vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer,
+                                                                    context.queueFamily()));
+        vk::raii::CommandBuffers buffers(device,
+                                         vk::CommandBufferAllocateInfo(*pool_, vk::CommandBufferLevel::ePrimary, 1));
         buffer_ = std::move(buffers.front());
         fence_ = vk::raii::Fence(device, vk::FenceCreateInfo());
     });
@@ -31,7 +33,8 @@ void CommandRunner::submitAndWait() {
         const vk::CommandBuffer cmd = *buffer_;
         const vk::SubmitInfo submit({}, {}, cmd);
         context_->queue().submit(submit, *fence_);
-        const vk::Result waited = context_->device().waitForFences(*fence_, VK_TRUE, std::numeric_limits<uint64_t>::max());
+        const vk::Result waited =
+            context_->device().waitForFences(*fence_, VK_TRUE, std::numeric_limits<uint64_t>::max());
         checkVk(waited, "waiting for a fence");
         context_->device().resetFences(*fence_);
     });

@@ -25,12 +25,13 @@ ComputePipelineBase::ComputePipelineBase(const Context& context, std::span<const
     const vk::PhysicalDeviceLimits& limits = context.limits();
     if (desc.pushConstantBytes > limits.maxPushConstantsSize) {
         throw VulkanError("ComputePipeline: push constants of " + std::to_string(desc.pushConstantBytes) +
-                          " bytes exceed maxPushConstantsSize = " + std::to_string(limits.maxPushConstantsSize) + " of " +
-                          context.deviceName() + " (move the data into a buffer)");
+                          " bytes exceed maxPushConstantsSize = " + std::to_string(limits.maxPushConstantsSize) +
+                          " of " + context.deviceName() + " (move the data into a buffer)");
     }
-    if (desc.localSizeX > limits.maxComputeWorkGroupSize[0] || desc.localSizeX > limits.maxComputeWorkGroupInvocations) {
-        throw VulkanError("ComputePipeline: workgroup size " + std::to_string(desc.localSizeX) + " exceeds the limits of " +
-                          context.deviceName());
+    if (desc.localSizeX > limits.maxComputeWorkGroupSize[0] ||
+        desc.localSizeX > limits.maxComputeWorkGroupInvocations) {
+        throw VulkanError("ComputePipeline: workgroup size " + std::to_string(desc.localSizeX) +
+                          " exceeds the limits of " + context.deviceName());
     }
     if (desc.storageBuffers > limits.maxPerStageDescriptorStorageBuffers) {
         throw VulkanError("ComputePipeline: " + std::to_string(desc.storageBuffers) +

@@ -31,11 +31,16 @@ std::string versionString(uint32_t v) {
 // Lower is better: the order in which device types are preferred.
 int typeRank(vk::PhysicalDeviceType type) {
     switch (type) {
-    case vk::PhysicalDeviceType::eDiscreteGpu: return 0;
-    case vk::PhysicalDeviceType::eIntegratedGpu: return 1;
-    case vk::PhysicalDeviceType::eVirtualGpu: return 2;
-    case vk::PhysicalDeviceType::eCpu: return 3;
-    default: return 4;
+    case vk::PhysicalDeviceType::eDiscreteGpu:
+        return 0;
+    case vk::PhysicalDeviceType::eIntegratedGpu:
+        return 1;
+    case vk::PhysicalDeviceType::eVirtualGpu:
+        return 2;
+    case vk::PhysicalDeviceType::eCpu:
+        return 3;
+    default:
+        return 4;
     }
 }
 
@@ -116,8 +121,7 @@ Context::Context(const ContextOptions& options) {
 
         const vk::ApplicationInfo appInfo(options.applicationName.c_str(), 1, "facsmap", 1, apiVersion);
         const vk::DebugUtilsMessengerCreateInfoEXT messengerInfo(
-            {},
-            vk::DebugUtilsMessageSeverityFlagBitsEXT::eWarning | vk::DebugUtilsMessageSeverityFlagBitsEXT::eError,
+            {}, vk::DebugUtilsMessageSeverityFlagBitsEXT::eWarning | vk::DebugUtilsMessageSeverityFlagBitsEXT::eError,
             vk::DebugUtilsMessageTypeFlagBitsEXT::eGeneral | vk::DebugUtilsMessageTypeFlagBitsEXT::eValidation |
                 vk::DebugUtilsMessageTypeFlagBitsEXT::ePerformance,
             &Context::onDebugMessage, this);
@@ -167,8 +171,8 @@ Context::Context(const ContextOptions& options) {
             if (isIndex(selector)) {
                 const unsigned long index = std::stoul(selector);
                 if (index >= devices.size()) {
-                    throw VulkanError(selectorSource + "=" + selector + ": no device with that index; devices: " +
-                                      listing());
+                    throw VulkanError(selectorSource + "=" + selector +
+                                      ": no device with that index; devices: " + listing());
                 }
                 chosen = static_cast<int>(index);
             } else {
@@ -178,8 +182,8 @@ Context::Context(const ContextOptions& options) {
                     }
                 }
                 if (chosen < 0) {
-                    throw VulkanError(selectorSource + "='" + selector + "' matches no device name; devices: " +
-                                      listing());
+                    throw VulkanError(selectorSource + "='" + selector +
+                                      "' matches no device name; devices: " + listing());
                 }
             }
             if (!reasons[chosen].empty()) {
@@ -196,8 +200,8 @@ Context::Context(const ContextOptions& options) {
                 if (!reasons[i].empty()) {
                     continue;
                 }
-                if (chosen < 0 ||
-                    typeRank(devices[i].getProperties().deviceType) < typeRank(devices[chosen].getProperties().deviceType)) {
+                if (chosen < 0 || typeRank(devices[i].getProperties().deviceType) <
+                                      typeRank(devices[chosen].getProperties().deviceType)) {
                     chosen = static_cast<int>(i);
                 }
             }
@@ -209,10 +213,10 @@ Context::Context(const ContextOptions& options) {
                     continue;
                 }
                 rejections_.push_back(names[i] + ": " +
-                                      (reasons[i].empty() ? "a preferred device type was available (" +
-                                                                vk::to_string(devices[chosen].getProperties().deviceType) +
-                                                                ")"
-                                                          : reasons[i]));
+                                      (reasons[i].empty()
+                                           ? "a preferred device type was available (" +
+                                                 vk::to_string(devices[chosen].getProperties().deviceType) + ")"
+                                           : reasons[i]));
             }
         }
 
@@ -296,8 +300,7 @@ void Context::recordValidationMessage(const char* text) {
 
 VKAPI_ATTR VkBool32 VKAPI_CALL Context::onDebugMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                        VkDebugUtilsMessageTypeFlagsEXT /*types*/,
-                                                       const VkDebugUtilsMessengerCallbackDataEXT* data,
-                                                       void* self) {
+                                                       const VkDebugUtilsMessengerCallbackDataEXT* data, void* self) {
     const char* text = data != nullptr && data->pMessage != nullptr ? data->pMessage : "(no message)";
     const char* level = (severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT) != 0 ? "error" : "warning";
     std::cerr << "facsmap: Vulkan validation " << level << ": " << text << "\n";

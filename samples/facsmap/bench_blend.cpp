@@ -28,8 +28,7 @@ std::vector<float> hashedValues(std::size_t count, uint32_t seed, float scale) {
 }
 
 // GPU milliseconds (median over repetitions of the per-frame timestamp interval) of `runOnce`.
-template <class Run>
-Timing measureGpu(const std::string& name, Run&& runOnce, const MeasureOptions& options) {
+template <class Run> Timing measureGpu(const std::string& name, Run&& runOnce, const MeasureOptions& options) {
     return measure(
         name,
         [&](benchmark::State& state) {
@@ -70,7 +69,8 @@ void benchBlend(BenchEnv& env) {
         const std::vector<float> weights = hashedValues(spec.sets, 3, 1.0f);
         (void)blend.run(weights); // the first dispatch compiles the shader (lavapipe): not a frame
 
-        const Timing gpu = measureGpu("blend/" + spec.name, [&] { return blend.run(weights); }, gpuOptions);
+        const Timing gpu = measureGpu(
+            "blend/" + spec.name, [&] { return blend.run(weights); }, gpuOptions);
         const Timing wall = measure(
             "blend-wall/" + spec.name,
             [&](benchmark::State& state) {
@@ -87,7 +87,8 @@ void benchBlend(BenchEnv& env) {
         source.fill(0x3f800000u);
         StreamCopyKernel copy(context, source, destination, copyBytes);
         (void)copy.run();
-        const Timing copyGpu = measureGpu("stream-copy/" + spec.name, [&] { return copy.run(); }, gpuOptions);
+        const Timing copyGpu = measureGpu(
+            "stream-copy/" + spec.name, [&] { return copy.run(); }, gpuOptions);
 
         const double blendBandwidth = blend.bytesPerBlend() / gpu.median;
         const double copyBandwidth = copy.bytesMoved() / copyGpu.median;

@@ -56,12 +56,15 @@ Timing measure(const std::string& name, const std::function<void(benchmark::Stat
                const MeasureOptions& options) {
     benchmark::ClearRegisteredBenchmarks();
     auto* registered = benchmark::RegisterBenchmark(name.c_str(), [&body](benchmark::State& state) { body(state); });
-    registered->Repetitions(options.repetitions)->MinTime(options.minTimeSeconds)->Unit(benchmark::kMillisecond);
+    registered->Repetitions(options.repetitions)->Unit(benchmark::kMillisecond);
     if (options.manualTime) {
         registered->UseManualTime();
     }
+    // Google Benchmark refuses both a fixed iteration count and a minimum time on one benchmark.
     if (options.fixedIterations > 0) {
         registered->Iterations(options.fixedIterations);
+    } else {
+        registered->MinTime(options.minTimeSeconds);
     }
     CollectingReporter reporter;
     benchmark::RunSpecifiedBenchmarks(&reporter);

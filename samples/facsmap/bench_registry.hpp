@@ -6,6 +6,8 @@
 namespace facsmap::cli {
 
 void benchIo(BenchEnv& env);
+void benchTransfer(BenchEnv& env);
+void benchConform(BenchEnv& env);
 void benchBlend(BenchEnv& env);
 
 } // namespace facsmap::cli

@@ -18,6 +18,8 @@ using BenchFn = void (*)(BenchEnv&);
 const std::vector<std::pair<std::string, BenchFn>>& benches() {
     static const std::vector<std::pair<std::string, BenchFn>> table = {
         {"io", benchIo},
+        {"transfer", benchTransfer},
+        {"conform", benchConform},
         {"blend", benchBlend},
     };
     return table;

@@ -7,6 +7,7 @@
 namespace facsmap::cli {
 
 void addBenchCommand(CLI::App& app);
+void addConformCommand(CLI::App& app);
 void addInfoCommand(CLI::App& app);
 
 } // namespace facsmap::cli

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
     app.failure_message(CLI::FailureMessage::simple);
 
     facsmap::cli::addBenchCommand(app);
+    facsmap::cli::addConformCommand(app);
     facsmap::cli::addInfoCommand(app);
 
     try {

@@ -90,7 +90,7 @@ public:
     }
     static const char* name() {
 #ifdef FACSMAP_HAVE_CHOLMOD
-        return "cholmod-simplicial-ldlt";
+        return "cholmod-supernodal";
 #else
         return "eigen-simplicial-ldlt";
 #endif
@@ -104,7 +104,7 @@ private:
         }
     }
 #ifdef FACSMAP_HAVE_CHOLMOD
-    Eigen::CholmodSimplicialLDLT<SparseMatrix, Eigen::Lower> solver_;
+    Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> solver_;
 #else
     Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> solver_;
 #endif
@@ -213,13 +213,15 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
         }
     }
     for (const auto& [i, j] : edges) {
+        // Stiffer around openings: their rims have few data pairs and fold first (eyelids, lips).
+        const double e = (nearHole[i] || nearHole[j]) ? options.holeStiffness : 1.0;
         for (int a = 0; a < 4; ++a) {
             const int ri = static_cast<int>(4 * i) + a;
             const int rj = static_cast<int>(4 * j) + a;
-            triplets.emplace_back(ri, ri, g2[a]);
-            triplets.emplace_back(rj, rj, g2[a]);
-            triplets.emplace_back(ri, rj, -g2[a]);
-            triplets.emplace_back(rj, ri, -g2[a]);
+            triplets.emplace_back(ri, ri, e * g2[a]);
+            triplets.emplace_back(rj, rj, e * g2[a]);
+            triplets.emplace_back(ri, rj, -e * g2[a]);
+            triplets.emplace_back(rj, ri, -e * g2[a]);
         }
     }
     SparseMatrix matrix(static_cast<int>(4 * n), static_cast<int>(4 * n));

@@ -54,8 +54,7 @@ TEST_F(PipelineTest, PushConstantsLargerThanDeviceLimitThrow) {
 }
 
 TEST_F(PipelineTest, DescriptorRangesAreChecked) {
-    const ComputePipeline<StreamCopyPush> pipeline(ctx(), stream_copy_comp,
-                                                   copyDesc(1));
+    const ComputePipeline<StreamCopyPush> pipeline(ctx(), stream_copy_comp, copyDesc(1));
     const DeviceBuffer buffer(ctx(), 4096);
     const vk::raii::DescriptorSet set = pipeline.allocateSet();
     const vk::DeviceSize maxRange = ctx().maxStorageBufferRange();

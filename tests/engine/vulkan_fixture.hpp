@@ -20,7 +20,7 @@ inline ContextOptions validatedOptions(const std::string& device = "") {
 }
 
 class VulkanTest : public ::testing::Test {
-protected:
+  protected:
     static void SetUpTestSuite() {
         try {
             context_ = std::make_unique<Context>(validatedOptions());
@@ -43,7 +43,7 @@ protected:
 
     static const Context& ctx() { return *context_; }
 
-private:
+  private:
     inline static std::unique_ptr<Context> context_;
     inline static std::string creationError_;
     std::size_t messagesBefore_ = 0;

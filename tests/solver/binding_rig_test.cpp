@@ -69,7 +69,8 @@ TEST(Binding, OffsetPointsAreReproducedAndFollowTheSurface) {
     for (std::size_t i = 0; i < binding.points.size(); ++i) {
         worst = std::max(worst, (restSurfacePoint(binding, i, sphere.positions, normals) -
                                  dense.row(static_cast<Eigen::Index>(i)).transpose()).norm());
-        EXPECT_NEAR(binding.points[i].offset, dense.row(static_cast<Eigen::Index>(i)).norm() - 1.0, 2e-3);
+        // Offsets are measured from the flat triangles, which sag up to ~0.004 inside the unit sphere.
+        EXPECT_NEAR(binding.points[i].offset, dense.row(static_cast<Eigen::Index>(i)).norm() - 1.0, 6e-3);
     }
     EXPECT_LT(worst, 1e-5);
     // Scaling the sphere by 1.5 about its centre: points follow (offsets keep their length along the normal).

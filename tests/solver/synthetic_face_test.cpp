@@ -265,6 +265,22 @@ TEST(SyntheticFace, DeterministicAndSeedsDiffer) {
     }
 }
 
+TEST(SyntheticFace, EverySeededIdentityIsClean) {
+    for (std::uint64_t seed = 10; seed < 22; ++seed) {
+        SyntheticFaceOptions options;
+        options.identity = syntheticIdentityFromSeed(seed);
+        options.resolution = seed % 2 == 0 ? 32 : 60;
+        const SyntheticFace face = makeSyntheticFace(options);
+        EXPECT_EQ(boundaryLoops(face.neutral.faces).size(), 4u) << seed;
+        EXPECT_GT(smallestProjectedArea(face.neutral.faces, face.neutral.positions), 0.0) << seed;
+        for (std::size_t k = 0; k < face.shapes.size(); ++k) {
+            EXPECT_GT(smallestProjectedArea(face.neutral.faces, face.shapes[k]), 0.0)
+                << "seed " << seed << " " << face.shapeNames[k];
+        }
+        EXPECT_DOUBLE_EQ(at(face.neutral.positions, face, "nose_tip").z(), face.neutral.positions.col(2).maxCoeff());
+    }
+}
+
 TEST(SyntheticFace, OptionsTrianglesUnitsAndErrors) {
     SyntheticFaceOptions options;
     options.resolution = 40;

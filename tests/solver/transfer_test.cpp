@@ -14,12 +14,14 @@
 namespace facsmap {
 namespace {
 
-// A smooth local "expression" of a bumpy grid: a Gaussian push along z and a sideways slide.
+// A smooth local "expression" of a bumpy grid: a compactly supported push along z and a sideways slide, so the
+// vertices outside its support are exactly still (the anchors).
 Positions expression(const Positions& neutral, double cx, double cy, double amount) {
     Positions shape = neutral;
     for (Eigen::Index i = 0; i < neutral.rows(); ++i) {
         const double dx = neutral(i, 0) - cx, dy = neutral(i, 1) - cy;
-        const double g = std::exp(-40.0 * (dx * dx + dy * dy));
+        const double s = std::max(0.0, 1.0 - (dx * dx + dy * dy) / 0.09);
+        const double g = s * s * s;
         shape(i, 2) += amount * g;
         shape(i, 0) += 0.5 * amount * g;
     }
@@ -31,12 +33,13 @@ TEST(DeviationTransfer, IdenticalTargetReproducesTheSource) {
     const auto triangles = grid.triangles();
     const std::vector<Positions> shapes = {expression(grid.positions, 0.4, 0.5, 0.1),
                                            expression(grid.positions, 0.6, 0.4, -0.05)};
-    const auto anchors = stillVertices(grid.positions, shapes, 1e-3);
+    const auto anchors = stillVertices(grid.positions, shapes, 0.0); // exactly still only
     ASSERT_FALSE(anchors.empty());
     for (const TransferMode mode : {TransferMode::Residual, TransferMode::Plain}) {
         DeviationTransferOptions options;
         options.mode = mode;
         options.normalWeight = mode == TransferMode::Plain ? 1.0 : 0.0; // exercise both system shapes
+        options.transformSmoothing = mode == TransferMode::Plain ? 0 : 20; // smoothing needs the carried residual
         const DeviationTransfer transfer(grid.positions, triangles, anchors, options);
         const TransferResult result = transfer.transfer(grid.positions, shapes);
         ASSERT_EQ(result.displacements.size(), 2u);
@@ -62,7 +65,7 @@ TEST(DeviationTransfer, FollowsARotatedAndScaledTarget) {
     const Positions target = grid.positions * similarity.transpose();
     DeviationTransferOptions options;
     options.sourceToTarget = similarity;
-    const DeviationTransfer transfer(target, triangles, stillVertices(grid.positions, shapes), options);
+    const DeviationTransfer transfer(target, triangles, stillVertices(grid.positions, shapes, 0.0), options);
     const TransferResult result = transfer.transfer(grid.positions, shapes);
     const Positions reference = (shapes[0] - grid.positions) * similarity.transpose();
     EXPECT_LT((result.displacements[0] - reference).norm() / reference.norm(), 1e-6);

@@ -34,7 +34,7 @@ struct BlendPush {
 };
 
 class BlendKernel {
-public:
+  public:
     /// Allocates base, displacement, weight and output buffers (zeroed) and the pipeline.
     /// @throws InvalidInput when vertexCount or setCount is 0 or setCount > 16384 (vkCmdUpdateBuffer's 64 KiB);
     ///         VulkanError when one chunk of even the smallest vertex count does not fit a binding, or on a failed
@@ -71,7 +71,7 @@ public:
     /// Bytes read and written by one blend: base + all sets + output (+ weights).
     double bytesPerBlend() const;
 
-private:
+  private:
     struct Chunk {
         uint32_t firstVertex = 0;
         uint32_t vertices = 0;       ///< real vertices

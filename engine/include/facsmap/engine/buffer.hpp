@@ -33,7 +33,7 @@ inline constexpr vk::DeviceSize kDefaultStagingBytes = vk::DeviceSize{32} << 20;
 
 /// An untyped buffer with its own memory allocation, usable as storage buffer and transfer source/destination.
 class DeviceBuffer {
-public:
+  public:
     /// @throws InvalidInput when `bytes` is 0; VulkanError when the buffer or its memory cannot be created
     ///         (for example more than maxMemoryAllocationSize).
     DeviceBuffer(const Context& context, vk::DeviceSize bytes, MemoryPlacement placement = MemoryPlacement::DeviceLocal,
@@ -54,7 +54,8 @@ public:
                vk::DeviceSize stagingBytes = kDefaultStagingBytes) const;
     /// Copies [offset, offset + out.size()) into `out` through staging.
     /// @throws InvalidInput on a range outside the buffer; VulkanError on a failed Vulkan call.
-    void read(vk::DeviceSize offset, std::span<std::byte> out, vk::DeviceSize stagingBytes = kDefaultStagingBytes) const;
+    void read(vk::DeviceSize offset, std::span<std::byte> out,
+              vk::DeviceSize stagingBytes = kDefaultStagingBytes) const;
     /// Sets every 32-bit word of the buffer to `word` (vkCmdFillBuffer) and waits.
     /// @throws VulkanError on a failed Vulkan call.
     void fill(uint32_t word) const;
@@ -62,7 +63,7 @@ public:
     /// Host pointer of a HostStaging buffer (persistently mapped); nullptr for DeviceLocal.
     std::byte* mapped() const { return mapped_; }
 
-private:
+  private:
     void checkRange(vk::DeviceSize offset, vk::DeviceSize bytes, const char* what) const;
 
     const Context* context_;
@@ -77,7 +78,7 @@ private:
 /// one per write, and writes that continue the previous one in the same buffer merge into one copy region.
 /// Nothing reaches the device before flush() (or a chunk filling up).
 class StagingUploader {
-public:
+  public:
     /// @throws VulkanError when the staging buffer cannot be created.
     explicit StagingUploader(const Context& context, vk::DeviceSize stagingBytes = kDefaultStagingBytes);
 
@@ -88,7 +89,7 @@ public:
     /// @throws VulkanError on a failed Vulkan call.
     void flush();
 
-private:
+  private:
     struct Pending {
         vk::Buffer destination;
         vk::BufferCopy region;
@@ -100,11 +101,10 @@ private:
 };
 
 /// A DeviceBuffer holding `count` values of T (trivially copyable, as the shader sees them: mind std430).
-template <class T>
-class Buffer {
+template <class T> class Buffer {
     static_assert(std::is_trivially_copyable_v<T>, "Buffer<T> copies T bytewise");
 
-public:
+  public:
     /// @throws InvalidInput when count is 0; VulkanError as DeviceBuffer.
     Buffer(const Context& context, std::size_t count, MemoryPlacement placement = MemoryPlacement::DeviceLocal)
         : count_(count), buffer_(context, vk::DeviceSize{sizeof(T)} * count, placement) {}
@@ -134,7 +134,7 @@ public:
         return buffer_.range(vk::DeviceSize{sizeof(T)} * first, vk::DeviceSize{sizeof(T)} * n);
     }
 
-private:
+  private:
     std::size_t count_;
     DeviceBuffer buffer_;
 };

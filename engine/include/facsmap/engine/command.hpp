@@ -13,7 +13,7 @@ namespace facsmap {
 
 /// One reusable primary command buffer with its pool and fence. Each begin() .. submitAndWait() records anew.
 class CommandRunner {
-public:
+  public:
     /// @throws VulkanError when the pool, buffer or fence cannot be created.
     explicit CommandRunner(const Context& context);
 
@@ -25,15 +25,14 @@ public:
     void submitAndWait();
 
     /// begin(), `record(commandBuffer)`, submitAndWait().
-    template <class Record>
-    void run(Record&& record) {
+    template <class Record> void run(Record&& record) {
         std::forward<Record>(record)(begin());
         submitAndWait();
     }
 
     const Context& context() const { return *context_; }
 
-private:
+  private:
     const Context* context_;
     vk::raii::CommandPool pool_{nullptr};
     vk::raii::CommandBuffer buffer_{nullptr};

@@ -18,10 +18,10 @@ namespace facsmap {
 
 /// What a pipeline's shader expects.
 struct ComputePipelineDesc {
-    uint32_t storageBuffers = 1;  ///< bindings 0 .. storageBuffers-1
-    bool uniformBuffer = false;   ///< one uniform buffer at binding `storageBuffers`
+    uint32_t storageBuffers = 1; ///< bindings 0 .. storageBuffers-1
+    bool uniformBuffer = false;  ///< one uniform buffer at binding `storageBuffers`
     uint32_t pushConstantBytes = 0;
-    uint32_t localSizeX = 256;    ///< specialization constant 0
+    uint32_t localSizeX = 256; ///< specialization constant 0
     uint32_t maxDescriptorSets = 16;
 };
 
@@ -33,7 +33,7 @@ struct GroupGrid {
 
 /// The untyped part of ComputePipeline<Push>.
 class ComputePipelineBase {
-public:
+  public:
     /// @throws InvalidInput on empty SPIR-V, 0 bindings, a push-constant size not a multiple of 4, or localSizeX 0;
     ///         VulkanError when pushConstantBytes > maxPushConstantsSize, localSizeX > the device's
     ///         maxComputeWorkGroupSize[0], or pipeline creation fails.
@@ -63,10 +63,10 @@ public:
     const Context& context() const { return *context_; }
     vk::PipelineLayout layout() const { return *layout_; }
 
-protected:
+  protected:
     void pushBytes(vk::CommandBuffer cmd, const void* data, uint32_t size) const;
 
-private:
+  private:
     const Context* context_;
     ComputePipelineDesc desc_;
     vk::raii::DescriptorSetLayout setLayout_{nullptr};
@@ -79,25 +79,22 @@ private:
 struct NoPushConstants {};
 
 /// A compute pipeline whose push-constant block is the struct Push (laid out as the shader's std430 block).
-template <class Push = NoPushConstants>
-class ComputePipeline : public ComputePipelineBase {
+template <class Push = NoPushConstants> class ComputePipeline : public ComputePipelineBase {
     static_assert(std::is_trivially_copyable_v<Push>, "push constants are copied bytewise");
     static constexpr uint32_t kPushBytes = std::is_empty_v<Push> ? 0u : static_cast<uint32_t>(sizeof(Push));
     static_assert(kPushBytes % 4 == 0, "push-constant blocks are made of 4-byte words");
 
-public:
+  public:
     /// `desc.pushConstantBytes` is set from sizeof(Push).
     /// @throws as ComputePipelineBase (VulkanError when sizeof(Push) > maxPushConstantsSize).
     ComputePipeline(const Context& context, std::span<const uint32_t> spirv, ComputePipelineDesc desc)
         : ComputePipelineBase(context, spirv, withPush(desc)) {}
 
-    void push(vk::CommandBuffer cmd, const Push& values) const
-        requires(!std::is_empty_v<Push>)
-    {
+    void push(vk::CommandBuffer cmd, const Push& values) const requires(!std::is_empty_v<Push>) {
         pushBytes(cmd, &values, kPushBytes);
     }
 
-private:
+  private:
     static ComputePipelineDesc withPush(ComputePipelineDesc desc) {
         desc.pushConstantBytes = kPushBytes;
         return desc;

@@ -44,7 +44,7 @@ struct AdoptedDevice {
 /// Context they were created with, so it must outlive them; it is neither copyable nor movable.
 /// Submissions to queue() are not synchronised: use one Context from one thread at a time.
 class Context {
-public:
+  public:
     /// Creates an instance (API 1.3 where the loader has it, else 1.2 or 1.1) and a device with one compute queue.
     /// @throws VulkanError when no device qualifies (the message lists every device and why it was rejected),
     ///         when the selector matches no device, or when validation is asked for and the layer is missing.
@@ -96,11 +96,10 @@ public:
     uint32_t findMemoryType(uint32_t typeBits, vk::MemoryPropertyFlags required,
                             vk::MemoryPropertyFlags preferred = {}) const;
 
-private:
+  private:
     static VKAPI_ATTR VkBool32 VKAPI_CALL onDebugMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                          VkDebugUtilsMessageTypeFlagsEXT types,
-                                                         const VkDebugUtilsMessengerCallbackDataEXT* data,
-                                                         void* self);
+                                                         const VkDebugUtilsMessengerCallbackDataEXT* data, void* self);
     void recordValidationMessage(const char* text);
     void finishSetup();
 

@@ -13,7 +13,7 @@ namespace facsmap {
 
 /// A pool of `intervals` start/stop timestamp pairs.
 class GpuTimer {
-public:
+  public:
     /// @throws InvalidInput when intervals is 0; VulkanError when the query pool cannot be created.
     explicit GpuTimer(const Context& context, uint32_t intervals = 1);
 
@@ -33,7 +33,7 @@ public:
 
     uint32_t intervals() const { return intervals_; }
 
-private:
+  private:
     void checkInterval(uint32_t interval) const;
 
     const Context* context_;

@@ -21,7 +21,7 @@ struct StreamCopyPush {
 };
 
 class StreamCopyKernel {
-public:
+  public:
     /// Copies the first `bytes` of `source` into `destination` (bytes a multiple of 16), in chunks that each fit
     /// one binding. Both buffers must outlive the kernel.
     /// @throws InvalidInput when bytes is 0, not a multiple of 16, or larger than either buffer;
@@ -40,7 +40,7 @@ public:
     double bytesMoved() const { return 2.0 * static_cast<double>(bytes_); }
     uint32_t chunkCount() const { return static_cast<uint32_t>(chunks_.size()); }
 
-private:
+  private:
     struct Chunk {
         vk::DeviceSize offset = 0;
         vk::DeviceSize bytes = 0;

@@ -37,13 +37,14 @@ struct NonrigidOptions {
     int maxInnerIterations = 15;
     /// Refactor within a stage when more than this share of the pairs changed acceptance since the last
     /// factorisation (the matrix depends only on which pairs are accepted).
-    double refactorShare = 0.01;
+    double refactorShare = 0.02;
     /// A stage has converged when the mean vertex move of an iteration is below this (relative to the template's
     /// RMS radius).
     double convergence = 2e-5;
     double maxNormalAngleDegrees = 60.0;  ///< pairs whose normals differ more are rejected
     double holeNormalAngleDegrees = 30.0; ///< the same, for vertices within holeRings of a template boundary
     int holeRings = 2;
+    double holeStiffness = 4.0; ///< stiffness multiplier (squared weight) of edges within holeRings of a boundary
     /// Pairs farther than this (relative to the template's RMS radius) are rejected, and farther than
     /// rejectFactor times the median pair distance of the iteration.
     double maxDistance = 0.1;

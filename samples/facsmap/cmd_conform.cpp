@@ -1,0 +1,121 @@
+// facsmap conform --template T --template-landmarks TL [--template-region RANGES] --target X --target-landmarks XL
+//                 --out DIR
+// Writes DIR/conformed.obj (every template vertex, template order: region vertices conformed, the others moved by
+// the rigid transform so the file keeps the template's vertex count, order and faces), DIR/report.json and
+// DIR/error.ply (the region, coloured by distance to the face).
+
+#include "commands.hpp"
+#include "terminal_progress.hpp"
+
+#include "facsmap/solver/conform.hpp"
+#include "facsmap/solver/error.hpp"
+#include "facsmap/solver/landmarks.hpp"
+#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/solver/registration_report.hpp"
+#include "facsmap/solver/vertex_region.hpp"
+
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+namespace facsmap::cli {
+namespace {
+
+struct ConformArgs {
+    std::string templateMesh;
+    std::string templateLandmarks;
+    std::string templateRegion;
+    std::string target;
+    std::string targetLandmarks;
+    std::string out;
+    std::vector<std::string> reportRegions;
+    double landmarkWeight = -1.0;
+    double landmarkFloor = -1.0;
+    bool rigidOnly = false;
+};
+
+void runConform(const ConformArgs& args) {
+    const Mesh templ = readMesh(args.templateMesh);
+    const Landmarks templLm = readLandmarks(args.templateLandmarks);
+    checkLandmarks(templLm, templ, args.templateLandmarks);
+    const Mesh target = readMesh(args.target);
+    const Landmarks targetLm = readLandmarks(args.targetLandmarks);
+    checkLandmarks(targetLm, target, args.targetLandmarks);
+
+    ConformOptions options;
+    if (!args.templateRegion.empty()) {
+        options.region = parseVertexRanges(args.templateRegion, templ.vertexCount());
+    }
+    for (const std::string& r : args.reportRegions) {
+        const auto eq = r.find('=');
+        if (eq == std::string::npos || eq == 0) {
+            throw InvalidInput("--report-region '" + r + "': expected NAME=RANGES");
+        }
+        options.reportRegions.push_back({r.substr(0, eq), r.substr(eq + 1)});
+        (void)parseVertexRanges(options.reportRegions.back().ranges, templ.vertexCount()); // fail before the fit
+    }
+    if (args.landmarkWeight >= 0.0) {
+        options.nonrigid.landmarkWeight = args.landmarkWeight;
+    }
+    if (args.landmarkFloor >= 0.0) {
+        options.nonrigid.landmarkFloor = args.landmarkFloor;
+    }
+    options.nonrigidStage = !args.rigidOnly;
+
+    const std::filesystem::path out(args.out);
+    std::filesystem::create_directories(out);
+    TerminalProgress progress;
+    const ConformResult result = conformTemplate(templ, templLm, target, targetLm, options, &progress);
+
+    Mesh conformed = templ;
+    conformed.positions = result.positions;
+    conformed.normals = Positions(); // stale after the fit
+    writeMesh(out / "conformed.obj", conformed);
+    writeReportJson(out / "report.json", result.report);
+    // The error mesh is the region only: outside it there is no fit to colour.
+    std::vector<std::uint32_t> region = options.region;
+    if (region.empty()) {
+        for (std::uint32_t i = 0; i < templ.vertexCount(); ++i) {
+            region.push_back(i);
+        }
+    }
+    SubMesh sub = cutToVertices(conformed, region);
+    std::vector<double> distance;
+    distance.reserve(region.size());
+    for (std::uint32_t v : region) {
+        distance.push_back(result.distance[v]);
+    }
+    const double scaleMax = std::max(result.report.distance.p95, 1e-12);
+    writeErrorPly(out / "error.ply", sub.mesh, distance, scaleMax);
+
+    const auto& d = result.report.distance;
+    std::cout << "conformed " << region.size() << " template vertices to " << result.report.targetKind << " ("
+              << target.vertexCount() << " points): distance mean " << d.mean << ", rms " << d.rms << ", p95 " << d.p95
+              << ", max " << d.max << " " << (targetLm.units.empty() ? "(target units)" : targetLm.units)
+              << "; degenerate triangles " << result.report.triangles.degenerate << ", flipped "
+              << result.report.triangles.flipped << "\n"
+              << "wrote " << (out / "conformed.obj").string() << ", " << (out / "report.json").string() << ", "
+              << (out / "error.ply").string() << "\n";
+}
+
+} // namespace
+
+void addConformCommand(CLI::App& app) {
+    auto args = std::make_shared<ConformArgs>();
+    CLI::App* sub = app.add_subcommand("conform", "Conform a template face to a target face (mesh or point cloud)");
+    sub->add_option("--template", args->templateMesh, "Template mesh (.obj/.ply)")->required();
+    sub->add_option("--template-landmarks", args->templateLandmarks, "Template landmarks JSON")->required();
+    sub->add_option("--template-region", args->templateRegion,
+                    "Template vertices to fit, comma-separated inclusive ranges (e.g. 0-11247)");
+    sub->add_option("--target", args->target, "Target mesh or point cloud (.obj/.ply)")->required();
+    sub->add_option("--target-landmarks", args->targetLandmarks, "Target landmarks JSON (same names)")->required();
+    sub->add_option("--out", args->out, "Output directory")->required();
+    sub->add_option("--report-region", args->reportRegions,
+                    "NAME=RANGES: also report distances over these template vertices (repeatable)");
+    sub->add_option("--landmark-weight", args->landmarkWeight, "Landmark weight in the stiffest stage (default 10)");
+    sub->add_option("--landmark-floor", args->landmarkFloor, "Landmark weight never goes below this (default 2)");
+    sub->add_flag("--rigid-only", args->rigidOnly, "Stop after the rigid stage");
+    sub->callback([args] { runConform(*args); });
+}
+
+} // namespace facsmap::cli
