@@ -27,6 +27,9 @@ add_library(facsmap_solver
   src/deviation_transfer.cpp
   src/surface_binding.cpp
   src/rig_file.cpp
+  src/playback_rig.cpp
+  src/frame_reference.cpp
+  src/sampled_rig.cpp
 )
 add_library(facsmap::solver ALIAS facsmap_solver)
 target_compile_features(facsmap_solver PUBLIC cxx_std_20)

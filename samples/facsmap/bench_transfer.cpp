@@ -6,6 +6,7 @@
 #include "facsmap/solver/deviation_transfer.hpp"
 #include "facsmap/solver/discrete_geometry.hpp"
 #include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/solver/rig_file.hpp"
 #include "facsmap/solver/surface_binding.hpp"
 
 #include <algorithm>
@@ -165,6 +166,27 @@ void benchTransfer(BenchEnv& env) {
         }
     }, options);
     env.report.add({"transfer", denseCase, "apply_binding_cpu_ms", apply.median * 1e3, "ms", device});
+
+    // The rig of that dense target (point cloud, 35 template-space displacement sets): how fast it loads.
+    Rig rig;
+    rig.target.positions = dense;
+    rig.templateNeutral = target;
+    rig.binding = binding;
+    const TransferResult everything = transfer.transfer(source, shapes);
+    rig.shapeDisplacements = everything.displacements;
+    for (const fs::path& f : files) rig.shapeNames.push_back(f.stem().string());
+    const fs::path rigFile = fs::temp_directory_path() / ("facsmap-bench-" + std::to_string(std::random_device{}()) + ".facsrig");
+    writeRig(rigFile, rig);
+    const double rigBytes = static_cast<double>(fs::file_size(rigFile));
+    const Timing load = measure("transfer/read-rig", [&](benchmark::State& state) {
+        for (auto _ : state) {
+            Rig loaded = readRig(rigFile);
+            benchmark::DoNotOptimize(loaded.binding.points.data());
+        }
+    }, options);
+    fs::remove(rigFile);
+    env.report.add({"transfer", denseCase, "rig_MB", rigBytes / 1e6, "MB", device});
+    env.report.add({"transfer", denseCase, "read_rig_ms", load.median * 1e3, "ms", device});
 }
 
 } // namespace facsmap::cli

@@ -158,17 +158,24 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
         targetNormals = vertexNormals(rig.target.positions, rig.target.triangles());
     }
     const std::vector<float> restNormals = templateNormals(out, out.restTemplate, threads);
+    // Checked here, single-threaded: the worker threads below must not throw.
+    for (std::size_t i = 0; i < dense; ++i) {
+        const BoundPoint& b = rig.binding.points[i];
+        if (b.triangle >= triangleCount) {
+            throw InvalidInput("buildPlaybackRig: dense vertex " + std::to_string(i) + " is bound to triangle " +
+                               std::to_string(b.triangle) + " of " + std::to_string(triangleCount));
+        }
+        if (!std::isfinite(b.offset)) {
+            throw InvalidInput("buildPlaybackRig: dense vertex " + std::to_string(i) + " has a non-finite offset");
+        }
+        (void)quantiseUnit(b.weight, kPlaybackWeightMax, "falloff weight", i);
+        (void)quantiseUnit(b.b1, 65535.0, "barycentric b1", i);
+        (void)quantiseUnit(b.b2, 65535.0, "barycentric b2", i);
+    }
     out.records.resize(std::size_t{kPlaybackRecordWords} * dense);
     detail::parallelFor(dense, [&](std::size_t begin, std::size_t end) {
         for (std::size_t i = begin; i < end; ++i) {
             const BoundPoint& b = rig.binding.points[i];
-            if (b.triangle >= triangleCount) {
-                throw InvalidInput("buildPlaybackRig: dense vertex " + std::to_string(i) + " is bound to triangle " +
-                                   std::to_string(b.triangle) + " of " + std::to_string(triangleCount));
-            }
-            if (!std::isfinite(b.offset)) {
-                throw InvalidInput("buildPlaybackRig: dense vertex " + std::to_string(i) + " has a non-finite offset");
-            }
             std::uint32_t* r = out.records.data() + std::size_t{kPlaybackRecordWords} * i;
             r[0] = b.triangle | (quantiseUnit(b.weight, kPlaybackWeightMax, "falloff weight", i) << 20);
             r[1] = quantiseUnit(b.b1, 65535.0, "barycentric b1", i) |

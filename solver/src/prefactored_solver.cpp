@@ -39,6 +39,10 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix)
     }
     matrix_ = matrix;
     matrix_.makeCompressed();
+#ifdef FACSMAP_HAVE_CHOLMOD
+    // A non-positive-definite matrix is reported through SolverError below; keep CHOLMOD itself quiet on stderr.
+    impl_->factor.cholmod().print = 0;
+#endif
     impl_->factor.compute(matrix_);
     if (impl_->factor.info() != Eigen::Success) {
         throw SolverError("PrefactoredSolver: factorisation failed (matrix not symmetric positive definite)");

@@ -4,7 +4,7 @@
 /// conformed target, solved as one sparse least-squares system that is factored once per target.
 ///
 /// Unknowns are the template-space displacements D = x - v^t (n x 3; x, y, z share one matrix). Energy:
-///   sum_i sum_{j in ring(i)} w_ij ||(D_i - D_j) - r_ij||^2       edge term, w_ij the TARGET's cotangent weights
+///   sum_i sum_{j in ring(i)} w_ij ||(D_i - D_j) - r_ij||^2       edge term, w_ij uniform or the TARGET's cotangent weights
 ///   + lambda_n sum_i ||(L_t D)_i - c_i||^2                         curvature-normal term, L_t the target's cotangent Laplacian
 ///   + mu sum_{a in anchors} ||D_a||^2                               gauge: one anchor set per target, valid for every AU
 /// With M the linear part of the source-to-target similarity (identity when both are in one frame) and
@@ -69,7 +69,8 @@ struct DeviationTransferOptions {
 };
 
 /// Vertices whose motion in every source shape stays within relativeTolerance times the largest motion of any
-/// vertex in any shape: the anchor set that is valid for every AU.
+/// vertex in any shape: the anchor set that is valid for every AU. Append a template's known far-from-face region
+/// (if it has one) before passing the set to DeviationTransfer; duplicates are harmless.
 /// @throws InvalidInput when a shape's size differs from the neutral's or a coordinate is non-finite.
 std::vector<std::uint32_t> stillVertices(const Positions& sourceNeutral, std::span<const Positions> sourceShapes,
                                          double relativeTolerance = 1.0e-3);
