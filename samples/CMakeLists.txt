@@ -9,7 +9,13 @@ add_executable(facsmap
   facsmap/bench_io.cpp
   facsmap/bench_transfer.cpp
   facsmap/bench_blend.cpp
+  facsmap/bench_playback.cpp
+  facsmap/cmd_animate.cpp
   facsmap/cmd_info.cpp
+  facsmap/cmd_transfer.cpp
+  facsmap/source_loading.cpp
+  facsmap/play_to_files.cpp
+  facsmap/cmd_demo.cpp
 )
 target_link_libraries(facsmap PRIVATE facsmap_solver CLI11::CLI11 benchmark::benchmark nlohmann_json::nlohmann_json
                       facsmap_warnings facsmap_sanitizers)
@@ -17,3 +23,5 @@ if(FACSMAP_BUILD_ENGINE)
   target_link_libraries(facsmap PRIVATE facsmap_engine)
 endif()
 install(TARGETS facsmap RUNTIME DESTINATION bin)
+# The demo finds the committed landmark files of the shared faces (data/landmarks) in the source tree.
+target_compile_definitions(facsmap PRIVATE FACSMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

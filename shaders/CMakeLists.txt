@@ -5,6 +5,10 @@
 set(FACSMAP_SHADERS
   blend.comp
   stream_copy.comp
+  player_blend.comp
+  player_normals.comp
+  player_map_packed.comp
+  player_map_float.comp
 )
 
 set(_gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")

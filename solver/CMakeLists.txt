@@ -28,6 +28,7 @@ add_library(facsmap_solver
   src/surface_binding.cpp
   src/rig_file.cpp
   src/playback_rig.cpp
+  src/transfer_pipeline.cpp
   src/frame_reference.cpp
   src/sampled_rig.cpp
 )

@@ -33,4 +33,6 @@ if(FACSMAP_BUILD_ENGINE)
   # The tests run the embedded stream-copy shader directly; vulkan_raii.hpp is parsed once.
   target_link_libraries(engine_core_tests PRIVATE facsmap_shaders)
   target_precompile_headers(engine_core_tests PRIVATE <vulkan/vulkan_raii.hpp>)
+  facsmap_add_test(engine_player_tests engine/player_test.cpp ENGINE)
+  target_precompile_headers(engine_player_tests PRIVATE <vulkan/vulkan_raii.hpp>)
 endif()

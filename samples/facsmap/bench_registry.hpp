@@ -9,5 +9,6 @@ void benchIo(BenchEnv& env);
 void benchTransfer(BenchEnv& env);
 void benchConform(BenchEnv& env);
 void benchBlend(BenchEnv& env);
+void benchPlayback(BenchEnv& env);
 
 } // namespace facsmap::cli

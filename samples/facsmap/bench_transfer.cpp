@@ -73,7 +73,6 @@ void benchTransfer(BenchEnv& env) {
             benchmark::DoNotOptimize(&transfer);
         }
     }, slow);
-    env.report.add({"transfer", caseName, "build_and_factor_ms", factor.median * 1e3, "ms", device});
     DeviationTransferOptions withNormals = defaults;
     withNormals.normalWeight = 1.0;
     const Timing factorNormals = measure("transfer/factor-normal-term", [&](benchmark::State& state) {
@@ -85,6 +84,38 @@ void benchTransfer(BenchEnv& env) {
     env.report.add({"transfer", caseName + "-normal-term", "build_and_factor_ms", factorNormals.median * 1e3, "ms", device});
 
     const DeviationTransfer transfer(target, triangles, anchors, defaults);
+    env.report.add({"transfer", caseName + "-" + transfer.solver().backend(), "build_and_factor_ms", factor.median * 1e3, "ms", device});
+    {
+        // The other backend, same system: CHOLMOD (Automatic) against the default Eigen SimplicialLDLT where both exist.
+        DeviationTransferOptions eigenOptions = defaults;
+        eigenOptions.solverBackend = SolverBackend::Automatic;
+        const Timing eigenFactor = measure("transfer/factor-eigen", [&](benchmark::State& state) {
+            for (auto _ : state) {
+                DeviationTransfer t(target, triangles, anchors, eigenOptions);
+                benchmark::DoNotOptimize(&t);
+            }
+        }, slow);
+        const DeviationTransfer eigenTransfer(target, triangles, anchors, eigenOptions);
+        env.report.add({"transfer", caseName + "-" + eigenTransfer.solver().backend(), "build_and_factor_ms", eigenFactor.median * 1e3, "ms", device});
+        const TransferSource eigenSource(neutral, triangles, defaults.oneRing);
+        const Timing eigenAll = measure("transfer/all-aus-eigen", [&](benchmark::State& state) {
+            for (auto _ : state) {
+                TransferResult result = eigenTransfer.transfer(eigenSource, shapes);
+                benchmark::DoNotOptimize(result.displacements.data());
+            }
+        }, slow);
+        env.report.add({"transfer", caseName + "-" + eigenTransfer.solver().backend(), "all_aus_ms", eigenAll.median * 1e3, "ms", device});
+        const Eigen::MatrixXd rhs = Eigen::MatrixXd::Ones(static_cast<Eigen::Index>(neutral.rows()), 3 * static_cast<Eigen::Index>(shapes.size()));
+        for (const DeviationTransfer* t : {&transfer, &eigenTransfer}) {
+            const Timing solve = measure("transfer/solve-" + t->solver().backend(), [&](benchmark::State& state) {
+                for (auto _ : state) {
+                    Eigen::MatrixXd x = t->solver().solve(rhs);
+                    benchmark::DoNotOptimize(x.data());
+                }
+            }, slow);
+            env.report.add({"transfer", caseName + "-" + t->solver().backend(), "solve_105_columns_ms", solve.median * 1e3, "ms", device});
+        }
+    }
     const Timing prepare = measure("transfer/prepare-source", [&](benchmark::State& state) {
         for (auto _ : state) {
             TransferSource source(neutral, triangles, defaults.oneRing);

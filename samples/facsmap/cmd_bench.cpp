@@ -21,6 +21,7 @@ const std::vector<std::pair<std::string, BenchFn>>& benches() {
         {"transfer", benchTransfer},
         {"conform", benchConform},
         {"blend", benchBlend},
+        {"playback", benchPlayback},
     };
     return table;
 }

@@ -15,7 +15,10 @@ int main(int argc, char** argv) {
 
     facsmap::cli::addBenchCommand(app);
     facsmap::cli::addConformCommand(app);
+    facsmap::cli::addDemoCommand(app);
+    facsmap::cli::addAnimateCommand(app);
     facsmap::cli::addInfoCommand(app);
+    facsmap::cli::addTransferCommand(app);
 
     try {
         app.parse(argc, argv);

@@ -60,20 +60,19 @@ void parallelFor(std::size_t jobs, unsigned threads, const Body& body) {
     }
 }
 
-std::vector<Eigen::Matrix3d> smoothTransforms(std::vector<Eigen::Matrix3d> transforms, const OneRings& rings, int passes) {
-    std::vector<Eigen::Matrix3d> next(transforms.size());
-    for (int pass = 0; pass < passes; ++pass) {
-        for (std::size_t i = 0; i < transforms.size(); ++i) {
-            Eigen::Matrix3d sum = transforms[i];
-            const auto ring = rings.neighbours(i);
-            for (std::uint32_t j : ring) {
-                sum += transforms[j];
-            }
-            next[i] = sum / static_cast<double>(ring.size() + 1);
-        }
-        transforms.swap(next);
+// One pass of 1-ring averaging as a sparse row-stochastic matrix: (S T)_i = (T_i + sum_j T_j) / (m + 1).
+Eigen::SparseMatrix<double, Eigen::RowMajor> ringAveraging(const OneRings& rings) {
+    std::vector<Eigen::Triplet<double>> entries;
+    for (std::size_t i = 0; i < rings.vertexCount(); ++i) {
+        const auto ring = rings.neighbours(i);
+        const double w = 1.0 / static_cast<double>(ring.size() + 1);
+        entries.emplace_back(i, i, w);
+        for (std::uint32_t j : ring) entries.emplace_back(i, j, w);
     }
-    return transforms;
+    const auto n = static_cast<Eigen::Index>(rings.vertexCount());
+    Eigen::SparseMatrix<double, Eigen::RowMajor> s(n, n);
+    s.setFromTriplets(entries.begin(), entries.end());
+    return s;
 }
 
 } // namespace
@@ -196,7 +195,7 @@ DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<c
         const Eigen::SparseMatrix<double> bilaplacian = s.laplacian.transpose() * s.laplacian;
         matrix += options.normalWeight * bilaplacian;
     }
-    s.solver = std::make_unique<PrefactoredSolver>(matrix);
+    s.solver = std::make_unique<PrefactoredSolver>(matrix, options.solverBackend);
 }
 
 DeviationTransfer::~DeviationTransfer() = default;
@@ -238,16 +237,34 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, std::sp
     Eigen::MatrixXd rhs(size, static_cast<Eigen::Index>(3 * shapes));
     Eigen::MatrixXd normalPart(size, static_cast<Eigen::Index>(3 * shapes));
     const unsigned threads = workerCount(s.options.threads, shapes);
+    // Every AU's 3x3 transforms as one n x 9K row-major matrix, so the smoothing passes run as sparse x dense
+    // products over all AUs at once (vectorised across the 9K columns).
+    using TransformTable = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    TransformTable table(size, static_cast<Eigen::Index>(9 * shapes));
+    parallelFor(shapes, threads, [&](std::size_t k) {
+        const std::vector<Eigen::Matrix3d> transforms = source.basis().transforms(sourceShapes[k]);
+        for (Eigen::Index i = 0; i < size; ++i) {
+            table.block<1, 9>(i, static_cast<Eigen::Index>(9 * k)) =
+                Eigen::Map<const Eigen::Matrix<double, 1, 9>>(transforms[static_cast<std::size_t>(i)].data());
+        }
+    });
+    if (s.options.transformSmoothing > 0) {
+        const Eigen::SparseMatrix<double, Eigen::RowMajor> averaging = ringAveraging(s.rings);
+        TransformTable next(table.rows(), table.cols());
+        for (int pass = 0; pass < s.options.transformSmoothing; ++pass) {
+            next.noalias() = averaging * table;
+            table.swap(next);
+        }
+    }
     parallelFor(shapes, threads, [&](std::size_t k) {
         const Positions& deformed = sourceShapes[k];
-        const std::vector<Eigen::Matrix3d> transforms =
-            smoothTransforms(source.basis().transforms(deformed), s.rings, s.options.transformSmoothing);
         Positions edgeTargets(static_cast<Eigen::Index>(flat.size()), 3);
         Positions normalTargets(size, 3);
         const Positions deformedDelta = residual ? Positions(source.laplacian() * deformed) : Positions();
         for (std::size_t i = 0; i < s.n; ++i) {
             const auto row = static_cast<Eigen::Index>(i);
-            const Eigen::Matrix3d& T = transforms[i];
+            const Eigen::Matrix3d T =
+                Eigen::Map<const Eigen::Matrix<double, 1, 9>>(&table(row, static_cast<Eigen::Index>(9 * k))).reshaped(3, 3);
             for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
                 const std::uint32_t j = flat[e];
                 Eigen::Vector3d local = s.targetEdgesInSource.row(e).transpose();

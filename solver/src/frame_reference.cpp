@@ -44,7 +44,7 @@ std::vector<float> auWeightsFromCurves(const PlaybackCurves& curves, float t) {
         float sum = 0.0f;
         for (std::uint32_t c = curves.offsets[a]; c < curves.offsets[a + 1]; ++c) {
             CurveSegments segments;
-            std::memcpy(&segments, curves.curves.data() + std::size_t{24} * c, sizeof segments);
+            std::memcpy(static_cast<void*>(&segments), curves.curves.data() + std::size_t{24} * c, sizeof segments);
             sum += evaluateSegments(segments, t);
         }
         weights[a] = std::clamp(sum, 0.0f, 1.0f);

@@ -13,17 +13,24 @@
 namespace facsmap {
 
 struct PrefactoredSolver::Impl {
+    bool useCholmod = false;
 #ifdef FACSMAP_HAVE_CHOLMOD
     // CHOLMOD keeps workspace in its common struct: solves must not run concurrently on one factor.
-    Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> factor;
+    Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> cholmod;
     std::mutex mutex;
-#else
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> factor;
 #endif
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
 };
 
-PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix)
+PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, SolverBackend backend)
     : impl_(std::make_unique<Impl>()), size_(matrix.rows()) {
+#ifdef FACSMAP_HAVE_CHOLMOD
+    impl_->useCholmod = backend != SolverBackend::EigenLdlt;
+#else
+    if (backend == SolverBackend::Cholmod) {
+        throw InvalidInput("PrefactoredSolver: this build has no CHOLMOD");
+    }
+#endif
     if (matrix.rows() != matrix.cols()) {
         throw SolverError("PrefactoredSolver: matrix is " + std::to_string(matrix.rows()) + " x " +
                           std::to_string(matrix.cols()) + ", not square");
@@ -40,16 +47,22 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix)
     matrix_ = matrix;
     matrix_.makeCompressed();
 #ifdef FACSMAP_HAVE_CHOLMOD
-    // A non-positive-definite matrix is reported through SolverError below; keep CHOLMOD itself quiet on stderr.
-    impl_->factor.cholmod().print = 0;
+    if (impl_->useCholmod) {
+        // A non-positive-definite matrix is reported through SolverError below; keep CHOLMOD itself quiet on stderr.
+        impl_->cholmod.cholmod().print = 0;
+        impl_->cholmod.compute(matrix_);
+        if (impl_->cholmod.info() != Eigen::Success) {
+            throw SolverError("PrefactoredSolver: factorisation failed (matrix not symmetric positive definite)");
+        }
+        return;
+    }
 #endif
-    impl_->factor.compute(matrix_);
-    if (impl_->factor.info() != Eigen::Success) {
+    impl_->ldlt.compute(matrix_);
+    if (impl_->ldlt.info() != Eigen::Success) {
         throw SolverError("PrefactoredSolver: factorisation failed (matrix not symmetric positive definite)");
     }
-#ifndef FACSMAP_HAVE_CHOLMOD
     // LDL^T succeeds on indefinite matrices; positive definiteness means every pivot of D is positive.
-    const Eigen::VectorXd d = impl_->factor.vectorD();
+    const Eigen::VectorXd d = impl_->ldlt.vectorD();
     const double scale = d.cwiseAbs().maxCoeff();
     for (Eigen::Index i = 0; i < d.size(); ++i) {
         if (!(d[i] > 1e-14 * scale)) {
@@ -57,7 +70,6 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix)
                               " is " + std::to_string(d[i]) + ")");
         }
     }
-#endif
 }
 
 PrefactoredSolver::~PrefactoredSolver() = default;
@@ -73,14 +85,17 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
         throw SolverError("PrefactoredSolver::solve: right-hand side has a non-finite entry");
     }
     Eigen::MatrixXd x;
-    {
 #ifdef FACSMAP_HAVE_CHOLMOD
+    if (impl_->useCholmod) {
         const std::lock_guard<std::mutex> lock(impl_->mutex);
-#endif
-        x = impl_->factor.solve(rhs);
-        if (impl_->factor.info() != Eigen::Success) {
+        x = impl_->cholmod.solve(rhs);
+        if (impl_->cholmod.info() != Eigen::Success) {
             throw SolverError("PrefactoredSolver::solve: back-substitution failed");
         }
+    }
+#endif
+    if (!impl_->useCholmod) {
+        x = impl_->ldlt.solve(rhs);
     }
     if (!x.allFinite()) {
         throw SolverError("PrefactoredSolver::solve: solution is not finite");
@@ -101,12 +116,6 @@ double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen:
     return worst;
 }
 
-std::string PrefactoredSolver::backend() const {
-#ifdef FACSMAP_HAVE_CHOLMOD
-    return "cholmod";
-#else
-    return "eigen-ldlt";
-#endif
-}
+std::string PrefactoredSolver::backend() const { return impl_->useCholmod ? "cholmod" : "eigen-ldlt"; }
 
 } // namespace facsmap

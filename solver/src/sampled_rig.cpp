@@ -3,6 +3,8 @@
 #include "facsmap/solver/error.hpp"
 #include "facsmap/solver/point_normals.hpp"
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <random>

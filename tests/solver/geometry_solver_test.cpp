@@ -62,9 +62,13 @@ TEST(DiscreteGeometry, DegenerateTrianglesStayFinite) {
     CotangentOptions clamped;
     clamped.clampNegativeWeights = true;
     const Eigen::MatrixXd dense(cotangentLaplacian(mesh.positions, triangles, clamped));
-    for (Eigen::Index i = 0; i < 4; ++i)
-        for (Eigen::Index j = 0; j < 4; ++j)
-            if (i != j) EXPECT_LE(dense(i, j), 0.0);
+    for (Eigen::Index i = 0; i < 4; ++i) {
+        for (Eigen::Index j = 0; j < 4; ++j) {
+            if (i != j) {
+                EXPECT_LE(dense(i, j), 0.0);
+            }
+        }
+    }
 }
 
 TEST(DiscreteGeometry, OneRingsAreOrderedFans) {
@@ -130,9 +134,11 @@ Eigen::SparseMatrix<double> randomSpd(int n, unsigned seed) {
     return Eigen::SparseMatrix<double>(b.transpose() * b) + 0.1 * identity;
 }
 
-TEST(PrefactoredSolver, SolvesManyRightHandSides) {
+class PrefactoredSolverBackends : public ::testing::TestWithParam<SolverBackend> {};
+
+TEST_P(PrefactoredSolverBackends, SolvesManyRightHandSides) {
     const Eigen::SparseMatrix<double> a = randomSpd(300, 5);
-    const PrefactoredSolver solver(a);
+    const PrefactoredSolver solver(a, GetParam());
     std::mt19937 rng(9);
     std::normal_distribution<double> g;
     Eigen::MatrixXd rhs(300, 7);
@@ -148,18 +154,22 @@ TEST(PrefactoredSolver, SolvesManyRightHandSides) {
     EXPECT_THROW(solver.solve(bad), SolverError);
 }
 
-TEST(PrefactoredSolver, RejectsNonFiniteAndIndefiniteMatrices) {
+TEST_P(PrefactoredSolverBackends, RejectsNonFiniteAndIndefiniteMatrices) {
+    const SolverBackend backend = GetParam();
     Eigen::SparseMatrix<double> a = randomSpd(50, 2);
     a.coeffRef(3, 3) = std::numeric_limits<double>::quiet_NaN();
-    EXPECT_THROW(PrefactoredSolver{a}, SolverError);
+    EXPECT_THROW(PrefactoredSolver(a, backend), SolverError);
     Eigen::SparseMatrix<double> indefinite = randomSpd(50, 2);
     indefinite.coeffRef(10, 10) = -1e3;
-    EXPECT_THROW(PrefactoredSolver{indefinite}, SolverError);
-    Eigen::SparseMatrix<double> singular(20, 20); // all zero
+    EXPECT_THROW(PrefactoredSolver(indefinite, backend), SolverError);
+    Eigen::SparseMatrix<double> singular(20, 20); // all zero but one entry
     singular.coeffRef(0, 0) = 1.0;
-    EXPECT_THROW(PrefactoredSolver{singular}, SolverError);
-    EXPECT_THROW(PrefactoredSolver{Eigen::SparseMatrix<double>(3, 4)}, SolverError);
+    EXPECT_THROW(PrefactoredSolver(singular, backend), SolverError);
+    EXPECT_THROW(PrefactoredSolver(Eigen::SparseMatrix<double>(3, 4), backend), SolverError);
 }
+
+INSTANTIATE_TEST_SUITE_P(Backends, PrefactoredSolverBackends,
+                         ::testing::Values(SolverBackend::Automatic, SolverBackend::EigenLdlt));
 
 } // namespace
 } // namespace facsmap

@@ -140,6 +140,9 @@ Scores score(const IctCase& c, const std::vector<Positions>& displacements) {
         errors.push_back((displacements[k].topRows(9409) - reference).norm() / reference.norm());
     }
     Scores s;
+    if (errors.empty()) {
+        return s;
+    }
     const auto worst = std::max_element(errors.begin(), errors.end());
     s.worst = *worst;
     s.worstName = c.names[static_cast<std::size_t>(worst - errors.begin())];

@@ -11,14 +11,21 @@
 
 namespace facsmap {
 
+/// Which factorisation backs a PrefactoredSolver. Automatic is CHOLMOD where facsmap was built with it, else Eigen.
+/// (With Debian's reference BLAS, Eigen's SimplicialLDLT is the faster of the two on 10k-vertex templates: see the
+/// `facsmap bench transfer` figures.)
+enum class SolverBackend { Automatic, Cholmod, EigenLdlt };
+
 /// Cholesky / LDL^T of a symmetric positive definite matrix, computed in the constructor.
 /// Backend: CHOLMOD (supernodal LL^T through Eigen's CholmodSupport) when facsmap was built with it,
 /// otherwise Eigen's SimplicialLDLT; both with a fill-reducing ordering.
 class PrefactoredSolver {
 public:
     /// Factors `matrix` (only its lower triangle is read; it must be square, finite, symmetric positive definite).
-    /// @throws SolverError when the matrix is not square, has a non-finite entry, or is not positive definite.
-    explicit PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix);
+    /// @throws SolverError when the matrix is not square, has a non-finite entry, or is not positive definite;
+    ///         InvalidInput when SolverBackend::Cholmod is asked for in a build without CHOLMOD.
+    explicit PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix,
+                               SolverBackend backend = SolverBackend::Automatic);
     ~PrefactoredSolver();
     PrefactoredSolver(PrefactoredSolver&&) noexcept;
     PrefactoredSolver& operator=(PrefactoredSolver&&) noexcept;

@@ -1,0 +1,222 @@
+// facsmap bench playback: the Player (engine/player.hpp) on dense targets of 100k, 1M and 4M vertices bound to a
+// template with 35 AUs all active. Per case: GPU time per frame (timestamps, median), fps, bytes moved per frame,
+// bandwidth against memcpy and against a plain vec4 copy shader moving the same bytes (same run), the speedup over
+// a naive dense morph-target blend (every AU on every dense vertex, normals too) and over the CPU reference frame
+// (frame_reference.hpp, all cores), and the rig's size against the dense morph targets.
+// Template: the ICT-FaceKit skin region (vertices 0..11247) with its 35 real expression shapes when the shared data
+// is there, else the synthetic face and its shapes; one AU per shape (the benchmark's own AU set, all active).
+
+#include "bench_registry.hpp"
+
+#include "facsmap/engine/buffer.hpp"
+#include "facsmap/engine/context.hpp"
+#include "facsmap/engine/dense_morph.hpp"
+#include "facsmap/engine/player.hpp"
+#include "facsmap/engine/stream_copy.hpp"
+#include "facsmap/solver/error.hpp"
+#include "facsmap/solver/frame_reference.hpp"
+#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/solver/playback_rig.hpp"
+#include "facsmap/solver/sampled_rig.hpp"
+#include "facsmap/solver/synthetic_face.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace facsmap::cli {
+namespace {
+
+struct TemplateSet {
+    std::string name;
+    Mesh mesh;
+    std::vector<std::string> shapeNames;
+    std::vector<Positions> deltas;
+};
+
+TemplateSet loadTemplate(const BenchEnv& env) {
+    TemplateSet set;
+    const std::filesystem::path ict = env.dataDir ? *env.dataDir / "ict-facekit" : std::filesystem::path();
+    if (env.dataDir && std::filesystem::exists(ict / "generic_neutral_mesh.obj")) {
+        const Mesh neutral = readMesh(ict / "generic_neutral_mesh.obj");
+        constexpr std::uint32_t kSkin = 11248; // vertices 0..11247: face, head and neck (data README)
+        set.name = "ict-skin";
+        set.mesh.positions = neutral.positions.topRows(kSkin);
+        for (std::size_t f = 0; f < neutral.faces.size(); ++f) {
+            const auto face = neutral.faces[f];
+            if (std::all_of(face.begin(), face.end(), [](std::uint32_t v) { return v < kSkin; })) {
+                set.mesh.faces.add(face);
+            }
+        }
+        std::vector<std::filesystem::path> files;
+        for (const auto& entry : std::filesystem::directory_iterator(ict / "expressions")) {
+            if (isMeshFile(entry.path())) files.push_back(entry.path());
+        }
+        std::sort(files.begin(), files.end());
+        for (const auto& file : files) {
+            set.shapeNames.push_back(file.stem().string());
+            set.deltas.push_back(readMesh(file).positions.topRows(kSkin) - set.mesh.positions);
+        }
+    } else {
+        const SyntheticFace face = makeSyntheticFace();
+        set.name = "synthetic";
+        set.mesh = face.neutral;
+        set.shapeNames = face.shapeNames;
+        for (const Positions& s : face.shapes) set.deltas.push_back(s - face.neutral.positions);
+    }
+    return set;
+}
+
+std::vector<PackedCurve> allActiveCurves(std::size_t aus) {
+    std::vector<PackedCurve> curves;
+    for (std::size_t a = 0; a < aus; ++a) {
+        CurveParams p;
+        p.onsetLatency = 0.05 * static_cast<double>(a % 4);
+        p.peakLatency = 0.6;
+        p.offsetLatency = 2.0;
+        p.peakAmplitude = 0.5 + 0.1 * static_cast<double>(a % 5);
+        curves.push_back(PackedCurve{AuCurve(p).segments(0.0), static_cast<std::uint32_t>(a)});
+    }
+    return curves;
+}
+
+template <class Run> Timing gpuTiming(const std::string& name, Run&& runOnce, const MeasureOptions& options) {
+    return measure(
+        name,
+        [&](benchmark::State& state) {
+            for (auto _ : state) state.SetIterationTime(runOnce() * 1e-3);
+        },
+        options);
+}
+
+} // namespace
+
+void benchPlayback(BenchEnv& env) {
+    const Context context;
+    const std::string device = context.deviceName();
+    auto add = [&](const std::string& caseName, const std::string& metric, double value, const std::string& unit) {
+        env.report.add({"playback", caseName, metric, value, unit, device});
+    };
+    MeasureOptions gpuOptions;
+    gpuOptions.manualTime = true;
+    gpuOptions.repetitions = env.quick ? 3 : 7;
+    gpuOptions.minTimeSeconds = env.quick ? 0.05 : 0.3;
+
+    const double memcpyBytesPerSecond = memcpyBandwidth();
+    env.report.add({"playback", "memcpy", "bandwidth", memcpyBytesPerSecond / 1e9, "GB/s", "cpu"});
+
+    const TemplateSet templ = loadTemplate(env);
+    std::vector<ActionUnit> aus; // one AU per shape: 35 AUs, all driven
+    for (std::uint32_t j = 0; j < templ.shapeNames.size(); ++j) {
+        aus.push_back(ActionUnit{templ.shapeNames[j], {AuShapeWeight{j, 1.0f}}});
+    }
+    const std::vector<PackedCurve> curves = allActiveCurves(aus.size());
+    const float frameTime = 0.6f; // every AU at its peak
+    std::fprintf(stderr, "playback: template %s, %lld vertices, %zu AUs\n", templ.name.c_str(),
+                 static_cast<long long>(templ.mesh.positions.rows()), aus.size());
+
+    struct Spec {
+        std::string name;
+        std::size_t vertices;
+    };
+    const std::vector<Spec> specs = env.quick ? std::vector<Spec>{{"dense-100k", 100'000}}
+                                              : std::vector<Spec>{{"dense-100k", 100'000},
+                                                                  {"dense-1M", 1'000'000},
+                                                                  {"dense-4M", 4'000'000}};
+    for (const Spec& spec : specs) {
+        SampledRigOptions sampling;
+        sampling.densePoints = spec.vertices;
+        sampling.seed = 11;
+        const PlaybackRig rig = buildPlaybackRig(makeSampledRig(templ.mesh, templ.shapeNames, templ.deltas, aus, sampling));
+
+        // The Player, packed output, two frames in flight.
+        Player player(context, rig);
+        player.setCurves(curves);
+        auto frameMs = [&] {
+            const PlayerFrame f = player.submit(frameTime);
+            player.wait(f);
+            return player.gpuMilliseconds(f);
+        };
+        (void)frameMs(); // the first dispatch compiles the shaders on lavapipe
+        const Timing gpu = gpuTiming("playback/" + spec.name, frameMs, gpuOptions);
+        // Throughput with frames in flight (wall clock, submit without waiting).
+        const int wallFrames = env.quick ? 10 : 40;
+        const auto start = std::chrono::steady_clock::now();
+        for (int k = 0; k < wallFrames; ++k) (void)player.submit(frameTime + 1e-3 * k);
+        player.waitIdle();
+        const double wallSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+        // The copy shader moving the same bytes (half read, half written).
+        const auto copyBytes = static_cast<vk::DeviceSize>(player.bytesPerFrame() / 2.0) / 16 * 16;
+        const DeviceBuffer source(context, copyBytes), destination(context, copyBytes);
+        source.fill(0x3f800000u);
+        StreamCopyKernel copy(context, source, destination, copyBytes);
+        (void)copy.run();
+        const Timing copyGpu = gpuTiming("stream-copy/" + spec.name, [&] { return copy.run(); }, gpuOptions);
+
+        // CPU reference frame (all cores).
+        const PlaybackCurves sorted = sortCurvesByAu(curves, rig.auCount());
+        const Timing cpu = measure(
+            "cpu-reference/" + spec.name,
+            [&](benchmark::State& state) {
+                for (auto _ : state) {
+                    benchmark::DoNotOptimize(
+                        referenceFrame(rig, shapeWeightsFromAus(rig, auWeightsFromCurves(sorted, frameTime))));
+                }
+            },
+            MeasureOptions{.repetitions = env.quick ? 1 : 3, .minTimeSeconds = 0.0, .fixedIterations = 2});
+
+        const double bandwidth = player.bytesPerFrame() / gpu.median;
+        const double copyBandwidth = copy.bytesMoved() / copyGpu.median;
+        add(spec.name, "gpu_ms", gpu.median * 1e3, "ms");
+        add(spec.name, "fps", 1.0 / gpu.median, "1/s");
+        add(spec.name, "wall_fps_in_flight", wallFrames / wallSeconds, "1/s");
+        add(spec.name, "bytes_per_frame", player.bytesPerFrame() / 1e6, "MB");
+        add(spec.name, "bandwidth", bandwidth / 1e9, "GB/s");
+        add(spec.name, "bandwidth_fraction", bandwidth / memcpyBytesPerSecond, "1");
+        add(spec.name, "stream_fraction", bandwidth / copyBandwidth, "1");
+        add(spec.name, "stream_copy_gpu_ms", copyGpu.median * 1e3, "ms");
+        add(spec.name, "cpu_reference_ms", cpu.median * 1e3, "ms");
+        add(spec.name, "speedup_vs_cpu", cpu.median / gpu.median, "1");
+
+        // The dense morph-target peer: the same vertices, every AU stored per vertex (positions and normals).
+        const auto denseAus = static_cast<std::uint32_t>(aus.size());
+        const double denseRigBytes = 24.0 * spec.vertices * (denseAus + 1.0);
+        add(spec.name, "rig_size_ratio", denseRigBytes / static_cast<double>(rig.bytes()), "1");
+        try {
+            DenseMorphBlend dense(context, static_cast<std::uint32_t>(spec.vertices), denseAus);
+            // Values do not change the peer's time; they are the linearised mapping: each AU's template delta
+            // interpolated at the point, its normal delta a tenth of it.
+            dense.setData([&](std::uint32_t first, std::uint32_t count, std::vector<float>& base,
+                              std::vector<float>& deltas) {
+                for (std::uint32_t i = 0; i < count; ++i) {
+                    const std::uint32_t* r = rig.records.data() + std::size_t{kPlaybackRecordWords} * (first + i);
+                    std::memcpy(&base[3 * i], r + 3, 12);
+                    base[3 * (count + i) + 2] = 1.0f;
+                    const std::uint32_t* t = rig.triangles.data() + 3 * (r[0] & 0xFFFFFu);
+                    for (std::uint32_t k = 0; k < denseAus; ++k) {
+                        const float* d = rig.displacements.data() + std::size_t{k} * 3 * rig.templateVertices;
+                        for (int c = 0; c < 3; ++c) {
+                            const float v = (d[3 * t[0] + c] + d[3 * t[1] + c] + d[3 * t[2] + c]) / 3.0f;
+                            deltas[std::size_t{6} * count * k + 3 * i + c] = v;
+                            deltas[std::size_t{6} * count * k + 3 * (count + i) + c] = 0.1f * v;
+                        }
+                    }
+                }
+            });
+            const std::vector<float> weights(denseAus, 0.5f);
+            (void)dense.run(weights);
+            const Timing denseGpu = gpuTiming("dense-morph/" + spec.name, [&] { return dense.run(weights); }, gpuOptions);
+            add(spec.name, "dense_morph_gpu_ms", denseGpu.median * 1e3, "ms");
+            add(spec.name, "speedup_vs_dense_morph", denseGpu.median / gpu.median, "1");
+        } catch (const Error& e) {
+            std::fprintf(stderr, "playback %s: dense morph peer skipped: %s\n", spec.name.c_str(), e.what());
+        }
+    }
+}
+
+} // namespace facsmap::cli

@@ -1,0 +1,134 @@
+// facsmap transfer --source-neutral N --source-shapes DIR_OR_FILES... --source-landmarks NL
+//                  [--template T --template-landmarks TL] [--template-region RANGES]
+//                  --target X --target-landmarks XL --out DIR
+// Writes DIR/rig.facsrig, DIR/conformed.obj (the template conformed to the target, template vertex order),
+// DIR/report.json (per-stage seconds, fit errors) and DIR/shapes/<shape>.obj|ply: every source shape on the
+// TARGET's own vertices, same count and order as the target file, its own faces (.ply for a point cloud).
+// Everything is computed before the first file is written, and every file is written under a temporary name.
+
+#include "commands.hpp"
+#include "source_loading.hpp"
+#include "terminal_progress.hpp"
+
+#include "facsmap/solver/error.hpp"
+#include "facsmap/solver/atomic_file.hpp"
+#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/solver/registration_report.hpp"
+#include "facsmap/solver/rig_file.hpp"
+#include "facsmap/solver/vertex_region.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <filesystem>
+#include <memory>
+
+namespace facsmap::cli {
+namespace {
+
+struct TransferArgs {
+    std::string sourceNeutral;
+    std::vector<std::string> sourceShapes;
+    std::string sourceLandmarks;
+    std::string templateMesh;
+    std::string templateLandmarks;
+    std::string templateRegion;
+    std::string target;
+    std::string targetLandmarks;
+    std::string out;
+};
+
+nlohmann::json timingsJson(const TransferTimings& t, double readSeconds, double writeSeconds) {
+    return {{"read_s", readSeconds},     {"conform_source_s", t.conformSource}, {"conform_target_s", t.conformTarget},
+            {"factor_s", t.factor},      {"transfer_s", t.transfer},            {"bind_s", t.bind},
+            {"write_s", writeSeconds}};
+}
+
+void runTransfer(const TransferArgs& args) {
+    namespace fs = std::filesystem;
+    using Clock = std::chrono::steady_clock;
+    const auto readStart = Clock::now();
+    const SourceFace source = readSourceFace(args.sourceNeutral, shapeFiles(args.sourceShapes), args.sourceLandmarks);
+    std::unique_ptr<TemplateFace> templ;
+    if (!args.templateMesh.empty()) {
+        templ = std::make_unique<TemplateFace>();
+        templ->mesh = readMesh(args.templateMesh);
+        templ->landmarks = readLandmarks(args.templateLandmarks);
+        checkLandmarks(templ->landmarks, templ->mesh, args.templateLandmarks);
+    }
+    const Mesh target = readMesh(args.target);
+    const Landmarks targetLandmarks = readLandmarks(args.targetLandmarks);
+    checkLandmarks(targetLandmarks, target, args.targetLandmarks);
+    const double readSeconds = std::chrono::duration<double>(Clock::now() - readStart).count();
+
+    TransferPipelineOptions options;
+    const Mesh& templateMesh = templ ? templ->mesh : source.neutral;
+    if (!args.templateRegion.empty()) {
+        options.templateRegion = parseVertexRanges(args.templateRegion, templateMesh.vertexCount());
+    }
+    TerminalProgress progress;
+    const TransferPipelineResult result =
+        runTransferPipeline(source, templ.get(), target, targetLandmarks, options, &progress);
+
+    const auto writeStart = Clock::now();
+    const fs::path out(args.out);
+    fs::create_directories(out / "shapes");
+    progress.stage("write rig and shapes");
+    writeRig(out / "rig.facsrig", result.rig);
+    Mesh conformed = templateMesh;
+    conformed.positions = result.targetConform.positions;
+    conformed.normals = Positions();
+    writeMesh(out / "conformed.obj", conformed);
+    const std::string extension = target.isPointCloud() ? ".ply" : ".obj";
+    Mesh shapeMesh = target;
+    shapeMesh.normals = Positions(); // the target's rest normals would be wrong on a deformed shape
+    for (std::size_t k = 0; k < result.rig.shapeNames.size(); ++k) {
+        shapeMesh.positions = shapeOnTarget(result.rig, k);
+        writeMesh(out / "shapes" / (result.rig.shapeNames[k] + extension), shapeMesh);
+        progress.update(static_cast<double>(k + 1) / static_cast<double>(result.rig.shapeNames.size()),
+                        result.rig.shapeNames[k]);
+    }
+    progress.done();
+    const double writeSeconds = std::chrono::duration<double>(Clock::now() - writeStart).count();
+
+    nlohmann::json report;
+    report["target"] = args.target;
+    report["target_vertices"] = target.vertexCount();
+    report["template_vertices"] = result.rig.templateNeutral.rows();
+    report["shapes"] = result.rig.shapeNames;
+    nlohmann::json aus = nlohmann::json::array();
+    for (const ActionUnit& au : result.rig.actionUnits) {
+        aus.push_back(au.name);
+    }
+    report["action_units"] = aus;
+    report["anchors"] = result.anchorCount;
+    report["solve_residual"] = result.solveResidual;
+    report["seconds"] = timingsJson(result.seconds, readSeconds, writeSeconds);
+    report["conform_target"] = nlohmann::json::parse(reportToJson(result.targetConform.report));
+    if (result.sourceConform) {
+        report["conform_source"] = nlohmann::json::parse(reportToJson(result.sourceConform->report));
+    }
+    const std::string text = report.dump(2) + "\n";
+    writeFileAtomically(out / "report.json", [&](std::ostream& os) { os << text; }, false);
+}
+
+} // namespace
+
+void addTransferCommand(CLI::App& app) {
+    auto args = std::make_shared<TransferArgs>();
+    CLI::App* sub = app.add_subcommand(
+        "transfer", "Transfer every source AU shape onto a target and write its rig (conform, transfer, bind)");
+    sub->add_option("--source-neutral", args->sourceNeutral, "Source neutral mesh")->required();
+    sub->add_option("--source-shapes", args->sourceShapes, "Directory of AU shape meshes, or files")->required();
+    sub->add_option("--source-landmarks", args->sourceLandmarks, "Landmarks JSON of the source neutral")->required();
+    auto* templ = sub->add_option("--template", args->templateMesh, "Template mesh (default: the source neutral)");
+    sub->add_option("--template-landmarks", args->templateLandmarks, "Landmarks JSON of the template")->needs(templ);
+    templ->needs(sub->get_option("--template-landmarks"));
+    sub->add_option("--template-region", args->templateRegion, "Template vertex ranges, e.g. 0-11247");
+    sub->add_option("--target", args->target, "Target mesh or point cloud (.obj, .ply)")->required();
+    sub->add_option("--target-landmarks", args->targetLandmarks, "Landmarks JSON of the target")->required();
+    sub->add_option("--out", args->out, "Output directory")->required();
+    sub->callback([args] { runTransfer(*args); });
+}
+
+} // namespace facsmap::cli

@@ -1,0 +1,62 @@
+#include "source_loading.hpp"
+
+#include "facsmap/solver/error.hpp"
+#include "facsmap/solver/mesh_io.hpp"
+
+#include <algorithm>
+#include <set>
+
+namespace facsmap::cli {
+
+std::vector<std::filesystem::path> shapeFiles(const std::vector<std::string>& dirOrFiles) {
+    namespace fs = std::filesystem;
+    std::vector<fs::path> files;
+    for (const std::string& item : dirOrFiles) {
+        const fs::path path(item);
+        if (fs::is_directory(path)) {
+            std::vector<fs::path> inDir;
+            for (const auto& entry : fs::directory_iterator(path, fs::directory_options::follow_directory_symlink)) {
+                if (fs::is_regular_file(entry.path()) && isMeshFile(entry.path())) {
+                    inDir.push_back(entry.path());
+                }
+            }
+            if (inDir.empty()) {
+                throw IoError(path, "directory holds no mesh file (.obj or .ply)");
+            }
+            std::sort(inDir.begin(), inDir.end());
+            files.insert(files.end(), inDir.begin(), inDir.end());
+        } else if (fs::exists(path)) {
+            files.push_back(path);
+        } else {
+            throw IoError(path, "no such file or directory");
+        }
+    }
+    std::set<std::string> names;
+    for (const fs::path& file : files) {
+        if (!names.insert(file.stem().string()).second) {
+            throw InvalidInput("two source shapes are named '" + file.stem().string() + "' (" + file.string() + ")");
+        }
+    }
+    return files;
+}
+
+SourceFace readSourceFace(const std::filesystem::path& neutral, const std::vector<std::filesystem::path>& shapes,
+                          const std::filesystem::path& landmarks) {
+    SourceFace source;
+    source.neutral = readMesh(neutral);
+    source.landmarks = readLandmarks(landmarks);
+    checkLandmarks(source.landmarks, source.neutral, landmarks);
+    for (const auto& file : shapes) {
+        Mesh shape = readMesh(file);
+        if (shape.vertexCount() != source.neutral.vertexCount()) {
+            throw IoError(file, "has " + std::to_string(shape.vertexCount()) + " vertices, the source neutral " +
+                                    std::to_string(source.neutral.vertexCount()) +
+                                    ": an AU frame must share the neutral's topology");
+        }
+        source.shapeNames.push_back(file.stem().string());
+        source.shapes.push_back(std::move(shape.positions));
+    }
+    return source;
+}
+
+} // namespace facsmap::cli

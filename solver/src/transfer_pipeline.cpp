@@ -1,0 +1,195 @@
+#include "facsmap/solver/transfer_pipeline.hpp"
+
+#include "facsmap/solver/error.hpp"
+#include "facsmap/solver/facs_table.hpp"
+#include "facsmap/solver/point_normals.hpp"
+#include "facsmap/solver/vertex_region.hpp"
+
+#include <Eigen/LU>
+
+#include <chrono>
+#include <numeric>
+
+namespace facsmap {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+Positions selectRows(const Positions& all, std::span<const std::uint32_t> rows) {
+    Positions out(static_cast<Eigen::Index>(rows.size()), 3);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        out.row(static_cast<Eigen::Index>(i)) = all.row(rows[i]);
+    }
+    return out;
+}
+
+void checkSource(const SourceFace& source) {
+    source.neutral.validate("source neutral");
+    if (source.shapes.size() != source.shapeNames.size()) {
+        throw InvalidInput("source: " + std::to_string(source.shapes.size()) + " shapes but " +
+                           std::to_string(source.shapeNames.size()) + " names");
+    }
+    if (source.shapes.empty()) {
+        throw InvalidInput("source: no AU shapes to transfer");
+    }
+    for (std::size_t k = 0; k < source.shapes.size(); ++k) {
+        if (source.shapes[k].rows() != source.neutral.positions.rows()) {
+            throw InvalidInput("source shape '" + source.shapeNames[k] + "' has " +
+                               std::to_string(source.shapes[k].rows()) + " vertices, the neutral " +
+                               std::to_string(source.neutral.vertexCount()) + ": AU frames must share its topology");
+        }
+        if (!source.shapes[k].allFinite()) {
+            throw InvalidInput("source shape '" + source.shapeNames[k] + "' has a non-finite coordinate");
+        }
+    }
+}
+
+std::vector<std::uint32_t> allVertices(std::size_t n) {
+    std::vector<std::uint32_t> all(n);
+    std::iota(all.begin(), all.end(), 0u);
+    return all;
+}
+
+// Every source AU frame read on the template: the template's own rows when the template is the source, otherwise
+// through a binding of the template (conformed onto the source) to the source surface.
+std::vector<Positions> sourceFramesInTemplateSpace(const SourceFace& source, const SubMesh* templateOnSource,
+                                                   const Positions& templateOnSourcePositions,
+                                                   std::span<const std::uint32_t> region, Positions& neutralOut) {
+    std::vector<Positions> frames;
+    frames.reserve(source.shapes.size());
+    if (templateOnSource == nullptr) {
+        neutralOut = selectRows(source.neutral.positions, region);
+        for (const Positions& shape : source.shapes) {
+            frames.push_back(selectRows(shape, region));
+        }
+        return frames;
+    }
+    BindingOptions followEverywhere;
+    // The template lies on the source after conforming: every vertex must follow it, none fades.
+    followEverywhere.fadeStart = 1.0e9;
+    followEverywhere.fadeEnd = 2.0e9;
+    followEverywhere.boundaryFadeEnd = 2.0e9;
+    const Binding binding = bindToSurface(source.neutral, templateOnSourcePositions, followEverywhere);
+    const Positions restNormals = vertexNormals(source.neutral.positions, binding.templateTriangles);
+    neutralOut = templateOnSourcePositions;
+    Positions normals;
+    for (const Positions& shape : source.shapes) {
+        Positions moved;
+        applyBinding(binding, templateOnSourcePositions, Positions(), source.neutral.positions, restNormals, shape,
+                     vertexNormals(shape, binding.templateTriangles), moved, normals);
+        frames.push_back(std::move(moved));
+    }
+    return frames;
+}
+
+} // namespace
+
+TransferPipelineResult runTransferPipeline(const SourceFace& source, const TemplateFace* templateFace,
+                                           const Mesh& target, const Landmarks& targetLandmarks,
+                                           const TransferPipelineOptions& options, Progress* progress) {
+    checkSource(source);
+    target.validate("target");
+    const Mesh& templateMesh = templateFace != nullptr ? templateFace->mesh : source.neutral;
+    const Landmarks& templateLandmarks = templateFace != nullptr ? templateFace->landmarks : source.landmarks;
+    const std::vector<std::uint32_t> region =
+        options.templateRegion.empty() ? allVertices(templateMesh.vertexCount()) : options.templateRegion;
+    const SubMesh cut = cutToVertices(templateMesh, region);
+    if (cut.mesh.faces.empty()) {
+        throw InvalidInput("template region has no face: it must cover a surface, not only points");
+    }
+
+    TransferPipelineResult result;
+    ConformOptions conformOptions = options.conform;
+    conformOptions.region = region;
+
+    // 1. The template on the source (only when it is not the source itself).
+    Positions templateOnSource;
+    if (templateFace != nullptr) {
+        const auto start = Clock::now();
+        reportStage(progress, "conform template to source");
+        result.sourceConform = conformTemplate(templateMesh, templateLandmarks, source.neutral, source.landmarks,
+                                               conformOptions, nullptr);
+        templateOnSource = selectRows(result.sourceConform->positions, region);
+        reportDone(progress);
+        result.seconds.conformSource = secondsSince(start);
+    }
+    Positions sourceTemplateNeutral;
+    const std::vector<Positions> sourceFrames = sourceFramesInTemplateSpace(
+        source, templateFace != nullptr ? &cut : nullptr, templateOnSource, region, sourceTemplateNeutral);
+
+    // 2. The template on the target.
+    {
+        const auto start = Clock::now();
+        reportStage(progress, "conform template to target");
+        result.targetConform =
+            conformTemplate(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions, progress);
+        reportDone(progress);
+        result.seconds.conformTarget = secondsSince(start);
+    }
+    Mesh conformed = cut.mesh;
+    conformed.positions = selectRows(result.targetConform.positions, region);
+    conformed.normals.resize(0, 3);
+    const std::vector<Triangle> triangles = conformed.triangles();
+
+    // 3. Deviation transfer: one factorisation, every AU in one multi-column back-substitution.
+    DeviationTransferOptions transferOptions = options.transfer;
+    const Similarity& toTarget = result.targetConform.rigid;
+    Eigen::Matrix3d linear = toTarget.scale * toTarget.rotation;
+    if (result.sourceConform) {
+        const Similarity& toSource = result.sourceConform->rigid;
+        linear = linear * (toSource.scale * toSource.rotation).inverse();
+    }
+    transferOptions.sourceToTarget = linear;
+    const std::vector<std::uint32_t> anchors =
+        stillVertices(sourceTemplateNeutral, sourceFrames, options.anchorTolerance);
+    result.anchorCount = anchors.size();
+    {
+        auto start = Clock::now();
+        reportStage(progress, "factor transfer system");
+        const DeviationTransfer transfer(conformed.positions, triangles, anchors, transferOptions);
+        reportDone(progress);
+        result.seconds.factor = secondsSince(start);
+        start = Clock::now();
+        reportStage(progress, "transfer " + std::to_string(sourceFrames.size()) + " shapes");
+        TransferResult transferred = transfer.transfer(sourceTemplateNeutral, sourceFrames);
+        reportDone(progress);
+        result.seconds.transfer = secondsSince(start);
+        result.solveResidual = transferred.solveResidual;
+        result.rig.shapeDisplacements = std::move(transferred.displacements);
+    }
+
+    // 4. Movement mapping: bind the dense target to the conformed template.
+    {
+        const auto start = Clock::now();
+        reportStage(progress, "bind " + std::to_string(target.vertexCount()) + " target vertices");
+        result.rig.binding = bindToSurface(conformed, target.positions, options.binding);
+        reportDone(progress);
+        result.seconds.bind = secondsSince(start);
+    }
+
+    result.rig.units = targetLandmarks.units;
+    result.rig.target = target;
+    result.rig.templateNeutral = conformed.positions;
+    result.rig.shapeNames = source.shapeNames;
+    result.rig.actionUnits = ictFacsTable(source.shapeNames);
+    result.regionVertices = region;
+    return result;
+}
+
+Positions shapeOnTarget(const Rig& rig, std::size_t shape) {
+    if (shape >= rig.shapeDisplacements.size()) {
+        throw InvalidInput("rig has no shape " + std::to_string(shape));
+    }
+    const auto& triangles = rig.binding.templateTriangles;
+    const Positions restNormals = vertexNormals(rig.templateNeutral, triangles);
+    const Positions deformed = rig.templateNeutral + rig.shapeDisplacements[shape];
+    Positions positions;
+    Positions normals;
+    applyBinding(rig.binding, rig.target.positions, Positions(), rig.templateNeutral, restNormals, deformed,
+                 vertexNormals(deformed, triangles), positions, normals);
+    return positions;
+}
+
+} // namespace facsmap

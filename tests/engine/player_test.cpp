@@ -1,0 +1,320 @@
+// Player: GPU frames against the CPU reference of the same quantised rig (frame_reference.hpp), caller-provided
+// outputs, frames in flight; the quantised reference against binding.hpp's formula on the unquantised rig
+// (applyBinding); an ICT identity rig with real expression deltas.
+
+#include "vulkan_fixture.hpp"
+
+#include "facsmap/engine/buffer.hpp"
+#include "facsmap/engine/player.hpp"
+#include "facsmap/solver/error.hpp"
+#include "facsmap/solver/facs_table.hpp"
+#include "facsmap/solver/frame_reference.hpp"
+#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/solver/playback_rig.hpp"
+#include "facsmap/solver/point_normals.hpp"
+#include "facsmap/solver/sampled_rig.hpp"
+#include "facsmap/solver/surface_binding.hpp"
+#include "facsmap/solver/synthetic_face.hpp"
+
+#include "test_data.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+
+namespace facsmap {
+namespace {
+
+using test::VulkanTest;
+
+Rig proceduralRig(std::size_t densePoints) {
+    SyntheticFaceOptions faceOptions;
+    faceOptions.resolution = 60;
+    const SyntheticFace face = makeSyntheticFace(faceOptions);
+    std::vector<Positions> deltas;
+    for (const Positions& shape : face.shapes) {
+        deltas.push_back(shape - face.neutral.positions);
+    }
+    SampledRigOptions options;
+    options.densePoints = densePoints;
+    options.seed = 7;
+    options.fadedFraction = 0.3;
+    options.staticFraction = 0.2;
+    options.staticRun = 3000; // not a multiple of the block size: partly static blocks exist too
+    return makeSampledRig(face.neutral, face.shapeNames, deltas, ictFacsTable(face.shapeNames), options);
+}
+
+// Every AU gets a curve; AU 0 two overlapping ones (their sum is clamped to 1).
+std::vector<PackedCurve> testCurves(std::size_t auCount) {
+    std::vector<PackedCurve> curves;
+    for (std::size_t a = 0; a < auCount; ++a) {
+        CurveParams p;
+        p.onsetLatency = 0.2 + 0.01 * static_cast<double>(a % 5);
+        p.peakLatency = 0.6;
+        p.offsetLatency = 1.2;
+        p.peakAmplitude = 0.4 + 0.5 * static_cast<double>(a % 3) / 2.0;
+        p.acceleration = 1.0 + 0.2 * static_cast<double>(a % 4);
+        curves.push_back(PackedCurve{AuCurve(p).segments(0.0), static_cast<std::uint32_t>(a)});
+    }
+    CurveParams extra;
+    extra.onsetLatency = 0.1;
+    extra.peakLatency = 0.5;
+    extra.offsetLatency = 1.0;
+    extra.peakAmplitude = 0.9;
+    curves.push_back(PackedCurve{AuCurve(extra).segments(0.05), 0});
+    return curves;
+}
+
+DenseFrame cpuFrame(const PlaybackRig& rig, std::span<const PackedCurve> curves, float t) {
+    const PlaybackCurves sorted = sortCurvesByAu(curves, rig.auCount());
+    return referenceFrame(rig, shapeWeightsFromAus(rig, auWeightsFromCurves(sorted, t)));
+}
+
+double diagonalOf(const PlaybackRig& rig) {
+    float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
+    for (std::size_t i = 0; i < rig.restTemplate.size(); ++i) {
+        lo[i % 3] = std::min(lo[i % 3], rig.restTemplate[i]);
+        hi[i % 3] = std::max(hi[i % 3], rig.restTemplate[i]);
+    }
+    return std::sqrt(double(hi[0] - lo[0]) * (hi[0] - lo[0]) + double(hi[1] - lo[1]) * (hi[1] - lo[1]) +
+                     double(hi[2] - lo[2]) * (hi[2] - lo[2]));
+}
+
+double maxAbsDifference(const std::vector<float>& a, const std::vector<float>& b) {
+    EXPECT_EQ(a.size(), b.size());
+    double worst = 0.0;
+    for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+        const double d = std::abs(double(a[i]) - double(b[i]));
+        worst = std::isnan(d) ? 1e30 : std::max(worst, d);
+    }
+    return worst;
+}
+
+class PlayerTest : public VulkanTest {
+  protected:
+    static void SetUpTestSuite() {
+        VulkanTest::SetUpTestSuite();
+        rig_ = std::make_unique<PlaybackRig>(buildPlaybackRig(proceduralRig(1'000'000)));
+    }
+    static void TearDownTestSuite() {
+        rig_.reset();
+        VulkanTest::TearDownTestSuite();
+    }
+    static const PlaybackRig& rig() { return *rig_; }
+
+  private:
+    inline static std::unique_ptr<PlaybackRig> rig_;
+};
+
+TEST_F(PlayerTest, FloatFramesMatchTheCpuReferenceAtEveryPhase) {
+    PlayerOptions options;
+    options.format = PlayerVertexFormat::PositionNormalFloat;
+    options.framesInFlight = 1;
+    Player player(ctx(), rig(), options);
+    const std::vector<PackedCurve> curves = testCurves(rig().auCount());
+    player.setCurves(curves);
+    EXPECT_GT(player.activeVertices(), 0u);
+    EXPECT_LT(player.activeVertices(), rig().denseVertices); // static runs are skipped
+    const double diagonal = diagonalOf(rig());
+    std::vector<float> positions, normals;
+    for (const float t : {0.0f, 0.3f, 0.6f, 0.9f, 1.5f}) { // before onset, rising, peak, falling, after offset
+        const PlayerFrame frame = player.submit(t);
+        player.wait(frame);
+        player.download(frame, positions, normals);
+        const DenseFrame expected = cpuFrame(rig(), curves, t);
+        EXPECT_LE(maxAbsDifference(positions, expected.positions), 1e-5 * diagonal) << "t = " << t;
+        EXPECT_LE(maxAbsDifference(normals, expected.normals), 1e-5) << "t = " << t;
+        EXPECT_GT(player.gpuMilliseconds(frame), 0.0);
+    }
+    // Before the onset and after the offset the frame is the rest pose: the reference's p(0) ~ c + w q(0) = p_rest.
+    const PlayerFrame late = player.submit(5.0);
+    player.wait(late);
+    player.download(late, positions, normals);
+    const DenseFrame rest = referenceFrame(rig(), std::vector<float>(rig().shapeCount, 0.0f));
+    EXPECT_LE(maxAbsDifference(positions, rest.positions), 1e-5 * diagonal);
+}
+
+TEST_F(PlayerTest, PackedFramesMatchTheReferenceWithinOneNormalStep) {
+    PlayerOptions options;
+    options.maxBindingBytes = 8u << 20; // forces several chunks
+    Player player(ctx(), rig(), options);
+    EXPECT_GT(player.chunkCount(), 1u);
+    const std::vector<PackedCurve> curves = testCurves(rig().auCount());
+    player.setCurves(curves);
+    const PlayerFrame frame = player.submit(0.6);
+    player.wait(frame);
+    std::vector<float> positions, normals;
+    player.download(frame, positions, normals);
+    const DenseFrame expected = cpuFrame(rig(), curves, 0.6f);
+    EXPECT_LE(maxAbsDifference(positions, expected.positions), 1e-5 * diagonalOf(rig()));
+    // 10-bit snorm: half a step of rounding plus a step where GPU and CPU floats fall either side of a boundary.
+    EXPECT_LE(maxAbsDifference(normals, expected.normals), 1.5 / 511.0 + 1e-6);
+}
+
+TEST_F(PlayerTest, CallerProvidedOutputsReceiveTheSameFrames) {
+    PlayerOptions options;
+    options.framesInFlight = 2;
+    Player owned(ctx(), rig(), options);
+    Player hosted(ctx(), rig(), options);
+    const std::vector<PackedCurve> curves = testCurves(rig().auCount());
+    owned.setCurves(curves);
+    hosted.setCurves(curves);
+    const vk::DeviceSize offset = 4096;
+    const vk::DeviceSize bytes = vk::DeviceSize{16} * rig().denseVertices;
+    DeviceBuffer a(ctx(), offset + bytes), b(ctx(), offset + bytes);
+    a.fill(0xFFFFFFFFu);
+    b.fill(0xFFFFFFFFu);
+    const PlayerOutput outputs[] = {{a.handle(), offset}, {b.handle(), offset}};
+    hosted.setOutputs(outputs);
+    for (const double t : {0.45, 0.7}) {
+        const PlayerFrame f1 = owned.submit(t);
+        const PlayerFrame f2 = hosted.submit(t);
+        owned.wait(f1);
+        hosted.wait(f2);
+        std::vector<std::byte> expected(bytes), actual(bytes);
+        owned.output(f1.slot).read(0, expected);
+        (f2.slot == 0 ? a : b).read(offset, actual);
+        EXPECT_TRUE(expected == actual) << "t = " << t;
+    }
+    std::vector<float> p, n;
+    EXPECT_THROW(hosted.download(PlayerFrame{0, 0.0}, p, n), InvalidInput);
+}
+
+TEST_F(PlayerTest, FramesInFlightGiveTheSameResultsAsOneFrameAtATime) {
+    const std::vector<PackedCurve> curves = testCurves(rig().auCount());
+    PlayerOptions single;
+    single.framesInFlight = 1;
+    single.readback = true;
+    Player one(ctx(), rig(), single);
+    one.setCurves(curves);
+    PlayerOptions triple = single;
+    triple.framesInFlight = 3;
+    Player three(ctx(), rig(), triple);
+    three.setCurves(curves);
+    const double times[] = {0.25, 0.4, 0.55, 0.8, 1.1, 0.33};
+    std::vector<PlayerFrame> frames;
+    std::vector<std::vector<std::byte>> inFlight;
+    for (std::size_t k = 0; k < std::size(times); ++k) {
+        if (frames.size() == 3) { // the slot about to be reused: collect its frame first
+            three.wait(frames.front());
+            const auto bytes = three.frameBytes(frames.front());
+            inFlight.emplace_back(bytes.begin(), bytes.end());
+            frames.erase(frames.begin());
+        }
+        frames.push_back(three.submit(times[k]));
+    }
+    for (const PlayerFrame& f : frames) {
+        three.wait(f);
+        const auto bytes = three.frameBytes(f);
+        inFlight.emplace_back(bytes.begin(), bytes.end());
+    }
+    ASSERT_EQ(inFlight.size(), std::size(times));
+    for (std::size_t k = 0; k < std::size(times); ++k) {
+        const PlayerFrame f = one.submit(times[k]);
+        one.wait(f);
+        const auto bytes = one.frameBytes(f);
+        EXPECT_TRUE(std::equal(bytes.begin(), bytes.end(), inFlight[k].begin(), inFlight[k].end()))
+            << "t = " << times[k];
+    }
+}
+
+TEST(PlaybackRigTest, QuantisedReferenceFollowsTheBindingFormula) {
+    const Rig rig = proceduralRig(50'000);
+    const PlaybackRig playback = buildPlaybackRig(rig);
+    std::vector<float> shapeWeights(playback.shapeCount);
+    for (std::size_t j = 0; j < shapeWeights.size(); ++j) {
+        shapeWeights[j] = 0.2f + 0.6f * static_cast<float>(j % 4) / 3.0f;
+    }
+    const DenseFrame frame = referenceFrame(playback, shapeWeights);
+    // binding.hpp's formula on the unquantised binding (applyBinding), template normals as the player makes them.
+    Positions deformed = rig.templateNeutral;
+    for (std::size_t j = 0; j < rig.shapeDisplacements.size(); ++j) {
+        deformed += double{shapeWeights[j]} * rig.shapeDisplacements[j];
+    }
+    const Positions restNormals = vertexNormals(rig.templateNeutral, rig.binding.templateTriangles);
+    const Positions deformedNormals = vertexNormals(deformed, rig.binding.templateTriangles);
+    Positions positions, normals;
+    applyBinding(rig.binding, rig.target.positions, Positions(), rig.templateNeutral, restNormals, deformed,
+                 deformedNormals, positions, normals);
+    const double diagonal = diagonalOf(playback);
+    double worstP = 0.0, worstN = 0.0;
+    for (Eigen::Index i = 0; i < positions.rows(); ++i) {
+        for (int c = 0; c < 3; ++c) {
+            worstP = std::max(worstP, std::abs(positions(i, c) - frame.positions[3 * i + c]));
+            worstN = std::max(worstN, std::abs(normals(i, c) - frame.normals[3 * i + c]));
+        }
+    }
+    // Quantisation: the falloff weight to 1/4095 of a displacement, the rest-normal term to ~1/256.
+    EXPECT_LE(worstP, 1e-4 * diagonal);
+    EXPECT_LE(worstN, 1e-2);
+    EXPECT_GT(worstP, 0.0); // the test compares two different computations
+}
+
+TEST_F(VulkanTest, IctIdentityRigMatchesTheReferenceAndTheTemplate) {
+    FACSMAP_REQUIRE_DATA(data);
+    const std::filesystem::path ict = data / "ict-facekit";
+    Rig rig;
+    rig.target = readMesh(ict / "generic_neutral_mesh.obj");
+    rig.templateNeutral = rig.target.positions;
+    rig.binding.templateTriangles = rig.target.triangles();
+    // Identity binding: every vertex is the corner of one of its triangles, offset 0, weight 1.
+    rig.binding.points.assign(rig.target.vertexCount(), BoundPoint{});
+    std::vector<bool> bound(rig.target.vertexCount(), false);
+    for (std::size_t t = 0; t < rig.binding.templateTriangles.size(); ++t) {
+        for (int k = 0; k < 3; ++k) {
+            const std::uint32_t v = rig.binding.templateTriangles[t][k];
+            if (!bound[v]) {
+                bound[v] = true;
+                rig.binding.points[v] = BoundPoint{static_cast<std::uint32_t>(t), k == 1 ? 1.0f : 0.0f,
+                                                   k == 2 ? 1.0f : 0.0f, 0.0f, 1.0f};
+            }
+        }
+    }
+    for (const char* name : {"mouthSmile_L", "mouthSmile_R", "jawOpen", "browInnerUp_L", "browInnerUp_R",
+                             "eyeBlink_L", "eyeBlink_R"}) {
+        rig.shapeNames.emplace_back(name);
+        rig.shapeDisplacements.push_back(readMesh(ict / "expressions" / (std::string(name) + ".obj")).positions -
+                                         rig.templateNeutral);
+    }
+    rig.actionUnits = ictFacsTable(rig.shapeNames);
+    const PlaybackRig playback = buildPlaybackRig(rig);
+    PlayerOptions options;
+    options.format = PlayerVertexFormat::PositionNormalFloat;
+    Player player(ctx(), playback, options);
+    Recipe recipe = builtinRecipe("happiness");
+    for (AuEvent& e : recipe.events) {
+        if (e.au == "AU6") e.au = "AU27"; // the rig has AU1, AU12, AU27, AU45 only
+    }
+    player.setRecipe(recipe);
+    const std::vector<PackedCurve> packed = packRecipe(recipe, playback.auNames);
+    const double diagonal = diagonalOf(playback);
+    for (const double t : {0.0, 0.5, 1.0}) {
+        const PlayerFrame frame = player.submit(t);
+        player.wait(frame);
+        std::vector<float> positions, normals;
+        player.download(frame, positions, normals);
+        const DenseFrame expected = cpuFrame(playback, packed, static_cast<float>(t));
+        EXPECT_LE(maxAbsDifference(positions, expected.positions), 1e-5 * diagonal) << "t = " << t;
+        EXPECT_LE(maxAbsDifference(normals, expected.normals), 1e-5) << "t = " << t;
+        // Identity binding: the dense target IS the blended template, x + sum_j s_j D_j.
+        const std::vector<float> auWeights = auWeightsAt(recipe, playback.auNames, t);
+        const std::vector<float> shapeWeights = shapeWeightsFromAus(playback, auWeights);
+        double worst = 0.0;
+        for (Eigen::Index v = 0; v < rig.templateNeutral.rows(); ++v) {
+            Eigen::RowVector3d x = rig.templateNeutral.row(v);
+            for (std::size_t j = 0; j < shapeWeights.size(); ++j) {
+                x += double{shapeWeights[j]} * rig.shapeDisplacements[j].row(v);
+            }
+            for (int c = 0; c < 3; ++c) {
+                worst = std::max(worst, std::abs(x(c) - positions[3 * v + c]));
+            }
+        }
+        EXPECT_LE(worst, 1e-4 * diagonal) << "t = " << t; // barycentric 1/65535 and float rounding
+    }
+}
+
+} // namespace
+} // namespace facsmap
