@@ -10,7 +10,8 @@ packages=(
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   glslang-tools glslang-dev spirv-tools
   libeigen3-dev libtinyobjloader-dev libglm-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libnanoflann-dev libsuitesparse-dev libstb-dev nlohmann-json3-dev libcli11-dev
+  # OpenBLAS: CHOLMOD's supernodal factorisation (registration) is ~2-3x faster than with the reference BLAS.
+  libnanoflann-dev libsuitesparse-dev libopenblas0-pthread libstb-dev nlohmann-json3-dev libcli11-dev
 )
 missing=()
 for p in "${packages[@]}"; do

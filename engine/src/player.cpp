@@ -70,7 +70,7 @@ std::uint32_t vertexStride(PlayerVertexFormat format) {
 struct Player::Slot {
     Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize outputBytes, bool readback)
         : params(context, 16, MemoryPlacement::HostStaging), frame(context, frameBytes),
-          output(context, outputBytes), timer(context) {
+          output(context, outputBytes), timer(context, 4) {
         if (readback) {
             readbackBuffer = std::make_unique<DeviceBuffer>(context, outputBytes, MemoryPlacement::HostStaging);
         }
@@ -80,7 +80,7 @@ struct Player::Slot {
     DeviceBuffer frame;
     DeviceBuffer output;
     std::unique_ptr<DeviceBuffer> readbackBuffer;
-    GpuTimer timer;
+    GpuTimer timer; // interval 0: the whole frame; 1, 2, 3: blend, normals, map
     vk::raii::Fence fence{nullptr};
     vk::raii::CommandBuffer cmd{nullptr};
     vk::raii::DescriptorSet blendSet{nullptr};
@@ -282,16 +282,21 @@ void Player::record(std::uint32_t index) {
         const vk::CommandBuffer cmd = *slot.cmd;
         slot.timer.reset(cmd);
         slot.timer.start(cmd);
+        slot.timer.start(cmd, 1);
         blend_.bind(cmd);
         blend_.bindSet(cmd, *slot.blendSet);
         blend_.push(cmd, BlendPush{templateVertices_, auCount_, shapeCount_});
         blend_.dispatchInvocations(cmd, templateVertices_);
         computeToComputeBarrier(cmd);
+        slot.timer.stop(cmd, 1);
+        slot.timer.start(cmd, 2);
         normals_.bind(cmd);
         normals_.bindSet(cmd, *slot.normalsSet);
         normals_.push(cmd, NormalsPush{templateVertices_});
         normals_.dispatchInvocations(cmd, templateVertices_);
         computeToComputeBarrier(cmd);
+        slot.timer.stop(cmd, 2);
+        slot.timer.start(cmd, 3);
         map_.bind(cmd);
         for (std::size_t c = 0; c < chunks_.size(); ++c) {
             const Chunk& chunk = chunks_[c];
@@ -311,6 +316,7 @@ void Player::record(std::uint32_t index) {
             memoryBarrier(cmd, vk::PipelineStageFlagBits::eTransfer, vk::AccessFlagBits::eTransferWrite,
                           vk::PipelineStageFlagBits::eHost, vk::AccessFlagBits::eHostRead);
         }
+        slot.timer.stop(cmd, 3);
         slot.timer.stop(cmd);
         slot.cmd.end();
     });
@@ -418,6 +424,11 @@ void Player::waitIdle() const {
 
 double Player::gpuMilliseconds(const PlayerFrame& frame) const {
     return slots_.at(frame.slot)->timer.milliseconds();
+}
+
+PlayerStepTimes Player::stepMilliseconds(const PlayerFrame& frame) const {
+    const GpuTimer& timer = slots_.at(frame.slot)->timer;
+    return PlayerStepTimes{timer.milliseconds(1), timer.milliseconds(2), timer.milliseconds(3)};
 }
 
 std::span<const std::byte> Player::frameBytes(const PlayerFrame& frame) const {

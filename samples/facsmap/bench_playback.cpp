@@ -136,13 +136,24 @@ void benchPlayback(BenchEnv& env) {
         // The Player, packed output, two frames in flight.
         Player player(context, rig);
         player.setCurves(curves);
+        std::vector<PlayerStepTimes> steps;
         auto frameMs = [&] {
             const PlayerFrame f = player.submit(frameTime);
             player.wait(f);
+            steps.push_back(player.stepMilliseconds(f));
             return player.gpuMilliseconds(f);
         };
         (void)frameMs(); // the first dispatch compiles the shaders on lavapipe
+        steps.clear();
         const Timing gpu = gpuTiming("playback/" + spec.name, frameMs, gpuOptions);
+        // Per-step medians over every timed frame.
+        auto stepMedian = [&](double PlayerStepTimes::*member) {
+            std::vector<double> v;
+            for (const PlayerStepTimes& s : steps) v.push_back(s.*member);
+            if (v.empty()) return 0.0;
+            std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+            return v[v.size() / 2];
+        };
         // Throughput with frames in flight (wall clock, submit without waiting).
         const int wallFrames = env.quick ? 10 : 40;
         const auto start = std::chrono::steady_clock::now();
@@ -174,6 +185,9 @@ void benchPlayback(BenchEnv& env) {
         const double copyBandwidth = copy.bytesMoved() / copyGpu.median;
         add(spec.name, "gpu_ms", gpu.median * 1e3, "ms");
         add(spec.name, "fps", 1.0 / gpu.median, "1/s");
+        add(spec.name, "blend_ms", stepMedian(&PlayerStepTimes::blend), "ms");
+        add(spec.name, "normals_ms", stepMedian(&PlayerStepTimes::normals), "ms");
+        add(spec.name, "map_ms", stepMedian(&PlayerStepTimes::map), "ms");
         add(spec.name, "wall_fps_in_flight", wallFrames / wallSeconds, "1/s");
         add(spec.name, "bytes_per_frame", player.bytesPerFrame() / 1e6, "MB");
         add(spec.name, "bandwidth", bandwidth / 1e9, "GB/s");

@@ -122,10 +122,9 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     // 2. The template on the target.
     {
         const auto start = Clock::now();
-        reportStage(progress, "conform template to target");
+        // conformTemplate reports its own stages (rigid, nonrigid alpha=...).
         result.targetConform =
             conformTemplate(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions, progress);
-        reportDone(progress);
         result.seconds.conformTarget = secondsSince(start);
     }
     Mesh conformed = cut.mesh;

@@ -63,6 +63,13 @@ struct PlayerOptions {
     vk::DeviceSize maxBindingBytes = 0;
 };
 
+/// GPU milliseconds of each of a frame's three steps (timestamps between the dispatches).
+struct PlayerStepTimes {
+    double blend = 0.0;   ///< curves, AU table and template blend
+    double normals = 0.0; ///< template normals
+    double map = 0.0;     ///< dense map (and the readback copy when enabled)
+};
+
 /// A submitted frame.
 struct PlayerFrame {
     std::uint32_t slot = 0;
@@ -106,6 +113,9 @@ class Player {
     /// GPU milliseconds of a finished frame (timestamps around its three steps).
     /// @throws VulkanError when the results are not available.
     double gpuMilliseconds(const PlayerFrame& frame) const;
+    /// GPU milliseconds of each step of a finished frame.
+    /// @throws VulkanError when the results are not available.
+    PlayerStepTimes stepMilliseconds(const PlayerFrame& frame) const;
     /// The bytes of a finished frame (readback option): denseVertices * vertexStride bytes.
     /// @throws InvalidInput when the player was made without readback.
     std::span<const std::byte> frameBytes(const PlayerFrame& frame) const;
