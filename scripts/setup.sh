@@ -9,7 +9,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   glslang-tools glslang-dev spirv-tools
-  libeigen3-dev libtinyobjloader-dev libglm-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libeigen3-dev libglm-dev libgtest-dev libgmock-dev libbenchmark-dev
   # OpenBLAS: CHOLMOD's supernodal factorisation (registration) is ~2-3x faster than with the reference BLAS.
   libnanoflann-dev libsuitesparse-dev libopenblas0-pthread libstb-dev nlohmann-json3-dev libcli11-dev
 )

@@ -70,7 +70,7 @@ void main() {
         return;
     }
     vec3 x = vec3(rest[3 * v], rest[3 * v + 1], rest[3 * v + 2]);
-    for (uint j = 0; j < 0; ++j) {
+    for (uint j = 0; j < pc.shapeCount; ++j) {
         const float s = shapeWeight[j];
         if (s != 0.0) {
             const uint o = 3 * (j * pc.vertices + v);

@@ -1,16 +1,21 @@
 // Player, step 3 of 3 (included by player_map_packed.comp and player_map_float.comp): every active dense vertex
-// through its 28-byte record (solver/playback_rig.hpp):
+// through its record (solver/playback_rig.hpp's 7 words, padded to 8 on the device so it is read as two uvec4:
+// lavapipe loads storage buffers lane by lane with a branch per load instruction, so fewer, wider loads win):
 //   q = b0 xa + b1 xb + b2 xc + d m,  m = normalize(b0 na + b1 nb + b2 nc),  p = c + w q,  n = normalize(cn + w m).
 // Workgroups run over the chunk's ACTIVE blocks only (blocks holding a vertex with falloff weight > 0): the output
 // of a block of still vertices holds the rest frame from the start and is never touched again.
 
 layout(local_size_x_id = 0) in;
 
-layout(std430, set = 0, binding = 0) readonly buffer Records { uint records[]; };     // 7 words per vertex
-layout(std430, set = 0, binding = 1) readonly buffer Triangles { uint triangles[]; };
-layout(std430, set = 0, binding = 2) readonly buffer Frame { vec4 frame[]; };         // (x, 0), (n, 0)
-layout(std430, set = 0, binding = 3) readonly buffer ActiveBlocks { uint activeBlocks[]; };
-layout(std430, set = 0, binding = 4) writeonly buffer Output { uint outputWords[]; };
+layout(std430, set = 0, binding = 0) readonly buffer Records { uvec4 records[]; };    // 2 per vertex
+// Corner positions and normals of each template triangle (player_corners.comp), 5 vec4s a triangle.
+layout(std430, set = 0, binding = 1) readonly buffer Corners { vec4 corners[]; };
+layout(std430, set = 0, binding = 2) readonly buffer ActiveBlocks { uint activeBlocks[]; };
+#ifdef PLAYER_OUTPUT_FLOAT
+layout(std430, set = 0, binding = 3) writeonly buffer Output { uvec2 outputPairs[]; }; // three a vertex
+#else
+layout(std430, set = 0, binding = 3) writeonly buffer Output { uvec4 outputVertices[]; }; // one store a vertex
+#endif
 
 layout(push_constant) uniform Push {
     uint vertices;    // of this chunk
@@ -42,42 +47,35 @@ void main() {
     if (i >= pc.vertices) {
         return;
     }
-    const uint r = 7 * i;
-    const uint w0 = records[r];
-    const uint w1 = records[r + 1];
-    const float d = uintBitsToFloat(records[r + 2]);
-    const vec3 c = vec3(uintBitsToFloat(records[r + 3]), uintBitsToFloat(records[r + 4]),
-                        uintBitsToFloat(records[r + 5]));
-    const uint cnBits = records[r + 6];
+    const uvec4 r0 = records[2 * i];
+    const uvec4 r1 = records[2 * i + 1];
+    const uint w0 = r0.x;
+    const uint w1 = r0.y;
+    const float d = uintBitsToFloat(r0.z);
+    const vec3 c = vec3(uintBitsToFloat(r0.w), uintBitsToFloat(r1.x), uintBitsToFloat(r1.y));
+    const uint cnBits = r1.z;
 
-    const uint t = 3 * (w0 & 0xFFFFFu);
+    const uint t = 5 * (w0 & 0xFFFFFu);
     const float w = float(w0 >> 20) * (1.0 / 4095.0);
     const float b1 = float(w1 & 0xFFFFu) * (1.0 / 65535.0);
     const float b2 = float(w1 >> 16) * (1.0 / 65535.0);
     const float b0 = 1.0 - b1 - b2;
-    const uint ia = 2 * triangles[t];
-    const uint ib = 2 * triangles[t + 1];
-    const uint ic = 2 * triangles[t + 2];
+    const vec4 k0 = corners[t], k1 = corners[t + 1], k2 = corners[t + 2], k3 = corners[t + 3], k4 = corners[t + 4];
+    const vec3 xa = k0.xyz, xb = vec3(k0.w, k1.xy), xc = vec3(k1.zw, k2.x);
+    const vec3 na = k2.yzw, nb = k3.xyz, nc = vec3(k3.w, k4.xy);
 
-    const vec3 m = safeNormalize(b0 * frame[ia + 1].xyz + b1 * frame[ib + 1].xyz + b2 * frame[ic + 1].xyz);
-    const vec3 q = b0 * frame[ia].xyz + b1 * frame[ib].xyz + b2 * frame[ic].xyz + d * m;
+    const vec3 m = safeNormalize(b0 * na + b1 * nb + b2 * nc);
+    const vec3 q = b0 * xa + b1 * xb + b2 * xc + d * m;
     const vec3 p = c + w * q;
     const vec3 cn = 2.0 * vec3(snorm10Component(cnBits & 0x3FFu), snorm10Component((cnBits >> 10) & 0x3FFu),
                                snorm10Component((cnBits >> 20) & 0x3FFu));
     const vec3 n = safeNormalize(cn + w * m);
 #ifdef PLAYER_OUTPUT_FLOAT
-    const uint o = 6 * i;
-    outputWords[o] = floatBitsToUint(p.x);
-    outputWords[o + 1] = floatBitsToUint(p.y);
-    outputWords[o + 2] = floatBitsToUint(p.z);
-    outputWords[o + 3] = floatBitsToUint(n.x);
-    outputWords[o + 4] = floatBitsToUint(n.y);
-    outputWords[o + 5] = floatBitsToUint(n.z);
+    const uint o = 3 * i;
+    outputPairs[o] = floatBitsToUint(p.xy);
+    outputPairs[o + 1] = floatBitsToUint(vec2(p.z, n.x));
+    outputPairs[o + 2] = floatBitsToUint(n.yz);
 #else
-    const uint o = 4 * i;
-    outputWords[o] = floatBitsToUint(p.x);
-    outputWords[o + 1] = floatBitsToUint(p.y);
-    outputWords[o + 2] = floatBitsToUint(p.z);
-    outputWords[o + 3] = packSnorm10(n);
+    outputVertices[i] = uvec4(floatBitsToUint(p), packSnorm10(n));
 #endif
 }

@@ -4,6 +4,7 @@
 #include "facsmap/engine/vulkan_error.hpp"
 
 #include <facsmap/shaders/player_blend_comp.h>
+#include <facsmap/shaders/player_corners_comp.h>
 #include <facsmap/shaders/player_map_float_comp.h>
 #include <facsmap/shaders/player_map_packed_comp.h>
 #include <facsmap/shaders/player_normals_comp.h>
@@ -19,7 +20,19 @@ namespace {
 
 constexpr std::uint32_t kMaxAus = 256;    // shared-memory arrays of player_blend.comp
 constexpr std::uint32_t kMaxShapes = 1024;
-constexpr vk::DeviceSize kRecordBytes = vk::DeviceSize{4} * kPlaybackRecordWords;
+// On the device a record is padded to 8 words: lavapipe (Mesa 22.3) loads a storage buffer lane by lane with a
+// branch per load instruction, so two uvec4 loads cost far less than seven scalar ones (bench playback map_ms).
+constexpr std::uint32_t kDeviceRecordWords = 8;
+constexpr vk::DeviceSize kRecordBytes = vk::DeviceSize{4} * kDeviceRecordWords;
+
+std::vector<std::uint32_t> paddedRecords(const PlaybackRig& rig) {
+    std::vector<std::uint32_t> padded(std::size_t{kDeviceRecordWords} * rig.denseVertices, 0u);
+    for (std::size_t i = 0; i < rig.denseVertices; ++i) {
+        std::copy_n(rig.records.data() + kPlaybackRecordWords * i, kPlaybackRecordWords,
+                    padded.data() + kDeviceRecordWords * i);
+    }
+    return padded;
+}
 
 // DeviceBuffer refuses 0 bytes; an empty table still gets one word so every binding is valid.
 vk::DeviceSize atLeastWord(std::size_t bytes) {
@@ -68,8 +81,9 @@ std::uint32_t vertexStride(PlayerVertexFormat format) {
 }
 
 struct Player::Slot {
-    Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize outputBytes, bool readback)
-        : params(context, 16, MemoryPlacement::HostStaging), frame(context, frameBytes),
+    Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize cornerBytes, vk::DeviceSize outputBytes,
+         bool readback)
+        : params(context, 16, MemoryPlacement::HostStaging), frame(context, frameBytes), corners(context, cornerBytes),
           output(context, outputBytes), timer(context, 4) {
         if (readback) {
             readbackBuffer = std::make_unique<DeviceBuffer>(context, outputBytes, MemoryPlacement::HostStaging);
@@ -78,6 +92,7 @@ struct Player::Slot {
     }
     DeviceBuffer params;
     DeviceBuffer frame;
+    DeviceBuffer corners; // 80 bytes per binding triangle (player_corners.comp)
     DeviceBuffer output;
     std::unique_ptr<DeviceBuffer> readbackBuffer;
     GpuTimer timer; // interval 0: the whole frame; 1, 2, 3: blend, normals, map
@@ -85,6 +100,7 @@ struct Player::Slot {
     vk::raii::CommandBuffer cmd{nullptr};
     vk::raii::DescriptorSet blendSet{nullptr};
     vk::raii::DescriptorSet normalsSet{nullptr};
+    vk::raii::DescriptorSet cornersSet{nullptr};
     std::vector<vk::raii::DescriptorSet> mapSets;
 };
 
@@ -114,8 +130,11 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
       normals_(context, player_normals_comp,
                ComputePipelineDesc{.storageBuffers = 4, .localSizeX = options.workgroupSize,
                                    .maxDescriptorSets = options.framesInFlight}),
+      corners_(context, player_corners_comp,
+               ComputePipelineDesc{.storageBuffers = 3, .localSizeX = options.workgroupSize,
+                                   .maxDescriptorSets = options.framesInFlight}),
       map_(context, mapShader(options.format),
-           ComputePipelineDesc{.storageBuffers = 5, .localSizeX = options.workgroupSize,
+           ComputePipelineDesc{.storageBuffers = 4, .localSizeX = options.workgroupSize,
                                // Chunks are counted below; 4 M vertices need one, so 64 sets per slot is ample.
                                .maxDescriptorSets = options.framesInFlight * 64}) {
     const std::uint32_t stride = vertexStride(options.format);
@@ -197,7 +216,7 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
     uploader.write(shapeAuOffsets_, 0, bytesOf(rig.shapeAuOffsets));
     if (!rig.shapeAus.empty()) uploader.write(shapeAus_, 0, bytesOf(rig.shapeAus));
     if (!rig.shapeAuWeights.empty()) uploader.write(shapeAuWeights_, 0, bytesOf(rig.shapeAuWeights));
-    uploader.write(records_, 0, bytesOf(rig.records));
+    uploader.write(records_, 0, bytesOf(paddedRecords(rig)));
     if (!activeList.empty()) uploader.write(activeBlocks_, 0, bytesOf(activeList));
     uploader.write(restFrame_, 0, bytesOf(rest));
     uploader.flush();
@@ -213,10 +232,12 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
             vk::CommandBufferAllocateInfo(*pool_, vk::CommandBufferLevel::ePrimary, options.framesInFlight));
         for (std::uint32_t s = 0; s < options.framesInFlight; ++s) {
             auto slot = std::make_unique<Slot>(context, vk::DeviceSize{32} * templateVertices_,
+                                               atLeastWord(std::size_t{80} * triangleCount_),
                                                vk::DeviceSize{stride} * denseVertices_, options.readback);
             slot->cmd = std::move(buffers[s]);
             slot->blendSet = blend_.allocateSet();
             slot->normalsSet = normals_.allocateSet();
+            slot->cornersSet = corners_.allocateSet();
             for (std::size_t c = 0; c < chunks_.size(); ++c) {
                 slot->mapSets.push_back(map_.allocateSet());
             }
@@ -260,12 +281,13 @@ void Player::updateDescriptorSets() {
         const BufferRange normalRanges[] = {whole(triangles_), whole(vertexTriangleOffsets_), whole(vertexTriangles_),
                                             whole(slot.frame)};
         normals_.updateSet(*slot.normalsSet, normalRanges);
+        const BufferRange cornerRanges[] = {whole(triangles_), whole(slot.frame), whole(slot.corners)};
+        corners_.updateSet(*slot.cornersSet, cornerRanges);
         for (std::size_t c = 0; c < chunks_.size(); ++c) {
             const Chunk& chunk = chunks_[c];
             const BufferRange mapRanges[] = {
                 records_.range(kRecordBytes * chunk.firstVertex, kRecordBytes * chunk.vertices),
-                whole(triangles_),
-                whole(slot.frame),
+                whole(slot.corners),
                 whole(activeBlocks_),
                 outputRange(s, vk::DeviceSize{stride} * chunk.firstVertex, vk::DeviceSize{stride} * chunk.vertices),
             };
@@ -295,6 +317,13 @@ void Player::record(std::uint32_t index) {
         normals_.push(cmd, NormalsPush{templateVertices_});
         normals_.dispatchInvocations(cmd, templateVertices_);
         computeToComputeBarrier(cmd);
+        if (triangleCount_ > 0) {
+            corners_.bind(cmd);
+            corners_.bindSet(cmd, *slot.cornersSet);
+            corners_.push(cmd, CornersPush{triangleCount_});
+            corners_.dispatchInvocations(cmd, triangleCount_);
+            computeToComputeBarrier(cmd);
+        }
         slot.timer.stop(cmd, 2);
         slot.timer.start(cmd, 3);
         map_.bind(cmd);
@@ -479,9 +508,10 @@ double Player::bytesPerFrame() const {
     const double blend = n * 12.0 + n * 12.0 * shapeCount_ + n * 16.0;
     const double normals = 4.0 * (n + 1) + 12.0 * triangleCount_ /* CSR entries */ + 12.0 * triangleCount_ +
                            16.0 * n + 16.0 * n;
+    const double corners = 12.0 * triangleCount_ + 32.0 * n + 80.0 * triangleCount_;
     const double map = static_cast<double>(activeVertices_) * (kRecordBytes + vertexStride(options_.format)) +
-                       12.0 * triangleCount_ + 32.0 * n + 4.0 * (static_cast<double>(activeVertices_) / options_.workgroupSize);
-    return curves + blend + normals + map;
+                       80.0 * triangleCount_ + 4.0 * (static_cast<double>(activeVertices_) / options_.workgroupSize);
+    return curves + blend + normals + corners + map;
 }
 
 } // namespace facsmap

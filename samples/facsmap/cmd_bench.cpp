@@ -57,7 +57,9 @@ void runBench(const BenchOptions& options) {
         }
         env.dataDir = options.dataDir;
     } else {
-        env.dataDir = findSharedData();
+        // Beside the working directory, or beside the source tree the binary was built from.
+        const std::filesystem::path roots[] = {FACSMAP_SOURCE_DIR};
+        env.dataDir = findSharedData(roots);
     }
     for (const auto& [name, fn] : selected) {
         fn(env);

@@ -5,10 +5,10 @@
 /// normals recomputed, and every dense target vertex is mapped through its binding (solver/playback_rig.hpp has the
 /// formulas; solver/frame_reference.hpp is the CPU reference of the same frame).
 ///
-/// Three dispatches a frame (blend+curves, normals, map) in one command buffer recorded ONCE per frame slot: the
-/// frame's time is the only thing that changes, and it goes through a small host-visible buffer. Frames in flight
-/// (framesInFlight slots, each with its own template buffer, output, fence and timestamps) let the CPU prepare
-/// frame i+1 while the GPU runs frame i; nothing is allocated per frame.
+/// Four dispatches a frame (blend+curves, normals, triangle corners, map) in one command buffer recorded ONCE per
+/// frame slot: the frame's time is the only thing that changes, and it goes through a small host-visible buffer.
+/// Frames in flight (framesInFlight slots, each with its own template buffer, output, fence and timestamps) let the
+/// CPU prepare frame i+1 while the GPU runs frame i; nothing is allocated per frame.
 ///
 /// Output vertex formats (both in the target's vertex order, tightly packed):
 ///  - PositionNormalPacked, 16 bytes: float x, y, z; normal as VK_FORMAT_A2B10G10R10_SNORM_PACK32 (x bits 0-9,
@@ -66,7 +66,7 @@ struct PlayerOptions {
 /// GPU milliseconds of each of a frame's three steps (timestamps between the dispatches).
 struct PlayerStepTimes {
     double blend = 0.0;   ///< curves, AU table and template blend
-    double normals = 0.0; ///< template normals
+    double normals = 0.0; ///< template normals and the triangle-corner gather
     double map = 0.0;     ///< dense map (and the readback copy when enabled)
 };
 
@@ -110,7 +110,7 @@ class Player {
     /// Waits for every frame in flight.
     void waitIdle() const;
 
-    /// GPU milliseconds of a finished frame (timestamps around its three steps).
+    /// GPU milliseconds of a finished frame (timestamps around all its steps).
     /// @throws VulkanError when the results are not available.
     double gpuMilliseconds(const PlayerFrame& frame) const;
     /// GPU milliseconds of each step of a finished frame.
@@ -137,8 +137,9 @@ class Player {
     /// Dense vertices in blocks the map step runs over (the rest are still and skipped).
     std::uint64_t activeVertices() const { return activeVertices_; }
     /// Bytes a frame reads and writes at least once (compulsory traffic): curves and tables, the template blend
-    /// (rest + displacements + frame), normals (CSR, triangles, frame), the map (records and output of active
-    /// blocks, triangles, template frame). Gathers that hit a cache again are not counted.
+    /// (rest + displacements + frame), normals (CSR, triangles, frame), the triangle corners (triangles, frame, 80
+    /// bytes a triangle written), the map (32-byte device records and output of active blocks, triangle corners).
+    /// Gathers that hit a cache again are not counted.
     double bytesPerFrame() const;
     /// Bytes of the rig as uploaded (what a player keeps resident besides its outputs).
     std::size_t rigBytes() const { return rigBytes_; }
@@ -193,11 +194,15 @@ class Player {
     struct NormalsPush {
         std::uint32_t vertices;
     };
+    struct CornersPush {
+        std::uint32_t triangles;
+    };
     struct MapPush {
         std::uint32_t vertices, listOffset, blockCount;
     };
     ComputePipeline<BlendPush> blend_;
     ComputePipeline<NormalsPush> normals_;
+    ComputePipeline<CornersPush> corners_;
     ComputePipeline<MapPush> map_;
 
     vk::raii::CommandPool pool_{nullptr};
