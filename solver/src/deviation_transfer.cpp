@@ -249,12 +249,19 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, std::sp
         }
     });
     if (s.options.transformSmoothing > 0) {
+        // One AU at a time: its n x 9 block stays in cache over all passes (the whole table does not), and the AUs
+        // run on the worker threads. Each element is the same sum in the same order as a whole-table product.
         const Eigen::SparseMatrix<double, Eigen::RowMajor> averaging = ringAveraging(s.rings);
-        TransformTable next(table.rows(), table.cols());
-        for (int pass = 0; pass < s.options.transformSmoothing; ++pass) {
-            next.noalias() = averaging * table;
-            table.swap(next);
-        }
+        parallelFor(shapes, threads, [&](std::size_t k) {
+            using Block = Eigen::Matrix<double, Eigen::Dynamic, 9, Eigen::RowMajor>;
+            Block current = table.middleCols<9>(static_cast<Eigen::Index>(9 * k));
+            Block next(current.rows(), 9);
+            for (int pass = 0; pass < s.options.transformSmoothing; ++pass) {
+                next.noalias() = averaging * current;
+                current.swap(next);
+            }
+            table.middleCols<9>(static_cast<Eigen::Index>(9 * k)) = current;
+        });
     }
     parallelFor(shapes, threads, [&](std::size_t k) {
         const Positions& deformed = sourceShapes[k];

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <utility>
 
 namespace facsmap {
 namespace {
@@ -23,6 +24,29 @@ std::uint32_t quantiseUnit(double value, double scale, const char* what, std::si
                            " is " + std::to_string(value) + ", outside [0, 1]");
     }
     return static_cast<std::uint32_t>(std::lround(std::clamp(value, 0.0, 1.0) * scale));
+}
+
+// The binding may put a point just beside its triangle (bindToSurface accepts a Newton solution up to 0.05 outside,
+// so offset points are reproduced exactly). unorm16 cannot hold that: move the barycentrics onto the triangle. The rest
+// position is unaffected (the record stores p_rest - w q(0) with q(0) from the stored barycentrics); only how the point
+// follows the template changes, and only by the small excursion.
+constexpr double kBarycentricSlack = 0.1;
+
+std::pair<double, double> ontoTriangle(const BoundPoint& b, std::size_t index) {
+    const double b1 = b.b1;
+    const double b2 = b.b2;
+    if (!(b1 >= -kBarycentricSlack && b2 >= -kBarycentricSlack && b1 + b2 <= 1.0 + kBarycentricSlack)) {
+        throw InvalidInput("buildPlaybackRig: barycentrics (" + std::to_string(b1) + ", " + std::to_string(b2) +
+                           ") of dense vertex " + std::to_string(index) + " are outside its triangle");
+    }
+    double c1 = std::max(b1, 0.0);
+    double c2 = std::max(b2, 0.0);
+    if (c1 + c2 > 1.0) {
+        const double sum = c1 + c2;
+        c1 /= sum;
+        c2 /= sum;
+    }
+    return {c1, c2};
 }
 
 int snorm10(float v) {
@@ -169,8 +193,7 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
             throw InvalidInput("buildPlaybackRig: dense vertex " + std::to_string(i) + " has a non-finite offset");
         }
         (void)quantiseUnit(b.weight, kPlaybackWeightMax, "falloff weight", i);
-        (void)quantiseUnit(b.b1, 65535.0, "barycentric b1", i);
-        (void)quantiseUnit(b.b2, 65535.0, "barycentric b2", i);
+        (void)ontoTriangle(b, i);
     }
     out.records.resize(std::size_t{kPlaybackRecordWords} * dense);
     detail::parallelFor(dense, [&](std::size_t begin, std::size_t end) {
@@ -178,8 +201,8 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
             const BoundPoint& b = rig.binding.points[i];
             std::uint32_t* r = out.records.data() + std::size_t{kPlaybackRecordWords} * i;
             r[0] = b.triangle | (quantiseUnit(b.weight, kPlaybackWeightMax, "falloff weight", i) << 20);
-            r[1] = quantiseUnit(b.b1, 65535.0, "barycentric b1", i) |
-                   (quantiseUnit(b.b2, 65535.0, "barycentric b2", i) << 16);
+            const auto [b1, b2] = ontoTriangle(b, i);
+            r[1] = quantiseUnit(b1, 65535.0, "barycentric b1", i) | (quantiseUnit(b2, 65535.0, "barycentric b2", i) << 16);
             r[2] = std::bit_cast<std::uint32_t>(b.offset);
             const detail::DecodedRecord rec = detail::decodeRecord(r);
             detail::Vec3f q0, m0;

@@ -198,10 +198,9 @@ Binding bindToSurface(const Mesh& conformedTemplate, const Positions& densePoint
                 if (!lu.isInvertible()) break;
                 refined -= lu.solve(f);
             }
-            // Only accept a solution that stays on the closest triangle: barycentrics outside [0, 1] cannot be
-            // quantised for playback. Elsewhere the closest point's barycentrics stay; the frame formula moves
-            // p_rest by q(t) - q(0), so it does not need q(0) to reproduce the point exactly.
-            const bool inside = refined[0] >= 0.0 && refined[1] >= 0.0 && refined[0] + refined[1] <= 1.0;
+            // Only accept a solution that stays on (or just beside) the closest triangle; buildPlaybackRig moves
+            // the small excursions onto the triangle for quantisation.
+            const bool inside = refined[0] >= -0.05 && refined[1] >= -0.05 && refined[0] + refined[1] <= 1.05;
             if (converged && inside && refined.allFinite()) {
                 u = refined;
             }
