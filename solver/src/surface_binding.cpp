@@ -2,10 +2,12 @@
 
 #include "facsmap/solver/discrete_geometry.hpp"
 #include "facsmap/solver/error.hpp"
+#include "facsmap/solver/surface_query.hpp"
+
+#include "kd_tree.hpp"
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
-#include <nanoflann.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -15,44 +17,12 @@
 namespace facsmap {
 namespace {
 
-// nanoflann's view of the template vertices.
-struct VertexCloud {
-    const Positions* points;
-    std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(points->rows()); }
-    double kdtree_get_pt(std::size_t i, std::size_t d) const {
-        return (*points)(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(d));
-    }
-    template <class Box>
-    bool kdtree_get_bbox(Box&) const {
-        return false;
-    }
-};
-using VertexTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, VertexCloud>, VertexCloud, 3>;
-
-// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection 5.1.5): barycentrics (b1, b2) of b and c.
+// Closest point of triangle abc to p: barycentrics (b1, b2) of b and c (surface_query's exact test).
 Eigen::Vector2d closestBarycentric(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                                    const Eigen::Vector3d& c) {
-    const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-    const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-    if (d1 <= 0 && d2 <= 0) return {0, 0};
-    const Eigen::Vector3d bp = p - b;
-    const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-    if (d3 >= 0 && d4 <= d3) return {1, 0};
-    const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0 && d1 >= 0 && d3 <= 0) return {d1 / (d1 - d3), 0};
-    const Eigen::Vector3d cp = p - c;
-    const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-    if (d6 >= 0 && d5 <= d6) return {0, 1};
-    const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0 && d2 >= 0 && d6 <= 0) return {0, d2 / (d2 - d6)};
-    const double va = d3 * d6 - d5 * d4;
-    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-        const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return {1 - w, w};
-    }
-    const double denom = va + vb + vc;
-    if (!(std::abs(denom) > 0)) return {1.0 / 3.0, 1.0 / 3.0}; // degenerate triangle
-    return {vb / denom, vc / denom};
+    Eigen::Vector3d bary;
+    (void)closestPointOnTriangle(p, a, b, c, bary);
+    return {bary[1], bary[2]};
 }
 
 double smoothstep(double edge0, double edge1, double x) {
@@ -128,9 +98,7 @@ Binding bindToSurface(const Mesh& conformedTemplate, const Positions& densePoint
         }
     }
 
-    VertexCloud cloud{&x};
-    VertexTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-    tree.buildIndex();
+    const detail::KdTree3 tree(x);
     const std::size_t k = std::min<std::size_t>(std::max<std::size_t>(options.nearestVertices, 1), n);
 
     binding.points.resize(static_cast<std::size_t>(densePoints.rows()));
@@ -139,7 +107,7 @@ Binding bindToSurface(const Mesh& conformedTemplate, const Positions& densePoint
         std::vector<double> distances(k);
         for (std::size_t i = begin; i < end; ++i) {
             const Eigen::Vector3d p = densePoints.row(static_cast<Eigen::Index>(i)).transpose();
-            const std::size_t found = tree.knnSearch(p.data(), k, nearest.data(), distances.data());
+            const std::size_t found = tree.knn(p, k, nearest.data(), distances.data());
             double best = std::numeric_limits<double>::infinity();
             std::uint32_t bestTriangle = 0;
             Eigen::Vector2d bestBary(0, 0);
