@@ -75,6 +75,23 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> ringAveraging(const OneRings& rings
     return s;
 }
 
+// out = S in for an n x 9 row-major block: the same sums in the same order as Eigen's sparse x dense product
+// (bit-identical), with the 9 columns fixed at compile time so they stay in registers.
+void smoothOnce(const Eigen::SparseMatrix<double, Eigen::RowMajor>& s, const double* in, double* out) {
+    const int* outer = s.outerIndexPtr();
+    const int* inner = s.innerIndexPtr();
+    const double* value = s.valuePtr();
+    for (Eigen::Index i = 0; i < s.rows(); ++i) {
+        double sum[9] = {};
+        for (int k = outer[i]; k < outer[i + 1]; ++k) {
+            const double* row = in + static_cast<std::ptrdiff_t>(inner[k]) * 9;
+            const double v = value[k];
+            for (int c = 0; c < 9; ++c) sum[c] += v * row[c];
+        }
+        for (int c = 0; c < 9; ++c) out[i * 9 + c] = sum[c];
+    }
+}
+
 } // namespace
 
 std::vector<std::uint32_t> stillVertices(const Positions& sourceNeutral, std::span<const Positions> sourceShapes,
@@ -235,43 +252,40 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, std::sp
 
     const auto size = static_cast<Eigen::Index>(s.n);
     Eigen::MatrixXd rhs(size, static_cast<Eigen::Index>(3 * shapes));
-    Eigen::MatrixXd normalPart(size, static_cast<Eigen::Index>(3 * shapes));
+    // The curvature-normal term's part of A^T b; skipped (it is exactly zero) when lambda_n is 0.
+    const bool normalTerm = s.options.normalWeight != 0.0;
+    Eigen::MatrixXd normalPart(normalTerm ? size : 0, static_cast<Eigen::Index>(3 * shapes));
     const unsigned threads = workerCount(s.options.threads, shapes);
-    // Every AU's 3x3 transforms as one n x 9K row-major matrix, so the smoothing passes run as sparse x dense
-    // products over all AUs at once (vectorised across the 9K columns).
-    using TransformTable = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    TransformTable table(size, static_cast<Eigen::Index>(9 * shapes));
+    // Every AU's 3x3 transforms as its own n x 9 row-major block (column-major 3x3 per row): contiguous per AU, so
+    // it stays in cache through all smoothing passes and the AUs run on the worker threads independently.
+    using Block = Eigen::Matrix<double, Eigen::Dynamic, 9, Eigen::RowMajor>;
+    std::vector<Block> table(shapes);
+    const Eigen::SparseMatrix<double, Eigen::RowMajor> averaging =
+        s.options.transformSmoothing > 0 ? ringAveraging(s.rings) : Eigen::SparseMatrix<double, Eigen::RowMajor>();
     parallelFor(shapes, threads, [&](std::size_t k) {
         const std::vector<Eigen::Matrix3d> transforms = source.basis().transforms(sourceShapes[k]);
+        Block current(size, 9);
         for (Eigen::Index i = 0; i < size; ++i) {
-            table.block<1, 9>(i, static_cast<Eigen::Index>(9 * k)) =
-                Eigen::Map<const Eigen::Matrix<double, 1, 9>>(transforms[static_cast<std::size_t>(i)].data());
+            current.row(i) = Eigen::Map<const Eigen::Matrix<double, 1, 9>>(transforms[static_cast<std::size_t>(i)].data());
         }
-    });
-    if (s.options.transformSmoothing > 0) {
-        // One AU at a time: its n x 9 block stays in cache over all passes (the whole table does not), and the AUs
-        // run on the worker threads. Each element is the same sum in the same order as a whole-table product.
-        const Eigen::SparseMatrix<double, Eigen::RowMajor> averaging = ringAveraging(s.rings);
-        parallelFor(shapes, threads, [&](std::size_t k) {
-            using Block = Eigen::Matrix<double, Eigen::Dynamic, 9, Eigen::RowMajor>;
-            Block current = table.middleCols<9>(static_cast<Eigen::Index>(9 * k));
-            Block next(current.rows(), 9);
+        if (s.options.transformSmoothing > 0) {
+            Block next(size, 9);
             for (int pass = 0; pass < s.options.transformSmoothing; ++pass) {
-                next.noalias() = averaging * current;
+                smoothOnce(averaging, current.data(), next.data());
                 current.swap(next);
             }
-            table.middleCols<9>(static_cast<Eigen::Index>(9 * k)) = current;
-        });
-    }
+        }
+        table[k] = std::move(current);
+    });
     parallelFor(shapes, threads, [&](std::size_t k) {
         const Positions& deformed = sourceShapes[k];
         Positions edgeTargets(static_cast<Eigen::Index>(flat.size()), 3);
-        Positions normalTargets(size, 3);
+        Positions normalTargets(normalTerm ? size : 0, 3);
         const Positions deformedDelta = residual ? Positions(source.laplacian() * deformed) : Positions();
         for (std::size_t i = 0; i < s.n; ++i) {
             const auto row = static_cast<Eigen::Index>(i);
             const Eigen::Matrix3d T =
-                Eigen::Map<const Eigen::Matrix<double, 1, 9>>(&table(row, static_cast<Eigen::Index>(9 * k))).reshaped(3, 3);
+                Eigen::Map<const Eigen::Matrix<double, 1, 9>>(&table[k](row, 0)).reshaped(3, 3);
             for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
                 const std::uint32_t j = flat[e];
                 Eigen::Vector3d local = s.targetEdgesInSource.row(e).transpose();
@@ -282,6 +296,9 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, std::sp
                 }
                 edgeTargets.row(e) = (M * (T * local + carried)).transpose() - s.targetEdges.row(e);
             }
+            if (!normalTerm) {
+                continue;
+            }
             Eigen::Vector3d local = s.targetDeltaInSource.row(row).transpose();
             Eigen::Vector3d carried = Eigen::Vector3d::Zero();
             if (residual) {
@@ -291,11 +308,15 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, std::sp
             normalTargets.row(row) = (M * (T * local + carried)).transpose() - s.targetDelta.row(row);
         }
         // Kept apart: the edge-length refinement changes the edge targets only.
-        normalPart.middleCols(static_cast<Eigen::Index>(3 * k), 3) =
-            s.options.normalWeight * (s.laplacian.transpose() * normalTargets);
+        if (normalTerm) {
+            normalPart.middleCols(static_cast<Eigen::Index>(3 * k), 3) =
+                s.options.normalWeight * (s.laplacian.transpose() * normalTargets);
+        }
         rhs.middleCols(static_cast<Eigen::Index>(3 * k), 3) = s.edgeRightHandSide(edgeTargets);
     });
-    rhs += normalPart;
+    if (normalTerm) {
+        rhs += normalPart;
+    }
     Eigen::MatrixXd solution = s.solver->solve(rhs);
 
     for (int iteration = 0; iteration < s.options.edgeLengthIterations; ++iteration) {
@@ -322,7 +343,7 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, std::sp
             }
             refined.middleCols(static_cast<Eigen::Index>(3 * k), 3) = s.edgeRightHandSide(edgeTargets);
         });
-        rhs = refined + normalPart;
+        rhs = normalTerm ? Eigen::MatrixXd(refined + normalPart) : refined;
         solution = s.solver->solve(rhs);
     }
     result.solveResidual = s.solver->residual(solution, rhs);

@@ -12,6 +12,64 @@
 
 namespace facsmap {
 
+namespace {
+
+using Ldlt = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
+
+// P^T L^-T D^-1 L^-1 P b for all columns at once. Eigen's own solve sweeps the factor once per column; here every
+// sweep updates whole rows of a row-major copy, so L is read once and the column loop is contiguous. Each column sees
+// exactly Eigen's operations in Eigen's order, so the result is bit-identical to ldlt.solve(rhs).
+Eigen::MatrixXd solveLdlt(const Ldlt& ldlt, const Eigen::MatrixXd& rhs) {
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const Eigen::SparseMatrix<double>& l = ldlt.matrixL().nestedExpression();
+    const auto n = rhs.rows();
+    const auto cols = rhs.cols();
+    const auto& p = ldlt.permutationP().indices();
+    RowMajor y(n, cols);
+    if (p.size() > 0) {
+        for (Eigen::Index i = 0; i < n; ++i) y.row(p[i]) = rhs.row(i);
+    } else {
+        y = rhs;
+    }
+    const int* outer = l.outerIndexPtr();
+    const int* inner = l.innerIndexPtr();
+    const double* value = l.valuePtr();
+    // Unit lower: forward substitution, column by column of L.
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const double* yi = y.data() + i * cols;
+        for (int k = outer[i]; k < outer[i + 1]; ++k) {
+            const Eigen::Index r = inner[k];
+            if (r <= i) continue;
+            double* yr = y.data() + r * cols;
+            const double v = value[k];
+            for (Eigen::Index c = 0; c < cols; ++c) yr[c] -= yi[c] * v;
+        }
+    }
+    const Eigen::VectorXd inverse = ldlt.vectorD().cwiseInverse();
+    for (Eigen::Index i = 0; i < n; ++i) y.row(i) *= inverse[i];
+    // Unit upper L^T: backward substitution, row i of L^T is column i of L.
+    for (Eigen::Index i = n - 1; i >= 0; --i) {
+        double* yi = y.data() + i * cols;
+        for (int k = outer[i]; k < outer[i + 1]; ++k) {
+            const Eigen::Index r = inner[k];
+            if (r <= i) continue;
+            const double* yr = y.data() + r * cols;
+            const double v = value[k];
+            for (Eigen::Index c = 0; c < cols; ++c) yi[c] -= v * yr[c];
+        }
+    }
+    Eigen::MatrixXd x(n, cols);
+    const auto& pinv = ldlt.permutationPinv().indices();
+    if (pinv.size() > 0) {
+        for (Eigen::Index i = 0; i < n; ++i) x.row(pinv[i]) = y.row(i);
+    } else {
+        x = y;
+    }
+    return x;
+}
+
+} // namespace
+
 struct PrefactoredSolver::Impl {
     bool useCholmod = false;
 #ifdef FACSMAP_HAVE_CHOLMOD
@@ -95,7 +153,7 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
     }
 #endif
     if (!impl_->useCholmod) {
-        x = impl_->ldlt.solve(rhs);
+        x = solveLdlt(impl_->ldlt, rhs);
     }
     if (!x.allFinite()) {
         throw SolverError("PrefactoredSolver::solve: solution is not finite");

@@ -76,10 +76,17 @@ struct TriangleMeshQuery::Impl {
     Positions normals;
     Positions centroids;
     std::vector<double> radius; // bounding sphere radius about the centroid
-    double maxRadius = 0.0;
     std::vector<bool> boundaryVertex;
     std::vector<std::array<bool, 3>> boundaryEdge; // edge k is opposite vertex k
-    std::unique_ptr<detail::KdTree3> tree;
+    // Triangles grouped by bounding radius (each level at most twice the previous): a search pads by its own
+    // level's largest radius, so a few big triangles (scan backs, caps) do not widen every small-triangle search.
+    struct Level {
+        Positions centroids;
+        std::vector<std::uint32_t> faces;
+        double maxRadius = 0.0;
+        std::unique_ptr<detail::KdTree3> tree;
+    };
+    std::vector<std::unique_ptr<Level>> levels;
 };
 
 TriangleMeshQuery::TriangleMeshQuery(Positions positions, std::vector<Triangle> triangles)
@@ -114,7 +121,6 @@ TriangleMeshQuery::TriangleMeshQuery(Positions positions, std::vector<Triangle> 
         const Eigen::Vector3d g = (a + b + c) / 3.0;
         m.centroids.row(static_cast<Eigen::Index>(f)) = g;
         m.radius[f] = std::max({(a - g).norm(), (b - g).norm(), (c - g).norm()});
-        m.maxRadius = std::max(m.maxRadius, m.radius[f]);
     }
     // Boundary edges: used by exactly one triangle (quad diagonals are used twice and so are interior).
     std::unordered_map<std::uint64_t, int> edgeUse;
@@ -140,7 +146,34 @@ TriangleMeshQuery::TriangleMeshQuery(Positions positions, std::vector<Triangle> 
             }
         }
     }
-    m.tree = std::make_unique<detail::KdTree3>(m.centroids);
+    std::vector<double> sorted = m.radius;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(tc / 2), sorted.end());
+    const double firstBound = std::max(sorted[tc / 2], 1e-300);
+    std::vector<std::vector<std::uint32_t>> byLevel;
+    for (std::size_t f = 0; f < tc; ++f) {
+        std::size_t level = 0;
+        for (double bound = firstBound; m.radius[f] > bound && level < 40; bound *= 2.0) {
+            ++level;
+        }
+        if (byLevel.size() <= level) {
+            byLevel.resize(level + 1);
+        }
+        byLevel[level].push_back(static_cast<std::uint32_t>(f));
+    }
+    for (std::vector<std::uint32_t>& faces : byLevel) {
+        if (faces.empty()) {
+            continue;
+        }
+        auto level = std::make_unique<Impl::Level>();
+        level->centroids.resize(static_cast<Eigen::Index>(faces.size()), 3);
+        for (std::size_t k = 0; k < faces.size(); ++k) {
+            level->centroids.row(static_cast<Eigen::Index>(k)) = m.centroids.row(faces[k]);
+            level->maxRadius = std::max(level->maxRadius, m.radius[faces[k]]);
+        }
+        level->faces = std::move(faces);
+        level->tree = std::make_unique<detail::KdTree3>(level->centroids);
+        m.levels.push_back(std::move(level));
+    }
 }
 
 TriangleMeshQuery::~TriangleMeshQuery() = default;
@@ -167,15 +200,19 @@ SurfaceSample TriangleMeshQuery::closest(const Eigen::Vector3d& q) const {
     };
     SurfaceSample best;
     best.distance = std::numeric_limits<double>::infinity();
-    // The triangle of the nearest centroid bounds the answer; any triangle that can beat that bound has its
-    // centroid within bound + its own radius <= bound + maxRadius.
-    const auto [nearestFace, d2] = m.tree->nearest(q);
-    test(nearestFace, best);
+    // The triangles of the nearest centroids bound the answer; any triangle that can beat that bound has its
+    // centroid within bound + its own radius <= bound + its level's largest radius.
+    for (const auto& level : m.levels) {
+        test(level->faces[level->tree->nearest(q).first], best);
+    }
     thread_local std::vector<std::pair<std::uint32_t, double>> candidates;
-    m.tree->radius(q, best.distance + m.maxRadius, candidates);
-    for (const auto& [f, cd2] : candidates) {
-        if (std::sqrt(cd2) - m.radius[f] < best.distance) {
-            test(f, best);
+    for (const auto& level : m.levels) {
+        level->tree->radius(q, best.distance + level->maxRadius, candidates);
+        for (const auto& [k, cd2] : candidates) {
+            const std::uint32_t f = level->faces[k];
+            if (std::sqrt(cd2) - m.radius[f] < best.distance) {
+                test(f, best);
+            }
         }
     }
     const Triangle& t = m.triangles[best.element];

@@ -36,8 +36,10 @@ struct NonrigidOptions {
     double landmarkFloor = 2.0;   ///< ... but never below this
     int maxInnerIterations = 15;
     /// Refactor within a stage when more than this share of the pairs changed acceptance since the last
-    /// factorisation (the matrix depends only on which pairs are accepted).
-    double refactorShare = 0.02;
+    /// factorisation (the matrix depends only on which pairs are accepted). Each factorisation costs as much as
+    /// several iterations; on ICT -> Lee Perry-Smith 0.1 cut them from 20 to 8 and lowered the final RMS distance
+    /// (1.35 -> 1.01 mm): pairs gained since the factorisation join at the next stage instead of every iteration.
+    double refactorShare = 0.1;
     /// A stage has converged when the mean vertex move of an iteration is below this (relative to the template's
     /// RMS radius).
     double convergence = 2e-5;

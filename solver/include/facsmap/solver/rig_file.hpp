@@ -3,8 +3,9 @@
 /// The .facsrig file: a Rig in one versioned, checksummed, little-endian binary file that loads with bulk reads.
 ///
 /// Layout (all integers little endian):
-///   header, 32 bytes: magic "FACSRIG\0" | u32 version (1) | u32 section count | u64 payload bytes |
-///                     u64 FNV-1a 64 checksum of the payload
+///   header, 32 bytes: magic "FACSRIG\0" | u32 version (2) | u32 section count | u64 payload bytes |
+///                     u64 checksum of the payload (4-lane 64-bit-word multiply-xorshift;
+///                     version 1 used byte-wise FNV-1a and is refused)
 ///   payload: sections, each u32 tag (four ASCII characters) | u32 0 | u64 size | size bytes
 /// Sections: UNIT units, TPOS target positions, TFAC target faces (offsets + indices), TNRM target normals, TUVS
 /// target texcoords, TMPL template neutral, BTRI binding triangles, BPTS bound points, SHPN shape names,
@@ -17,7 +18,7 @@
 
 namespace facsmap {
 
-inline constexpr std::uint32_t kRigFileVersion = 1;
+inline constexpr std::uint32_t kRigFileVersion = 2;
 
 /// Writes `rig` to `file` atomically (temporary file, then rename).
 /// @throws IoError naming the file when it cannot be written; InvalidInput when the rig is inconsistent
