@@ -10,6 +10,8 @@ add_library(facsmap_engine
   src/stream_copy.cpp
   src/player.cpp
   src/dense_morph.cpp
+  src/camera.cpp
+  src/offscreen_renderer.cpp
 )
 add_library(facsmap::engine ALIAS facsmap_engine)
 # vulkan_raii.hpp costs ~20 s per source file to parse; precompiled once for all engine sources.

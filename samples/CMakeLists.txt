@@ -10,12 +10,17 @@ add_executable(facsmap
   facsmap/bench_transfer.cpp
   facsmap/bench_blend.cpp
   facsmap/bench_playback.cpp
+  facsmap/bench_dense_target.cpp
+  facsmap/bench_render.cpp
   facsmap/cmd_animate.cpp
   facsmap/cmd_info.cpp
   facsmap/cmd_transfer.cpp
   facsmap/source_loading.cpp
   facsmap/play_to_files.cpp
   facsmap/cmd_demo.cpp
+  facsmap/cmd_export.cpp
+  facsmap/cmd_render.cpp
+  facsmap/cmd_ict_identity.cpp
 )
 target_link_libraries(facsmap PRIVATE facsmap_solver CLI11::CLI11 benchmark::benchmark nlohmann_json::nlohmann_json
                       facsmap_warnings facsmap_sanitizers)

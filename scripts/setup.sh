@@ -12,8 +12,12 @@ packages=(
   libeigen3-dev libglm-dev libgtest-dev libgmock-dev libbenchmark-dev
   # OpenBLAS: CHOLMOD's supernodal factorisation (registration) is ~2-3x faster than with the reference BLAS.
   libnanoflann-dev libsuitesparse-dev libopenblas0-pthread libstb-dev nlohmann-json3-dev libcli11-dev
+  # glTF export.
+  libtinygltf-dev
 )
 missing=()
+# Node.js + npm run the Khronos glTF Validator in the tests; a machine may already have them from elsewhere.
+command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
@@ -26,3 +30,11 @@ fi
 
 cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" --parallel "$(nproc)"
+# The Khronos glTF Validator for the glTF export tests (they fail without it). Every npm release of it is a 2.0.0-dev
+# prerelease, which a plain "@2" range does not match, so the version is pinned.
+gltf_validator_version="2.0.0-dev.3.10"
+if ! grep -qs "\"version\": \"$gltf_validator_version\"" "$build/node-tools/node_modules/gltf-validator/package.json"; then
+  echo "setup: installing gltf-validator@$gltf_validator_version into $build/node-tools" >&2
+  npm install --prefix "$build/node-tools" --no-audit --no-fund --loglevel=error --silent \
+    "gltf-validator@$gltf_validator_version" >/dev/null
+fi

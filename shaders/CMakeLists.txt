@@ -10,6 +10,10 @@ set(FACSMAP_SHADERS
   player_corners.comp
   player_map_packed.comp
   player_map_float.comp
+  mesh.vert
+  mesh.frag
+  splat.vert
+  splat.frag
 )
 
 set(_gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")

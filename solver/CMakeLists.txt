@@ -31,6 +31,13 @@ add_library(facsmap_solver
   src/transfer_pipeline.cpp
   src/frame_reference.cpp
   src/sampled_rig.cpp
+  src/gltf_export.cpp
+  src/image_io.cpp
+  src/colour_map.cpp
+  src/image_draw.cpp
+  src/async_png_writer.cpp
+  src/software_raster.cpp
+  src/error_image.cpp
 )
 add_library(facsmap::solver ALIAS facsmap_solver)
 target_compile_features(facsmap_solver PUBLIC cxx_std_20)
@@ -43,3 +50,6 @@ target_link_libraries(facsmap_solver
 if(FACSMAP_HAVE_CHOLMOD)
   target_link_libraries(facsmap_solver PRIVATE facsmap::cholmod)
 endif()
+# glTF export: Debian's libtinygltf-dev is a shared library (the implementation is compiled there, not here).
+find_package(TinyGLTF CONFIG REQUIRED)
+target_link_libraries(facsmap_solver PRIVATE TinyGLTF::TinyGLTF)

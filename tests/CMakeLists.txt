@@ -28,6 +28,32 @@ facsmap_add_test(solver_animation_tests solver/curve_test.cpp solver/recipe_test
                  solver/synthetic_face_test.cpp)
 facsmap_add_test(solver_registration_tests solver/registration_test.cpp solver/registration_data_test.cpp)
 target_compile_definitions(solver_registration_tests PRIVATE FACSMAP_REGISTRATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+facsmap_add_test(solver_image_tests solver/image_io_test.cpp)
+facsmap_add_test(solver_transfer_quality_tests solver/transfer_quality_test.cpp)
+target_compile_definitions(solver_transfer_quality_tests PRIVATE FACSMAP_QUALITY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# glTF export (issue 6). Every file these tests write must pass the Khronos glTF Validator (npm gltf-validator, which
+# scripts/setup.sh installs into BUILD/node-tools) with zero errors; a missing node or validator FAILS them, never skips.
+find_package(TinyGLTF CONFIG REQUIRED)
+find_program(FACSMAP_NODE node)
+set(facsmap_node "${FACSMAP_NODE}")
+if(NOT FACSMAP_NODE)
+  set(facsmap_node node) # not found at configure time: the tests fail at run time, saying so
+endif()
+set(FACSMAP_GLTF_VALIDATOR_DIR "${CMAKE_BINARY_DIR}/node-tools/node_modules/gltf-validator" CACHE PATH
+    "The npm gltf-validator package (scripts/setup.sh installs it)")
+facsmap_add_test(solver_gltf_tests solver/gltf_export_test.cpp)
+target_link_libraries(solver_gltf_tests PRIVATE TinyGLTF::TinyGLTF)
+target_compile_definitions(solver_gltf_tests PRIVATE FACSMAP_GLTF_VALIDATE=1 FACSMAP_NODE_EXE="${facsmap_node}"
+  FACSMAP_GLTF_VALIDATOR_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/tools/validate_gltf.mjs"
+  FACSMAP_GLTF_VALIDATOR_DIR="${FACSMAP_GLTF_VALIDATOR_DIR}")
+if(FACSMAP_BUILD_SAMPLES AND FACSMAP_BUILD_ENGINE)
+  # End to end: `facsmap demo` makes a rig, `facsmap export` and `facsmap animate --format glb` write .glb files,
+  # the validator checks them.
+  add_test(NAME gltf_cli_validator COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap> -DNODE=${facsmap_node}
+           -DSCRIPT=${CMAKE_CURRENT_SOURCE_DIR}/tools/validate_gltf.mjs -DVALIDATOR=${FACSMAP_GLTF_VALIDATOR_DIR}
+           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/gltf_cli -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/gltf_cli_check.cmake)
+  set_tests_properties(gltf_cli_validator PROPERTIES TIMEOUT 600)
+endif()
 if(FACSMAP_BUILD_ENGINE)
   facsmap_add_test(engine_core_tests engine/context_test.cpp engine/buffer_test.cpp engine/kernel_test.cpp ENGINE)
   # The tests run the embedded stream-copy shader directly; vulkan_raii.hpp is parsed once.
@@ -35,4 +61,14 @@ if(FACSMAP_BUILD_ENGINE)
   target_precompile_headers(engine_core_tests PRIVATE <vulkan/vulkan_raii.hpp>)
   facsmap_add_test(engine_player_tests engine/player_test.cpp ENGINE)
   target_precompile_headers(engine_player_tests PRIVATE <vulkan/vulkan_raii.hpp>)
+  target_compile_definitions(engine_player_tests PRIVATE FACSMAP_PLAYER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  facsmap_add_test(engine_render_tests engine/render_test.cpp ENGINE)
+  target_precompile_headers(engine_render_tests PRIVATE <vulkan/vulkan_raii.hpp>)
+endif()
+# CLI smoke test of `facsmap render` (demo rig, tiny frames, a contact sheet).
+if(TARGET facsmap)
+  add_test(NAME cli_render_smoke
+           COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_render_smoke
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/render_smoke.cmake)
+  set_tests_properties(cli_render_smoke PROPERTIES TIMEOUT 600)
 endif()

@@ -49,6 +49,11 @@ ComputePipelineBase::ComputePipelineBase(const Context& context, std::span<const
             bindings.emplace_back(desc.storageBuffers, vk::DescriptorType::eUniformBuffer, 1,
                                   vk::ShaderStageFlagBits::eCompute);
         }
+        const uint32_t firstTexel = desc.storageBuffers + (desc.uniformBuffer ? 1u : 0u);
+        for (uint32_t i = 0; i < desc.uniformTexelBuffers; ++i) {
+            bindings.emplace_back(firstTexel + i, vk::DescriptorType::eUniformTexelBuffer, 1,
+                                  vk::ShaderStageFlagBits::eCompute);
+        }
         setLayout_ = vk::raii::DescriptorSetLayout(device, vk::DescriptorSetLayoutCreateInfo({}, bindings));
 
         const vk::PushConstantRange pushRange(vk::ShaderStageFlagBits::eCompute, 0, desc.pushConstantBytes);
@@ -72,6 +77,10 @@ ComputePipelineBase::ComputePipelineBase(const Context& context, std::span<const
         }
         if (desc.uniformBuffer) {
             sizes.emplace_back(vk::DescriptorType::eUniformBuffer, desc.maxDescriptorSets);
+        }
+        if (desc.uniformTexelBuffers > 0) {
+            sizes.emplace_back(vk::DescriptorType::eUniformTexelBuffer,
+                               desc.uniformTexelBuffers * desc.maxDescriptorSets);
         }
         pool_ = vk::raii::DescriptorPool(
             device, vk::DescriptorPoolCreateInfo(vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet,
@@ -123,6 +132,20 @@ void ComputePipelineBase::updateSet(vk::DescriptorSet set, std::span<const Buffe
         const vk::DescriptorType type =
             i < desc_.storageBuffers ? vk::DescriptorType::eStorageBuffer : vk::DescriptorType::eUniformBuffer;
         writes.emplace_back(set, i, 0, 1, type, nullptr, &infos[i]);
+    }
+    context_->device().updateDescriptorSets(writes, {});
+}
+
+void ComputePipelineBase::updateTexelBuffers(vk::DescriptorSet set, std::span<const vk::BufferView> views) const {
+    if (views.size() != desc_.uniformTexelBuffers) {
+        throw InvalidInput("ComputePipeline::updateTexelBuffers: " + std::to_string(views.size()) +
+                           " views for a layout of " + std::to_string(desc_.uniformTexelBuffers));
+    }
+    const uint32_t firstTexel = desc_.storageBuffers + (desc_.uniformBuffer ? 1u : 0u);
+    std::vector<vk::WriteDescriptorSet> writes;
+    for (uint32_t i = 0; i < views.size(); ++i) {
+        writes.emplace_back(set, firstTexel + i, 0, 1, vk::DescriptorType::eUniformTexelBuffer, nullptr, nullptr,
+                            &views[i]);
     }
     context_->device().updateDescriptorSets(writes, {});
 }

@@ -20,9 +20,13 @@ namespace {
 
 constexpr std::uint32_t kMaxAus = 256;    // shared-memory arrays of player_blend.comp
 constexpr std::uint32_t kMaxShapes = 1024;
-// On the device a record is padded to 8 words: lavapipe (Mesa 22.3) loads a storage buffer lane by lane with a
-// branch per load instruction, so two uvec4 loads cost far less than seven scalar ones (bench playback map_ms).
+// On the device a record is padded to 8 words, two R32G32B32A32_UINT texels: the map step reads records, triangle
+// corners and the active-block list through uniform texel buffers, because lavapipe (Mesa 22.3) loads a storage
+// buffer lane by lane with a branch per load instruction while it fetches texels for all lanes at once
+// (bench playback map_ms); fewer, wider fetches win as well.
 constexpr std::uint32_t kDeviceRecordWords = 8;
+constexpr std::uint32_t kRecordTexels = kDeviceRecordWords / 4;
+constexpr std::uint32_t kCornerTexels = 5; // player_corners.comp: 5 vec4s a triangle
 constexpr vk::DeviceSize kRecordBytes = vk::DeviceSize{4} * kDeviceRecordWords;
 
 std::vector<std::uint32_t> paddedRecords(const PlaybackRig& rig) {
@@ -80,11 +84,23 @@ std::uint32_t vertexStride(PlayerVertexFormat format) {
     return format == PlayerVertexFormat::PositionNormalFloat ? 24u : 16u;
 }
 
+vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffer, vk::Format format,
+                               vk::DeviceSize offset, vk::DeviceSize bytes) {
+    return translateVkErrors("creating a texel buffer view", [&] {
+        return vk::raii::BufferView(context.device(),
+                                    vk::BufferViewCreateInfo({}, buffer.handle(), format, offset, bytes));
+    });
+}
+
 struct Player::Slot {
     Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize cornerBytes, vk::DeviceSize outputBytes,
          bool readback)
-        : params(context, 16, MemoryPlacement::HostStaging), frame(context, frameBytes), corners(context, cornerBytes),
-          output(context, outputBytes), timer(context, 4) {
+        : params(context, 16, MemoryPlacement::HostStaging), frame(context, frameBytes),
+          corners(context, cornerBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
+          cornersView(texelView(context, corners, vk::Format::eR32G32B32A32Sfloat, 0, cornerBytes)),
+          // The output doubles as a vertex buffer so the offscreen renderer draws it without a copy.
+          output(context, outputBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eVertexBuffer),
+          timer(context, 4) {
         if (readback) {
             readbackBuffer = std::make_unique<DeviceBuffer>(context, outputBytes, MemoryPlacement::HostStaging);
         }
@@ -93,6 +109,10 @@ struct Player::Slot {
     DeviceBuffer params;
     DeviceBuffer frame;
     DeviceBuffer corners; // 80 bytes per binding triangle (player_corners.comp)
+    vk::raii::BufferView cornersView;
+    // Texel views the map step reads (kept per slot, beside its descriptor sets): records of each chunk, block list.
+    std::vector<vk::raii::BufferView> recordViews;
+    vk::raii::BufferView activeBlocksView{nullptr};
     DeviceBuffer output;
     std::unique_ptr<DeviceBuffer> readbackBuffer;
     GpuTimer timer; // interval 0: the whole frame; 1, 2, 3: blend, normals, map
@@ -117,10 +137,12 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
       shapeAuOffsets_(context, atLeastWord(sizeof(std::uint32_t) * rig.shapeAuOffsets.size())),
       shapeAus_(context, atLeastWord(sizeof(std::uint32_t) * rig.shapeAus.size())),
       shapeAuWeights_(context, atLeastWord(sizeof(float) * rig.shapeAuWeights.size())),
-      records_(context, kRecordBytes * rig.denseVertices),
-      activeBlocks_(context, atLeastWord(sizeof(std::uint32_t) *
-                                         ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) /
-                                          options.workgroupSize))),
+      records_(context, kRecordBytes * rig.denseVertices, MemoryPlacement::DeviceLocal,
+               vk::BufferUsageFlagBits::eUniformTexelBuffer),
+      activeBlocks_(context,
+                    atLeastWord(sizeof(std::uint32_t) *
+                                ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize)),
+                    MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
       restFrame_(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices),
       curves_(std::make_unique<DeviceBuffer>(context, 24 * sizeof(float))),
       curveOffsets_(context, sizeof(std::uint32_t) * (std::size_t{rig.auCount()} + 1)),
@@ -134,7 +156,7 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
                ComputePipelineDesc{.storageBuffers = 3, .localSizeX = options.workgroupSize,
                                    .maxDescriptorSets = options.framesInFlight}),
       map_(context, mapShader(options.format),
-           ComputePipelineDesc{.storageBuffers = 4, .localSizeX = options.workgroupSize,
+           ComputePipelineDesc{.storageBuffers = 1, .uniformTexelBuffers = 3, .localSizeX = options.workgroupSize,
                                // Chunks are counted below; 4 M vertices need one, so 64 sets per slot is ample.
                                .maxDescriptorSets = options.framesInFlight * 64}) {
     const std::uint32_t stride = vertexStride(options.format);
@@ -142,15 +164,23 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
     checkBinding(context, sizeof(float) * rig.displacements.size(), "the template displacements");
     checkBinding(context, sizeof(std::uint32_t) * rig.vertexTriangles.size(), "the vertex-triangle lists");
     checkBinding(context, vk::DeviceSize{32} * templateVertices_, "the template frame");
+    const std::uint32_t maxTexels = context.limits().maxTexelBufferElements;
+    if (std::uint64_t{kCornerTexels} * triangleCount_ > maxTexels) {
+        throw VulkanError("Player: " + std::to_string(triangleCount_) + " binding triangles need " +
+                          std::to_string(std::uint64_t{kCornerTexels} * triangleCount_) + " texels; " +
+                          context.deviceName() + " allows " + std::to_string(maxTexels) + " in a texel buffer");
+    }
 
-    // Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding.
+    // Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding
+    // and a texel buffer view.
     vk::DeviceSize maxBinding = context.maxStorageBufferRange();
     if (options.maxBindingBytes > 0) {
         maxBinding = std::min(maxBinding, options.maxBindingBytes);
     }
     const std::uint32_t granule = std::max<std::uint32_t>(wg, 256);
     const vk::DeviceSize perVertex = std::max<vk::DeviceSize>(kRecordBytes, stride);
-    const vk::DeviceSize fit = maxBinding / perVertex / granule * granule;
+    const vk::DeviceSize fit =
+        std::min<vk::DeviceSize>(maxBinding / perVertex, maxTexels / kRecordTexels) / granule * granule;
     if (fit == 0) {
         throw VulkanError("Player: a binding of " + std::to_string(maxBinding) + " bytes cannot hold " +
                           std::to_string(granule) + " dense vertices");
@@ -238,9 +268,13 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
             slot->blendSet = blend_.allocateSet();
             slot->normalsSet = normals_.allocateSet();
             slot->cornersSet = corners_.allocateSet();
-            for (std::size_t c = 0; c < chunks_.size(); ++c) {
+            for (const Chunk& chunk : chunks_) {
                 slot->mapSets.push_back(map_.allocateSet());
+                slot->recordViews.push_back(texelView(context, records_, vk::Format::eR32G32B32A32Uint,
+                                                      kRecordBytes * chunk.firstVertex, kRecordBytes * chunk.vertices));
             }
+            slot->activeBlocksView =
+                texelView(context, activeBlocks_, vk::Format::eR32Uint, 0, activeBlocks_.size());
             slot->frame.fill(0);
             slots_.push_back(std::move(slot));
         }
@@ -286,12 +320,11 @@ void Player::updateDescriptorSets() {
         for (std::size_t c = 0; c < chunks_.size(); ++c) {
             const Chunk& chunk = chunks_[c];
             const BufferRange mapRanges[] = {
-                records_.range(kRecordBytes * chunk.firstVertex, kRecordBytes * chunk.vertices),
-                whole(slot.corners),
-                whole(activeBlocks_),
                 outputRange(s, vk::DeviceSize{stride} * chunk.firstVertex, vk::DeviceSize{stride} * chunk.vertices),
             };
             map_.updateSet(*slot.mapSets[c], mapRanges);
+            const vk::BufferView mapViews[] = {*slot.recordViews[c], *slot.cornersView, *slot.activeBlocksView};
+            map_.updateTexelBuffers(*slot.mapSets[c], mapViews);
         }
     }
 }

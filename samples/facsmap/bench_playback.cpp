@@ -5,6 +5,7 @@
 // (frame_reference.hpp, all cores), and the rig's size against the dense morph targets.
 // Template: the ICT-FaceKit skin region (vertices 0..11247) with its 35 real expression shapes when the shared data
 // is there, else the synthetic face and its shapes; one AU per shape (the benchmark's own AU set, all active).
+// FACSMAP_PLAYBACK_CASES (comma-separated case names) restricts the run to those cases.
 
 #include "bench_registry.hpp"
 
@@ -22,6 +23,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -123,10 +125,15 @@ void benchPlayback(BenchEnv& env) {
         std::string name;
         std::size_t vertices;
     };
-    const std::vector<Spec> specs = env.quick ? std::vector<Spec>{{"dense-100k", 100'000}}
-                                              : std::vector<Spec>{{"dense-100k", 100'000},
-                                                                  {"dense-1M", 1'000'000},
-                                                                  {"dense-4M", 4'000'000}};
+    std::vector<Spec> specs = env.quick ? std::vector<Spec>{{"dense-100k", 100'000}}
+                                        : std::vector<Spec>{{"dense-100k", 100'000},
+                                                            {"dense-1M", 1'000'000},
+                                                            {"dense-4M", 4'000'000}};
+    // FACSMAP_PLAYBACK_CASES=dense-1M,dense-4M runs only the cases named (for A/B runs of one size).
+    if (const char* only = std::getenv("FACSMAP_PLAYBACK_CASES"); only != nullptr && *only != '\0') {
+        const std::string list = "," + std::string(only) + ",";
+        std::erase_if(specs, [&](const Spec& s) { return list.find("," + s.name + ",") == std::string::npos; });
+    }
     for (const Spec& spec : specs) {
         SampledRigOptions sampling;
         sampling.densePoints = spec.vertices;

@@ -10,5 +10,6 @@ void benchTransfer(BenchEnv& env);
 void benchConform(BenchEnv& env);
 void benchBlend(BenchEnv& env);
 void benchPlayback(BenchEnv& env);
+void benchRender(BenchEnv& env);
 
 } // namespace facsmap::cli

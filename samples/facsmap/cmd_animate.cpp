@@ -1,15 +1,20 @@
-// facsmap animate RIG --recipe NAME|FILE [--fps 30] --out DIR [--format obj|ply]
+// facsmap animate RIG --recipe NAME|FILE [--fps 30] --out DIR [--format obj|ply|glb]
 // Plays the recipe on the GPU (engine/player.hpp) and writes DIR/frame_0000.obj ... : the dense target with its own
 // faces and vertex order, positions and normals of each frame (play_to_files.cpp). Each file is written atomically.
+// --format glb writes one binary glTF instead (no GPU: solver/gltf_export.hpp): the rig's morph targets and the recipe
+// as their weights animation, to --out itself when it ends in .glb, else to DIR/<recipe>.glb.
 
 #include "commands.hpp"
+#include "gltf_summary.hpp"
 #include "play_to_files.hpp"
 #include "terminal_progress.hpp"
 
 #include "facsmap/solver/error.hpp"
+#include "facsmap/solver/gltf_export.hpp"
 #include "facsmap/solver/recipe.hpp"
 #include "facsmap/solver/rig_file.hpp"
 
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -26,14 +31,28 @@ struct AnimateArgs {
 };
 
 void runAnimate(const AnimateArgs& args) {
-    if (args.format != "obj" && args.format != "ply") {
-        throw InvalidInput("--format " + args.format + ": expected obj or ply");
+    if (args.format != "obj" && args.format != "ply" && args.format != "glb") {
+        throw InvalidInput("--format " + args.format + ": expected obj, ply or glb");
     }
     TerminalProgress progress;
     progress.stage("loading rig");
     const Rig rig = readRig(args.rig);
     const Recipe recipe = loadRecipe(args.recipe);
     progress.done();
+    if (args.format == "glb") {
+        std::filesystem::path file = args.out;
+        if (file.extension() != ".glb") {
+            std::filesystem::create_directories(file);
+            file /= recipe.name + ".glb";
+        }
+        GltfExportOptions gltf;
+        gltf.fps = args.fps;
+        progress.stage("export glTF");
+        const GltfExportStats stats = exportGltf(file, rig, &recipe, gltf);
+        progress.done();
+        std::cout << describeGltfExport(file, rig.units, stats) << '\n';
+        return;
+    }
     PlayToFilesOptions options;
     options.fps = args.fps;
     options.extension = "." + args.format;
@@ -50,8 +69,8 @@ void addAnimateCommand(CLI::App& app) {
     cmd->add_option("rig", args->rig, "rig file (.facsrig)")->required();
     cmd->add_option("--recipe", args->recipe, "built-in recipe name or recipe JSON file")->required();
     cmd->add_option("--fps", args->fps, "frames per second (default 30)");
-    cmd->add_option("--out", args->out, "output directory")->required();
-    cmd->add_option("--format", args->format, "obj or ply (default obj)");
+    cmd->add_option("--out", args->out, "output directory (or FILE.glb with --format glb)")->required();
+    cmd->add_option("--format", args->format, "obj, ply or glb (one glTF file with the animation; default obj)");
     cmd->callback([args] { runAnimate(*args); });
 }
 

@@ -22,6 +22,7 @@ const std::vector<std::pair<std::string, BenchFn>>& benches() {
         {"conform", benchConform},
         {"blend", benchBlend},
         {"playback", benchPlayback},
+        {"render", benchRender},
     };
     return table;
 }

@@ -2,18 +2,22 @@
 //                 --out DIR
 // Writes DIR/conformed.obj (every template vertex, template order: region vertices conformed, the others moved by
 // the rigid transform so the file keeps the template's vertex count, order and faces), DIR/report.json and
-// DIR/error.ply (the region, coloured by distance to the face).
+// DIR/error.ply (the region, coloured by distance to the face) and DIR/error.png (the same drawn on the CPU, front
+// view in the template's frame, viridis 0 .. p95, with a colour bar).
 
 #include "commands.hpp"
 #include "terminal_progress.hpp"
 
 #include "facsmap/solver/conform.hpp"
 #include "facsmap/solver/error.hpp"
+#include "facsmap/solver/error_image.hpp"
+#include "facsmap/solver/image_io.hpp"
 #include "facsmap/solver/landmarks.hpp"
 #include "facsmap/solver/mesh_io.hpp"
 #include "facsmap/solver/registration_report.hpp"
 #include "facsmap/solver/vertex_region.hpp"
 
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -26,6 +30,7 @@ struct ConformArgs {
     std::string templateLandmarks;
     std::string templateRegion;
     std::string target;
+    std::string targetRegion;
     std::string targetLandmarks;
     std::string out;
     std::vector<std::string> reportRegions;
@@ -38,9 +43,26 @@ void runConform(const ConformArgs& args) {
     const Mesh templ = readMesh(args.templateMesh);
     const Landmarks templLm = readLandmarks(args.templateLandmarks);
     checkLandmarks(templLm, templ, args.templateLandmarks);
-    const Mesh target = readMesh(args.target);
-    const Landmarks targetLm = readLandmarks(args.targetLandmarks);
+    Mesh target = readMesh(args.target);
+    Landmarks targetLm = readLandmarks(args.targetLandmarks);
     checkLandmarks(targetLm, target, args.targetLandmarks);
+    if (!args.targetRegion.empty()) {
+        // Geometry the face must not attract the template to (a body's teeth, eyes and joint helpers) is cut away;
+        // vertex landmarks are renumbered into the cut.
+        SubMesh cut = cutToVertices(target, parseVertexRanges(args.targetRegion, target.vertexCount()));
+        for (auto& [name, lm] : targetLm.byName) {
+            if (lm.vertex) {
+                const std::int64_t inside = cut.fromOriginal[*lm.vertex];
+                if (inside < 0) {
+                    throw InvalidInput(args.targetLandmarks + ": landmark '" + name + "' (vertex " +
+                                       std::to_string(*lm.vertex) + ") is outside --target-region " +
+                                       args.targetRegion);
+                }
+                lm.vertex = static_cast<std::uint32_t>(inside);
+            }
+        }
+        target = std::move(cut.mesh);
+    }
 
     ConformOptions options;
     if (!args.templateRegion.empty()) {
@@ -87,15 +109,30 @@ void runConform(const ConformArgs& args) {
     }
     const double scaleMax = std::max(result.report.distance.p95, 1e-12);
     writeErrorPly(out / "error.ply", sub.mesh, distance, scaleMax);
+    {
+        // Seen from the front of the template (its +Z), whatever the target's pose: undo the fitted rotation.
+        ErrorImageOptions imageOptions;
+        imageOptions.view = result.rigid.rotation.transpose();
+        imageOptions.units = targetLm.units;
+        char caption[96];
+        std::snprintf(caption, sizeof caption, "RMS %.3g  P95 %.3g  MAX %.3g", result.report.distance.rms,
+                      result.report.distance.p95, result.report.distance.max);
+        imageOptions.caption = caption;
+        if (!sub.mesh.isPointCloud()) {
+            writePng(out / "error.png", renderErrorImage(sub.mesh, distance, scaleMax, imageOptions));
+        }
+    }
 
     const auto& d = result.report.distance;
     std::cout << "conformed " << region.size() << " template vertices to " << result.report.targetKind << " ("
               << target.vertexCount() << " points): distance mean " << d.mean << ", rms " << d.rms << ", p95 " << d.p95
               << ", max " << d.max << " " << (targetLm.units.empty() ? "(target units)" : targetLm.units)
+              << " (where the face has data: rms " << result.report.covered.rms << ", p95 " << result.report.covered.p95
+              << " over " << result.report.covered.count << " vertices)"
               << "; degenerate triangles " << result.report.triangles.degenerate << ", flipped "
               << result.report.triangles.flipped << "\n"
               << "wrote " << (out / "conformed.obj").string() << ", " << (out / "report.json").string() << ", "
-              << (out / "error.ply").string() << "\n";
+              << (out / "error.ply").string() << ", " << (out / "error.png").string() << "\n";
 }
 
 } // namespace
@@ -108,6 +145,8 @@ void addConformCommand(CLI::App& app) {
     sub->add_option("--template-region", args->templateRegion,
                     "Template vertices to fit, comma-separated inclusive ranges (e.g. 0-11247)");
     sub->add_option("--target", args->target, "Target mesh or point cloud (.obj/.ply)")->required();
+    sub->add_option("--target-region", args->targetRegion,
+                    "Target vertex ranges to fit to (e.g. 0-13379, MakeHuman's skin); the rest is ignored");
     sub->add_option("--target-landmarks", args->targetLandmarks, "Target landmarks JSON (same names)")->required();
     sub->add_option("--out", args->out, "Output directory")->required();
     sub->add_option("--report-region", args->reportRegions,

@@ -12,5 +12,8 @@ void addConformCommand(CLI::App& app);
 void addDemoCommand(CLI::App& app);
 void addInfoCommand(CLI::App& app);
 void addTransferCommand(CLI::App& app);
+void addExportCommand(CLI::App& app);
+void addRenderCommand(CLI::App& app);
+void addIctIdentityCommand(CLI::App& app);
 
 } // namespace facsmap::cli

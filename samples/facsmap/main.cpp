@@ -19,6 +19,9 @@ int main(int argc, char** argv) {
     facsmap::cli::addAnimateCommand(app);
     facsmap::cli::addInfoCommand(app);
     facsmap::cli::addTransferCommand(app);
+    facsmap::cli::addExportCommand(app);
+    facsmap::cli::addRenderCommand(app);
+    facsmap::cli::addIctIdentityCommand(app);
 
     try {
         app.parse(argc, argv);

@@ -197,16 +197,64 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
     const auto tReport = Clock::now();
     const std::size_t n = region.size();
     std::vector<double> distance(n);
+    std::vector<char> covered(n);
+    const bool cloud = query->isPointCloud();
+    const Positions fittedNormals = vertexNormals(fitted, triangles);
+    const double minCos = std::cos(options.nonrigid.maxNormalAngleDegrees * M_PI / 180.0);
     detail::parallelFor(n, [&](std::size_t begin, std::size_t end) {
         for (std::size_t i = begin; i < end; ++i) {
-            distance[i] = query->distanceTo(fitted.row(static_cast<Eigen::Index>(i)).transpose());
+            const auto row = static_cast<Eigen::Index>(i);
+            const SurfaceSample s = query->closest(fitted.row(row).transpose());
+            distance[i] = cloud ? s.sampleDistance : s.distance; // as SurfaceQuery::distanceTo
+            // The fit's own acceptance rule: a point of the face the template could have been drawn to.
+            const double cosine = fittedNormals.row(row).dot(s.normal.transpose());
+            covered[i] = (!s.onBoundary && cosine >= minCos) ? 1 : 0;
         }
     });
+    const auto coveredOnly = [&](const std::vector<std::size_t>& subset) {
+        std::vector<double> d;
+        d.reserve(subset.size());
+        for (std::size_t i : subset) {
+            if (covered[i] != 0) {
+                d.push_back(distance[i]);
+            }
+        }
+        return distanceStats(d);
+    };
+    std::vector<std::size_t> all(n);
+    std::iota(all.begin(), all.end(), std::size_t{0});
     report.distance = distanceStats(distance);
+    report.covered = coveredOnly(all);
+    std::vector<double> backDistance;
+    std::vector<std::uint32_t> backTriangle; // closest triangle of the fitted template, per face point
+    const TriangleMeshQuery fittedQuery(fitted, triangles);
+    {
+        // The other direction: how far the face's points are from the conformed template, over the points whose
+        // closest template point is inside the template (a bust's shoulders are not) with a compatible normal.
+        const Positions& points = query->points();
+        const Positions& pointNormals = cloud ? static_cast<const PointCloudQuery&>(*query).normals()
+                                              : static_cast<const TriangleMeshQuery&>(*query).vertexNormals();
+        backDistance.assign(static_cast<std::size_t>(points.rows()), std::numeric_limits<double>::quiet_NaN());
+        backTriangle.assign(backDistance.size(), 0);
+        detail::parallelFor(backDistance.size(), [&](std::size_t begin, std::size_t end) {
+            for (std::size_t i = begin; i < end; ++i) {
+                const auto row = static_cast<Eigen::Index>(i);
+                const SurfaceSample s = fittedQuery.closest(points.row(row).transpose());
+                // Same acceptance as above: inner geometry (a bust's inside, eye sockets) has no template part.
+                if (!s.onBoundary && pointNormals.row(row).dot(s.normal.transpose()) >= minCos) {
+                    backDistance[i] = s.distance;
+                    backTriangle[i] = s.element;
+                }
+            }
+        });
+        report.targetToTemplate = distanceStats(backDistance);
+    }
     result.positions = icp.transform.apply(templateMesh.positions);
     result.inRegion.assign(templateMesh.vertexCount(), false);
     result.distance.assign(templateMesh.vertexCount(), std::numeric_limits<double>::quiet_NaN());
+    std::vector<std::uint32_t> regionIndex(templateMesh.vertexCount(), UINT32_MAX);
     for (std::size_t i = 0; i < n; ++i) {
+        regionIndex[region[i]] = static_cast<std::uint32_t>(i);
         result.positions.row(region[i]) = fitted.row(static_cast<Eigen::Index>(i));
         result.inRegion[region[i]] = true;
         result.distance[region[i]] = distance[i];
@@ -214,12 +262,26 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
     for (const NamedRegion& r : options.reportRegions) {
         const auto vertices = parseVertexRanges(r.ranges, templateMesh.vertexCount());
         std::vector<double> d;
+        std::vector<std::size_t> subset;
         for (std::uint32_t vtx : vertices) {
             if (result.inRegion[vtx]) {
                 d.push_back(result.distance[vtx]);
+                subset.push_back(regionIndex[vtx]);
             }
         }
-        report.regions.push_back({r.name, r.ranges, distanceStats(d)});
+        // Face points whose closest template triangle lies wholly in the region.
+        std::vector<char> inside(templateMesh.vertexCount(), 0);
+        for (std::uint32_t vtx : vertices) {
+            inside[vtx] = 1;
+        }
+        std::vector<double> back;
+        for (std::size_t i = 0; i < backDistance.size(); ++i) {
+            const Triangle& t = fittedQuery.triangles()[backTriangle[i]];
+            if (std::isfinite(backDistance[i]) && inside[region[t[0]]] && inside[region[t[1]]] && inside[region[t[2]]]) {
+                back.push_back(backDistance[i]);
+            }
+        }
+        report.regions.push_back({r.name, r.ranges, distanceStats(d), coveredOnly(subset), distanceStats(back)});
     }
     const Positions rigidLm = icp.transform.apply(lmFrom);
     for (Eigen::Index l = 0; l < nl; ++l) {

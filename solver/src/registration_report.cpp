@@ -119,9 +119,13 @@ std::string reportToJson(const RegistrationReport& report) {
                       {"report", report.secondsReport},
                       {"total", report.secondsPrepare + report.secondsRigid + report.secondsNonrigid + report.secondsReport}};
     j["distance"] = toJson(report.distance);
+    j["covered_distance"] = toJson(report.covered);
+    j["target_to_template_distance"] = toJson(report.targetToTemplate);
     nlohmann::json regions = nlohmann::json::array();
     for (const RegionDistance& r : report.regions) {
-        regions.push_back({{"name", r.name}, {"ranges", r.ranges}, {"distance", toJson(r.distance)}});
+        regions.push_back({{"name", r.name}, {"ranges", r.ranges}, {"distance", toJson(r.distance)},
+                           {"covered_distance", toJson(r.covered)},
+                           {"target_to_template_distance", toJson(r.targetToTemplate)}});
     }
     j["regions"] = regions;
     nlohmann::json lm = nlohmann::json::object();

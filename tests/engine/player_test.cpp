@@ -1,6 +1,7 @@
 // Player: GPU frames against the CPU reference of the same quantised rig (frame_reference.hpp), caller-provided
 // outputs, frames in flight; the quantised reference against binding.hpp's formula on the unquantised rig
-// (applyBinding); an ICT identity rig with real expression deltas.
+// (applyBinding); an ICT identity rig with real expression deltas; a rig made by the real transfer pipeline
+// (ICT-FaceKit onto a random ICT identity) with its own binding.
 
 #include "vulkan_fixture.hpp"
 
@@ -9,12 +10,15 @@
 #include "facsmap/solver/error.hpp"
 #include "facsmap/solver/facs_table.hpp"
 #include "facsmap/solver/frame_reference.hpp"
+#include "facsmap/solver/landmarks.hpp"
 #include "facsmap/solver/mesh_io.hpp"
 #include "facsmap/solver/playback_rig.hpp"
 #include "facsmap/solver/point_normals.hpp"
 #include "facsmap/solver/sampled_rig.hpp"
 #include "facsmap/solver/surface_binding.hpp"
 #include "facsmap/solver/synthetic_face.hpp"
+#include "facsmap/solver/transfer_pipeline.hpp"
+#include "facsmap/solver/vertex_region.hpp"
 
 #include "test_data.hpp"
 
@@ -23,6 +27,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <cstdio>
 #include <memory>
 
 namespace facsmap {
@@ -314,6 +319,75 @@ TEST_F(VulkanTest, IctIdentityRigMatchesTheReferenceAndTheTemplate) {
         }
         EXPECT_LE(worst, 1e-4 * diagonal) << "t = " << t; // barycentric 1/65535 and float rounding
     }
+}
+
+// The whole transfer (conform, deviation transfer, bindToSurface) of ICT-FaceKit's skin region and its 35
+// expressions onto a random ICT identity's skin: the binding is the transfer's own (offsets, partial weights), not an
+// identity one. Cost: the conform dominates (~16 s on the 2-core machines), nothing is cached between runs.
+using PlayerTransferTest = VulkanTest;
+
+TEST_F(PlayerTransferTest, TransferredIctIdentityRigMatchesTheReference) {
+    FACSMAP_REQUIRE_DATA(data);
+    namespace fs = std::filesystem;
+    const fs::path ict = data / "ict-facekit";
+    SourceFace source;
+    source.neutral = readMesh(ict / "generic_neutral_mesh.obj");
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::directory_iterator(ict / "expressions")) {
+        if (isMeshFile(entry.path())) files.push_back(entry.path());
+    }
+    std::sort(files.begin(), files.end());
+    for (const fs::path& file : files) {
+        source.shapeNames.push_back(file.stem().string());
+        source.shapes.push_back(readMesh(file).positions);
+    }
+    source.landmarks = readLandmarks(fs::path(FACSMAP_PLAYER_SOURCE_DIR) / "data" / "landmarks" / "ict_neutral.json");
+    // The peer identity: numpy.random.default_rng(0).standard_normal(10) as PCA weights.
+    const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012, -0.53566937,
+                                0.36159505, 1.30400005,  0.94708096, -0.70373524, -1.26542147};
+    Mesh identity = source.neutral;
+    for (int k = 0; k < 10; ++k) {
+        char name[32];
+        std::snprintf(name, sizeof name, "identity%03d.obj", k);
+        identity.positions += weights[k] * (readMesh(ict / "identities" / name).positions - source.neutral.positions);
+    }
+    const std::vector<std::uint32_t> skin = parseVertexRanges("0-11247", source.neutral.vertexCount());
+    Mesh target = cutToVertices(identity, skin).mesh; // what a scan shows: the skin only
+    target.normals = Positions();                      // the neutral's normals do not fit the identity
+    TransferPipelineOptions options;
+    options.templateRegion = skin;
+    const TransferPipelineResult transferred = runTransferPipeline(source, nullptr, target, source.landmarks, options);
+    const PlaybackRig playback = buildPlaybackRig(transferred.rig);
+    ASSERT_EQ(playback.denseVertices, target.vertexCount());
+    // The binding really is the transfer's: points off the template surface and points fading out exist.
+    std::size_t offsetPoints = 0, fadedPoints = 0;
+    for (const BoundPoint& p : transferred.rig.binding.points) {
+        offsetPoints += p.offset != 0.0f ? 1 : 0;
+        fadedPoints += p.weight < 1.0f ? 1 : 0;
+    }
+    EXPECT_GT(offsetPoints, 0u);
+    EXPECT_GT(fadedPoints, 0u);
+
+    PlayerOptions playerOptions;
+    playerOptions.format = PlayerVertexFormat::PositionNormalFloat;
+    Player player(ctx(), playback, playerOptions);
+    const Recipe recipe = builtinRecipe("fear"); // 7 AUs, all in the ICT FACS table
+    player.setRecipe(recipe);
+    const std::vector<PackedCurve> packed = packRecipe(recipe, playback.auNames);
+    const double diagonal = diagonalOf(playback);
+    std::vector<float> positions, normals;
+    double largestMotion = 0.0;
+    const DenseFrame rest = referenceFrame(playback, std::vector<float>(playback.shapeCount, 0.0f));
+    for (const double t : {0.0, 0.2, 0.5, 0.9, 1.4, recipe.duration() + 0.5}) {
+        const PlayerFrame frame = player.submit(t);
+        player.wait(frame);
+        player.download(frame, positions, normals);
+        const DenseFrame expected = cpuFrame(playback, packed, static_cast<float>(t));
+        EXPECT_LE(maxAbsDifference(positions, expected.positions), 1e-5 * diagonal) << "t = " << t;
+        EXPECT_LE(maxAbsDifference(normals, expected.normals), 1e-5) << "t = " << t;
+        largestMotion = std::max(largestMotion, maxAbsDifference(expected.positions, rest.positions));
+    }
+    EXPECT_GT(largestMotion, 1e-3 * diagonal); // the frames compared are not all the rest pose
 }
 
 } // namespace

@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// ComputePipeline<Push>: a compute pipeline built from SPIR-V embedded at build time, with a descriptor set layout
-/// of N storage buffers (bindings 0..N-1, and optionally one uniform buffer at binding N), typed push constants and
+/// of N storage buffers (bindings 0..N-1, optionally one uniform buffer at binding N, then uniform texel buffers),
+/// typed push constants and
 /// the workgroup size given as specialization constant 0 (`layout(local_size_x_id = 0) in;` in the shader).
 
 #include "facsmap/engine/buffer.hpp"
@@ -20,6 +21,8 @@ namespace facsmap {
 struct ComputePipelineDesc {
     uint32_t storageBuffers = 1; ///< bindings 0 .. storageBuffers-1
     bool uniformBuffer = false;  ///< one uniform buffer at binding `storageBuffers`
+    /// Uniform texel buffers (GLSL samplerBuffer / usamplerBuffer) at the bindings after the buffers above.
+    uint32_t uniformTexelBuffers = 0;
     uint32_t pushConstantBytes = 0;
     uint32_t localSizeX = 256; ///< specialization constant 0
     uint32_t maxDescriptorSets = 16;
@@ -47,6 +50,9 @@ class ComputePipelineBase {
     ///         an empty range, or an offset not a multiple of minStorageBufferOffsetAlignment.
     void updateSet(vk::DescriptorSet set, std::span<const BufferRange> storage,
                    std::optional<BufferRange> uniform = std::nullopt) const;
+    /// Points the uniform texel bindings of `set` at buffer views (one per desc.uniformTexelBuffers, in order).
+    /// @throws InvalidInput on a wrong count.
+    void updateTexelBuffers(vk::DescriptorSet set, std::span<const vk::BufferView> views) const;
 
     void bind(vk::CommandBuffer cmd) const;
     void bindSet(vk::CommandBuffer cmd, vk::DescriptorSet set) const;

@@ -5,6 +5,9 @@
 /// normals recomputed, and every dense target vertex is mapped through its binding (solver/playback_rig.hpp has the
 /// formulas; solver/frame_reference.hpp is the CPU reference of the same frame).
 ///
+/// The map step reads records, triangle corners and its block list through uniform texel buffers (lavapipe fetches
+/// texels for all lanes at once but loads storage buffers lane by lane; dense records are chunked to fit both
+/// maxStorageBufferRange and maxTexelBufferElements).
 /// Four dispatches a frame (blend+curves, normals, triangle corners, map) in one command buffer recorded ONCE per
 /// frame slot: the frame's time is the only thing that changes, and it goes through a small host-visible buffer.
 /// Frames in flight (framesInFlight slots, each with its own template buffer, output, fence and timestamps) let the
@@ -81,8 +84,9 @@ class Player {
     /// Uploads the rig, builds pipelines, descriptor sets and engine-owned outputs (initialised to the rest frame),
     /// and records each slot's command buffer. The rig is not referenced afterwards.
     /// @throws InvalidInput on bad options (framesInFlight outside 1..4, a rig with more than 256 AUs or 1024
-    ///         shapes); VulkanError when a buffer exceeds maxStorageBufferRange where it cannot be chunked, or on a
-    ///         failed allocation or Vulkan call.
+    ///         shapes); VulkanError when a buffer exceeds maxStorageBufferRange where it cannot be chunked, when the
+    ///         triangle corners (5 texels a binding triangle) exceed maxTexelBufferElements, or on a failed
+    ///         allocation or Vulkan call.
     Player(const Context& context, const PlaybackRig& rig, const PlayerOptions& options = {});
     ~Player();
     Player(const Player&) = delete;
@@ -138,7 +142,8 @@ class Player {
     std::uint64_t activeVertices() const { return activeVertices_; }
     /// Bytes a frame reads and writes at least once (compulsory traffic): curves and tables, the template blend
     /// (rest + displacements + frame), normals (CSR, triangles, frame), the triangle corners (triangles, frame, 80
-    /// bytes a triangle written), the map (32-byte device records and output of active blocks, triangle corners).
+    /// bytes a triangle written), the map (32-byte device records and output of active blocks, triangle corners,
+    /// the active-block list).
     /// Gathers that hit a cache again are not counted.
     double bytesPerFrame() const;
     /// Bytes of the rig as uploaded (what a player keeps resident besides its outputs).

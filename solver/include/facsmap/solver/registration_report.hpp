@@ -41,6 +41,8 @@ struct RegionDistance {
     std::string name;
     std::string ranges; ///< in template vertex indices
     DistanceStats distance;
+    DistanceStats covered; ///< over the region's vertices whose closest point is inside the face (see below)
+    DistanceStats targetToTemplate; ///< over face points whose closest template triangle lies in the region
 };
 
 struct LandmarkResidual {
@@ -66,6 +68,17 @@ struct RegistrationReport {
     double secondsReport = 0.0;
     NonrigidResult nonrigid; ///< stage logs (positions cleared)
     DistanceStats distance;  ///< over every template vertex in the region
+    /// Over the template vertices whose closest point on the face is not on its boundary and has a normal within
+    /// NonrigidOptions::maxNormalAngleDegrees of the template's: the part of the template the
+    /// face has data for. A face that shows less than the template (a frontal mask such as the
+    /// MediaPipe mesh, a scan with holes, a closed mouth where the template has inner lips) leaves the rest of the
+    /// template to the stiffness term, far from any surface; `distance` counts those vertices, `covered` judges the
+    /// fit where there is something to fit.
+    DistanceStats covered;
+    /// Distance of the face's points (vertices or samples) to the conformed template surface, over the points whose
+    /// closest template point is not on the template's boundary: does the template reach every part of the face
+    /// it covers? (`distance` and `covered` look the other way.)
+    DistanceStats targetToTemplate;
     std::vector<RegionDistance> regions;
     std::vector<LandmarkResidual> landmarks;
     TriangleQuality triangles;

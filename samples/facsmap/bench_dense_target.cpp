@@ -1,0 +1,76 @@
+#include "bench_dense_target.hpp"
+
+#include "facsmap/solver/curve.hpp"
+#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/solver/sampled_rig.hpp"
+#include "facsmap/solver/synthetic_face.hpp"
+
+#include <algorithm>
+#include <filesystem>
+
+namespace facsmap::cli {
+
+BenchTemplate loadBenchTemplate(const BenchEnv& env) {
+    BenchTemplate set;
+    const std::filesystem::path ict = env.dataDir ? *env.dataDir / "ict-facekit" : std::filesystem::path();
+    if (env.dataDir && std::filesystem::exists(ict / "generic_neutral_mesh.obj")) {
+        const Mesh neutral = readMesh(ict / "generic_neutral_mesh.obj");
+        constexpr std::uint32_t kSkin = 11248; // vertices 0..11247: face, head and neck (data README)
+        set.name = "ict-skin";
+        set.mesh.positions = neutral.positions.topRows(kSkin);
+        for (std::size_t f = 0; f < neutral.faces.size(); ++f) {
+            const auto face = neutral.faces[f];
+            if (std::all_of(face.begin(), face.end(), [](std::uint32_t v) { return v < kSkin; })) {
+                set.mesh.faces.add(face);
+            }
+        }
+        std::vector<std::filesystem::path> files;
+        for (const auto& entry : std::filesystem::directory_iterator(ict / "expressions")) {
+            if (isMeshFile(entry.path()))
+                files.push_back(entry.path());
+        }
+        std::sort(files.begin(), files.end());
+        for (const auto& file : files) {
+            set.shapeNames.push_back(file.stem().string());
+            set.deltas.push_back(readMesh(file).positions.topRows(kSkin) - set.mesh.positions);
+        }
+    } else {
+        const SyntheticFace face = makeSyntheticFace();
+        set.name = "synthetic";
+        set.mesh = face.neutral;
+        set.shapeNames = face.shapeNames;
+        for (const Positions& s : face.shapes)
+            set.deltas.push_back(s - face.neutral.positions);
+    }
+    return set;
+}
+
+std::vector<ActionUnit> onePerShapeAus(const BenchTemplate& templ) {
+    std::vector<ActionUnit> aus;
+    for (std::uint32_t j = 0; j < templ.shapeNames.size(); ++j) {
+        aus.push_back(ActionUnit{templ.shapeNames[j], {AuShapeWeight{j, 1.0f}}});
+    }
+    return aus;
+}
+
+std::vector<PackedCurve> allActiveBenchCurves(std::size_t aus) {
+    std::vector<PackedCurve> curves;
+    for (std::size_t a = 0; a < aus; ++a) {
+        CurveParams p;
+        p.onsetLatency = 0.05 * static_cast<double>(a % 4);
+        p.peakLatency = 0.6;
+        p.offsetLatency = 2.0;
+        p.peakAmplitude = 0.5 + 0.1 * static_cast<double>(a % 5);
+        curves.push_back(PackedCurve{AuCurve(p).segments(0.0), static_cast<std::uint32_t>(a)});
+    }
+    return curves;
+}
+
+Rig denseBenchRig(const BenchTemplate& templ, std::size_t points) {
+    SampledRigOptions sampling;
+    sampling.densePoints = points;
+    sampling.seed = 11;
+    return makeSampledRig(templ.mesh, templ.shapeNames, templ.deltas, onePerShapeAus(templ), sampling);
+}
+
+} // namespace facsmap::cli

@@ -1,0 +1,116 @@
+// facsmap bench render: the OffscreenRenderer (engine/offscreen_renderer.hpp) drawing Player frames of a dense
+// target straight from the player's output buffer, 1024 x 1024, 4x MSAA, readback included (PNG writing is not).
+// The target is a sampled point cloud (bench_dense_target.hpp: ICT skin template with 35 AUs when the data is there,
+// else the synthetic face), drawn as splats. Frames are pipelined as an application would run them: frame i+1 is
+// played and drawn while the CPU copies frame i's pixels out. Reported: wall-clock fps of that loop and the GPU
+// milliseconds (timestamps, medians) of playback, draw (render pass with the MSAA resolve) and readback (the copy).
+
+#include "bench_dense_target.hpp"
+#include "bench_registry.hpp"
+
+#include "facsmap/engine/context.hpp"
+#include "facsmap/engine/offscreen_renderer.hpp"
+#include "facsmap/engine/player.hpp"
+#include "facsmap/solver/playback_rig.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace facsmap::cli {
+namespace {
+
+double median(std::vector<double> v) {
+    if (v.empty())
+        return 0.0;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+}
+
+} // namespace
+
+void benchRender(BenchEnv& env) {
+    const Context context;
+    const std::string device = context.deviceName();
+    auto add = [&](const std::string& caseName, const std::string& metric, double value, const std::string& unit) {
+        env.report.add({"render", caseName, metric, value, unit, device});
+    };
+    const BenchTemplate templ = loadBenchTemplate(env);
+    const std::vector<PackedCurve> curves = allActiveBenchCurves(templ.shapeNames.size());
+    std::fprintf(stderr, "render: template %s, %lld vertices, %zu AUs\n", templ.name.c_str(),
+                 static_cast<long long>(templ.mesh.positions.rows()), templ.shapeNames.size());
+
+    struct Spec {
+        std::string name;
+        std::size_t vertices;
+        std::uint32_t size;
+    };
+    std::vector<Spec> specs = {{"dense-1M-1024", 1'000'000, 1024}};
+    if (!env.quick)
+        specs.insert(specs.begin(), Spec{"dense-100k-1024", 100'000, 1024});
+    for (const Spec& spec : specs) {
+        const Rig rig = denseBenchRig(templ, spec.vertices);
+        const PlaybackRig playback = buildPlaybackRig(rig);
+        Player player(context, playback);
+        player.setCurves(curves);
+        RendererOptions options;
+        options.width = spec.size;
+        options.height = spec.size;
+        OffscreenRenderer renderer(context, rig, options);
+        const Camera camera = renderer.camera(CameraOptions{CameraView::ThreeQuarter});
+        std::vector<std::uint8_t> image(std::size_t{4} * spec.size * spec.size);
+
+        std::vector<double> playMs, drawMs, readMs;
+        // One pipelined step: play and draw frame k, then copy out frame k-1 (its render has had a frame's time).
+        std::optional<std::pair<PlayerFrame, RenderTicket>> previous;
+        auto step = [&](double t, bool record) {
+            const vk::Semaphore ready = renderer.nextWaitSemaphore();
+            const PlayerFrame frame = player.submit(t, ready);
+            const RenderTicket ticket =
+                renderer.render(player.output(frame.slot).handle(), 0, player.format(), camera, ready);
+            if (previous) {
+                const std::span<const std::uint8_t> pixels = renderer.pixels(previous->second);
+                std::memcpy(image.data(), pixels.data(), pixels.size());
+                if (record) {
+                    playMs.push_back(player.gpuMilliseconds(previous->first));
+                    const RenderTimes times = renderer.milliseconds(previous->second);
+                    drawMs.push_back(times.draw);
+                    readMs.push_back(times.readback);
+                }
+            }
+            previous = std::make_pair(frame, ticket);
+        };
+        auto drain = [&] {
+            if (!previous)
+                return;
+            const std::span<const std::uint8_t> pixels = renderer.pixels(previous->second);
+            std::memcpy(image.data(), pixels.data(), pixels.size());
+            previous.reset();
+        };
+        // Warm-up: lavapipe compiles shaders at first use.
+        for (int k = 0; k < 3; ++k)
+            step(0.6, false);
+        drain();
+        const int frames = env.quick ? 8 : 40;
+        const auto start = std::chrono::steady_clock::now();
+        for (int k = 0; k < frames; ++k)
+            step(0.3 + 0.6 * k / frames, true);
+        drain();
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+        add(spec.name, "fps", frames / seconds, "1/s");
+        add(spec.name, "frame_ms", 1e3 * seconds / frames, "ms");
+        add(spec.name, "playback_gpu_ms", median(playMs), "ms");
+        add(spec.name, "draw_gpu_ms", median(drawMs), "ms");
+        add(spec.name, "readback_gpu_ms", median(readMs), "ms");
+        add(spec.name, "gpu_ms", median(playMs) + median(drawMs) + median(readMs), "ms");
+        add(spec.name, "samples", renderer.samples(), "1");
+        add(spec.name, "vertices", static_cast<double>(spec.vertices), "1");
+    }
+}
+
+} // namespace facsmap::cli

@@ -1,0 +1,12 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+#include "render_common.glsl"
+#include "render_shading.glsl"
+
+layout(location = 0) in vec3 inPosition;
+layout(location = 1) in vec3 inNormal;
+layout(location = 0) out vec4 outColour;
+
+void main() {
+    outColour = shadeSkin(inPosition, inNormal);
+}

@@ -1,0 +1,57 @@
+# CLI smoke test of `facsmap render`: the synthetic demo rig, a few small frames and a contact sheet, checked to
+# exist, to be PNGs of the asked size, and to leave no temporary file. Run by ctest:
+#   cmake -DFACSMAP=<exe> -DWORK=<dir> -P render_smoke.cmake
+if(NOT FACSMAP OR NOT WORK)
+  message(FATAL_ERROR "pass -DFACSMAP=... -DWORK=...")
+endif()
+file(REMOVE_RECURSE "${WORK}")
+file(MAKE_DIRECTORY "${WORK}")
+
+function(run)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "failed (${rc}): ${ARGN}\n${out}\n${err}")
+  endif()
+endfunction()
+
+# PNG width and height are big-endian u32 at bytes 16 and 20 of the IHDR chunk.
+function(check_png file width height)
+  if(NOT EXISTS "${file}")
+    message(FATAL_ERROR "missing ${file}")
+  endif()
+  file(READ "${file}" head LIMIT 24 HEX)
+  string(SUBSTRING "${head}" 0 16 signature)
+  if(NOT signature STREQUAL "89504e470d0a1a0a")
+    message(FATAL_ERROR "${file} is not a PNG (${signature})")
+  endif()
+  string(SUBSTRING "${head}" 32 8 w)
+  string(SUBSTRING "${head}" 40 8 h)
+  math(EXPR w "0x${w}")
+  math(EXPR h "0x${h}")
+  if(width AND NOT (w EQUAL width AND h EQUAL height))
+    message(FATAL_ERROR "${file} is ${w}x${h}, expected ${width}x${height}")
+  endif()
+endfunction()
+
+run("${FACSMAP}" demo --out "${WORK}/demo" --recipe happiness --fps 2)
+run("${FACSMAP}" render "${WORK}/demo/rig.facsrig" --recipe happiness --size 96x64 --fps 3 --view turntable
+    --out "${WORK}/frames")
+file(GLOB frames "${WORK}/frames/frame_*.png")
+list(LENGTH frames count)
+if(count LESS 4)
+  message(FATAL_ERROR "expected at least 4 frames, got ${count}")
+endif()
+check_png("${WORK}/frames/frame_00000.png" 96 64)
+run("${FACSMAP}" render "${WORK}/demo/rig.facsrig" --contact-sheet --size 48x48 --out "${WORK}/sheet")
+check_png("${WORK}/sheet/contact_sheet.png" "" "")
+file(GLOB temporaries "${WORK}/frames/*.tmp-*" "${WORK}/sheet/*.tmp-*")
+if(temporaries)
+  message(FATAL_ERROR "temporary files left: ${temporaries}")
+endif()
+# Bad input: one line, non-zero exit, nothing written.
+execute_process(COMMAND "${FACSMAP}" render "${WORK}/demo/rig.facsrig" --recipe happiness --size 12 --out
+                "${WORK}/bad" RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(rc EQUAL 0 OR NOT err MATCHES "--size")
+  message(FATAL_ERROR "--size 12 was not refused clearly (rc ${rc}): ${err}")
+endif()
+file(REMOVE_RECURSE "${WORK}")

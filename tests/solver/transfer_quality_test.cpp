@@ -1,0 +1,645 @@
+// Transfer quality through the whole pipeline on the shared data (issue 4): conform, deviation transfer and binding
+// of ICT-FaceKit onto ICT identities given as a point cloud, in another pose and units, shuffled; onto the Lee
+// Perry-Smith head, the MakeHuman head and the MediaPipe portrait (behavioural checks); and with a template that is
+// not the source. Every figure is printed and recorded; each is asserted against the issue's goal where reached,
+// else against the level reached (commented with the measurement).
+//
+// rel_err(E) = ||result - reference|| / ||reference - target|| over the face region 0..9408 (for a cloud: the
+// samples taken from triangles of that region), reference = target + s R (E - neutral), s R the pose applied to the
+// target. The naive baseline copies s R (E - neutral), read on the template through the correspondence, onto the
+// conformed template and binds it like the transfer: no 1-ring transform.
+
+#include "facsmap/solver/discrete_geometry.hpp"
+#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/solver/surface_binding.hpp"
+#include "facsmap/solver/transfer_pipeline.hpp"
+#include "facsmap/solver/vertex_region.hpp"
+
+#include "test_data.hpp"
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+
+namespace facsmap {
+namespace {
+
+constexpr std::uint32_t kSkin = 11248;    // ICT skin 0..11247
+constexpr std::uint32_t kFaceLast = 9408; // ICT face 0..9408
+
+std::filesystem::path repoLandmarks(const std::string& name) {
+    return std::filesystem::path(FACSMAP_QUALITY_SOURCE_DIR) / "data" / "landmarks" / name;
+}
+
+// ICT: the neutral, its 35 expressions (full meshes) and identity modes, loaded once for the whole executable.
+struct Ict {
+    SourceFace source;
+    std::vector<Positions> modes; ///< identity_k - neutral, full meshes
+};
+
+const Ict& ict(const std::filesystem::path& data) {
+    static const Ict loaded = [&] {
+        namespace fs = std::filesystem;
+        const fs::path dir = data / "ict-facekit";
+        Ict d;
+        d.source.neutral = readMesh(dir / "generic_neutral_mesh.obj");
+        d.source.landmarks = readLandmarks(repoLandmarks("ict_neutral.json"));
+        std::vector<fs::path> files;
+        for (const auto& entry : fs::directory_iterator(dir / "expressions"))
+            files.push_back(entry.path());
+        std::sort(files.begin(), files.end());
+        for (const fs::path& f : files) {
+            d.source.shapes.push_back(readMesh(f).positions);
+            d.source.shapeNames.push_back(f.stem().string());
+        }
+        for (int k = 0; k < 10; ++k) {
+            char name[32];
+            std::snprintf(name, sizeof name, "identity%03d.obj", k);
+            d.modes.push_back(readMesh(dir / "identities" / name).positions - d.source.neutral.positions);
+        }
+        return d;
+    }();
+    return loaded;
+}
+
+// neutral + sum_k w_k mode_k with w_k ~ N(0, sigma^2), seeded; `modes` of the available ones.
+Positions identity(const Ict& d, std::uint32_t seed, int modes, double sigma) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> weight(0.0, sigma);
+    Positions p = d.source.neutral.positions;
+    for (int k = 0; k < modes; ++k)
+        p += weight(rng) * d.modes[static_cast<std::size_t>(k)];
+    return p;
+}
+
+// The issue's peer identity, the target of transfer_test.cpp: w = numpy.random.default_rng(0).standard_normal(10).
+Positions peerIdentity(const Ict& d) {
+    const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012,  -0.53566937,
+                                0.36159505, 1.30400005,  0.94708096, -0.70373524, -1.26542147};
+    Positions p = d.source.neutral.positions;
+    for (int k = 0; k < 10; ++k)
+        p += weights[k] * d.modes[static_cast<std::size_t>(k)];
+    return p;
+}
+
+Mesh skinMesh(const Ict& d, const Positions& positions) {
+    Mesh m = d.source.neutral;
+    m.positions = positions;
+    m.normals = Positions();
+    return cutToVertices(m, parseVertexRanges("0-11247", m.vertexCount())).mesh;
+}
+
+// A target made from an ICT skin: what the pipeline sees, and for every target point the ICT vertices and
+// barycentric weights it was made from (one vertex with weight 1 for a mesh vertex).
+struct Target {
+    Mesh mesh;
+    Landmarks landmarks;
+    Similarity pose; ///< ICT frame -> target frame
+    std::vector<std::array<std::uint32_t, 3>> from;
+    std::vector<Eigen::Vector3d> weights;
+    std::vector<bool> inFace;
+};
+
+Target meshTarget(const Ict& d, const Mesh& skin, const Similarity& pose, bool shuffle, std::uint32_t seed) {
+    const auto n = static_cast<std::uint32_t>(skin.vertexCount());
+    std::vector<std::uint32_t> order(n); // order[j] = ICT vertex of target vertex j
+    std::iota(order.begin(), order.end(), 0u);
+    if (shuffle) {
+        std::mt19937 rng(seed);
+        std::shuffle(order.begin(), order.end(), rng);
+    }
+    std::vector<std::uint32_t> where(n);
+    for (std::uint32_t j = 0; j < n; ++j)
+        where[order[j]] = j;
+    Target t;
+    t.pose = pose;
+    const Positions posed = pose.apply(skin.positions);
+    t.mesh.positions.resize(n, 3);
+    for (std::uint32_t j = 0; j < n; ++j)
+        t.mesh.positions.row(j) = posed.row(order[j]);
+    for (std::size_t f = 0; f < skin.faces.size(); ++f) {
+        std::vector<std::uint32_t> face;
+        for (std::uint32_t v : skin.faces[f])
+            face.push_back(where[v]);
+        t.mesh.faces.add(face);
+    }
+    t.landmarks.units = pose.scale > 5 ? "mm" : "cm";
+    for (const auto& [name, l] : d.source.landmarks.byName)
+        t.landmarks.byName[name].vertex = where[*l.vertex];
+    for (std::uint32_t j = 0; j < n; ++j) {
+        t.from.push_back({order[j], order[j], order[j]});
+        t.weights.emplace_back(1.0, 0.0, 0.0);
+        t.inFace.push_back(order[j] <= kFaceLast);
+    }
+    return t;
+}
+
+// `count` area-weighted samples of the skin (seeded), posed; no normals, no faces; point landmarks.
+Target cloudTarget(const Ict& d, const Mesh& skin, const Similarity& pose, Eigen::Index count, std::uint64_t seed) {
+    const auto tris = skin.triangles();
+    std::vector<double> cumulative;
+    double total = 0.0;
+    for (const Triangle& tr : tris) {
+        const Eigen::Vector3d a = skin.positions.row(tr[0]);
+        total += 0.5 * (Eigen::Vector3d(skin.positions.row(tr[1])) - a)
+                           .cross(Eigen::Vector3d(skin.positions.row(tr[2])) - a)
+                           .norm();
+        cumulative.push_back(total);
+    }
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    Target t;
+    t.pose = pose;
+    Positions samples(count, 3);
+    for (Eigen::Index k = 0; k < count; ++k) {
+        const auto f = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), u(rng) * total) -
+                                                cumulative.begin());
+        const Triangle& tr = tris[std::min(f, tris.size() - 1)];
+        const double r1 = std::sqrt(u(rng));
+        const double r2 = u(rng);
+        const Eigen::Vector3d w(1 - r1, r1 * (1 - r2), r1 * r2);
+        samples.row(k) =
+            w[0] * skin.positions.row(tr[0]) + w[1] * skin.positions.row(tr[1]) + w[2] * skin.positions.row(tr[2]);
+        t.from.push_back({tr[0], tr[1], tr[2]});
+        t.weights.push_back(w);
+        t.inFace.push_back(tr[0] <= kFaceLast && tr[1] <= kFaceLast && tr[2] <= kFaceLast);
+    }
+    t.mesh.positions = pose.apply(samples);
+    t.landmarks.units = pose.scale > 5 ? "mm" : "cm";
+    for (const auto& [name, l] : d.source.landmarks.byName) {
+        t.landmarks.byName[name].position = pose.apply(Eigen::Vector3d(skin.positions.row(*l.vertex).transpose()));
+    }
+    return t;
+}
+
+struct Scores {
+    double median = 0.0;
+    double worst = 0.0;
+    std::string worstName;
+};
+
+// rel_err per shape on the target's points against target + s R (E - neutral); `onTarget[k]` is shape k on the
+// target's points.
+Scores score(const Ict& d, const Target& t, const std::vector<Positions>& onTarget) {
+    const Eigen::Matrix3d linear = t.pose.scale * t.pose.rotation;
+    std::vector<double> errors;
+    for (std::size_t k = 0; k < onTarget.size(); ++k) {
+        const Positions delta = d.source.shapes[k] - d.source.neutral.positions;
+        double num = 0.0;
+        double den = 0.0;
+        for (std::size_t j = 0; j < t.from.size(); ++j) {
+            if (!t.inFace[j])
+                continue;
+            Eigen::Vector3d motion = Eigen::Vector3d::Zero();
+            for (int c = 0; c < 3; ++c)
+                motion += t.weights[j][c] * delta.row(t.from[j][static_cast<std::size_t>(c)]).transpose();
+            motion = linear * motion;
+            const auto row = static_cast<Eigen::Index>(j);
+            const Eigen::Vector3d moved = onTarget[k].row(row).transpose() - t.mesh.positions.row(row).transpose();
+            num += (moved - motion).squaredNorm();
+            den += motion.squaredNorm();
+        }
+        errors.push_back(std::sqrt(num / den));
+    }
+    Scores s;
+    const auto worst = std::max_element(errors.begin(), errors.end());
+    s.worst = *worst;
+    s.worstName = d.source.shapeNames[static_cast<std::size_t>(worst - errors.begin())];
+    std::sort(errors.begin(), errors.end());
+    s.median = errors[errors.size() / 2];
+    return s;
+}
+
+std::vector<Positions> everyShapeOnTarget(const Rig& rig) {
+    std::vector<Positions> out;
+    for (std::size_t k = 0; k < rig.shapeDisplacements.size(); ++k)
+        out.push_back(shapeOnTarget(rig, k));
+    return out;
+}
+
+// The naive baseline: the source's own template-space displacement, mapped by the pose's linear part, in place of
+// the transferred one. `sourceFrames` are the source frames read on the template (template != source), or empty
+// for the template being the source (its region rows are the frames).
+std::vector<Positions> naiveOnTarget(const Ict& d, const TransferPipelineResult& r, const Positions& sourceNeutral,
+                                     const std::vector<Positions>& sourceFrames) {
+    const Similarity& s = r.targetConform.rigid;
+    Eigen::Matrix3d linear = s.scale * s.rotation;
+    if (r.sourceConform)
+        linear = linear * (r.sourceConform->rigid.scale * r.sourceConform->rigid.rotation).inverse();
+    Rig naive = r.rig;
+    for (std::size_t k = 0; k < naive.shapeDisplacements.size(); ++k) {
+        Positions delta(static_cast<Eigen::Index>(r.regionVertices.size()), 3);
+        for (std::size_t i = 0; i < r.regionVertices.size(); ++i) {
+            const auto row = static_cast<Eigen::Index>(i);
+            delta.row(row) = sourceFrames.empty()
+                                 ? Eigen::RowVector3d(d.source.shapes[k].row(r.regionVertices[i]) -
+                                                      d.source.neutral.positions.row(r.regionVertices[i]))
+                                 : Eigen::RowVector3d(sourceFrames[k].row(row) - sourceNeutral.row(row));
+        }
+        naive.shapeDisplacements[k] = delta * linear.transpose();
+    }
+    return everyShapeOnTarget(naive);
+}
+
+void report(const char* name, const Scores& ours, const Scores& naive, double seconds) {
+    std::printf(
+        "[quality %s] ours median %.4f worst %.4f (%s) | naive copy median %.4f worst %.4f (%s) | pipeline %.1f s\n",
+        name, ours.median, ours.worst, ours.worstName.c_str(), naive.median, naive.worst, naive.worstName.c_str(),
+        seconds);
+    ::testing::Test::RecordProperty("median", std::to_string(ours.median));
+    ::testing::Test::RecordProperty("worst", std::to_string(ours.worst));
+    ::testing::Test::RecordProperty("naive_median", std::to_string(naive.median));
+    ::testing::Test::RecordProperty("naive_worst", std::to_string(naive.worst));
+}
+
+double totalSeconds(const TransferTimings& t) {
+    return t.conformSource + t.conformTarget + t.factor + t.transfer + t.bind;
+}
+
+TransferPipelineOptions skinOptions() {
+    TransferPipelineOptions o;
+    o.templateRegion = parseVertexRanges("0-11247", 26719);
+    return o;
+}
+
+struct Measured {
+    Scores ours;
+    Scores naive;
+};
+
+// Where each face point of the target is bound, read back in the source neutral, against where it truly is (cm):
+// the correspondence error the transfer inherits. Printed, not asserted (issue 3 owns the registration goals).
+void printCorrespondence(const Ict& d, const Target& t, const TransferPipelineResult& r) {
+    const Positions& neutral = d.source.neutral.positions;
+    std::vector<double> err;
+    double squares = 0.0;
+    for (std::size_t j = 0; j < t.from.size(); ++j) {
+        if (!t.inFace[j])
+            continue;
+        Eigen::Vector3d truth = Eigen::Vector3d::Zero();
+        for (int c = 0; c < 3; ++c)
+            truth += t.weights[j][c] * neutral.row(t.from[j][static_cast<std::size_t>(c)]).transpose();
+        const BoundPoint& b = r.rig.binding.points[j];
+        const Triangle& tr = r.rig.binding.templateTriangles[b.triangle];
+        const Eigen::Vector3d bound = (1 - b.b1 - b.b2) * neutral.row(r.regionVertices[tr[0]]).transpose() +
+                                      b.b1 * neutral.row(r.regionVertices[tr[1]]).transpose() +
+                                      b.b2 * neutral.row(r.regionVertices[tr[2]]).transpose();
+        err.push_back((bound - truth).norm());
+        squares += err.back() * err.back();
+    }
+    if (err.empty())
+        return;
+    std::sort(err.begin(), err.end());
+    std::printf(
+        "[correspondence] bound point vs true point on the source, cm: rms %.4f median %.4f p95 %.4f max %.4f\n",
+        std::sqrt(squares / static_cast<double>(err.size())), err[err.size() / 2], err[err.size() * 95 / 100],
+        err.back());
+}
+
+Measured runIct(const Ict& d, const Target& t, const char* name) {
+    const TransferPipelineResult r = runTransferPipeline(d.source, nullptr, t.mesh, t.landmarks, skinOptions());
+    Measured m;
+    printCorrespondence(d, t, r);
+    m.ours = score(d, t, everyShapeOnTarget(r.rig));
+    m.naive = score(d, t, naiveOnTarget(d, r, Positions(), {}));
+    report(name, m.ours, m.naive, totalSeconds(r.seconds));
+    return m;
+}
+
+Similarity rotatedMillimetres() {
+    Similarity pose;
+    pose.rotation = Eigen::AngleAxisd(30.0 * std::numbers::pi / 180.0, Eigen::Vector3d(0.3, 1.0, 0.2).normalized())
+                        .toRotationMatrix();
+    pose.scale = 10.0;                                // cm -> mm
+    pose.translation = Eigen::Vector3d(1000.0, 0, 0); // a metre
+    return pose;
+}
+
+// The issue's hard target: identity modes at 0.9 sigma (the data has 10 modes, not 20: all 10 are used), shuffled
+// vertices, mm, rotated, translated.
+Similarity hardPose() {
+    Similarity pose;
+    pose.rotation = Eigen::AngleAxisd(0.7, Eigen::Vector3d(-0.4, 1.0, 0.3).normalized()).toRotationMatrix();
+    pose.scale = 10.0;
+    pose.translation = Eigen::Vector3d(-250.0, 1200.0, 430.0);
+    return pose;
+}
+
+TEST(TransferQualityIct, PointCloudTarget) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const Mesh skin = skinMesh(d, peerIdentity(d));
+    const Measured m = runIct(d, cloudTarget(d, skin, Similarity{}, 200000, 99), "cloud-200k");
+    EXPECT_LE(m.ours.median, 0.06);
+    EXPECT_LE(m.ours.worst, 0.15);
+}
+
+TEST(TransferQualityIct, RotatedScaledTranslatedTarget) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const Mesh skin = skinMesh(d, peerIdentity(d));
+    const Measured m = runIct(d, meshTarget(d, skin, rotatedMillimetres(), false, 0), "rotated-mm-1m");
+    EXPECT_LE(m.ours.median, 0.06);
+    EXPECT_LE(m.ours.worst, 0.15);
+}
+
+TEST(TransferQualityIct, HardMeshTarget) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const Mesh skin = skinMesh(d, identity(d, 2026, 10, 0.9));
+    const Measured m = runIct(d, meshTarget(d, skin, hardPose(), true, 31), "hard-mesh");
+    EXPECT_LE(m.ours.median, 0.105); // goal: half the plain pipeline's 0.21
+    EXPECT_LE(m.ours.worst, 0.29);   // half of 0.58
+}
+
+TEST(TransferQualityIct, HardPointCloudTarget) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const Mesh skin = skinMesh(d, identity(d, 2026, 10, 0.9));
+    const Measured m = runIct(d, cloudTarget(d, skin, hardPose(), 200000, 1234), "hard-cloud-200k");
+    EXPECT_LE(m.ours.median, 0.085); // goal: half the plain pipeline's 0.17
+    EXPECT_LE(m.ours.worst, 0.29);   // half of 0.58
+}
+
+// Template != source: template = ICT neutral skin, source = an ICT identity with its expressions (identity + E -
+// neutral, the data README's construction), target = another identity, same topology. The source frames are read on the
+// template through a binding to the source surface; the naive baseline reads them the same way.
+TEST(TransferQualityIct, TemplateIsNotTheSource) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    // The source is its skin (0..11247, a prefix: landmark vertices keep their numbers), as a capture would be: with
+    // the whole ICT mesh the template's lid rims bind to the eyelash and eye-occlusion strips, which do not blink.
+    SourceFace source;
+    const Positions sourceIdentity = identity(d, 11, 10, 1.0);
+    source.neutral = skinMesh(d, sourceIdentity);
+    source.landmarks = d.source.landmarks;
+    source.shapeNames = d.source.shapeNames;
+    for (const Positions& e : d.source.shapes) {
+        source.shapes.push_back((sourceIdentity + (e - d.source.neutral.positions)).topRows(kSkin));
+    }
+    const TemplateFace templ{d.source.neutral, d.source.landmarks};
+    const Target t = meshTarget(d, skinMesh(d, identity(d, 12, 10, 1.0)), Similarity{}, false, 0);
+    const TransferPipelineResult r = runTransferPipeline(source, &templ, t.mesh, t.landmarks, skinOptions());
+    ASSERT_TRUE(r.sourceConform.has_value());
+
+    // The pipeline's reading of the source frames on the template, repeated for the naive baseline.
+    Positions onSource(static_cast<Eigen::Index>(r.regionVertices.size()), 3);
+    for (std::size_t i = 0; i < r.regionVertices.size(); ++i) {
+        onSource.row(static_cast<Eigen::Index>(i)) = r.sourceConform->positions.row(r.regionVertices[i]);
+    }
+    BindingOptions follow;
+    follow.fadeStart = 1.0e9;
+    follow.fadeEnd = 2.0e9;
+    follow.boundaryFadeEnd = 2.0e9;
+    const Binding binding = bindToSurface(source.neutral, onSource, follow);
+    const Positions restNormals = vertexNormals(source.neutral.positions, binding.templateTriangles);
+    std::vector<Positions> frames;
+    for (const Positions& shape : source.shapes) {
+        Positions moved;
+        Positions normals;
+        applyBinding(binding, onSource, Positions(), source.neutral.positions, restNormals, shape,
+                     vertexNormals(shape, binding.templateTriangles), moved, normals);
+        frames.push_back(std::move(moved));
+    }
+    const Scores ours = score(d, t, everyShapeOnTarget(r.rig));
+    const Scores naive = score(d, t, naiveOnTarget(d, r, onSource, frames));
+    report("template-not-source", ours, naive, totalSeconds(r.seconds));
+    // No goal in the issue; two correspondences (template -> source, template -> target) add up. Measured 0.0855 /
+    // 0.1159 (mouthClose); asserted at the level reached.
+    EXPECT_LE(ours.median, 0.10);
+    EXPECT_LE(ours.worst, 0.15);
+}
+
+// Behavioural checks on a real target. Vertex groups are ICT template vertices (Multi-PIE landmark slots of
+// vertex_indices.json), found on the target as the target vertex nearest to each conformed template vertex.
+struct Group {
+    const char* name;
+    std::vector<std::uint32_t> ict;
+};
+const Group kCornerRight{"mouth corner right", {5708}};
+const Group kCornerLeft{"mouth corner left", {6213}};
+const Group kLowerLip{"lower lip", {5518, 5957, 6461}};
+const Group kChin{"chin", {966}};
+const Group kUpperLidLeft{"left upper lid", {3751, 3756}};
+const Group kLowerLidLeft{"left lower lid", {3725, 3732}};
+const Group kUpperLidRight{"right upper lid", {1542, 1537}};
+const Group kLowerLidRight{"right lower lid", {1518, 1511}};
+
+struct Behaviour {
+    const Ict& d;
+    const TransferPipelineResult& r;
+    std::vector<Positions> shapes;
+
+    std::size_t shape(const std::string& name) const {
+        const auto it = std::find(r.rig.shapeNames.begin(), r.rig.shapeNames.end(), name);
+        if (it == r.rig.shapeNames.end())
+            throw std::runtime_error("the rig has no shape " + name); // fails the test
+        return static_cast<std::size_t>(it - r.rig.shapeNames.begin());
+    }
+    std::vector<std::uint32_t> onTarget(const Group& g) const {
+        std::vector<std::uint32_t> out;
+        const Positions& target = r.rig.target.positions;
+        for (std::uint32_t v : g.ict) {
+            const auto at = std::find(r.regionVertices.begin(), r.regionVertices.end(), v) - r.regionVertices.begin();
+            const Eigen::RowVector3d c = r.rig.templateNeutral.row(at);
+            Eigen::Index best = 0;
+            (target.rowwise() - c).rowwise().squaredNorm().minCoeff(&best);
+            out.push_back(static_cast<std::uint32_t>(best));
+        }
+        return out;
+    }
+    // Mean motion of the group on the target in shape k.
+    Eigen::Vector3d motion(const Group& g, std::size_t k) const {
+        Eigen::Vector3d m = Eigen::Vector3d::Zero();
+        const auto vertices = onTarget(g);
+        for (std::uint32_t v : vertices)
+            m += (shapes[k].row(v) - r.rig.target.positions.row(v)).transpose();
+        return m / static_cast<double>(vertices.size());
+    }
+    Eigen::Vector3d position(const Group& g, std::size_t k) const {
+        Eigen::Vector3d m = Eigen::Vector3d::Zero();
+        const auto vertices = onTarget(g);
+        for (std::uint32_t v : vertices)
+            m += shapes[k].row(v).transpose();
+        return m / static_cast<double>(vertices.size());
+    }
+    Eigen::Vector3d rest(const Group& g) const {
+        Eigen::Vector3d m = Eigen::Vector3d::Zero();
+        const auto vertices = onTarget(g);
+        for (std::uint32_t v : vertices)
+            m += r.rig.target.positions.row(v).transpose();
+        return m / static_cast<double>(vertices.size());
+    }
+    // The same on the source (ICT frame, cm).
+    Eigen::Vector3d sourceMotion(const Group& g, std::size_t k) const {
+        Eigen::Vector3d m = Eigen::Vector3d::Zero();
+        for (std::uint32_t v : g.ict)
+            m += (d.source.shapes[k].row(v) - d.source.neutral.positions.row(v)).transpose();
+        return m / static_cast<double>(g.ict.size());
+    }
+    Eigen::Vector3d up() const { return r.targetConform.rigid.rotation * Eigen::Vector3d::UnitY(); }
+    Eigen::Vector3d left() const { return r.targetConform.rigid.rotation * Eigen::Vector3d::UnitX(); } // subject's left
+    double scale() const { return r.targetConform.rigid.scale; }
+};
+
+// Prints every behavioural figure of `b` under `name`; asserts them when `check` (the transfer; the naive baseline
+// is only printed beside it).
+void behaviourFigures(const Ict& d, const TransferPipelineResult& r, const Behaviour& b, const Mesh& target,
+                      const std::string& name, bool check) {
+
+    // No NaN anywhere.
+    bool finite = true;
+    for (const Positions& p : b.shapes)
+        finite = finite && p.allFinite();
+    for (const Positions& p : r.rig.shapeDisplacements)
+        finite = finite && p.allFinite();
+    std::printf("[behaviour %s] every shape finite: %s\n", name.c_str(), finite ? "yes" : "NO");
+    if (check) {
+        EXPECT_TRUE(finite);
+    }
+
+    // Skin outside the face: target vertices that do not follow the template (weight 0: back of a bust, body) or are
+    // bound to template triangles outside the face region 0..9408 whose source vertices stay still in every shape
+    // (within 0.1% of the shape's largest source motion; ICT's neck itself moves in mouthStretch, so the head and neck
+    // region as a whole is not still). Worst over shapes of their largest motion against the shape's largest.
+    std::vector<double> sourceLargest;
+    for (const Positions& e : d.source.shapes)
+        sourceLargest.push_back((e - d.source.neutral.positions).topRows(kSkin).rowwise().norm().maxCoeff());
+    std::vector<bool> stillSource(kSkin, true);
+    for (std::size_t k = 0; k < d.source.shapes.size(); ++k) {
+        const Eigen::VectorXd m = (d.source.shapes[k] - d.source.neutral.positions).topRows(kSkin).rowwise().norm();
+        for (std::uint32_t v = 0; v < kSkin; ++v)
+            stillSource[v] = stillSource[v] && m[v] <= 1e-3 * sourceLargest[k];
+    }
+    std::vector<std::uint32_t> outside;
+    for (std::size_t j = 0; j < r.rig.binding.points.size(); ++j) {
+        const BoundPoint& p = r.rig.binding.points[j];
+        const Triangle& tr = r.rig.binding.templateTriangles[p.triangle];
+        const bool still = std::all_of(tr.begin(), tr.end(), [&](std::uint32_t v) {
+            const std::uint32_t ictVertex = r.regionVertices[v];
+            return ictVertex > kFaceLast && ictVertex < kSkin && stillSource[ictVertex];
+        });
+        if (still || p.weight == 0.0f)
+            outside.push_back(static_cast<std::uint32_t>(j));
+    }
+    double worstOutside = 0.0;
+    std::string worstOutsideName;
+    for (std::size_t k = 0; k < b.shapes.size(); ++k) {
+        const Eigen::VectorXd motion = (b.shapes[k] - target.positions).rowwise().norm();
+        double out = 0.0;
+        for (std::uint32_t j : outside)
+            out = std::max(out, motion[j]);
+        const double ratio = out / std::max(motion.maxCoeff(), 1e-300);
+        if (ratio > worstOutside) {
+            worstOutside = ratio;
+            worstOutsideName = r.rig.shapeNames[k];
+        }
+    }
+    std::printf("[behaviour %s] still skin outside the face: %zu of %zu vertices, worst largest motion %.5f of the "
+                "shape's largest (%s)\n",
+                name.c_str(), outside.size(), target.vertexCount(), worstOutside, worstOutsideName.c_str());
+    if (check) {
+        EXPECT_LT(worstOutside, 0.01);
+    }
+
+    const Eigen::Vector3d up = b.up();
+    const Eigen::Vector3d left = b.left();
+    const double s = b.scale();
+
+    // mouthSmile raises and widens the mouth corners (each side's own corner: up and outwards).
+    for (const auto& [shapeName, corner, outwards] :
+         {std::tuple{"mouthSmile_L", kCornerLeft, 1.0}, std::tuple{"mouthSmile_R", kCornerRight, -1.0}}) {
+        const std::size_t k = b.shape(shapeName);
+        const Eigen::Vector3d m = b.motion(corner, k);
+        const Eigen::Vector3d src = b.sourceMotion(corner, k);
+        const double raise = m.dot(up) / s;
+        const double widen = outwards * m.dot(left) / s;
+        std::printf("[behaviour %s] %s %s: raise %.3f widen %.3f (source cm %.3f %.3f; target in source units)\n",
+                    name.c_str(), shapeName, corner.name, raise, widen, src.y(), outwards * src.x());
+        if (check) {
+            EXPECT_GT(raise, 0.5 * src.y()) << shapeName;
+        }
+        if (check) {
+            EXPECT_GT(widen, 0.5 * outwards * src.x()) << shapeName;
+        }
+    }
+
+    // jawOpen lowers the lower lip and the chin by at least half the source's motion scaled by face size.
+    {
+        const std::size_t k = b.shape("jawOpen");
+        for (const Group& g : {kLowerLip, kChin}) {
+            const double lowered = -b.motion(g, k).dot(up) / s;
+            const double source = -b.sourceMotion(g, k).y();
+            std::printf("[behaviour %s] jawOpen %s lowered %.3f (source %.3f; ratio %.2f)\n", name.c_str(), g.name,
+                        lowered, source, lowered / source);
+            if (check) {
+                EXPECT_GE(lowered, 0.5 * source) << g.name;
+            }
+        }
+    }
+
+    // eyeBlink brings the upper lid to the lower one: the lid gap along the face's up axis closes.
+    for (const auto& [shapeName, upper, lower] : {std::tuple{"eyeBlink_L", kUpperLidLeft, kLowerLidLeft},
+                                                  std::tuple{"eyeBlink_R", kUpperLidRight, kLowerLidRight}}) {
+        const std::size_t k = b.shape(shapeName);
+        const double gapRest = (b.rest(upper) - b.rest(lower)).dot(up) / s;
+        const double gapBlink = (b.position(upper, k) - b.position(lower, k)).dot(up) / s;
+        const double lidTravel = -b.motion(upper, k).dot(up) / s;
+        const double sourceRest = (Eigen::Vector3d(d.source.neutral.positions.row(upper.ict[0]) -
+                                                   d.source.neutral.positions.row(lower.ict[0]))
+                                       .y());
+        std::printf("[behaviour %s] %s lid gap rest %.3f -> blink %.3f (upper lid travel %.3f; source rest gap %.3f, "
+                    "travel %.3f)\n",
+                    name.c_str(), shapeName, gapRest, gapBlink, lidTravel, sourceRest, -b.sourceMotion(upper, k).y());
+        if (check) {
+            EXPECT_LE(std::abs(gapBlink), 0.25 * std::abs(gapRest)) << shapeName;
+        }
+    }
+}
+
+void checkBehaviour(const Ict& d, const Mesh& target, const Landmarks& landmarks, const char* name,
+                    const TransferPipelineOptions& options) {
+    const TransferPipelineResult r = runTransferPipeline(d.source, nullptr, target, landmarks, options);
+    const Behaviour ours{d, r, everyShapeOnTarget(r.rig)};
+    std::printf("[behaviour %s] target %zu vertices, pipeline %.1f s, template->target scale %.4f\n", name,
+                target.vertexCount(), totalSeconds(r.seconds), ours.scale());
+    behaviourFigures(d, r, ours, target, name, true);
+    const Behaviour naive{d, r, naiveOnTarget(d, r, Positions(), {})};
+    behaviourFigures(d, r, naive, target, std::string(name) + " naive-copy", false);
+}
+
+TEST(TransferBehaviour, LeePerrySmithHead) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const Mesh head = readMesh(data / "lee-perry-smith-head" / "head.OBJ");
+    checkBehaviour(d, head, readLandmarks(repoLandmarks("lee_perry_smith_head.json")), "lee-perry-smith",
+                   skinOptions());
+}
+
+TEST(TransferBehaviour, MakeHumanHead) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const Mesh body = readMesh(data / "makehuman-cc0" / "base.obj");
+    // The skin (0..13379, a prefix, so the landmark vertices keep their numbers); the helper geometry is not skin.
+    const Mesh skin = cutToVertices(body, parseVertexRanges("0-13379", body.vertexCount())).mesh;
+    checkBehaviour(d, skin, readLandmarks(repoLandmarks("makehuman_base.json")), "makehuman", skinOptions());
+}
+
+TEST(TransferBehaviour, MediaPipePortrait) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const Mesh face = readMesh(data / "mediapipe-face-geometry" / "derived" / "portrait_face_geometry.obj");
+    checkBehaviour(d, face, readLandmarks(repoLandmarks("mediapipe_portrait.json")), "mediapipe-portrait",
+                   skinOptions());
+}
+
+} // namespace
+} // namespace facsmap
