@@ -1,6 +1,5 @@
 #pragma once
-// Dense benchmark targets shared by the GPU benches (bench_render.cpp; bench_playback.cpp has the same in its own
-// file): the ICT-FaceKit skin region (vertices 0..11247) with its 35 expression shapes when the shared data is
+// Dense benchmark targets shared by the GPU benches (bench_playback.cpp, bench_render.cpp): the ICT-FaceKit skin region (vertices 0..11247) with its 35 expression shapes when the shared data is
 // there, else the synthetic face and its shapes; one AU per shape, all driven by curves that peak at t = 0.6 s.
 
 #include "bench_harness.hpp"

@@ -3,10 +3,11 @@
 // bandwidth against memcpy and against a plain vec4 copy shader moving the same bytes (same run), the speedup over
 // a naive dense morph-target blend (every AU on every dense vertex, normals too) and over the CPU reference frame
 // (frame_reference.hpp, all cores), and the rig's size against the dense morph targets.
-// Template: the ICT-FaceKit skin region (vertices 0..11247) with its 35 real expression shapes when the shared data
-// is there, else the synthetic face and its shapes; one AU per shape (the benchmark's own AU set, all active).
+// Template and dense targets: bench_dense_target.hpp (ICT-FaceKit skin with its 35 shapes, one AU per shape, all
+// active; the synthetic face without the shared data).
 // FACSMAP_PLAYBACK_CASES (comma-separated case names) restricts the run to those cases.
 
+#include "bench_dense_target.hpp"
 #include "bench_registry.hpp"
 
 #include "facsmap/engine/buffer.hpp"
@@ -16,10 +17,7 @@
 #include "facsmap/engine/stream_copy.hpp"
 #include "facsmap/solver/error.hpp"
 #include "facsmap/solver/frame_reference.hpp"
-#include "facsmap/solver/mesh_io.hpp"
 #include "facsmap/solver/playback_rig.hpp"
-#include "facsmap/solver/sampled_rig.hpp"
-#include "facsmap/solver/synthetic_face.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -32,59 +30,6 @@
 
 namespace facsmap::cli {
 namespace {
-
-struct TemplateSet {
-    std::string name;
-    Mesh mesh;
-    std::vector<std::string> shapeNames;
-    std::vector<Positions> deltas;
-};
-
-TemplateSet loadTemplate(const BenchEnv& env) {
-    TemplateSet set;
-    const std::filesystem::path ict = env.dataDir ? *env.dataDir / "ict-facekit" : std::filesystem::path();
-    if (env.dataDir && std::filesystem::exists(ict / "generic_neutral_mesh.obj")) {
-        const Mesh neutral = readMesh(ict / "generic_neutral_mesh.obj");
-        constexpr std::uint32_t kSkin = 11248; // vertices 0..11247: face, head and neck (data README)
-        set.name = "ict-skin";
-        set.mesh.positions = neutral.positions.topRows(kSkin);
-        for (std::size_t f = 0; f < neutral.faces.size(); ++f) {
-            const auto face = neutral.faces[f];
-            if (std::all_of(face.begin(), face.end(), [](std::uint32_t v) { return v < kSkin; })) {
-                set.mesh.faces.add(face);
-            }
-        }
-        std::vector<std::filesystem::path> files;
-        for (const auto& entry : std::filesystem::directory_iterator(ict / "expressions")) {
-            if (isMeshFile(entry.path())) files.push_back(entry.path());
-        }
-        std::sort(files.begin(), files.end());
-        for (const auto& file : files) {
-            set.shapeNames.push_back(file.stem().string());
-            set.deltas.push_back(readMesh(file).positions.topRows(kSkin) - set.mesh.positions);
-        }
-    } else {
-        const SyntheticFace face = makeSyntheticFace();
-        set.name = "synthetic";
-        set.mesh = face.neutral;
-        set.shapeNames = face.shapeNames;
-        for (const Positions& s : face.shapes) set.deltas.push_back(s - face.neutral.positions);
-    }
-    return set;
-}
-
-std::vector<PackedCurve> allActiveCurves(std::size_t aus) {
-    std::vector<PackedCurve> curves;
-    for (std::size_t a = 0; a < aus; ++a) {
-        CurveParams p;
-        p.onsetLatency = 0.05 * static_cast<double>(a % 4);
-        p.peakLatency = 0.6;
-        p.offsetLatency = 2.0;
-        p.peakAmplitude = 0.5 + 0.1 * static_cast<double>(a % 5);
-        curves.push_back(PackedCurve{AuCurve(p).segments(0.0), static_cast<std::uint32_t>(a)});
-    }
-    return curves;
-}
 
 template <class Run> Timing gpuTiming(const std::string& name, Run&& runOnce, const MeasureOptions& options) {
     return measure(
@@ -111,12 +56,9 @@ void benchPlayback(BenchEnv& env) {
     const double memcpyBytesPerSecond = memcpyBandwidth();
     env.report.add({"playback", "memcpy", "bandwidth", memcpyBytesPerSecond / 1e9, "GB/s", "cpu"});
 
-    const TemplateSet templ = loadTemplate(env);
-    std::vector<ActionUnit> aus; // one AU per shape: 35 AUs, all driven
-    for (std::uint32_t j = 0; j < templ.shapeNames.size(); ++j) {
-        aus.push_back(ActionUnit{templ.shapeNames[j], {AuShapeWeight{j, 1.0f}}});
-    }
-    const std::vector<PackedCurve> curves = allActiveCurves(aus.size());
+    const BenchTemplate templ = loadBenchTemplate(env);
+    const std::vector<ActionUnit> aus = onePerShapeAus(templ); // one AU per shape: 35 AUs, all driven
+    const std::vector<PackedCurve> curves = allActiveBenchCurves(aus.size());
     const float frameTime = 0.6f; // every AU at its peak
     std::fprintf(stderr, "playback: template %s, %lld vertices, %zu AUs\n", templ.name.c_str(),
                  static_cast<long long>(templ.mesh.positions.rows()), aus.size());
@@ -135,10 +77,7 @@ void benchPlayback(BenchEnv& env) {
         std::erase_if(specs, [&](const Spec& s) { return list.find("," + s.name + ",") == std::string::npos; });
     }
     for (const Spec& spec : specs) {
-        SampledRigOptions sampling;
-        sampling.densePoints = spec.vertices;
-        sampling.seed = 11;
-        const PlaybackRig rig = buildPlaybackRig(makeSampledRig(templ.mesh, templ.shapeNames, templ.deltas, aus, sampling));
+        const PlaybackRig rig = buildPlaybackRig(denseBenchRig(templ, spec.vertices));
 
         // The Player, packed output, two frames in flight.
         Player player(context, rig);

@@ -12,6 +12,8 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <queue>
+#include <span>
 #include <thread>
 
 namespace facsmap {
@@ -59,7 +61,315 @@ void forChunks(std::size_t count, unsigned threads, const Body& body) {
 
 } // namespace
 
-Binding bindToSurface(const Mesh& conformedTemplate, const Positions& densePoints, const BindingOptions& options) {
+namespace {
+
+// The triangulated template with what binding a point to it needs: normals, vertex -> incident triangles and
+// vertex -> neighbouring vertices (CSR), the border edges, a k-d tree over the vertices.
+class TemplateSurface {
+public:
+    TemplateSurface(const Mesh& conformedTemplate, const BindingOptions& options)
+        : x_(conformedTemplate.positions), tris_(conformedTemplate.triangles()), normals_(vertexNormals(x_, tris_)),
+          diagonal_(boundsOf(x_).diagonal()), tree_(x_), options_(options) {
+        const auto n = static_cast<std::size_t>(x_.rows());
+        start_.assign(n + 1, 0);
+        for (const Triangle& t : tris_) for (std::uint32_t v : t) ++start_[v + 1];
+        for (std::size_t v = 0; v < n; ++v) start_[v + 1] += start_[v];
+        incident_.resize(start_.back());
+        std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
+        for (std::size_t t = 0; t < tris_.size(); ++t) for (std::uint32_t v : tris_[t]) incident_[fill[v]++] = static_cast<std::uint32_t>(t);
+        std::map<std::pair<std::uint32_t, std::uint32_t>, int> edgeUse;
+        for (const Triangle& t : tris_) {
+            for (int e = 0; e < 3; ++e) ++edgeUse[std::minmax(t[e], t[(e + 1) % 3])];
+        }
+        // borderEdge_[t][k]: the edge opposite corner k of triangle t lies on the border.
+        borderEdge_.resize(tris_.size());
+        for (std::size_t t = 0; t < tris_.size(); ++t) {
+            for (int k = 0; k < 3; ++k) {
+                borderEdge_[t][k] = edgeUse[std::minmax(tris_[t][(k + 1) % 3], tris_[t][(k + 2) % 3])] == 1;
+            }
+        }
+        neighbourStart_.assign(n + 1, 0);
+        for (const auto& [edge, use] : edgeUse) {
+            ++neighbourStart_[edge.first + 1];
+            ++neighbourStart_[edge.second + 1];
+        }
+        for (std::size_t v = 0; v < n; ++v) neighbourStart_[v + 1] += neighbourStart_[v];
+        neighbours_.resize(neighbourStart_.back());
+        std::vector<std::uint32_t> next(neighbourStart_.begin(), neighbourStart_.end() - 1);
+        for (const auto& [edge, use] : edgeUse) {
+            neighbours_[next[edge.first]++] = edge.second;
+            neighbours_[next[edge.second]++] = edge.first;
+        }
+    }
+
+    const std::vector<Triangle>& triangles() const noexcept { return tris_; }
+    std::size_t vertexCount() const noexcept { return static_cast<std::size_t>(x_.rows()); }
+    const detail::KdTree3& tree() const noexcept { return tree_; }
+    std::span<const std::uint32_t> incident(std::uint32_t v) const {
+        return {incident_.data() + start_[v], start_[v + 1] - start_[v]};
+    }
+    std::span<const std::uint32_t> neighbours(std::uint32_t v) const {
+        return {neighbours_.data() + neighbourStart_[v], neighbourStart_[v + 1] - neighbourStart_[v]};
+    }
+    Eigen::Vector3d position(std::uint32_t v) const { return x_.row(v).transpose(); }
+    double diagonal() const noexcept { return diagonal_; }
+
+    // Tests triangle `t` against the best closest point so far. Ties (a point closest to a shared edge or vertex)
+    // go to the lowest triangle index: deterministic.
+    void consider(const Eigen::Vector3d& p, std::uint32_t t, double& best, std::uint32_t& bestTriangle,
+                  Eigen::Vector2d& bestBary) const {
+        const Triangle& tri = tris_[t];
+        const Eigen::Vector3d a = x_.row(tri[0]), b = x_.row(tri[1]), c = x_.row(tri[2]);
+        const Eigen::Vector2d bary = closestBarycentric(p, a, b, c);
+        const double dist = (a + bary[0] * (b - a) + bary[1] * (c - a) - p).squaredNorm();
+        if (dist < best || (dist == best && t < bestTriangle)) {
+            best = dist;
+            bestTriangle = t;
+            bestBary = bary;
+        }
+    }
+
+    // The binding of p to its closest point (squared distance `best`, barycentrics `bary`) on triangle `triangle`.
+    BoundPoint bind(const Eigen::Vector3d& p, std::uint32_t triangle, const Eigen::Vector2d& bary, double best) const {
+        const Triangle& t = tris_[triangle];
+        const Eigen::Vector3d a = x_.row(t[0]), b = x_.row(t[1]), c = x_.row(t[2]);
+        const Eigen::Vector3d na = normals_.row(t[0]), nb = normals_.row(t[1]), nc = normals_.row(t[2]);
+        const double closest = std::sqrt(best);
+        const bool onBorder = (bary[0] + bary[1] >= 1.0 - 1e-9 && borderEdge_[triangle][0]) ||
+                              (bary[0] <= 1e-9 && borderEdge_[triangle][1]) || (bary[1] <= 1e-9 && borderEdge_[triangle][2]);
+
+        // Newton on F(b1, b2, d) = b0 a + b1 b + b2 c + d m(b) - p with m the normalised interpolated normal.
+        auto evaluate = [&](const Eigen::Vector3d& u, Eigen::Vector3d& f, Eigen::Matrix3d* jacobian) {
+            const Eigen::Vector3d m = (1 - u[0] - u[1]) * na + u[0] * nb + u[1] * nc;
+            const double length = m.norm();
+            const Eigen::Vector3d mh = m / length;
+            f = a + u[0] * (b - a) + u[1] * (c - a) + u[2] * mh - p;
+            if (jacobian != nullptr) {
+                const Eigen::Matrix3d project = (Eigen::Matrix3d::Identity() - mh * mh.transpose()) / length;
+                jacobian->col(0) = (b - a) + u[2] * project * (nb - na);
+                jacobian->col(1) = (c - a) + u[2] * project * (nc - na);
+                jacobian->col(2) = mh;
+            }
+            return length > 1e-12;
+        };
+        Eigen::Vector3d u(bary[0], bary[1], 0.0);
+        Eigen::Vector3d f;
+        if (evaluate(u, f, nullptr)) {
+            const Eigen::Vector3d m = ((1 - u[0] - u[1]) * na + u[0] * nb + u[1] * nc).normalized();
+            u[2] = (p - (a + u[0] * (b - a) + u[1] * (c - a))).dot(m);
+        }
+        Eigen::Vector3d refined = u;
+        bool converged = false;
+        for (int iteration = 0; iteration < 8; ++iteration) {
+            Eigen::Matrix3d jacobian;
+            if (!evaluate(refined, f, &jacobian)) break;
+            if (f.norm() <= 1e-9 * diagonal_) {
+                converged = true;
+                break;
+            }
+            const Eigen::FullPivLU<Eigen::Matrix3d> lu(jacobian);
+            if (!lu.isInvertible()) break;
+            refined -= lu.solve(f);
+        }
+        // Only accept a solution that stays on (or just beside) the closest triangle; buildPlaybackRig moves
+        // the small excursions onto the triangle for quantisation.
+        const bool inside = refined[0] >= -0.05 && refined[1] >= -0.05 && refined[0] + refined[1] <= 1.05;
+        if (converged && inside && refined.allFinite()) {
+            u = refined;
+        }
+        BoundPoint bound;
+        bound.triangle = triangle;
+        bound.b1 = static_cast<float>(u[0]);
+        bound.b2 = static_cast<float>(u[1]);
+        bound.offset = static_cast<float>(u[2]);
+        double weight = 1.0 - smoothstep(options_.fadeStart * diagonal_, options_.fadeEnd * diagonal_, closest);
+        if (onBorder && closest > 1e-9 * diagonal_) {
+            weight = std::min(weight, 1.0 - smoothstep(0.0, options_.boundaryFadeEnd * diagonal_, closest));
+        }
+        bound.weight = static_cast<float>(weight);
+        return bound;
+    }
+
+private:
+    const Positions& x_;
+    std::vector<Triangle> tris_;
+    Positions normals_;
+    double diagonal_;
+    detail::KdTree3 tree_;
+    BindingOptions options_;
+    std::vector<std::uint32_t> start_, incident_, neighbourStart_, neighbours_;
+    std::vector<std::array<bool, 3>> borderEdge_;
+};
+
+// Template vertices within a geodesic radius (Dijkstra along template edges) of a template vertex; reuses its
+// buffers between queries.
+class TemplateBall {
+public:
+    explicit TemplateBall(const TemplateSurface& surface)
+        : surface_(surface), distance_(surface.vertexCount(), std::numeric_limits<double>::infinity()) {}
+
+    // Fills members() with the vertices within `radius` of `centre`.
+    void grow(std::uint32_t centre, double radius) {
+        for (std::uint32_t v : members_) distance_[v] = std::numeric_limits<double>::infinity();
+        members_.clear();
+        using Entry = std::pair<double, std::uint32_t>;
+        std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
+        distance_[centre] = 0.0;
+        members_.push_back(centre);
+        queue.emplace(0.0, centre);
+        while (!queue.empty()) {
+            const auto [d, v] = queue.top();
+            queue.pop();
+            if (d > distance_[v]) continue;
+            const Eigen::Vector3d pv = surface_.position(v);
+            for (std::uint32_t w : surface_.neighbours(v)) {
+                const double dw = d + (surface_.position(w) - pv).norm();
+                if (dw > radius || dw >= distance_[w]) continue;
+                if (std::isinf(distance_[w])) members_.push_back(w);
+                distance_[w] = dw;
+                queue.emplace(dw, w);
+            }
+        }
+    }
+    bool contains(std::uint32_t v) const { return !std::isinf(distance_[v]); }
+    const std::vector<std::uint32_t>& members() const noexcept { return members_; }
+
+private:
+    const TemplateSurface& surface_;
+    std::vector<double> distance_;
+    std::vector<std::uint32_t> members_;
+};
+
+// The template vertex a bound point follows most: the corner with the largest barycentric weight.
+std::uint32_t anchorOf(const TemplateSurface& surface, const BoundPoint& b) {
+    const Triangle& t = surface.triangles()[b.triangle];
+    const float b0 = 1.0f - b.b1 - b.b2;
+    if (b0 >= b.b1 && b0 >= b.b2) return t[0];
+    return b.b1 >= b.b2 ? t[1] : t[2];
+}
+
+Binding bindPoints(const TemplateSurface& surface, const Positions& densePoints, const BindingOptions& options) {
+    Binding binding;
+    binding.templateTriangles = surface.triangles();
+    const std::size_t k = std::min<std::size_t>(std::max<std::size_t>(options.nearestVertices, 1), surface.vertexCount());
+    binding.points.resize(static_cast<std::size_t>(densePoints.rows()));
+    forChunks(binding.points.size(), options.threads, [&](std::size_t begin, std::size_t end) {
+        std::vector<std::uint32_t> nearest(k);
+        std::vector<double> distances(k);
+        for (std::size_t i = begin; i < end; ++i) {
+            const Eigen::Vector3d p = densePoints.row(static_cast<Eigen::Index>(i)).transpose();
+            const std::size_t found = surface.tree().knn(p, k, nearest.data(), distances.data());
+            double best = std::numeric_limits<double>::infinity();
+            std::uint32_t bestTriangle = 0;
+            Eigen::Vector2d bestBary(0, 0);
+            for (std::size_t q = 0; q < found; ++q) {
+                for (std::uint32_t t : surface.incident(nearest[q])) surface.consider(p, t, best, bestTriangle, bestBary);
+            }
+            binding.points[i] = surface.bind(p, bestTriangle, bestBary, best);
+        }
+    });
+    return binding;
+}
+
+// Where the conformed template has an opening that the target has closed (lips or eyelids resting on each other in
+// the scan), both sides of the template opening lie on the target's seam, and the closest point alone binds seam
+// vertices to one side or the other at random: when the opening moves apart, single vertices of one lip follow the
+// other and the seam tears into spikes. The target's own mesh says which vertices belong together: two target
+// neighbours are consistent when their anchors are close along the template surface too (an opening makes the
+// template path between the lips go round the mouth corner). A vertex that agrees with fewer of its neighbours than
+// it could is rebound to the closest point near a neighbour's anchor that agrees with most neighbours; repeated in
+// vertex order (deterministic) until nothing changes.
+void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& target, Binding& binding) {
+    constexpr double kStretch = 3.0; // template path may be this much longer than the target edge...
+    constexpr int kPasses = 8;
+    const auto n = target.vertexCount();
+    std::vector<std::vector<std::uint32_t>> adjacent(n);
+    for (const Triangle& t : target.triangles()) {
+        for (int e = 0; e < 3; ++e) {
+            adjacent[t[e]].push_back(t[(e + 1) % 3]);
+            adjacent[t[(e + 1) % 3]].push_back(t[e]);
+        }
+    }
+    for (auto& list : adjacent) {
+        std::sort(list.begin(), list.end());
+        list.erase(std::unique(list.begin(), list.end()), list.end());
+    }
+    // ...plus this slack (in template edge lengths around the anchor), for a coarse template under a fine target.
+    auto slack = [&](std::uint32_t anchor) {
+        double longest = 0.0;
+        for (std::uint32_t w : surface.neighbours(anchor)) {
+            longest = std::max(longest, (surface.position(w) - surface.position(anchor)).norm());
+        }
+        return 2.0 * longest;
+    };
+    std::vector<std::uint32_t> anchor(n);
+    for (std::size_t i = 0; i < n; ++i) anchor[i] = anchorOf(surface, binding.points[i]);
+    TemplateBall ball(surface);
+    auto point = [&](std::size_t i) -> Eigen::Vector3d { return target.positions.row(static_cast<Eigen::Index>(i)).transpose(); };
+    auto radius = [&](std::size_t i, std::size_t j, std::uint32_t from) {
+        return kStretch * (point(i) - point(j)).norm() + slack(from);
+    };
+    // Neighbours of i consistent with i bound near template vertex `a`.
+    auto agreement = [&](std::size_t i, std::uint32_t a) {
+        double farthest = 0.0;
+        for (std::uint32_t j : adjacent[i]) farthest = std::max(farthest, radius(i, j, a));
+        ball.grow(a, farthest);
+        int agree = 0;
+        for (std::uint32_t j : adjacent[i]) agree += ball.contains(anchor[j]) ? 1 : 0;
+        return agree;
+    };
+    std::vector<std::uint32_t> candidates;
+    for (int pass = 0; pass < kPasses; ++pass) {
+        std::size_t changed = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (binding.points[i].weight <= 0.0f || adjacent[i].empty()) continue;
+            const int current = agreement(i, anchor[i]);
+            if (current == static_cast<int>(adjacent[i].size())) continue;
+            const Eigen::Vector3d p = point(i);
+            int bestAgree = current;
+            double bestDistance = std::numeric_limits<double>::infinity();
+            std::uint32_t bestTriangle = 0;
+            Eigen::Vector2d bestBary(0, 0);
+            candidates.clear();
+            for (std::uint32_t j : adjacent[i]) {
+                if (std::find(candidates.begin(), candidates.end(), anchor[j]) != candidates.end()) continue;
+                candidates.push_back(anchor[j]);
+            }
+            for (std::uint32_t a : candidates) {
+                // The closest point on the template near this neighbour's anchor.
+                ball.grow(a, kStretch * (p - surface.position(a)).norm() + slack(a));
+                double best = std::numeric_limits<double>::infinity();
+                std::uint32_t triangle = 0;
+                Eigen::Vector2d bary(0, 0);
+                for (std::uint32_t v : ball.members()) {
+                    for (std::uint32_t t : surface.incident(v)) surface.consider(p, t, best, triangle, bary);
+                }
+                BoundPoint trial;
+                trial.triangle = triangle;
+                trial.b1 = static_cast<float>(bary[0]);
+                trial.b2 = static_cast<float>(bary[1]);
+                const int agree = agreement(i, anchorOf(surface, trial));
+                if (agree > bestAgree || (agree == bestAgree && agree > current && best < bestDistance)) {
+                    bestAgree = agree;
+                    bestDistance = best;
+                    bestTriangle = triangle;
+                    bestBary = bary;
+                }
+            }
+            if (bestAgree > current) {
+                const float weight = binding.points[i].weight;
+                binding.points[i] = surface.bind(p, bestTriangle, bestBary, bestDistance);
+                // The fade belongs to the target point's distance from the template, not to the side it follows.
+                binding.points[i].weight = std::max(binding.points[i].weight, weight);
+                anchor[i] = anchorOf(surface, binding.points[i]);
+                ++changed;
+            }
+        }
+        if (changed == 0) break;
+    }
+}
+
+void checkInputs(const Mesh& conformedTemplate, const Positions& densePoints) {
     if (conformedTemplate.faces.empty()) {
         throw InvalidInput("bindToSurface: the template has no faces");
     }
@@ -67,123 +377,22 @@ Binding bindToSurface(const Mesh& conformedTemplate, const Positions& densePoint
     if (!densePoints.allFinite()) {
         throw InvalidInput("bindToSurface: dense points contain a non-finite coordinate");
     }
-    const Positions& x = conformedTemplate.positions;
-    Binding binding;
-    binding.templateTriangles = conformedTemplate.triangles();
-    const auto& tris = binding.templateTriangles;
-    const Positions normals = vertexNormals(x, tris);
-    const double diagonal = boundsOf(x).diagonal();
+}
 
-    // Vertex -> incident triangles (CSR) and the template's border edges (used by one triangle only).
-    const auto n = static_cast<std::size_t>(x.rows());
-    std::vector<std::uint32_t> start(n + 1, 0);
-    for (const Triangle& t : tris) for (std::uint32_t v : t) ++start[v + 1];
-    for (std::size_t v = 0; v < n; ++v) start[v + 1] += start[v];
-    std::vector<std::uint32_t> incident(start.back());
-    {
-        std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-        for (std::size_t t = 0; t < tris.size(); ++t) for (std::uint32_t v : tris[t]) incident[fill[v]++] = static_cast<std::uint32_t>(t);
-    }
-    std::map<std::pair<std::uint32_t, std::uint32_t>, int> edgeUse;
-    for (const Triangle& t : tris) {
-        for (int e = 0; e < 3; ++e) {
-            ++edgeUse[std::minmax(t[e], t[(e + 1) % 3])];
-        }
-    }
-    // borderEdge[t][k]: the edge opposite corner k of triangle t lies on the border.
-    std::vector<std::array<bool, 3>> borderEdge(tris.size());
-    for (std::size_t t = 0; t < tris.size(); ++t) {
-        for (int k = 0; k < 3; ++k) {
-            borderEdge[t][k] = edgeUse[std::minmax(tris[t][(k + 1) % 3], tris[t][(k + 2) % 3])] == 1;
-        }
-    }
+} // namespace
 
-    const detail::KdTree3 tree(x);
-    const std::size_t k = std::min<std::size_t>(std::max<std::size_t>(options.nearestVertices, 1), n);
+Binding bindToSurface(const Mesh& conformedTemplate, const Positions& densePoints, const BindingOptions& options) {
+    checkInputs(conformedTemplate, densePoints);
+    const TemplateSurface surface(conformedTemplate, options);
+    return bindPoints(surface, densePoints, options);
+}
 
-    binding.points.resize(static_cast<std::size_t>(densePoints.rows()));
-    forChunks(binding.points.size(), options.threads, [&](std::size_t begin, std::size_t end) {
-        std::vector<std::uint32_t> nearest(k);
-        std::vector<double> distances(k);
-        for (std::size_t i = begin; i < end; ++i) {
-            const Eigen::Vector3d p = densePoints.row(static_cast<Eigen::Index>(i)).transpose();
-            const std::size_t found = tree.knn(p, k, nearest.data(), distances.data());
-            double best = std::numeric_limits<double>::infinity();
-            std::uint32_t bestTriangle = 0;
-            Eigen::Vector2d bestBary(0, 0);
-            for (std::size_t q = 0; q < found; ++q) {
-                for (std::uint32_t s = start[nearest[q]]; s < start[nearest[q] + 1]; ++s) {
-                    const Triangle& t = tris[incident[s]];
-                    const Eigen::Vector3d a = x.row(t[0]), b = x.row(t[1]), c = x.row(t[2]);
-                    const Eigen::Vector2d bary = closestBarycentric(p, a, b, c);
-                    const double dist = (a + bary[0] * (b - a) + bary[1] * (c - a) - p).squaredNorm();
-                    // Ties (a point closest to a shared edge or vertex) go to the lowest triangle index: deterministic.
-                    if (dist < best || (dist == best && incident[s] < bestTriangle)) {
-                        best = dist;
-                        bestTriangle = incident[s];
-                        bestBary = bary;
-                    }
-                }
-            }
-            const Triangle& t = tris[bestTriangle];
-            const Eigen::Vector3d a = x.row(t[0]), b = x.row(t[1]), c = x.row(t[2]);
-            const Eigen::Vector3d na = normals.row(t[0]), nb = normals.row(t[1]), nc = normals.row(t[2]);
-            const double closest = std::sqrt(best);
-            const bool onBorder = (bestBary[0] + bestBary[1] >= 1.0 - 1e-9 && borderEdge[bestTriangle][0]) ||
-                                  (bestBary[0] <= 1e-9 && borderEdge[bestTriangle][1]) ||
-                                  (bestBary[1] <= 1e-9 && borderEdge[bestTriangle][2]);
-
-            // Newton on F(b1, b2, d) = b0 a + b1 b + b2 c + d m(b) - p with m the normalised interpolated normal.
-            auto evaluate = [&](const Eigen::Vector3d& u, Eigen::Vector3d& f, Eigen::Matrix3d* jacobian) {
-                const Eigen::Vector3d m = (1 - u[0] - u[1]) * na + u[0] * nb + u[1] * nc;
-                const double length = m.norm();
-                const Eigen::Vector3d mh = m / length;
-                f = a + u[0] * (b - a) + u[1] * (c - a) + u[2] * mh - p;
-                if (jacobian != nullptr) {
-                    const Eigen::Matrix3d project = (Eigen::Matrix3d::Identity() - mh * mh.transpose()) / length;
-                    jacobian->col(0) = (b - a) + u[2] * project * (nb - na);
-                    jacobian->col(1) = (c - a) + u[2] * project * (nc - na);
-                    jacobian->col(2) = mh;
-                }
-                return length > 1e-12;
-            };
-            Eigen::Vector3d u(bestBary[0], bestBary[1], 0.0);
-            Eigen::Vector3d f;
-            if (evaluate(u, f, nullptr)) {
-                const Eigen::Vector3d m = ((1 - u[0] - u[1]) * na + u[0] * nb + u[1] * nc).normalized();
-                u[2] = (p - (a + u[0] * (b - a) + u[1] * (c - a))).dot(m);
-            }
-            Eigen::Vector3d refined = u;
-            bool converged = false;
-            for (int iteration = 0; iteration < 8; ++iteration) {
-                Eigen::Matrix3d jacobian;
-                if (!evaluate(refined, f, &jacobian)) break;
-                if (f.norm() <= 1e-9 * diagonal) {
-                    converged = true;
-                    break;
-                }
-                const Eigen::FullPivLU<Eigen::Matrix3d> lu(jacobian);
-                if (!lu.isInvertible()) break;
-                refined -= lu.solve(f);
-            }
-            // Only accept a solution that stays on (or just beside) the closest triangle; buildPlaybackRig moves
-            // the small excursions onto the triangle for quantisation.
-            const bool inside = refined[0] >= -0.05 && refined[1] >= -0.05 && refined[0] + refined[1] <= 1.05;
-            if (converged && inside && refined.allFinite()) {
-                u = refined;
-            }
-            BoundPoint& bound = binding.points[i];
-            bound.triangle = bestTriangle;
-            bound.b1 = static_cast<float>(u[0]);
-            bound.b2 = static_cast<float>(u[1]);
-            bound.offset = static_cast<float>(u[2]);
-            double weight = 1.0 - smoothstep(options.fadeStart * diagonal, options.fadeEnd * diagonal, closest);
-            if (onBorder && closest > 1e-9 * diagonal) {
-                weight = std::min(weight, 1.0 - smoothstep(0.0, options.boundaryFadeEnd * diagonal, closest));
-            }
-            bound.weight = static_cast<float>(weight);
-        }
-    });
+Binding bindToSurface(const Mesh& conformedTemplate, const Mesh& target, const BindingOptions& options) {
+    checkInputs(conformedTemplate, target.positions);
+    target.validate("bindToSurface: target");
+    const TemplateSurface surface(conformedTemplate, options);
+    Binding binding = bindPoints(surface, target.positions, options);
+    if (!target.faces.empty()) makeNeighbourhoodConsistent(surface, target, binding);
     return binding;
 }
 

@@ -163,7 +163,7 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     {
         const auto start = Clock::now();
         reportStage(progress, "bind " + std::to_string(target.vertexCount()) + " target vertices");
-        result.rig.binding = bindToSurface(conformed, target.positions, options.binding);
+        result.rig.binding = bindToSurface(conformed, target, options.binding);
         reportDone(progress);
         result.seconds.bind = secondsSince(start);
     }

@@ -29,6 +29,15 @@ struct BindingOptions {
 /// @throws InvalidInput when the template has no faces, or positions are non-finite.
 Binding bindToSurface(const Mesh& conformedTemplate, const Positions& densePoints, const BindingOptions& options = {});
 
+/// Binds the vertices of the target mesh like the overload above, then makes the binding agree with the target's
+/// mesh neighbourhood: where the template has an opening the target has closed (closed lips or eyelids on a scan),
+/// both sides of the template opening lie on the target's seam, and the closest point alone would let single seam
+/// vertices follow the wrong lip. A vertex whose bound template point is far along the template surface from those
+/// of most of its target neighbours is rebound to the closest point on the side of its neighbours. A target without
+/// faces is bound by closest point only.
+/// @throws InvalidInput when the template has no faces, or positions are non-finite or face indices out of range.
+Binding bindToSurface(const Mesh& conformedTemplate, const Mesh& target, const BindingOptions& options = {});
+
 /// Evaluates the binding for one frame (binding.hpp): positions p = p_rest + w (q(t) - q(0)); normals
 /// n = normalize(n_rest + w (m(t) - m(0))) where m is the normalised interpolated template normal and n_rest the target's
 /// own rest normal (or m(0) when `targetRestNormals` is empty). Template normals are supplied by the caller
