@@ -50,17 +50,7 @@ void runConform(const ConformArgs& args) {
         // Geometry the face must not attract the template to (a body's teeth, eyes and joint helpers) is cut away;
         // vertex landmarks are renumbered into the cut.
         SubMesh cut = cutToVertices(target, parseVertexRanges(args.targetRegion, target.vertexCount()));
-        for (auto& [name, lm] : targetLm.byName) {
-            if (lm.vertex) {
-                const std::int64_t inside = cut.fromOriginal[*lm.vertex];
-                if (inside < 0) {
-                    throw InvalidInput(args.targetLandmarks + ": landmark '" + name + "' (vertex " +
-                                       std::to_string(*lm.vertex) + ") is outside --target-region " +
-                                       args.targetRegion);
-                }
-                lm.vertex = static_cast<std::uint32_t>(inside);
-            }
-        }
+        targetLm = landmarksInCut(targetLm, cut.fromOriginal, args.targetLandmarks);
         target = std::move(cut.mesh);
     }
 

@@ -13,6 +13,7 @@
 #include "facsmap/solver/error.hpp"
 #include "facsmap/solver/atomic_file.hpp"
 #include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/solver/landmarks.hpp"
 #include "facsmap/solver/registration_report.hpp"
 #include "facsmap/solver/rig_file.hpp"
 #include "facsmap/solver/vertex_region.hpp"
@@ -34,6 +35,7 @@ struct TransferArgs {
     std::string templateLandmarks;
     std::string templateRegion;
     std::string target;
+    std::string targetRegion;
     std::string targetLandmarks;
     std::string out;
 };
@@ -65,6 +67,11 @@ void runTransfer(const TransferArgs& args) {
     const Mesh& templateMesh = templ ? templ->mesh : source.neutral;
     if (!args.templateRegion.empty()) {
         options.templateRegion = parseVertexRanges(args.templateRegion, templateMesh.vertexCount());
+    }
+    if (!args.targetRegion.empty()) {
+        options.targetRegion = parseVertexRanges(args.targetRegion, target.vertexCount());
+        (void)landmarksInCut(targetLandmarks, cutToVertices(target, options.targetRegion).fromOriginal,
+                             args.targetLandmarks); // fail before the fit, naming the file
     }
     TerminalProgress progress;
     const TransferPipelineResult result =
@@ -126,6 +133,9 @@ void addTransferCommand(CLI::App& app) {
     templ->needs(sub->get_option("--template-landmarks"));
     sub->add_option("--template-region", args->templateRegion, "Template vertex ranges, e.g. 0-11247");
     sub->add_option("--target", args->target, "Target mesh or point cloud (.obj, .ply)")->required();
+    sub->add_option("--target-region", args->targetRegion,
+                    "Target vertex ranges the template is fitted to (e.g. 0-13379, MakeHuman's skin); the rest stays "
+                    "still");
     sub->add_option("--target-landmarks", args->targetLandmarks, "Landmarks JSON of the target")->required();
     sub->add_option("--out", args->out, "Output directory")->required();
     sub->callback([args] { runTransfer(*args); });

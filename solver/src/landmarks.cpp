@@ -123,4 +123,21 @@ void checkLandmarks(const Landmarks& landmarks, const Mesh& mesh, const std::fil
     }
 }
 
+Landmarks landmarksInCut(const Landmarks& landmarks, std::span<const std::int64_t> fromOriginal,
+                         const std::filesystem::path& file) {
+    Landmarks out = landmarks;
+    for (auto& [name, lm] : out.byName) {
+        if (!lm.vertex) {
+            continue;
+        }
+        const std::int64_t inside = *lm.vertex < fromOriginal.size() ? fromOriginal[*lm.vertex] : -1;
+        if (inside < 0) {
+            throw InvalidInput(file.string() + ": landmark '" + name + "' (vertex " + std::to_string(*lm.vertex) +
+                               ") is outside the target region");
+        }
+        lm.vertex = static_cast<std::uint32_t>(inside);
+    }
+    return out;
+}
+
 } // namespace facsmap

@@ -123,8 +123,15 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     {
         const auto start = Clock::now();
         // conformTemplate reports its own stages (rigid, nonrigid alpha=...).
-        result.targetConform =
-            conformTemplate(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions, progress);
+        if (options.targetRegion.empty()) {
+            result.targetConform =
+                conformTemplate(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions, progress);
+        } else {
+            const SubMesh fitted = cutToVertices(target, options.targetRegion);
+            result.targetConform = conformTemplate(templateMesh, templateLandmarks, fitted.mesh,
+                                                   landmarksInCut(targetLandmarks, fitted.fromOriginal, "target"),
+                                                   conformOptions, progress);
+        }
         result.seconds.conformTarget = secondsSince(start);
     }
     Mesh conformed = cut.mesh;
@@ -164,6 +171,17 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
         const auto start = Clock::now();
         reportStage(progress, "bind " + std::to_string(target.vertexCount()) + " target vertices");
         result.rig.binding = bindToSurface(conformed, target, options.binding);
+        if (!options.targetRegion.empty()) {
+            std::vector<char> inside(target.vertexCount(), 0);
+            for (std::uint32_t v : options.targetRegion) {
+                inside[v] = 1;
+            }
+            for (std::size_t v = 0; v < inside.size(); ++v) {
+                if (inside[v] == 0) {
+                    result.rig.binding.points[v].weight = 0.0f; // not fitted: stays still
+                }
+            }
+        }
         reportDone(progress);
         result.seconds.bind = secondsSince(start);
     }

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 
 namespace facsmap {
@@ -43,5 +44,11 @@ void writeLandmarks(const std::filesystem::path& file, const Landmarks& landmark
 /// Checks that every landmark with a vertex index is within `mesh`.
 /// @throws IoError naming `file` and the first landmark whose vertex is out of range.
 void checkLandmarks(const Landmarks& landmarks, const Mesh& mesh, const std::filesystem::path& file);
+
+/// Renumbers vertex landmarks into a cut of their mesh (`fromOriginal`: original index -> cut index, -1 outside;
+/// see vertex_region.hpp's SubMesh). Position landmarks are kept as they are.
+/// @throws InvalidInput naming `file` when a landmark vertex lies outside the cut.
+Landmarks landmarksInCut(const Landmarks& landmarks, std::span<const std::int64_t> fromOriginal,
+                         const std::filesystem::path& file);
 
 } // namespace facsmap

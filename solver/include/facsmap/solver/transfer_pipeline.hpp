@@ -36,6 +36,10 @@ struct TemplateFace {
 struct TransferPipelineOptions {
     /// Template vertices taking part (sorted unique original indices); empty = all.
     std::vector<std::uint32_t> templateRegion;
+    /// Target vertices the template is fitted to (sorted unique); empty = all. The others (a body's eyes, teeth and
+    /// joint helpers) are still in the rig, bound with weight 0: they stay still. Vertex landmarks are original
+    /// target indices and must lie inside.
+    std::vector<std::uint32_t> targetRegion;
     ConformOptions conform;
     DeviationTransferOptions transfer;
     BindingOptions binding;
