@@ -278,7 +278,8 @@ Binding bindPoints(const TemplateSurface& surface, const Positions& densePoints,
 // neighbours are consistent when their anchors are close along the template surface too (an opening makes the
 // template path between the lips go round the mouth corner). A vertex that agrees with fewer of its neighbours than
 // it could is rebound to the closest point near a neighbour's anchor that agrees with most neighbours; repeated in
-// vertex order (deterministic) until nothing changes.
+// vertex order (deterministic) until nothing changes. A target without an opening the template has keeps its
+// closest-point binding: there every vertex agrees with its neighbours.
 void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& target, Binding& binding) {
     constexpr double kStretch = 3.0; // template path may be this much longer than the target edge...
     constexpr int kPasses = 8;
@@ -311,18 +312,27 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
     };
     // Neighbours of i consistent with i bound near template vertex `a`.
     auto agreement = [&](std::size_t i, std::uint32_t a) {
+        // Most neighbours share the anchor or an adjacent one: no search needed.
+        const auto near = surface.neighbours(a);
+        int agree = 0;
+        for (std::uint32_t j : adjacent[i]) {
+            agree += anchor[j] == a || std::find(near.begin(), near.end(), anchor[j]) != near.end() ? 1 : 0;
+        }
+        if (agree == static_cast<int>(adjacent[i].size())) return agree;
         double farthest = 0.0;
         for (std::uint32_t j : adjacent[i]) farthest = std::max(farthest, radius(i, j, a));
         ball.grow(a, farthest);
-        int agree = 0;
+        agree = 0;
         for (std::uint32_t j : adjacent[i]) agree += ball.contains(anchor[j]) ? 1 : 0;
         return agree;
     };
     std::vector<std::uint32_t> candidates;
+    // After the first pass only vertices next to a rebound one can change.
+    std::vector<char> dirty(n, 1), nextDirty(n, 0);
     for (int pass = 0; pass < kPasses; ++pass) {
         std::size_t changed = 0;
         for (std::size_t i = 0; i < n; ++i) {
-            if (binding.points[i].weight <= 0.0f || adjacent[i].empty()) continue;
+            if (!dirty[i] || binding.points[i].weight <= 0.0f || adjacent[i].empty()) continue;
             const int current = agreement(i, anchor[i]);
             if (current == static_cast<int>(adjacent[i].size())) continue;
             const Eigen::Vector3d p = point(i);
@@ -362,10 +372,13 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
                 // The fade belongs to the target point's distance from the template, not to the side it follows.
                 binding.points[i].weight = std::max(binding.points[i].weight, weight);
                 anchor[i] = anchorOf(surface, binding.points[i]);
+                for (std::uint32_t j : adjacent[i]) nextDirty[j] = 1;
                 ++changed;
             }
         }
         if (changed == 0) break;
+        dirty.swap(nextDirty);
+        std::fill(nextDirty.begin(), nextDirty.end(), 0);
     }
 }
 

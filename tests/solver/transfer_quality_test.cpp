@@ -605,13 +605,62 @@ void behaviourFigures(const Ict& d, const TransferPipelineResult& r, const Behav
     }
 }
 
+// How torn the lip seam is in `shape`: for every target vertex near the mouth, its "isolation" is the smallest
+// relative stretch |d_i - d_j| / |p_i - p_j| to any of its mesh neighbours j. A mouth that opens along a clean cut
+// keeps every vertex moving with the neighbours on its side of the cut (isolation ~0); a vertex that follows the
+// other lip, a spike of a torn seam, moves unlike all its neighbours. Returns the sum of the isolations above 2.
+double mouthSpikes(const Mesh& target, const Positions& shape, const std::vector<Eigen::Vector3d>& mouth,
+                   double radius) {
+    const auto n = static_cast<Eigen::Index>(target.vertexCount());
+    std::vector<std::vector<std::uint32_t>> adjacent(static_cast<std::size_t>(n));
+    for (const Triangle& t : target.triangles()) {
+        for (int e = 0; e < 3; ++e) {
+            adjacent[t[e]].push_back(t[(e + 1) % 3]);
+            adjacent[t[(e + 1) % 3]].push_back(t[e]);
+        }
+    }
+    auto nearMouth = [&](Eigen::Index v) {
+        return std::any_of(mouth.begin(), mouth.end(), [&](const Eigen::Vector3d& c) {
+            return (target.positions.row(v).transpose() - c).norm() < radius;
+        });
+    };
+    double spikes = 0.0;
+    for (Eigen::Index v = 0; v < n; ++v) {
+        if (adjacent[v].empty() || !nearMouth(v)) continue;
+        const Eigen::Vector3d dv = (shape.row(v) - target.positions.row(v)).transpose();
+        double isolation = std::numeric_limits<double>::infinity();
+        for (std::uint32_t w : adjacent[v]) {
+            const Eigen::Vector3d dw = (shape.row(w) - target.positions.row(w)).transpose();
+            const double length = (target.positions.row(v) - target.positions.row(w)).norm();
+            if (length > 0.0) isolation = std::min(isolation, (dv - dw).norm() / length);
+        }
+        if (std::isfinite(isolation) && isolation > 2.0) spikes += isolation;
+    }
+    return spikes;
+}
+
+// `maxMouthSpikes`: bound on mouthSpikes of jawOpen (negative: only printed). A closed-lip scan (Lee Perry-Smith)
+// has both template lips on its seam; a binding that lets single seam vertices follow the other lip tears the seam
+// into spikes when the mouth opens (sum 67.9 before the binding was made consistent with the target's mesh, 9.4 after).
 void checkBehaviour(const Ict& d, const Mesh& target, const Landmarks& landmarks, const char* name,
-                    const TransferPipelineOptions& options) {
+                    const TransferPipelineOptions& options, double maxMouthSpikes = -1.0) {
     const TransferPipelineResult r = runTransferPipeline(d.source, nullptr, target, landmarks, options);
     const Behaviour ours{d, r, everyShapeOnTarget(r.rig)};
     std::printf("[behaviour %s] target %zu vertices, pipeline %.1f s, template->target scale %.4f\n", name,
                 target.vertexCount(), totalSeconds(r.seconds), ours.scale());
     behaviourFigures(d, r, ours, target, name, true);
+    {
+        std::vector<Eigen::Vector3d> mouth;
+        for (const char* lm : {"mouth_corner_left", "mouth_corner_right", "upper_lip_top_center", "lower_lip_bottom_center"})
+            mouth.push_back(landmarks.positionOf(lm, target));
+        // Around the lips: a little over a quarter of the mouth's width from the corners and the lip centres.
+        const double radius = 0.28 * (mouth[0] - mouth[1]).norm();
+        const double spikes = mouthSpikes(r.rig.target, ours.shapes[ours.shape("jawOpen")], mouth, radius);
+        std::printf("[behaviour %s] jawOpen lip seam spikes %.1f (bound %.1f)\n", name, spikes, maxMouthSpikes);
+        if (maxMouthSpikes >= 0.0) {
+            EXPECT_LE(spikes, maxMouthSpikes);
+        }
+    }
     const Behaviour naive{d, r, naiveOnTarget(d, r, Positions(), {})};
     behaviourFigures(d, r, naive, target, std::string(name) + " naive-copy", false);
 }
@@ -621,7 +670,7 @@ TEST(TransferBehaviour, LeePerrySmithHead) {
     const Ict& d = ict(data);
     const Mesh head = readMesh(data / "lee-perry-smith-head" / "head.OBJ");
     checkBehaviour(d, head, readLandmarks(repoLandmarks("lee_perry_smith_head.json")), "lee-perry-smith",
-                   skinOptions());
+                   skinOptions(), 40.0);
 }
 
 TEST(TransferBehaviour, MakeHumanHead) {
@@ -629,8 +678,35 @@ TEST(TransferBehaviour, MakeHumanHead) {
     const Ict& d = ict(data);
     const Mesh body = readMesh(data / "makehuman-cc0" / "base.obj");
     // The skin (0..13379, a prefix, so the landmark vertices keep their numbers); the helper geometry is not skin.
+    // (Fitting the whole body with targetRegion = the skin gave the same smile and jaw figures, but its lid check
+    // measured 0.43 of the rest gap instead of 0.05: probably it takes still helper vertices for lid vertices; not
+    // investigated.)
     const Mesh skin = cutToVertices(body, parseVertexRanges("0-13379", body.vertexCount())).mesh;
     checkBehaviour(d, skin, readLandmarks(repoLandmarks("makehuman_base.json")), "makehuman", skinOptions());
+}
+
+TEST(TransferPipelineTargetRegion, VerticesOutsideTheRegionStayStill) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    // The ICT identity target with its eyes, teeth and mouth socket, fitted to the skin only.
+    Mesh full = d.source.neutral;
+    full.positions = peerIdentity(d);
+    TransferPipelineOptions options = skinOptions();
+    options.targetRegion = parseVertexRanges("0-11247", full.vertexCount());
+    const TransferPipelineResult r = runTransferPipeline(d.source, nullptr, full, d.source.landmarks, options);
+    ASSERT_EQ(r.rig.binding.points.size(), full.vertexCount());
+    std::size_t moving = 0;
+    for (std::size_t k = 0; k < r.rig.shapeNames.size(); ++k) {
+        const Positions shape = shapeOnTarget(r.rig, k);
+        for (std::uint32_t v = 11248; v < full.vertexCount(); ++v) {
+            ASSERT_EQ(r.rig.binding.points[v].weight, 0.0f) << v;
+            // Still up to the rounding of the rest-position round trip (float binding arithmetic).
+            ASSERT_LE((shape.row(v) - full.positions.row(v)).norm(), 1e-5) << r.rig.shapeNames[k] << " vertex " << v;
+        }
+        const Eigen::VectorXd move = (shape - full.positions).topRows(9409).rowwise().norm();
+        moving += static_cast<std::size_t>((move.array() > 1e-3).count());
+    }
+    EXPECT_GT(moving, 0U); // the face itself moves
 }
 
 TEST(TransferBehaviour, MediaPipePortrait) {
