@@ -38,3 +38,9 @@ if ! grep -qs "\"version\": \"$gltf_validator_version\"" "$build/node-tools/node
   npm install --prefix "$build/node-tools" --no-audit --no-fund --loglevel=error --silent \
     "gltf-validator@$gltf_validator_version" >/dev/null
 fi
+# three.js: the tests load every exported .glb with its GLTFLoader (the web's common viewer), pinned like the validator.
+three_version="0.170.0"
+if ! grep -qs "\"version\": \"$three_version\"" "$build/node-tools/node_modules/three/package.json"; then
+  echo "setup: installing three@$three_version into $build/node-tools" >&2
+  npm install --prefix "$build/node-tools" --no-audit --no-fund --loglevel=error --silent "three@$three_version" >/dev/null
+fi

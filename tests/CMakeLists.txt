@@ -51,6 +51,8 @@ if(FACSMAP_BUILD_SAMPLES AND FACSMAP_BUILD_ENGINE)
   # the validator checks them.
   add_test(NAME gltf_cli_validator COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap> -DNODE=${facsmap_node}
            -DSCRIPT=${CMAKE_CURRENT_SOURCE_DIR}/tools/validate_gltf.mjs -DVALIDATOR=${FACSMAP_GLTF_VALIDATOR_DIR}
+           -DTHREE_SCRIPT=${CMAKE_CURRENT_SOURCE_DIR}/tools/load_gltf_three.mjs
+           -DTHREE=${CMAKE_BINARY_DIR}/node-tools/node_modules/three
            -DWORK=${CMAKE_CURRENT_BINARY_DIR}/gltf_cli -P ${CMAKE_CURRENT_SOURCE_DIR}/tools/gltf_cli_check.cmake)
   set_tests_properties(gltf_cli_validator PROPERTIES TIMEOUT 600)
 endif()

@@ -1,7 +1,9 @@
 # ctest -P script: `facsmap demo` (synthetic faces) makes a rig; `facsmap export` and `facsmap animate --format glb`
-# turn it into .glb files; the Khronos glTF Validator (validate_gltf.mjs) must report zero errors on each.
-# Variables: FACSMAP (the CLI), NODE, SCRIPT (validate_gltf.mjs), VALIDATOR (the gltf-validator package), WORK.
-foreach(var FACSMAP NODE SCRIPT VALIDATOR WORK)
+# turn it into .glb files; the Khronos glTF Validator (validate_gltf.mjs) must report zero errors on each, and
+# three.js's GLTFLoader (load_gltf_three.mjs) must load each with its morph targets and animation.
+# Variables: FACSMAP (the CLI), NODE, SCRIPT (validate_gltf.mjs), VALIDATOR (the gltf-validator package),
+# THREE_SCRIPT (load_gltf_three.mjs), THREE (the three package), WORK.
+foreach(var FACSMAP NODE SCRIPT VALIDATOR THREE_SCRIPT THREE WORK)
   if(NOT DEFINED ${var})
     message(FATAL_ERROR "gltf_cli_check: ${var} is not set")
   endif()
@@ -27,6 +29,7 @@ run("${FACSMAP}" export "${WORK}/demo/rig.facsrig" --out "${WORK}/rig.glb")
 run("${FACSMAP}" export "${WORK}/demo/rig.facsrig" --out "${WORK}/surprise.glb" --recipe surprise --fps 30)
 run("${FACSMAP}" animate "${WORK}/demo/rig.facsrig" --recipe happiness --format glb --out "${WORK}/animate")
 run("${NODE}" "${SCRIPT}" "${VALIDATOR}" "${WORK}/rig.glb" "${WORK}/surprise.glb" "${WORK}/animate/happiness.glb")
+run("${NODE}" "${THREE_SCRIPT}" "${THREE}" "${WORK}/rig.glb" "${WORK}/surprise.glb" "${WORK}/animate/happiness.glb")
 
 # Bad input: one line on stderr, non-zero exit, no file.
 execute_process(COMMAND "${FACSMAP}" export "${WORK}/missing.facsrig" --out "${WORK}/bad.glb"
