@@ -57,34 +57,40 @@ std::vector<std::uint32_t> allVertices(std::size_t n) {
 std::vector<Positions> sourceFramesInTemplateSpace(const SourceFace& source, const SubMesh* templateOnSource,
                                                    const Positions& templateOnSourcePositions,
                                                    std::span<const std::uint32_t> region, Positions& neutralOut) {
-    std::vector<Positions> frames;
-    frames.reserve(source.shapes.size());
     if (templateOnSource == nullptr) {
+        std::vector<Positions> frames;
+        frames.reserve(source.shapes.size());
         neutralOut = selectRows(source.neutral.positions, region);
         for (const Positions& shape : source.shapes) {
             frames.push_back(selectRows(shape, region));
         }
         return frames;
     }
+    neutralOut = templateOnSourcePositions;
+    return sourceShapesOnTemplate(source, templateOnSourcePositions);
+}
+
+} // namespace
+
+std::vector<Positions> sourceShapesOnTemplate(const SourceFace& source, const Positions& templateOnSource) {
     BindingOptions followEverywhere;
     // The template lies on the source after conforming: every vertex must follow it, none fades.
     followEverywhere.fadeStart = 1.0e9;
     followEverywhere.fadeEnd = 2.0e9;
     followEverywhere.boundaryFadeEnd = 2.0e9;
-    const Binding binding = bindToSurface(source.neutral, templateOnSourcePositions, followEverywhere);
+    const Binding binding = bindToSurface(source.neutral, templateOnSource, followEverywhere);
     const Positions restNormals = vertexNormals(source.neutral.positions, binding.templateTriangles);
-    neutralOut = templateOnSourcePositions;
+    std::vector<Positions> frames;
+    frames.reserve(source.shapes.size());
     Positions normals;
     for (const Positions& shape : source.shapes) {
         Positions moved;
-        applyBinding(binding, templateOnSourcePositions, Positions(), source.neutral.positions, restNormals, shape,
+        applyBinding(binding, templateOnSource, Positions(), source.neutral.positions, restNormals, shape,
                      vertexNormals(shape, binding.templateTriangles), moved, normals);
         frames.push_back(std::move(moved));
     }
     return frames;
 }
-
-} // namespace
 
 TransferPipelineResult runTransferPipeline(const SourceFace& source, const TemplateFace* templateFace,
                                            const Mesh& target, const Landmarks& targetLandmarks,

@@ -390,25 +390,12 @@ TEST(TransferQualityIct, TemplateIsNotTheSource) {
     const TransferPipelineResult r = runTransferPipeline(source, &templ, t.mesh, t.landmarks, skinOptions());
     ASSERT_TRUE(r.sourceConform.has_value());
 
-    // The pipeline's reading of the source frames on the template, repeated for the naive baseline.
+    // The pipeline's reading of the source frames on the template, for the naive baseline.
     Positions onSource(static_cast<Eigen::Index>(r.regionVertices.size()), 3);
     for (std::size_t i = 0; i < r.regionVertices.size(); ++i) {
         onSource.row(static_cast<Eigen::Index>(i)) = r.sourceConform->positions.row(r.regionVertices[i]);
     }
-    BindingOptions follow;
-    follow.fadeStart = 1.0e9;
-    follow.fadeEnd = 2.0e9;
-    follow.boundaryFadeEnd = 2.0e9;
-    const Binding binding = bindToSurface(source.neutral, onSource, follow);
-    const Positions restNormals = vertexNormals(source.neutral.positions, binding.templateTriangles);
-    std::vector<Positions> frames;
-    for (const Positions& shape : source.shapes) {
-        Positions moved;
-        Positions normals;
-        applyBinding(binding, onSource, Positions(), source.neutral.positions, restNormals, shape,
-                     vertexNormals(shape, binding.templateTriangles), moved, normals);
-        frames.push_back(std::move(moved));
-    }
+    const std::vector<Positions> frames = sourceShapesOnTemplate(source, onSource);
     const Scores ours = score(d, t, everyShapeOnTarget(r.rig));
     const Scores naive = score(d, t, naiveOnTarget(d, r, onSource, frames));
     report("template-not-source", ours, naive, totalSeconds(r.seconds));

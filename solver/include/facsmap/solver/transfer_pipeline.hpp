@@ -73,6 +73,12 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
                                            const Mesh& target, const Landmarks& targetLandmarks,
                                            const TransferPipelineOptions& options = {}, Progress* progress = nullptr);
 
+/// Every source shape read on a template conformed onto the source (`templateOnSource`: its positions, n x 3),
+/// through a binding of the template to the source surface in which every template vertex follows (no falloff).
+/// The pipeline reads the source this way when the template is not the source.
+/// @throws InvalidInput as bindToSurface.
+std::vector<Positions> sourceShapesOnTemplate(const SourceFace& source, const Positions& templateOnSource);
+
 /// Every source shape on the target's own vertices (same count and order as rig.target): the rig played at weight 1
 /// for one shape. Positions only.
 Positions shapeOnTarget(const Rig& rig, std::size_t shape);
