@@ -131,6 +131,23 @@ void benchTransfer(BenchEnv& env) {
         }
     }, slow);
     env.report.add({"transfer", caseName, "all_aus_ms", all.median * 1e3, "ms", device});
+    // A batch over many targets prepares the source's transforms once (SourceTransforms); a further target then
+    // costs its right-hand sides and the back-substitution only.
+    const Timing prepareTransforms = measure("transfer/prepare-source-transforms", [&](benchmark::State& state) {
+        for (auto _ : state) {
+            SourceTransforms prepared(source, shapes, defaults.transformSmoothing, defaults.threads);
+            benchmark::DoNotOptimize(&prepared);
+        }
+    }, slow);
+    env.report.add({"transfer", caseName, "prepare_source_transforms_ms", prepareTransforms.median * 1e3, "ms", device});
+    const SourceTransforms prepared(source, shapes, defaults.transformSmoothing, defaults.threads);
+    const Timing perTarget = measure("transfer/all-aus-prepared-source", [&](benchmark::State& state) {
+        for (auto _ : state) {
+            TransferResult result = transfer.transfer(source, prepared, shapes);
+            benchmark::DoNotOptimize(result.displacements.data());
+        }
+    }, slow);
+    env.report.add({"transfer", caseName, "all_aus_prepared_source_ms", perTarget.median * 1e3, "ms", device});
     const std::span<const Positions> one(shapes.data(), 1);
     const Timing perAu = measure("transfer/one-au", [&](benchmark::State& state) {
         for (auto _ : state) {
@@ -139,6 +156,11 @@ void benchTransfer(BenchEnv& env) {
         }
     }, options);
     env.report.add({"transfer", caseName, "per_au_ms", perAu.median * 1e3, "ms", device});
+    // What each further AU adds to a call that transfers all of them (the "each further AU").
+    if (shapes.size() > 1) {
+        env.report.add({"transfer", caseName, "further_au_ms",
+                        (all.median - perAu.median) * 1e3 / static_cast<double>(shapes.size() - 1), "ms", device});
+    }
 
     // The peer's way: build and factor the system again for every AU.
     const std::size_t refactorCount = env.quick ? 5 : shapes.size();

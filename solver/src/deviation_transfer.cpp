@@ -26,13 +26,14 @@ unsigned workerCount(unsigned requested, std::size_t jobs) {
     return static_cast<unsigned>(std::min<std::size_t>(count, std::max<std::size_t>(jobs, 1)));
 }
 
-// Runs body(k) for k in [0, jobs) on `threads` workers; each k is independent, so the result does not depend on
-// the scheduling. The first exception is rethrown after every worker stopped.
+// Runs body(worker, k) for k in [0, jobs) on `threads` workers (worker < threads names the caller's scratch); each
+// k is independent, so the result does not depend on the scheduling. The first exception is rethrown after every
+// worker stopped.
 template <typename Body>
 void parallelFor(std::size_t jobs, unsigned threads, const Body& body) {
     if (threads <= 1 || jobs <= 1) {
         for (std::size_t k = 0; k < jobs; ++k) {
-            body(k);
+            body(0U, k);
         }
         return;
     }
@@ -43,7 +44,7 @@ void parallelFor(std::size_t jobs, unsigned threads, const Body& body) {
         workers.emplace_back([&, t] {
             try {
                 for (std::size_t k = t; k < jobs; k += threads) {
-                    body(k);
+                    body(t, k);
                 }
             } catch (...) {
                 errors[t] = std::current_exception();
@@ -77,6 +78,12 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> ringAveraging(const OneRings& rings
 
 // out = S in for an n x 9 row-major block: the same sums in the same order as Eigen's sparse x dense product
 // (bit-identical), with the 9 columns fixed at compile time so they stay in registers.
+// It is the largest per-AU cost (20 passes), so x86-64 builds also carry an AVX2 clone, picked at load time where
+// the CPU has it. AVX2 without FMA: the compiler cannot contract a multiply-add, so both clones round alike and the
+// result does not depend on the machine.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
 void smoothOnce(const Eigen::SparseMatrix<double, Eigen::RowMajor>& s, const double* in, double* out) {
     const int* outer = s.outerIndexPtr();
     const int* inner = s.innerIndexPtr();
@@ -89,6 +96,23 @@ void smoothOnce(const Eigen::SparseMatrix<double, Eigen::RowMajor>& s, const dou
             for (int c = 0; c < 9; ++c) sum[c] += v * row[c];
         }
         for (int c = 0; c < 9; ++c) out[i * 9 + c] = sum[c];
+    }
+}
+
+// T of every vertex for one shape, smoothed `passes` times, into `table` (n x 9); `partner` is scratch of the same
+// size. The passes ping-pong between the two; an odd count ends with a copy back.
+void smoothedTransforms(const TransferSource& source, const Eigen::SparseMatrix<double, Eigen::RowMajor>& averaging,
+                        int passes, const Positions& shape, double* table, double* partner) {
+    const std::size_t entries = 9 * static_cast<std::size_t>(source.neutral().rows());
+    source.basis().transformsInto(shape, std::span<double>(table, entries));
+    double* current = table;
+    double* next = partner;
+    for (int pass = 0; pass < passes; ++pass) {
+        smoothOnce(averaging, current, next);
+        std::swap(current, next);
+    }
+    if (current != table) {
+        std::copy(current, current + entries, table);
     }
 }
 
@@ -117,6 +141,27 @@ TransferSource::TransferSource(const Positions& sourceNeutral, std::span<const T
                                const OneRingOptions& options)
     : neutral_(sourceNeutral), rings_(static_cast<std::size_t>(sourceNeutral.rows()), triangles),
       basis_(rings_, sourceNeutral, triangles, options), laplacian_(cotangentLaplacian(sourceNeutral, triangles)) {}
+
+SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const Positions> sourceShapes,
+                                   int smoothingPasses, unsigned threads)
+    : vertexCount_(static_cast<std::size_t>(source.neutral().rows())), smoothingPasses_(smoothingPasses),
+      tables_(sourceShapes.size()) {
+    if (smoothingPasses < 0) {
+        throw InvalidInput("SourceTransforms: negative smoothing passes");
+    }
+    for (std::size_t k = 0; k < sourceShapes.size(); ++k) {
+        checkPositions(sourceShapes[k], vertexCount_, "SourceTransforms: source shape " + std::to_string(k));
+    }
+    const unsigned workers = workerCount(threads, sourceShapes.size());
+    const Eigen::SparseMatrix<double, Eigen::RowMajor> averaging =
+        smoothingPasses > 0 ? ringAveraging(source.rings()) : Eigen::SparseMatrix<double, Eigen::RowMajor>();
+    std::vector<std::vector<double>> partners(workers, std::vector<double>(smoothingPasses > 0 ? 9 * vertexCount_ : 0));
+    parallelFor(sourceShapes.size(), workers, [&](unsigned worker, std::size_t k) {
+        tables_[k].resize(9 * vertexCount_);
+        smoothedTransforms(source, averaging, smoothingPasses, sourceShapes[k], tables_[k].data(),
+                           partners[worker].data());
+    });
+}
 
 struct DeviationTransfer::System {
     std::size_t n = 0;
@@ -172,9 +217,13 @@ DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<c
         }
     }
 
-    s.laplacian = cotangentLaplacian(targetNeutral, triangles);
-    s.targetDelta = s.laplacian * targetNeutral;
-    s.targetDeltaInSource = s.targetDelta * s.toSource.transpose();
+    // The target's cotangent Laplacian serves the curvature-normal term and cotangent edge weights only; the
+    // defaults use neither, and building it is a sizeable part of the per-target setup.
+    if (options.normalWeight > 0.0 || options.edgeWeighting == EdgeWeighting::Cotangent) {
+        s.laplacian = cotangentLaplacian(targetNeutral, triangles);
+        s.targetDelta = s.laplacian * targetNeutral;
+        s.targetDeltaInSource = s.targetDelta * s.toSource.transpose();
+    }
 
     const auto& offsets = s.rings.offsets();
     const auto& flat = s.rings.flatNeighbours();
@@ -230,6 +279,25 @@ TransferResult DeviationTransfer::transfer(const Positions& sourceNeutral, std::
 }
 
 TransferResult DeviationTransfer::transfer(const TransferSource& source, std::span<const Positions> sourceShapes) const {
+    return run(source, nullptr, sourceShapes);
+}
+
+TransferResult DeviationTransfer::transfer(const TransferSource& source, const SourceTransforms& transforms,
+                                           std::span<const Positions> sourceShapes) const {
+    if (transforms.shapeCount() != sourceShapes.size() || transforms.vertexCount() != system_->n ||
+        transforms.smoothingPasses() != system_->options.transformSmoothing) {
+        throw InvalidInput("DeviationTransfer::transfer: the prepared source transforms are of " +
+                           std::to_string(transforms.shapeCount()) + " shapes, " +
+                           std::to_string(transforms.vertexCount()) + " vertices and " +
+                           std::to_string(transforms.smoothingPasses()) + " smoothing passes; the call has " +
+                           std::to_string(sourceShapes.size()) + ", " + std::to_string(system_->n) + " and " +
+                           std::to_string(system_->options.transformSmoothing));
+    }
+    return run(source, &transforms, sourceShapes);
+}
+
+TransferResult DeviationTransfer::run(const TransferSource& source, const SourceTransforms* transforms,
+                                      std::span<const Positions> sourceShapes) const {
     const System& s = *system_;
     checkPositions(source.neutral(), s.n, "DeviationTransfer::transfer: source neutral");
     if (source.rings().offsets() != s.rings.offsets() || source.rings().flatNeighbours() != s.rings.flatNeighbours()) {
@@ -247,72 +315,81 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, std::sp
     const auto& offsets = s.rings.offsets();
     const auto& flat = s.rings.flatNeighbours();
     const Positions& v = source.neutral();
-    const Positions sourceDelta = source.laplacian() * v;
     const Eigen::Matrix3d& M = s.toTarget;
-
     const auto size = static_cast<Eigen::Index>(s.n);
-    Eigen::MatrixXd rhs(size, static_cast<Eigen::Index>(3 * shapes));
-    // The curvature-normal term's part of A^T b; skipped (it is exactly zero) when lambda_n is 0.
     const bool normalTerm = s.options.normalWeight != 0.0;
+
+    // Written with T = I + Delta, the edge target M (T local + carried) - e^t is exactly
+    //   r_ij = M (Delta_i lever_ij + (u_i - u_j)),   u = source shape - source neutral,
+    // where lever_ij = M^-1 e^t_ij - e_ij (Plain: M^-1 e^t_ij and no u term) does not depend on the AU. The
+    // expanded form only cancels terms that are equal in exact arithmetic, and it is zero wherever the source ring
+    // did not move, without a cancellation of nearly equal vectors. The normal term is the same with delta for e.
+    Positions lever(static_cast<Eigen::Index>(flat.size()), 3);
+    for (std::size_t i = 0; i < s.n; ++i) {
+        const auto row = static_cast<Eigen::Index>(i);
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+            lever.row(e) = s.targetEdgesInSource.row(e);
+            if (residual) lever.row(e) -= v.row(row) - v.row(flat[e]);
+        }
+    }
+    Positions normalLever;
+    if (normalTerm) {
+        normalLever = s.targetDeltaInSource;
+        if (residual) normalLever -= source.laplacian() * v;
+    }
+
+    Eigen::MatrixXd rhs(size, static_cast<Eigen::Index>(3 * shapes));
+    // The curvature-normal term's part of A^T b, kept apart: the edge-length refinement changes the edge targets only.
     Eigen::MatrixXd normalPart(normalTerm ? size : 0, static_cast<Eigen::Index>(3 * shapes));
     const unsigned threads = workerCount(s.options.threads, shapes);
-    // Every AU's 3x3 transforms as its own n x 9 row-major block (column-major 3x3 per row): contiguous per AU, so
-    // it stays in cache through all smoothing passes and the AUs run on the worker threads independently.
+    // Per worker: the AU's 3x3 transforms as an n x 9 row-major block (column-major 3x3 per row) and its smoothing
+    // partner, reused from AU to AU so they stay in cache and are not faulted in again per AU.
     using Block = Eigen::Matrix<double, Eigen::Dynamic, 9, Eigen::RowMajor>;
-    std::vector<Block> table(shapes);
+    const bool prepared = transforms != nullptr;
+    std::vector<Block> tables(prepared ? 0 : threads, Block(size, 9));
+    std::vector<Block> partners(!prepared && s.options.transformSmoothing > 0 ? threads : 0, Block(size, 9));
+    std::vector<Positions> sums(threads, Positions(size, 3));
     const Eigen::SparseMatrix<double, Eigen::RowMajor> averaging =
-        s.options.transformSmoothing > 0 ? ringAveraging(s.rings) : Eigen::SparseMatrix<double, Eigen::RowMajor>();
-    parallelFor(shapes, threads, [&](std::size_t k) {
-        const std::vector<Eigen::Matrix3d> transforms = source.basis().transforms(sourceShapes[k]);
-        Block current(size, 9);
-        for (Eigen::Index i = 0; i < size; ++i) {
-            current.row(i) = Eigen::Map<const Eigen::Matrix<double, 1, 9>>(transforms[static_cast<std::size_t>(i)].data());
+        !prepared && s.options.transformSmoothing > 0 ? ringAveraging(s.rings)
+                                                      : Eigen::SparseMatrix<double, Eigen::RowMajor>();
+    parallelFor(shapes, threads, [&](unsigned worker, std::size_t k) {
+        const double* table = nullptr;
+        if (prepared) {
+            table = transforms->table(k).data();
+        } else {
+            smoothedTransforms(source, averaging, s.options.transformSmoothing, sourceShapes[k], tables[worker].data(),
+                               partners.empty() ? nullptr : partners[worker].data());
+            table = tables[worker].data();
         }
-        if (s.options.transformSmoothing > 0) {
-            Block next(size, 9);
-            for (int pass = 0; pass < s.options.transformSmoothing; ++pass) {
-                smoothOnce(averaging, current.data(), next.data());
-                current.swap(next);
-            }
-        }
-        table[k] = std::move(current);
-    });
-    parallelFor(shapes, threads, [&](std::size_t k) {
         const Positions& deformed = sourceShapes[k];
-        Positions edgeTargets(static_cast<Eigen::Index>(flat.size()), 3);
+        Positions& b = sums[worker];
+        b.setZero();
         Positions normalTargets(normalTerm ? size : 0, 3);
-        const Positions deformedDelta = residual ? Positions(source.laplacian() * deformed) : Positions();
+        const Positions deformedDelta = normalTerm && residual ? Positions(source.laplacian() * (deformed - v)) : Positions();
         for (std::size_t i = 0; i < s.n; ++i) {
             const auto row = static_cast<Eigen::Index>(i);
-            const Eigen::Matrix3d T =
-                Eigen::Map<const Eigen::Matrix<double, 1, 9>>(&table[k](row, 0)).reshaped(3, 3);
+            Eigen::Matrix3d delta = Eigen::Map<const Eigen::Matrix3d>(table + 9 * i);
+            delta.diagonal().array() -= 1.0;
+            const Eigen::RowVector3d ui = deformed.row(row) - v.row(row);
             for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
                 const std::uint32_t j = flat[e];
-                Eigen::Vector3d local = s.targetEdgesInSource.row(e).transpose();
-                Eigen::Vector3d carried = Eigen::Vector3d::Zero();
-                if (residual) {
-                    local -= (v.row(row) - v.row(j)).transpose();
-                    carried = (deformed.row(row) - deformed.row(j)).transpose();
-                }
-                edgeTargets.row(e) = (M * (T * local + carried)).transpose() - s.targetEdges.row(e);
+                Eigen::Vector3d local = delta * lever.row(e).transpose();
+                if (residual) local += (ui - (deformed.row(j) - v.row(j))).transpose();
+                const Eigen::RowVector3d r = s.weights[e] * (M * local).transpose();
+                b.row(row) += r;
+                b.row(j) -= r;
             }
-            if (!normalTerm) {
-                continue;
+            if (normalTerm) {
+                Eigen::Vector3d local = delta * normalLever.row(row).transpose();
+                if (residual) local += deformedDelta.row(row).transpose();
+                normalTargets.row(row) = (M * local).transpose();
             }
-            Eigen::Vector3d local = s.targetDeltaInSource.row(row).transpose();
-            Eigen::Vector3d carried = Eigen::Vector3d::Zero();
-            if (residual) {
-                local -= sourceDelta.row(row).transpose();
-                carried = deformedDelta.row(row).transpose();
-            }
-            normalTargets.row(row) = (M * (T * local + carried)).transpose() - s.targetDelta.row(row);
         }
-        // Kept apart: the edge-length refinement changes the edge targets only.
         if (normalTerm) {
             normalPart.middleCols(static_cast<Eigen::Index>(3 * k), 3) =
                 s.options.normalWeight * (s.laplacian.transpose() * normalTargets);
         }
-        rhs.middleCols(static_cast<Eigen::Index>(3 * k), 3) = s.edgeRightHandSide(edgeTargets);
+        rhs.middleCols(static_cast<Eigen::Index>(3 * k), 3) = b;
     });
     if (normalTerm) {
         rhs += normalPart;
@@ -323,7 +400,7 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, std::sp
         // Local step: every ring edge keeps the direction the current solution gives it and takes the length the
         // source strain asks for, |e^t| |e~| / |e|; global step: the same factorised system.
         Eigen::MatrixXd refined(size, rhs.cols());
-        parallelFor(shapes, threads, [&](std::size_t k) {
+        parallelFor(shapes, threads, [&](unsigned, std::size_t k) {
             const Positions& deformed = sourceShapes[k];
             const Positions displacement = solution.middleCols(static_cast<Eigen::Index>(3 * k), 3);
             const Positions x = s.neutral + displacement;

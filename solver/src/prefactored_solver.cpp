@@ -7,6 +7,9 @@
 #include <Eigen/CholmodSupport>
 #endif
 
+#include "parallel_for.hpp"
+
+#include <algorithm>
 #include <cmath>
 #include <mutex>
 
@@ -19,7 +22,7 @@ using Ldlt = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
 // P^T L^-T D^-1 L^-1 P b for all columns at once. Eigen's own solve sweeps the factor once per column; here every
 // sweep updates whole rows of a row-major copy, so L is read once and the column loop is contiguous. Each column sees
 // exactly Eigen's operations in Eigen's order, so the result is bit-identical to ldlt.solve(rhs).
-Eigen::MatrixXd solveLdlt(const Ldlt& ldlt, const Eigen::MatrixXd& rhs) {
+void solveLdlt(const Ldlt& ldlt, const Eigen::Ref<const Eigen::MatrixXd>& rhs, Eigen::Ref<Eigen::MatrixXd> x) {
     using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     const Eigen::SparseMatrix<double>& l = ldlt.matrixL().nestedExpression();
     const auto n = rhs.rows();
@@ -58,14 +61,12 @@ Eigen::MatrixXd solveLdlt(const Ldlt& ldlt, const Eigen::MatrixXd& rhs) {
             for (Eigen::Index c = 0; c < cols; ++c) yi[c] -= v * yr[c];
         }
     }
-    Eigen::MatrixXd x(n, cols);
     const auto& pinv = ldlt.permutationPinv().indices();
     if (pinv.size() > 0) {
         for (Eigen::Index i = 0; i < n; ++i) x.row(pinv[i]) = y.row(i);
     } else {
         x = y;
     }
-    return x;
 }
 
 } // namespace
@@ -153,7 +154,18 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
     }
 #endif
     if (!impl_->useCholmod) {
-        x = solveLdlt(impl_->ldlt, rhs);
+        // Columns are independent: each worker solves a contiguous block of them, so the result is the same for
+        // any thread count. Blocks of at most kBlock columns keep a worker's rows in cache while it sweeps the factor.
+        x.resize(rhs.rows(), rhs.cols());
+        constexpr Eigen::Index kBlock = 32;
+        const auto blocks = static_cast<std::size_t>((rhs.cols() + kBlock - 1) / kBlock);
+        detail::parallelFor(blocks, [&](std::size_t begin, std::size_t end) {
+            for (std::size_t b = begin; b < end; ++b) {
+                const auto first = static_cast<Eigen::Index>(b) * kBlock;
+                const auto count = std::min(kBlock, rhs.cols() - first);
+                solveLdlt(impl_->ldlt, rhs.middleCols(first, count), x.middleCols(first, count));
+            }
+        }, 1);
     }
     if (!x.allFinite()) {
         throw SolverError("PrefactoredSolver::solve: solution is not finite");

@@ -71,6 +71,43 @@ TEST(DeviationTransfer, FollowsARotatedAndScaledTarget) {
     EXPECT_LT((result.displacements[0] - reference).norm() / reference.norm(), 1e-6);
 }
 
+TEST(DeviationTransfer, PreparedSourceTransformsGiveTheSameResult) {
+    // A batch prepares the source's transforms once; every target must get exactly what a plain call gives it,
+    // for any thread count.
+    const Mesh grid = test::bumpyGrid(21, 0.3);
+    const auto triangles = grid.triangles();
+    const std::vector<Positions> shapes = {expression(grid.positions, 0.4, 0.5, 0.1),
+                                           expression(grid.positions, 0.6, 0.4, -0.05),
+                                           expression(grid.positions, 0.5, 0.6, 0.07)};
+    const auto anchors = stillVertices(grid.positions, shapes, 0.0);
+    Positions target = grid.positions;
+    target.col(2) *= 1.4; // a different face: the transforms act on a different 1-ring
+    for (const int passes : {0, 3, 20}) {
+        DeviationTransferOptions options;
+        options.transformSmoothing = passes;
+        options.threads = 1;
+        const DeviationTransfer transfer(target, triangles, anchors, options);
+        const TransferSource source(grid.positions, triangles);
+        const TransferResult plain = transfer.transfer(source, shapes);
+        for (const unsigned threads : {1U, 3U}) {
+            const SourceTransforms prepared(source, shapes, passes, threads);
+            const TransferResult reused = transfer.transfer(source, prepared, shapes);
+            ASSERT_EQ(reused.displacements.size(), shapes.size());
+            for (std::size_t k = 0; k < shapes.size(); ++k) {
+                EXPECT_EQ(reused.displacements[k], plain.displacements[k]) << "passes " << passes << " shape " << k;
+            }
+        }
+    }
+    DeviationTransferOptions options;
+    const DeviationTransfer transfer(target, triangles, anchors, options);
+    const TransferSource source(grid.positions, triangles);
+    const SourceTransforms otherSmoothing(source, shapes, options.transformSmoothing + 1);
+    EXPECT_THROW(transfer.transfer(source, otherSmoothing, shapes), InvalidInput);
+    const SourceTransforms fewerShapes(source, std::span<const Positions>(shapes.data(), 2), options.transformSmoothing);
+    EXPECT_THROW(transfer.transfer(source, fewerShapes, shapes), InvalidInput);
+    EXPECT_THROW(SourceTransforms(source, shapes, -1), InvalidInput);
+}
+
 TEST(DeviationTransfer, RejectsBadInput) {
     const Mesh grid = test::bumpyGrid(8, 0.3);
     const auto triangles = grid.triangles();

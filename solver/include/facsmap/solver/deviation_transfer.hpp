@@ -95,6 +95,29 @@ private:
     Eigen::SparseMatrix<double> laplacian_;
 };
 
+/// Everything of a transfer that depends on the source alone: every shape's per-vertex transforms T_i, smoothed.
+/// Computed once per source and shape set and reused for every target (a batch over many targets, or a target
+/// refitted), so a further target costs only its right-hand sides and the back-substitution.
+class SourceTransforms {
+public:
+    /// `smoothingPasses` must equal the DeviationTransferOptions::transformSmoothing of the transfers it is used with.
+    /// @throws InvalidInput when a shape's size differs from the source neutral's, a coordinate is non-finite, or
+    ///         smoothingPasses is negative.
+    SourceTransforms(const TransferSource& source, std::span<const Positions> sourceShapes, int smoothingPasses,
+                     unsigned threads = 0);
+
+    std::size_t shapeCount() const noexcept { return tables_.size(); }
+    std::size_t vertexCount() const noexcept { return vertexCount_; }
+    int smoothingPasses() const noexcept { return smoothingPasses_; }
+    /// Shape k's table: vertexCount() rows of 9 numbers, T_i column-major.
+    std::span<const double> table(std::size_t k) const { return tables_.at(k); }
+
+private:
+    std::size_t vertexCount_ = 0;
+    int smoothingPasses_ = 0;
+    std::vector<std::vector<double>> tables_;
+};
+
 struct TransferResult {
     std::vector<Positions> displacements; ///< D_k = x^k - v^t per source shape, n x 3, target units
     double solveResidual = 0.0;           ///< largest relative residual of the normal equations over all columns
@@ -115,6 +138,10 @@ public:
     /// @throws InvalidInput when a shape's vertex count differs from the template's or a coordinate is non-finite;
     ///         SolverError when the solve fails.
     TransferResult transfer(const TransferSource& source, std::span<const Positions> sourceShapes) const;
+    /// The same with the source's transforms prepared once (SourceTransforms built from the same source and shapes).
+    /// @throws InvalidInput as above, and when `transforms` does not match the shapes or the options' smoothing.
+    TransferResult transfer(const TransferSource& source, const SourceTransforms& transforms,
+                            std::span<const Positions> sourceShapes) const;
     /// Convenience: prepares the source neutral and transfers.
     TransferResult transfer(const Positions& sourceNeutral, std::span<const Positions> sourceShapes) const;
 
@@ -124,6 +151,8 @@ public:
 
 private:
     struct System;
+    TransferResult run(const TransferSource& source, const SourceTransforms* transforms,
+                       std::span<const Positions> sourceShapes) const;
     std::unique_ptr<System> system_;
 };
 

@@ -51,6 +51,10 @@ public:
     /// T_i of every vertex for one deformed shape (same topology as the neutral).
     /// @throws InvalidInput when `deformed` has the wrong size or is non-finite.
     std::vector<Eigen::Matrix3d> transforms(const Positions& deformed) const;
+    /// The same into a caller's table of 9 * vertexCount() numbers: row i holds T_i column-major. No allocation
+    /// per vertex: this is the per-AU path of deviation transfer.
+    /// @throws InvalidInput when `deformed` has the wrong size or is non-finite, or the table's size is wrong.
+    void transformsInto(const Positions& deformed, std::span<double> table) const;
 
 private:
     OneRings rings_;
