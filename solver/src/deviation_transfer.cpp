@@ -366,24 +366,39 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
         b.setZero();
         Positions normalTargets(normalTerm ? size : 0, 3);
         const Positions deformedDelta = normalTerm && residual ? Positions(source.laplacian() * (deformed - v)) : Positions();
+        // Every edge target carries the factor M, so the sums are taken without it and M is applied once per
+        // vertex at the end. Plain scalars: this loop runs per AU over every ring edge.
+        const double* vp = v.data();
+        const double* xp = deformed.data();
+        const double* lp = lever.data();
+        double* bp = b.data();
         for (std::size_t i = 0; i < s.n; ++i) {
-            const auto row = static_cast<Eigen::Index>(i);
-            Eigen::Matrix3d delta = Eigen::Map<const Eigen::Matrix3d>(table + 9 * i);
-            delta.diagonal().array() -= 1.0;
-            const Eigen::RowVector3d ui = deformed.row(row) - v.row(row);
+            const double* t = table + 9 * i;
+            const double delta[9] = {t[0] - 1.0, t[1], t[2], t[3], t[4] - 1.0, t[5], t[6], t[7], t[8] - 1.0};
+            const double ui[3] = {xp[3 * i] - vp[3 * i], xp[3 * i + 1] - vp[3 * i + 1], xp[3 * i + 2] - vp[3 * i + 2]};
             for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-                const std::uint32_t j = flat[e];
-                Eigen::Vector3d local = delta * lever.row(e).transpose();
-                if (residual) local += (ui - (deformed.row(j) - v.row(j))).transpose();
-                const Eigen::RowVector3d r = s.weights[e] * (M * local).transpose();
-                b.row(row) += r;
-                b.row(j) -= r;
+                const std::size_t j = flat[e];
+                const double* l = lp + 3 * static_cast<std::size_t>(e);
+                double r[3];
+                for (int k = 0; k < 3; ++k) r[k] = delta[k] * l[0] + delta[3 + k] * l[1] + delta[6 + k] * l[2];
+                if (residual) {
+                    for (int k = 0; k < 3; ++k) r[k] += ui[k] - (xp[3 * j + k] - vp[3 * j + k]);
+                }
+                const double w = s.weights[e];
+                for (int k = 0; k < 3; ++k) {
+                    bp[3 * i + k] += w * r[k];
+                    bp[3 * j + k] -= w * r[k];
+                }
             }
             if (normalTerm) {
-                Eigen::Vector3d local = delta * normalLever.row(row).transpose();
+                const auto row = static_cast<Eigen::Index>(i);
+                Eigen::Vector3d local = Eigen::Map<const Eigen::Matrix3d>(delta) * normalLever.row(row).transpose();
                 if (residual) local += deformedDelta.row(row).transpose();
                 normalTargets.row(row) = (M * local).transpose();
             }
+        }
+        if (!M.isIdentity(0.0)) {
+            b = b * M.transpose();
         }
         if (normalTerm) {
             normalPart.middleCols(static_cast<Eigen::Index>(3 * k), 3) =

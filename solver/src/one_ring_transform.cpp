@@ -55,42 +55,63 @@ Positions oneRingNormalColumns(const Positions& positions, std::span<const Trian
     Positions normals = Positions::Zero(n, 3);
     double* hc = curvature.data();
     double* nc = normals.data();
+    // Plain scalars: Eigen's fixed-size 3-vectors, mapped from the position array, ran at half this speed here.
+    const auto sub = [](const double* x, const double* y, double* out) {
+        out[0] = x[0] - y[0];
+        out[1] = x[1] - y[1];
+        out[2] = x[2] - y[2];
+    };
+    const auto cross = [](const double* x, const double* y, double* out) {
+        out[0] = x[1] * y[2] - x[2] * y[1];
+        out[1] = x[2] * y[0] - x[0] * y[2];
+        out[2] = x[0] * y[1] - x[1] * y[0];
+    };
+    const auto dot = [](const double* x, const double* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
     for (const Triangle& tri : triangles) {
-        Eigen::Vector3d q[3];
-        for (int c = 0; c < 3; ++c) q[c] = Eigen::Map<const Eigen::Vector3d>(p + 3 * static_cast<std::ptrdiff_t>(tri[c]));
-        const Eigen::Vector3d crossed = (q[1] - q[0]).cross(q[2] - q[0]);
-        for (std::uint32_t v : tri) Eigen::Map<Eigen::Vector3d>(nc + 3 * static_cast<std::ptrdiff_t>(v)) += crossed;
-        const double area = 0.5 * crossed.norm();
-        const double scale = std::max({(q[1] - q[0]).squaredNorm(), (q[2] - q[1]).squaredNorm(),
-                                       (q[0] - q[2]).squaredNorm()});
+        const double* q[3] = {p + 3 * static_cast<std::size_t>(tri[0]), p + 3 * static_cast<std::size_t>(tri[1]),
+                              p + 3 * static_cast<std::size_t>(tri[2])};
+        // side[c] = q[c+1] - q[c]; the corner at q[c] sees u = side[c] and w = -side[c+2].
+        double side[3][3];
+        for (int c = 0; c < 3; ++c) sub(q[(c + 1) % 3], q[c], side[c]);
+        double crossed[3];
+        const double back[3] = {-side[2][0], -side[2][1], -side[2][2]};
+        cross(side[0], back, crossed);
+        for (std::uint32_t v : tri) {
+            for (int k = 0; k < 3; ++k) nc[3 * static_cast<std::size_t>(v) + k] += crossed[k];
+        }
+        const double area = 0.5 * std::sqrt(dot(crossed, crossed));
+        const double length2[3] = {dot(side[0], side[0]), dot(side[1], side[1]), dot(side[2], side[2])};
+        const double scale = std::max({length2[0], length2[1], length2[2]});
         const bool degenerate = area <= 1e-12 * scale;
-        // Corner c: cosine and sine of the angle at q[c] between q[c+1] - q[c] and q[c+2] - q[c].
         double cot[3];
         int obtuse = -1;
         for (int c = 0; c < 3; ++c) {
-            const Eigen::Vector3d u = q[(c + 1) % 3] - q[c];
-            const Eigen::Vector3d w = q[(c + 2) % 3] - q[c];
-            const double cosine = u.dot(w);
-            const double sine = u.cross(w).norm();
-            cot[c] = clampedCot(cosine, sine, maxCotangent);
+            const double* u = side[c];
+            const double w[3] = {-side[(c + 2) % 3][0], -side[(c + 2) % 3][1], -side[(c + 2) % 3][2]};
+            double uw[3];
+            cross(u, w, uw);
+            const double cosine = dot(u, w);
+            cot[c] = clampedCot(cosine, std::sqrt(dot(uw, uw)), maxCotangent);
             if (cosine < 0.0) obtuse = c;
-            // Curvature: the edge opposite corner c gets w = cot/2 (meanCurvatureNormals).
-            const std::uint32_t a = tri[(c + 1) % 3];
-            const std::uint32_t b = tri[(c + 2) % 3];
-            const Eigen::Vector3d edge = q[(c + 1) % 3] - q[(c + 2) % 3];
-            Eigen::Map<Eigen::Vector3d>(hc + 3 * static_cast<std::ptrdiff_t>(a)) += (0.5 * cot[c]) * edge;
-            Eigen::Map<Eigen::Vector3d>(hc + 3 * static_cast<std::ptrdiff_t>(b)) -= (0.5 * cot[c]) * edge;
+            // Curvature: the edge opposite corner c, q[c+1] - q[c+2] = -side[c+1], gets w = cot/2
+            // (meanCurvatureNormals).
+            const std::size_t a = tri[(c + 1) % 3];
+            const std::size_t b = tri[(c + 2) % 3];
+            const double half = 0.5 * cot[c];
+            for (int k = 0; k < 3; ++k) {
+                const double edge = -side[(c + 1) % 3][k];
+                hc[3 * a + k] += half * edge;
+                hc[3 * b + k] -= half * edge;
+            }
         }
         // Mixed Voronoi area (Meyer et al.): Voronoi region of a non-obtuse triangle, else area halves and quarters.
+        // At corner c: |R - P|^2 = |side[c+2]|^2 with cot at Q = q[c+1], |Q - P|^2 = |side[c]|^2 with cot at R.
         for (int c = 0; c < 3; ++c) {
             double share = 0.0;
             if (degenerate) {
                 share = area / 3.0;
             } else if (obtuse == -1) {
-                const Eigen::Vector3d& P = q[c];
-                const Eigen::Vector3d& Q = q[(c + 1) % 3];
-                const Eigen::Vector3d& R = q[(c + 2) % 3];
-                share = 0.125 * ((R - P).squaredNorm() * cot[(c + 1) % 3] + (Q - P).squaredNorm() * cot[(c + 2) % 3]);
+                share = 0.125 * (length2[(c + 2) % 3] * cot[(c + 1) % 3] + length2[c] * cot[(c + 2) % 3]);
             } else {
                 share = c == obtuse ? area / 2.0 : area / 4.0;
             }
@@ -169,16 +190,36 @@ void OneRingBasis::transformsInto(const Positions& deformed, std::span<double> t
     const Positions deformedColumns = oneRingNormalColumns(deformed, triangles_, rings_, options_);
     const auto& offsets = rings_.offsets();
     const auto& flat = rings_.flatNeighbours();
+    const double* p = neutral_.data();
+    const double* q = deformed.data();
+    // Per AU frame and vertex: cross = V~ V^T accumulated in scalars (Eigen's fixed-size temporaries cost twice as
+    // much here), then T = (cross + eps I) (V V^T + eps I)^-1.
     for (std::size_t i = 0; i < inverses_.size(); ++i) {
-        const auto row = static_cast<Eigen::Index>(i);
-        Eigen::Matrix3d cross = deformedColumns.row(row).transpose() * normalColumns_.row(row);
-        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-            const std::uint32_t j = flat[e];
-            const Eigen::Vector3d en = (neutral_.row(row) - neutral_.row(j)).transpose();
-            const Eigen::Vector3d d = (deformed.row(row) - deformed.row(j)).transpose();
-            cross += d * en.transpose();
+        const double* dn = deformedColumns.data() + 3 * i;
+        const double* nn = normalColumns_.data() + 3 * i;
+        double c[9]; // column-major
+        for (int col = 0; col < 3; ++col) {
+            for (int r = 0; r < 3; ++r) c[3 * col + r] = dn[r] * nn[col];
         }
-        Eigen::Map<Eigen::Matrix3d>(table.data() + 9 * i) = (cross + eps_[i] * Eigen::Matrix3d::Identity()) * inverses_[i];
+        const double* pi = p + 3 * i;
+        const double* qi = q + 3 * i;
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+            const double* pj = p + 3 * static_cast<std::size_t>(flat[e]);
+            const double* qj = q + 3 * static_cast<std::size_t>(flat[e]);
+            const double en[3] = {pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]};
+            const double d[3] = {qi[0] - qj[0], qi[1] - qj[1], qi[2] - qj[2]};
+            for (int col = 0; col < 3; ++col) {
+                for (int r = 0; r < 3; ++r) c[3 * col + r] += d[r] * en[col];
+            }
+        }
+        for (int k = 0; k < 3; ++k) c[4 * k] += eps_[i];
+        const Eigen::Matrix3d& inverse = inverses_[i];
+        double* out = table.data() + 9 * i;
+        for (int col = 0; col < 3; ++col) {
+            for (int r = 0; r < 3; ++r) {
+                out[3 * col + r] = c[r] * inverse(0, col) + c[3 + r] * inverse(1, col) + c[6 + r] * inverse(2, col);
+            }
+        }
     }
 }
 
