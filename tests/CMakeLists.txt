@@ -73,4 +73,10 @@ if(TARGET facsmap)
            COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_render_smoke
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/render_smoke.cmake)
   set_tests_properties(cli_render_smoke PROPERTIES TIMEOUT 600)
+  # `facsmap transfer --source-region`: bad ranges and landmarks outside are refused, naming the file.
+  add_test(NAME cli_transfer_source_region
+           COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap>
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_transfer_source_region
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/transfer_source_region.cmake)
+  set_tests_properties(cli_transfer_source_region PROPERTIES TIMEOUT 120)
 endif()

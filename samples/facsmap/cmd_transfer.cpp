@@ -1,6 +1,6 @@
 // facsmap transfer --source-neutral N --source-shapes DIR_OR_FILES... --source-landmarks NL
-//                  [--template T --template-landmarks TL] [--template-region RANGES]
-//                  --target X --target-landmarks XL --out DIR
+//                  [--template T --template-landmarks TL] [--template-region RANGES] [--source-region RANGES]
+//                  --target X [--target-region RANGES] --target-landmarks XL --out DIR
 // Writes DIR/rig.facsrig, DIR/conformed.obj (the template conformed to the target, template vertex order),
 // DIR/report.json (per-stage seconds, fit errors) and DIR/shapes/<shape>.obj|ply: every source shape on the
 // TARGET's own vertices, same count and order as the target file, its own faces (.ply for a point cloud).
@@ -34,6 +34,7 @@ struct TransferArgs {
     std::string templateMesh;
     std::string templateLandmarks;
     std::string templateRegion;
+    std::string sourceRegion;
     std::string target;
     std::string targetRegion;
     std::string targetLandmarks;
@@ -67,6 +68,16 @@ void runTransfer(const TransferArgs& args) {
     const Mesh& templateMesh = templ ? templ->mesh : source.neutral;
     if (!args.templateRegion.empty()) {
         options.templateRegion = parseVertexRanges(args.templateRegion, templateMesh.vertexCount());
+    }
+    if (!args.sourceRegion.empty()) {
+        // Errors name the file the region refers to: the neutral for its ranges, the landmarks for a landmark outside.
+        try {
+            options.sourceRegion = parseVertexRanges(args.sourceRegion, source.neutral.vertexCount());
+        } catch (const InvalidInput& e) {
+            throw InvalidInput(args.sourceNeutral + ": --source-region: " + e.what());
+        }
+        (void)landmarksInCut(source.landmarks, cutToVertices(source.neutral, options.sourceRegion).fromOriginal,
+                             args.sourceLandmarks, "source"); // fail before the fit, naming the file
     }
     if (!args.targetRegion.empty()) {
         options.targetRegion = parseVertexRanges(args.targetRegion, target.vertexCount());
@@ -102,6 +113,10 @@ void runTransfer(const TransferArgs& args) {
     report["target"] = args.target;
     report["target_vertices"] = target.vertexCount();
     report["template_vertices"] = result.rig.templateNeutral.rows();
+    if (result.sourceConform) {
+        report["source_vertices"] = source.neutral.vertexCount();
+        report["source_region_vertices"] = result.sourceRegionVertices.size(); // conformed and bound to
+    }
     report["shapes"] = result.rig.shapeNames;
     nlohmann::json aus = nlohmann::json::array();
     for (const ActionUnit& au : result.rig.actionUnits) {
@@ -132,6 +147,9 @@ void addTransferCommand(CLI::App& app) {
     sub->add_option("--template-landmarks", args->templateLandmarks, "Landmarks JSON of the template")->needs(templ);
     templ->needs(sub->get_option("--template-landmarks"));
     sub->add_option("--template-region", args->templateRegion, "Template vertex ranges, e.g. 0-11247");
+    sub->add_option("--source-region", args->sourceRegion,
+                    "Source vertex ranges the template is conformed and bound to (e.g. 0-11247, ICT-FaceKit's skin); "
+                    "default: the source's pieces that hold a landmark");
     sub->add_option("--target", args->target, "Target mesh or point cloud (.obj, .ply)")->required();
     sub->add_option("--target-region", args->targetRegion,
                     "Target vertex ranges the template is fitted to (e.g. 0-13379, MakeHuman's skin); the rest stays "

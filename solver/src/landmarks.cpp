@@ -124,7 +124,7 @@ void checkLandmarks(const Landmarks& landmarks, const Mesh& mesh, const std::fil
 }
 
 Landmarks landmarksInCut(const Landmarks& landmarks, std::span<const std::int64_t> fromOriginal,
-                         const std::filesystem::path& file) {
+                         const std::filesystem::path& file, std::string_view regionName) {
     Landmarks out = landmarks;
     for (auto& [name, lm] : out.byName) {
         if (!lm.vertex) {
@@ -133,7 +133,7 @@ Landmarks landmarksInCut(const Landmarks& landmarks, std::span<const std::int64_
         const std::int64_t inside = *lm.vertex < fromOriginal.size() ? fromOriginal[*lm.vertex] : -1;
         if (inside < 0) {
             throw InvalidInput(file.string() + ": landmark '" + name + "' (vertex " + std::to_string(*lm.vertex) +
-                               ") is outside the target region");
+                               ") is outside the " + std::string(regionName) + " region");
         }
         lm.vertex = static_cast<std::uint32_t>(inside);
     }

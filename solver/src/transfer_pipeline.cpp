@@ -2,6 +2,7 @@
 
 #include "facsmap/solver/error.hpp"
 #include "facsmap/solver/facs_table.hpp"
+#include "facsmap/solver/mesh_topology.hpp"
 #include "facsmap/solver/point_normals.hpp"
 #include "facsmap/solver/vertex_region.hpp"
 
@@ -70,7 +71,77 @@ std::vector<Positions> sourceFramesInTemplateSpace(const SourceFace& source, con
     return sourceShapesOnTemplate(source, templateOnSourcePositions);
 }
 
+// The source the template is conformed and bound to: the source itself, or its cut to the source region (explicit,
+// or the landmark components). `storage` holds a cut; `used` gets the source vertices taking part.
+const SourceFace& sourceForTemplate(const SourceFace& source, const TransferPipelineOptions& options,
+                                    SourceFace& storage, std::vector<std::uint32_t>& used) {
+    std::vector<std::uint32_t> region = options.sourceRegion;
+    // A source without faces has no pieces; binding to it fails later with its own message.
+    if (region.empty() && options.sourceLandmarkComponents && !source.neutral.faces.empty()) {
+        region = sourceLandmarkRegion(source);
+    }
+    if (region.empty() || region.size() == source.neutral.vertexCount()) {
+        used = allVertices(source.neutral.vertexCount());
+        return source; // in one piece (or every piece holds a landmark): nothing to cut
+    }
+    storage = cutSourceFace(source, region);
+    used = std::move(region);
+    return storage;
+}
+
 } // namespace
+
+SourceFace cutSourceFace(const SourceFace& source, std::span<const std::uint32_t> region,
+                         const std::filesystem::path& landmarksFile) {
+    const SubMesh cut = cutToVertices(source.neutral, region);
+    if (cut.mesh.faces.empty()) {
+        throw InvalidInput("source region has no face: it must cover a surface, not only points");
+    }
+    SourceFace out;
+    out.neutral = cut.mesh;
+    out.landmarks = landmarksInCut(source.landmarks, cut.fromOriginal, landmarksFile, "source");
+    out.shapeNames = source.shapeNames;
+    out.shapes.reserve(source.shapes.size());
+    for (const Positions& shape : source.shapes) {
+        if (shape.rows() != source.neutral.positions.rows()) {
+            throw InvalidInput("source shape has " + std::to_string(shape.rows()) + " vertices, the neutral " +
+                               std::to_string(source.neutral.vertexCount()));
+        }
+        out.shapes.push_back(selectRows(shape, cut.toOriginal));
+    }
+    return out;
+}
+
+std::vector<std::uint32_t> sourceLandmarkRegion(const SourceFace& source) {
+    const Mesh& mesh = source.neutral;
+    const Components components = connectedComponents(mesh.faces, mesh.vertexCount());
+    std::vector<char> keep(components.count, 0);
+    for (const auto& [name, landmark] : source.landmarks.byName) {
+        std::uint32_t vertex = 0;
+        if (landmark.vertex) {
+            vertex = *landmark.vertex;
+        } else if (landmark.position) {
+            Eigen::Index nearest = 0;
+            (mesh.positions.rowwise() - landmark.position->transpose()).rowwise().squaredNorm().minCoeff(&nearest);
+            vertex = static_cast<std::uint32_t>(nearest);
+        } else {
+            continue;
+        }
+        if (vertex >= mesh.vertexCount()) {
+            throw InvalidInput("source landmark '" + name + "' (vertex " + std::to_string(vertex) +
+                               ") is out of range (the neutral has " + std::to_string(mesh.vertexCount()) +
+                               " vertices)");
+        }
+        keep[components.label[vertex]] = 1;
+    }
+    std::vector<std::uint32_t> region;
+    for (std::uint32_t v = 0; v < mesh.vertexCount(); ++v) {
+        if (keep[components.label[v]] != 0) {
+            region.push_back(v);
+        }
+    }
+    return region;
+}
 
 std::vector<Positions> sourceShapesOnTemplate(const SourceFace& source, const Positions& templateOnSource) {
     BindingOptions followEverywhere;
@@ -99,8 +170,17 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     target.validate("target");
     const Mesh& templateMesh = templateFace != nullptr ? templateFace->mesh : source.neutral;
     const Landmarks& templateLandmarks = templateFace != nullptr ? templateFace->landmarks : source.landmarks;
+    std::vector<std::uint32_t> templateRegion = options.templateRegion;
+    if (templateFace == nullptr && !options.sourceRegion.empty()) {
+        // The template is the source: its region is the source region.
+        if (templateRegion.empty()) {
+            templateRegion = options.sourceRegion;
+        } else if (templateRegion != options.sourceRegion) {
+            throw InvalidInput("the template is the source, but the source region and the template region differ");
+        }
+    }
     const std::vector<std::uint32_t> region =
-        options.templateRegion.empty() ? allVertices(templateMesh.vertexCount()) : options.templateRegion;
+        templateRegion.empty() ? allVertices(templateMesh.vertexCount()) : templateRegion;
     const SubMesh cut = cutToVertices(templateMesh, region);
     if (cut.mesh.faces.empty()) {
         throw InvalidInput("template region has no face: it must cover a surface, not only points");
@@ -112,10 +192,13 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
 
     // 1. The template on the source (only when it is not the source itself).
     Positions templateOnSource;
+    SourceFace sourceCut;
+    const SourceFace& bound =
+        templateFace != nullptr ? sourceForTemplate(source, options, sourceCut, result.sourceRegionVertices) : source;
     if (templateFace != nullptr) {
         const auto start = Clock::now();
         reportStage(progress, "conform template to source");
-        result.sourceConform = conformTemplate(templateMesh, templateLandmarks, source.neutral, source.landmarks,
+        result.sourceConform = conformTemplate(templateMesh, templateLandmarks, bound.neutral, bound.landmarks,
                                                conformOptions, nullptr);
         templateOnSource = selectRows(result.sourceConform->positions, region);
         reportDone(progress);
@@ -123,7 +206,7 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     }
     Positions sourceTemplateNeutral;
     const std::vector<Positions> sourceFrames = sourceFramesInTemplateSpace(
-        source, templateFace != nullptr ? &cut : nullptr, templateOnSource, region, sourceTemplateNeutral);
+        bound, templateFace != nullptr ? &cut : nullptr, templateOnSource, region, sourceTemplateNeutral);
 
     // 2. The template on the target.
     {

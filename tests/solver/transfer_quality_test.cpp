@@ -10,6 +10,7 @@
 // conformed template and binds it like the transfer: no 1-ring transform.
 
 #include "facsmap/solver/discrete_geometry.hpp"
+#include "facsmap/solver/error.hpp"
 #include "facsmap/solver/mesh_io.hpp"
 #include "facsmap/solver/surface_binding.hpp"
 #include "facsmap/solver/transfer_pipeline.hpp"
@@ -403,6 +404,138 @@ TEST(TransferQualityIct, TemplateIsNotTheSource) {
     // 0.1159 (mouthClose); asserted at the level reached.
     EXPECT_LE(ours.median, 0.10);
     EXPECT_LE(ours.worst, 0.15);
+}
+
+// Three separate quads (vertices 0-3, 4-7, 8-11), two shapes whose row v is 100 v + k; landmarks on the first and
+// the third quad (the third as a position near vertex 10).
+SourceFace threeQuadSource() {
+    SourceFace s;
+    s.neutral.positions.resize(12, 3);
+    for (int q = 0; q < 3; ++q) {
+        const double x = 3.0 * q;
+        s.neutral.positions.middleRows(4 * q, 4) << x, 0, 0, x + 1, 0, 0, x + 1, 1, 0, x, 1, 0;
+        const auto b = static_cast<std::uint32_t>(4 * q);
+        s.neutral.faces.add({b, b + 1, b + 2, b + 3});
+    }
+    for (int k = 0; k < 2; ++k) {
+        Positions shape(12, 3);
+        for (int v = 0; v < 12; ++v)
+            shape.row(v).setConstant(100.0 * v + k);
+        s.shapes.push_back(shape);
+        s.shapeNames.push_back("shape" + std::to_string(k));
+    }
+    s.landmarks.byName["nose_tip"].vertex = 2;
+    s.landmarks.byName["chin"].position = Eigen::Vector3d(7.1, 1.05, 0.1); // nearest: vertex 10 at (7, 1, 0)
+    return s;
+}
+
+TEST(TransferPipelineSourceRegion, LandmarkComponentsAndCut) {
+    const SourceFace s = threeQuadSource();
+    const std::vector<std::uint32_t> region = sourceLandmarkRegion(s);
+    EXPECT_EQ(region, (std::vector<std::uint32_t>{0, 1, 2, 3, 8, 9, 10, 11}));
+
+    const SourceFace cut = cutSourceFace(s, region, "face.json");
+    ASSERT_EQ(cut.neutral.vertexCount(), 8U);
+    EXPECT_EQ(cut.neutral.faces.size(), 2U);
+    ASSERT_EQ(cut.shapes.size(), 2U);
+    // Row i of a cut shape is the original vertex region[i] of that shape.
+    for (std::size_t i = 0; i < region.size(); ++i)
+        EXPECT_EQ(cut.shapes[1](static_cast<Eigen::Index>(i), 0), 100.0 * region[i] + 1);
+    EXPECT_EQ(*cut.landmarks.byName.at("nose_tip").vertex, 2U);
+    EXPECT_TRUE(cut.landmarks.byName.at("chin").position.has_value());
+
+    // A vertex landmark outside the region is refused, naming the file.
+    try {
+        (void)cutSourceFace(s, std::vector<std::uint32_t>{4, 5, 6, 7}, "face.json");
+        ADD_FAILURE() << "no error";
+    } catch (const InvalidInput& e) {
+        EXPECT_NE(std::string(e.what()).find("face.json: landmark 'nose_tip' (vertex 2) is outside the source region"),
+                  std::string::npos)
+            << e.what();
+    }
+    // A region of points only has nothing to bind to.
+    EXPECT_THROW((void)cutSourceFace(s, std::vector<std::uint32_t>{0, 1, 2}, "face.json"), InvalidInput);
+}
+
+// Template != source with the source given as the WHOLE ICT mesh (26,719 vertices: skin, mouth and eye sockets,
+// teeth, eyeballs, eyelash and eye-occlusion strips), source = identity 11 with its expressions, target = identity 12
+// (as TemplateIsNotTheSource). `options` picks how much of the source the template is conformed and bound to; the
+// source vertices used are returned in `sourceRegion`.
+Scores templateOnWholeSource(const Ict& d, const TransferPipelineOptions& options, const char* name,
+                             std::vector<std::uint32_t>& sourceRegion) {
+    SourceFace source;
+    const Positions sourceIdentity = identity(d, 11, 10, 1.0);
+    source.neutral = d.source.neutral;
+    source.neutral.positions = sourceIdentity;
+    source.neutral.normals = Positions();
+    source.landmarks = d.source.landmarks;
+    source.shapeNames = d.source.shapeNames;
+    for (const Positions& e : d.source.shapes) {
+        source.shapes.push_back(sourceIdentity + (e - d.source.neutral.positions));
+    }
+    const TemplateFace templ{d.source.neutral, d.source.landmarks};
+    const Target t = meshTarget(d, skinMesh(d, identity(d, 12, 10, 1.0)), Similarity{}, false, 0);
+    const TransferPipelineResult r = runTransferPipeline(source, &templ, t.mesh, t.landmarks, options);
+    EXPECT_TRUE(r.sourceConform.has_value());
+    sourceRegion = r.sourceRegionVertices;
+
+    // The naive baseline reads the source frames on the same part of the source as the pipeline.
+    const SourceFace bound =
+        sourceRegion.size() == source.neutral.vertexCount() ? source : cutSourceFace(source, sourceRegion);
+    Positions onSource(static_cast<Eigen::Index>(r.regionVertices.size()), 3);
+    for (std::size_t i = 0; i < r.regionVertices.size(); ++i) {
+        onSource.row(static_cast<Eigen::Index>(i)) = r.sourceConform->positions.row(r.regionVertices[i]);
+    }
+    const std::vector<Positions> frames = sourceShapesOnTemplate(bound, onSource);
+    const Scores ours = score(d, t, everyShapeOnTarget(r.rig));
+    const Scores naive = score(d, t, naiveOnTarget(d, r, onSource, frames));
+    std::printf("[quality %s] template conformed and bound to %zu of the source's %zu vertices\n", name,
+                sourceRegion.size(), source.neutral.vertexCount());
+    report(name, ours, naive, totalSeconds(r.seconds));
+    return ours;
+}
+
+// --source-region 0-11247: the same cut of the source as TemplateIsNotTheSource's skin source, so the same figures.
+TEST(TransferQualityIct, TemplateIsNotTheSourceWholeSourceWithRegion) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    TransferPipelineOptions options = skinOptions();
+    options.sourceRegion = parseVertexRanges("0-11247", 26719);
+    std::vector<std::uint32_t> used;
+    const Scores ours = templateOnWholeSource(d, options, "whole-source-region-0-11247", used);
+    EXPECT_EQ(used, options.sourceRegion);
+    // Measured 0.0849-0.0858 / 0.1115-0.1150 (mouthClose or browOuterUp_L) over three runs, as with the skin source.
+    EXPECT_LE(ours.median, 0.10);
+    EXPECT_LE(ours.worst, 0.15);
+}
+
+// No region: by default only the source's pieces that hold a landmark take part. On ICT that is the piece 0..14061
+// (skin with the mouth and eye sockets); the strips, eyeballs, teeth and tongue are left out.
+TEST(TransferQualityIct, TemplateIsNotTheSourceWholeSourceLandmarkComponents) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    std::vector<std::uint32_t> used;
+    const Scores ours = templateOnWholeSource(d, skinOptions(), "whole-source-landmark-components", used);
+    EXPECT_EQ(used.size(), 14062U);
+    EXPECT_EQ(used.back(), 14061U);
+    // Measured 0.0845-0.0859 / 0.1115-0.1141 (mouthClose or browOuterUp_L) over three runs.
+    EXPECT_LE(ours.median, 0.10);
+    EXPECT_LE(ours.worst, 0.15);
+}
+
+// No region and the landmark rule off: the template is bound to the whole source, and its lid rims follow the
+// eyelash and eye-occlusion strips, which do not blink (measured median 0.103-0.105, worst 0.63-0.68, eyeBlink_R).
+// This is why the rule exists; if this test fails because the worst shape became good, the binding no longer needs it.
+TEST(TransferQualityIct, TemplateIsNotTheSourceWholeSourceEveryVertex) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    TransferPipelineOptions options = skinOptions();
+    options.sourceLandmarkComponents = false;
+    std::vector<std::uint32_t> used;
+    const Scores ours = templateOnWholeSource(d, options, "whole-source-every-vertex", used);
+    EXPECT_EQ(used.size(), 26719U);
+    EXPECT_GT(ours.worst, 0.3);
+    EXPECT_EQ(ours.worstName.rfind("eyeBlink", 0), 0U) << ours.worstName;
 }
 
 // Behavioural checks on a real target. Vertex groups are ICT template vertices (Multi-PIE landmark slots of

@@ -14,6 +14,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 
 namespace facsmap {
 
@@ -47,8 +48,8 @@ void checkLandmarks(const Landmarks& landmarks, const Mesh& mesh, const std::fil
 
 /// Renumbers vertex landmarks into a cut of their mesh (`fromOriginal`: original index -> cut index, -1 outside;
 /// see vertex_region.hpp's SubMesh). Position landmarks are kept as they are.
-/// @throws InvalidInput naming `file` when a landmark vertex lies outside the cut.
+/// @throws InvalidInput naming `file` when a landmark vertex lies outside the cut ("outside the <regionName> region").
 Landmarks landmarksInCut(const Landmarks& landmarks, std::span<const std::int64_t> fromOriginal,
-                         const std::filesystem::path& file);
+                         const std::filesystem::path& file, std::string_view regionName = "target");
 
 } // namespace facsmap

@@ -13,7 +13,9 @@
 #include "facsmap/solver/rig.hpp"
 #include "facsmap/solver/surface_binding.hpp"
 
+#include <filesystem>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -40,6 +42,17 @@ struct TransferPipelineOptions {
     /// joint helpers) are still in the rig, bound with weight 0: they stay still. Vertex landmarks are original
     /// target indices and must lie inside.
     std::vector<std::uint32_t> targetRegion;
+    /// Source vertices the template is conformed and bound to when the template is not the source (sorted unique
+    /// original indices of the source neutral): the neutral and every shape are cut to it, shapes keep their vertex
+    /// numbering (row v of a shape is vertex v of the neutral). Empty: see sourceLandmarkComponents. Source vertex
+    /// landmarks must lie inside. When the template is the source, the source region is the template region: it is
+    /// used as templateRegion when that is empty and must equal it otherwise.
+    std::vector<std::uint32_t> sourceRegion;
+    /// With no sourceRegion and a template that is not the source: use only the connected components of the source
+    /// neutral that hold a source landmark (a position landmark: its nearest vertex). A capture rig like ICT-FaceKit
+    /// carries separate strips (eyelashes, eye occlusion), eyeballs and teeth beside the skin; the template's lid rims
+    /// would bind to the strips, which do not blink. A source in one piece is unchanged.
+    bool sourceLandmarkComponents = true;
     ConformOptions conform;
     DeviationTransferOptions transfer;
     BindingOptions binding;
@@ -61,13 +74,18 @@ struct TransferPipelineResult {
     ConformResult targetConform;          ///< the template conformed to the target (full template order)
     std::optional<ConformResult> sourceConform; ///< when the template is not the source
     std::vector<std::uint32_t> regionVertices;  ///< template vertex index of each rig template vertex
+    /// Source vertices the template was conformed and bound to (sorted; empty when the template is the source).
+    std::vector<std::uint32_t> sourceRegionVertices;
     std::size_t anchorCount = 0;
     double solveResidual = 0.0;
     TransferTimings seconds;
 };
 
 /// Runs the pipeline. `templateFace` null: the template is the source neutral (cut to options.templateRegion).
-/// @throws InvalidInput for inconsistent sources (shape sizes), missing landmarks and every error of
+/// Otherwise the template is conformed to the source neutral cut to options.sourceRegion (or to its landmark
+/// components, see TransferPipelineOptions) and every source shape is read through a binding onto that cut.
+/// @throws InvalidInput for inconsistent sources (shape sizes), missing landmarks, a source region out of range or
+///         without faces, source landmarks outside it, and every error of
 ///         conformTemplate, DeviationTransfer and bindToSurface; SolverError when a solve fails.
 TransferPipelineResult runTransferPipeline(const SourceFace& source, const TemplateFace* templateFace,
                                            const Mesh& target, const Landmarks& targetLandmarks,
@@ -78,6 +96,17 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
 /// The pipeline reads the source this way when the template is not the source.
 /// @throws InvalidInput as bindToSurface.
 std::vector<Positions> sourceShapesOnTemplate(const SourceFace& source, const Positions& templateOnSource);
+
+/// The source cut to `region` (sorted unique original indices of the neutral): the neutral as cutToVertices cuts it,
+/// every shape's rows of the region, vertex landmarks renumbered into the cut (position landmarks kept).
+/// @throws InvalidInput naming `landmarksFile` when a vertex landmark lies outside the region ("outside the source
+///         region"); InvalidInput when the region is not sorted and unique within the neutral, or holds no face.
+SourceFace cutSourceFace(const SourceFace& source, std::span<const std::uint32_t> region,
+                         const std::filesystem::path& landmarksFile = "source landmarks");
+
+/// The vertices of the connected components of the source neutral that hold a source landmark (sorted); every vertex
+/// when that is all of them. A position landmark counts for the component of its nearest vertex.
+std::vector<std::uint32_t> sourceLandmarkRegion(const SourceFace& source);
 
 /// Every source shape on the target's own vertices (same count and order as rig.target): the rig played at weight 1
 /// for one shape. Positions only.
