@@ -1,6 +1,7 @@
 // facsmap bench conform: the ICT skin template (11,248 vertices) conformed to a random ICT identity given as
 // its skin mesh, as a 200k-point cloud and as a 1M-point cloud (surface samples, no normals). Figures: end to
-// end seconds, seconds per stage (prepare, rigid, each nonrigid alpha) and per nonrigid iteration.
+// end seconds, seconds per stage (prepare, rigid, each nonrigid alpha, report) and per nonrigid iteration, and
+// the size of the nonrigid factor (nonzeros, flops of one factorisation).
 
 #include "bench_registry.hpp"
 
@@ -118,10 +119,14 @@ void benchConform(BenchEnv& env) {
         env.report.add({"conform", c.name, "rigid_s", r.secondsRigid, "s", device});
         env.report.add({"conform", c.name, "nonrigid_s", r.secondsNonrigid, "s", device});
         env.report.add({"conform", c.name, "nonrigid_analyse_s", r.nonrigid.analyseSeconds, "s", device});
+        env.report.add({"conform", c.name, "report_s", r.secondsReport, "s", device});
+        env.report.add({"conform", c.name, "factor_nonzeros", r.nonrigid.factorNonzeros, "1", device});
+        env.report.add({"conform", c.name, "factor_gflop", 1e-9 * r.nonrigid.factorFlops, "GFlop", device});
         double query = 0.0;
         double factor = 0.0;
         double solve = 0.0;
         std::size_t iterations = 0;
+        std::size_t rejected = 0; // Anderson extrapolations that raised the energy
         int factorisations = 0;
         for (const NonrigidStage& s : r.nonrigid.stages) {
             std::ostringstream stage;
@@ -131,6 +136,7 @@ void benchConform(BenchEnv& env) {
                 query += it.querySeconds;
                 factor += it.factorSeconds;
                 solve += it.solveSeconds;
+                rejected += it.extrapolationRejected ? 1 : 0;
             }
             iterations += s.iterations.size();
             factorisations += s.factorisations;
@@ -138,6 +144,7 @@ void benchConform(BenchEnv& env) {
         const double its = static_cast<double>(std::max<std::size_t>(1, iterations));
         env.report.add({"conform", c.name, "nonrigid_iterations", static_cast<double>(iterations), "1", device});
         env.report.add({"conform", c.name, "factorisations", static_cast<double>(factorisations), "1", device});
+        env.report.add({"conform", c.name, "extrapolations_rejected", static_cast<double>(rejected), "1", device});
         env.report.add({"conform", c.name, "iteration_query_ms", 1e3 * query / its, "ms", device});
         env.report.add({"conform", c.name, "factorisation_ms", 1e3 * factor / std::max(1, factorisations), "ms", device});
         env.report.add({"conform", c.name, "iteration_solve_ms", 1e3 * solve / its, "ms", device});

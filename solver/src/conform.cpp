@@ -6,9 +6,11 @@
 #include "facsmap/solver/vertex_region.hpp"
 #include "kd_tree.hpp"
 #include "parallel_for.hpp"
+#include "spatial_order.hpp"
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -133,12 +135,22 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
                                "% of their spread); check the labels (subject's right is -X on most faces)");
         }
     }
-    const detail::KdTree3 targetTree(target.positions);
-    for (Eigen::Index l = 0; l < nl; ++l) {
-        const double d = std::sqrt(targetTree.nearest(lmTo.row(l).transpose()).second);
-        if (d > 0.15 * lmSpread) {
-            throw InvalidInput("target landmark '" + names[static_cast<std::size_t>(l)] +
-                               "' has no target point near it (nearest is " + std::to_string(d) + " away)");
+    {
+        // One pass over the face instead of a k-d tree: building a tree over a 1M-point cloud for a dozen
+        // queries took longer than the scan.
+        std::vector<double> nearest2(static_cast<std::size_t>(nl), std::numeric_limits<double>::infinity());
+        for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
+            for (Eigen::Index l = 0; l < nl; ++l) {
+                double& best = nearest2[static_cast<std::size_t>(l)];
+                best = std::min(best, (target.positions.row(i) - lmTo.row(l)).squaredNorm());
+            }
+        }
+        for (Eigen::Index l = 0; l < nl; ++l) {
+            const double d = std::sqrt(nearest2[static_cast<std::size_t>(l)]);
+            if (d > 0.15 * lmSpread) {
+                throw InvalidInput("target landmark '" + names[static_cast<std::size_t>(l)] +
+                                   "' has no target point near it (nearest is " + std::to_string(d) + " away)");
+            }
         }
     }
 
@@ -147,8 +159,12 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
     std::unique_ptr<SurfaceQuery> query;
     if (target.isPointCloud()) {
         Positions normals = target.normals;
+        std::vector<bool> boundary;
         if (normals.rows() == 0) {
-            normals = estimatePointNormals(target.positions, options.normalNeighbours);
+            // Normals and edge flags from one neighbour search (the flags do not depend on the normals' signs).
+            CloudNormals estimated = estimateCloudNormals(target.positions, options.normalNeighbours);
+            normals = std::move(estimated.normals);
+            boundary = std::move(estimated.boundary);
             report.targetNormalsEstimated = true;
         }
         for (Eigen::Index i = 0; i < normals.rows(); ++i) {
@@ -160,7 +176,9 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
             orientNormalsLike(target.positions, normals, landmarkT.apply(sub.mesh.positions),
                               landmarkT.applyToDirections(templateNormals), 0.3 * lmSpread);
         }
-        std::vector<bool> boundary = estimateCloudBoundary(target.positions, normals);
+        if (boundary.empty()) {
+            boundary = estimateCloudBoundary(target.positions, normals);
+        }
         query = std::make_unique<PointCloudQuery>(target.positions, normals, std::move(boundary));
     } else {
         query = std::make_unique<TriangleMeshQuery>(target.positions, target.triangles());
@@ -236,17 +254,28 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
                                               : static_cast<const TriangleMeshQuery&>(*query).vertexNormals();
         backDistance.assign(static_cast<std::size_t>(points.rows()), std::numeric_limits<double>::quiet_NaN());
         backTriangle.assign(backDistance.size(), 0);
-        detail::parallelFor(backDistance.size(), [&](std::size_t begin, std::size_t end) {
-            for (std::size_t i = begin; i < end; ++i) {
+        std::vector<std::uint32_t> hintOf(backDistance.size(), 0); // answering triangle, per position in the order
+        // In spatial order (a cloud comes in any order): consecutive queries then share the tree's nodes in cache
+        // and each answer is a good hint for the next. Hints run within fixed blocks of the order, so the answers
+        // (which of equally near triangles is named) do not depend on how many threads split the work.
+        const std::vector<std::uint32_t> order = detail::spatialOrder(points);
+        constexpr std::size_t hintBlock = 256;
+        const std::size_t blocks = (order.size() + hintBlock - 1) / hintBlock;
+        detail::parallelFor(blocks, [&](std::size_t blockBegin, std::size_t blockEnd) {
+            for (std::size_t k = blockBegin * hintBlock; k < std::min(order.size(), blockEnd * hintBlock); ++k) {
+                const std::size_t i = order[k];
                 const auto row = static_cast<Eigen::Index>(i);
-                const SurfaceSample s = fittedQuery.closest(points.row(row).transpose());
+                const std::uint32_t hint =
+                    k % hintBlock == 0 ? std::numeric_limits<std::uint32_t>::max() : hintOf[k - 1];
+                const SurfaceSample s = fittedQuery.closest(points.row(row).transpose(), hint);
+                hintOf[k] = s.element;
                 // Same acceptance as above: inner geometry (a bust's inside, eye sockets) has no template part.
                 if (!s.onBoundary && pointNormals.row(row).dot(s.normal.transpose()) >= minCos) {
                     backDistance[i] = s.distance;
                     backTriangle[i] = s.element;
                 }
             }
-        });
+        }, 8); // 8 blocks = 2,048 points at least per thread, as parallelFor's default
         report.targetToTemplate = distanceStats(backDistance);
     }
     result.positions = icp.transform.apply(templateMesh.positions);

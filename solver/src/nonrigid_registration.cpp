@@ -10,12 +10,16 @@
 #include <Eigen/CholmodSupport>
 #endif
 
+#include <Eigen/QR>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <queue>
 #include <sstream>
+#include <tuple>
 
 namespace facsmap {
 
@@ -69,9 +73,83 @@ double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 
+// Fill-reducing order of the template's vertices, from the vertex graph (n nodes) rather than the 4n x 4n
+// matrix: every vertex is a dense 4x4 block, so ordering the blocks is as good as ordering the scalars and 16x
+// cheaper. Measured on the ICT skin (11,248 vertices): CHOLMOD's default (AMD on the scalars) gave
+// lnz 6.3e6 and 2.55e9 flops per factorisation; nested dissection of the vertex graph gives lnz 4.85e6 and
+// 1.25e9 flops (factorisation 1.5-2x faster) in 0.08 s, where METIS on the scalar matrix takes 0.5 s.
+// Returns the position of each vertex in the new order.
+std::vector<int> blockOrder(const std::vector<std::pair<std::uint32_t, std::uint32_t>>& edges, std::size_t n) {
+    std::vector<Eigen::Triplet<double>> triplets;
+    triplets.reserve(n + edges.size());
+    for (std::size_t i = 0; i < n; ++i) {
+        triplets.emplace_back(static_cast<int>(i), static_cast<int>(i), 1.0);
+    }
+    for (const auto& [i, j] : edges) {
+        triplets.emplace_back(static_cast<int>(j), static_cast<int>(i), 1.0); // lower triangle: row j > column i
+    }
+    SparseMatrix graph(static_cast<int>(n), static_cast<int>(n));
+    graph.setFromTriplets(triplets.begin(), triplets.end());
+    graph.makeCompressed();
+    std::vector<int> position(n);
+#ifdef FACSMAP_HAVE_CHOLMOD
+    struct Common {
+        cholmod_common c{};
+        Common() { cholmod_start(&c); }
+        ~Common() { cholmod_finish(&c); }
+        Common(const Common&) = delete;
+        Common& operator=(const Common&) = delete;
+    } common;
+    common.c.nmethods = 1;
+    common.c.method[0].ordering = CHOLMOD_NESDIS; // deterministic: METIS runs with its fixed default seed
+    common.c.postorder = 1;
+    // A view of the compressed lower triangle, filled in here: Eigen's viewAsCholmod draws a GCC
+    // -Wnull-dereference false positive.
+    cholmod_sparse view{};
+    view.nrow = n;
+    view.ncol = n;
+    view.nzmax = static_cast<std::size_t>(graph.nonZeros());
+    view.p = graph.outerIndexPtr();
+    view.i = graph.innerIndexPtr();
+    view.x = graph.valuePtr();
+    view.stype = -1;
+    view.itype = CHOLMOD_INT;
+    view.xtype = CHOLMOD_REAL;
+    view.dtype = CHOLMOD_DOUBLE;
+    view.sorted = 1;
+    view.packed = 1;
+    cholmod_factor* symbolic = cholmod_analyze(&view, &common.c);
+    if (symbolic == nullptr) {
+        throw SolverError("nonrigid registration: ordering the template's vertex graph failed");
+    }
+    const int* perm = static_cast<const int*>(symbolic->Perm);
+    for (std::size_t k = 0; k < n; ++k) {
+        position[static_cast<std::size_t>(perm[k])] = static_cast<int>(k);
+    }
+    cholmod_free_factor(&symbolic, &common.c);
+#else
+    Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> perm;
+    Eigen::AMDOrdering<int> amd;
+    amd(graph.selfadjointView<Eigen::Lower>(), perm);
+    for (std::size_t k = 0; k < n; ++k) {
+        position[static_cast<std::size_t>(perm.indices()[static_cast<Eigen::Index>(k)])] = static_cast<int>(k);
+    }
+#endif
+    return position;
+}
+
 // Symmetric positive definite solver whose symbolic analysis happens once; numeric factorisation per call.
+// The matrix comes already in fill-reducing order (blockOrder), so the solver keeps its order as given.
 class SpdSolver {
 public:
+    SpdSolver() {
+#ifdef FACSMAP_HAVE_CHOLMOD
+        cholmod_common& c = solver_.cholmod();
+        c.nmethods = 1;
+        c.method[0].ordering = CHOLMOD_NATURAL;
+        c.postorder = 1; // supernodes from the elimination tree; a relabelling, no extra fill
+#endif
+    }
     void analyse(const SparseMatrix& m) {
         solver_.analyzePattern(m);
         check("analysis");
@@ -87,6 +165,14 @@ public:
             throw SolverError("nonrigid registration: the solve produced non-finite values");
         }
         return x;
+    }
+    /// Nonzeros of the factor and floating-point operations of one factorisation (0 where not known).
+    std::pair<double, double> statistics() {
+#ifdef FACSMAP_HAVE_CHOLMOD
+        return {solver_.cholmod().lnz, solver_.cholmod().fl};
+#else
+        return {static_cast<double>(solver_.matrixL().nestedExpression().nonZeros()), 0.0};
+#endif
     }
     static const char* name() {
 #ifdef FACSMAP_HAVE_CHOLMOD
@@ -106,8 +192,76 @@ private:
 #ifdef FACSMAP_HAVE_CHOLMOD
     Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> solver_;
 #else
-    Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> solver_;
+    Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::NaturalOrdering<int>> solver_;
 #endif
+};
+
+// Anderson acceleration (type II) of the fixed-point iteration x <- G(x) that an inner loop is: G = closest
+// points, then the solve. Plain ICP steps shrink by a constant factor (about 0.85 per iteration on ICT, so each
+// stage ran into its iteration cap); the extrapolation from the last few steps converges in far fewer. The
+// caller checks each extrapolated x against the energy and falls back to the plain step (Yao et al.,
+// "Quasi-Newton solver for robust non-rigid registration", CVPR 2020, do the same).
+class AndersonAcceleration {
+public:
+    explicit AndersonAcceleration(int depth) : depth_(std::max(0, depth)) {}
+    void reset() {
+        dF_.clear();
+        dG_.clear();
+        hasPrevious_ = false;
+    }
+    // Given the iterate x and its image g = G(x), replaces x with the next iterate: g itself, or an
+    // extrapolation. Returns whether it extrapolated.
+    bool step(Eigen::MatrixXd& x, const Eigen::MatrixXd& g) {
+        if (depth_ == 0) {
+            x = g;
+            return false;
+        }
+        const Eigen::Map<const Eigen::VectorXd> gv(g.data(), g.size());
+        const Eigen::VectorXd f = gv - Eigen::Map<const Eigen::VectorXd>(x.data(), x.size());
+        if (hasPrevious_) {
+            if (static_cast<int>(dF_.size()) == depth_) {
+                dF_.erase(dF_.begin());
+                dG_.erase(dG_.begin());
+            }
+            dF_.push_back(f - previousF_);
+            dG_.push_back(gv - previousG_);
+        }
+        previousF_ = f;
+        previousG_ = gv;
+        hasPrevious_ = true;
+        x = g;
+        const auto m = static_cast<Eigen::Index>(dF_.size());
+        if (m == 0) {
+            return false;
+        }
+        // theta = argmin |f - dF theta|: normal equations of a few columns, scaled so the ridge is relative.
+        Eigen::MatrixXd gram(m, m);
+        Eigen::VectorXd right(m);
+        for (Eigen::Index a = 0; a < m; ++a) {
+            right[a] = dF_[static_cast<std::size_t>(a)].dot(f);
+            for (Eigen::Index b = 0; b <= a; ++b) {
+                gram(a, b) = gram(b, a) = dF_[static_cast<std::size_t>(a)].dot(dF_[static_cast<std::size_t>(b)]);
+            }
+        }
+        gram.diagonal() *= 1.0 + 1e-10;
+        const Eigen::VectorXd theta = gram.completeOrthogonalDecomposition().solve(right);
+        if (!theta.allFinite()) {
+            return false;
+        }
+        Eigen::Map<Eigen::VectorXd> xv(x.data(), x.size());
+        for (Eigen::Index a = 0; a < m; ++a) {
+            xv -= theta[a] * dG_[static_cast<std::size_t>(a)];
+        }
+        return true;
+    }
+
+private:
+    int depth_;
+    std::vector<Eigen::VectorXd> dF_;
+    std::vector<Eigen::VectorXd> dG_;
+    Eigen::VectorXd previousF_;
+    Eigen::VectorXd previousG_;
+    bool hasPrevious_ = false;
 };
 
 // Vertices within `rings` edges of a template boundary vertex.
@@ -201,14 +355,17 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
 
     // Sparsity pattern: a dense 4x4 block per vertex (data and landmarks: w^2 v v^T), and per edge the diagonal
     // of the off-diagonal blocks (stiffness: G^2 is diagonal). Stiffness values are stored once and scaled.
+    // Vertex i owns rows 4 * order[i] .. + 3: the blocks are laid out in fill-reducing order (blockOrder).
     const auto t0 = Clock::now();
+    const std::vector<int> order = blockOrder(edges, n);
+    const auto rowOf = [&](std::size_t i) { return static_cast<Eigen::Index>(4 * order[i]); };
     const Eigen::Array4d g2(1.0, 1.0, 1.0, options.gamma * options.gamma);
     std::vector<Eigen::Triplet<double>> triplets;
     triplets.reserve(16 * n + 8 * edges.size());
     for (std::size_t i = 0; i < n; ++i) {
         for (int a = 0; a < 4; ++a) {
             for (int b = 0; b < 4; ++b) {
-                triplets.emplace_back(static_cast<int>(4 * i) + a, static_cast<int>(4 * i) + b, 0.0);
+                triplets.emplace_back(static_cast<int>(rowOf(i)) + a, static_cast<int>(rowOf(i)) + b, 0.0);
             }
         }
     }
@@ -216,8 +373,8 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
         // Stiffer around openings: their rims have few data pairs and fold first (eyelids, lips).
         const double e = (nearHole[i] || nearHole[j]) ? options.holeStiffness : 1.0;
         for (int a = 0; a < 4; ++a) {
-            const int ri = static_cast<int>(4 * i) + a;
-            const int rj = static_cast<int>(4 * j) + a;
+            const int ri = static_cast<int>(rowOf(i)) + a;
+            const int rj = static_cast<int>(rowOf(j)) + a;
             triplets.emplace_back(ri, ri, e * g2[a]);
             triplets.emplace_back(rj, rj, e * g2[a]);
             triplets.emplace_back(ri, rj, -e * g2[a]);
@@ -228,13 +385,14 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
     matrix.setFromTriplets(triplets.begin(), triplets.end());
     matrix.makeCompressed();
     triplets = {};
-    const Eigen::VectorXd stiffnessValues = Eigen::Map<const Eigen::VectorXd>(matrix.valuePtr(), matrix.nonZeros());
+    const SparseMatrix stiffnessMatrix = matrix; // the stiffness term alone (alpha = 1), for the energy
+    const Eigen::Map<const Eigen::VectorXd> stiffnessValues(stiffnessMatrix.valuePtr(), stiffnessMatrix.nonZeros());
     // Where each vertex's 4x4 diagonal block lives in the value array.
     std::vector<std::array<int, 16>> blockAt(n);
     for (std::size_t i = 0; i < n; ++i) {
         for (int a = 0; a < 4; ++a) {
             for (int b = 0; b < 4; ++b) {
-                double* p = &matrix.coeffRef(static_cast<int>(4 * i) + a, static_cast<int>(4 * i) + b);
+                double* p = &matrix.coeffRef(static_cast<int>(rowOf(i)) + a, static_cast<int>(rowOf(i)) + b);
                 blockAt[i][static_cast<std::size_t>(4 * a + b)] = static_cast<int>(p - matrix.valuePtr());
             }
         }
@@ -245,13 +403,13 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
 
     Eigen::MatrixXd x(4 * n, 3); // stacked affines, identity to start
     for (std::size_t i = 0; i < n; ++i) {
-        x.block<4, 3>(static_cast<Eigen::Index>(4 * i), 0) << 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0;
+        x.block<4, 3>(rowOf(i), 0) << 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0;
     }
     auto deformed = [&](const Eigen::MatrixXd& affines) {
         Positions p(static_cast<Eigen::Index>(n), 3);
         for (std::size_t i = 0; i < n; ++i) {
             const auto ii = static_cast<Eigen::Index>(i);
-            p.row(ii) = v.row(ii) * affines.block<3, 3>(4 * ii, 0) + affines.block<1, 3>(4 * ii + 3, 0);
+            p.row(ii) = v.row(ii) * affines.block<3, 3>(rowOf(i), 0) + affines.block<1, 3>(rowOf(i) + 3, 0);
         }
         return p;
     };
@@ -269,6 +427,71 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
     Positions goal(static_cast<Eigen::Index>(n), 3);
     std::vector<double> distance(n, 0.0);
     std::vector<char> candidate(n, 0);
+    // Each vertex's answering element of the last query: the template moves little per iteration, so it
+    // bounds the next search at once (ICT skin queries: 20 instead of 33 ms a pass, one thread).
+    std::vector<std::uint32_t> element(n, std::numeric_limits<std::uint32_t>::max());
+
+    // Closest points of `current`, the pairs accepted among them, and the energy E of x for those pairs
+    // (normalised units). Fills weight, goal and the iteration's pair figures.
+    auto correspond = [&](double alpha, double beta, NonrigidIteration& log) {
+        const auto tq = Clock::now();
+        const Positions normals = vertexNormals(current, templateTriangles);
+        detail::parallelFor(n, [&](std::size_t begin, std::size_t end) {
+            for (std::size_t i = begin; i < end; ++i) {
+                const auto ii = static_cast<Eigen::Index>(i);
+                candidate[i] = 0;
+                if (boundary[i] || !inTriangle[i]) {
+                    continue;
+                }
+                const Eigen::Vector3d world = current.row(ii).transpose() * scale + centre.transpose();
+                const SurfaceSample s = target.closest(world, element[i]);
+                element[i] = s.element;
+                goal.row(ii) = (s.point.transpose() - centre) / scale;
+                distance[i] = s.sampleDistance / scale;
+                const double agreement = normals.row(ii).dot(s.normal.transpose());
+                candidate[i] = (!s.onBoundary && agreement >= (nearHole[i] ? cosHole : cosMax)) ? 1 : 0;
+            }
+        });
+        std::vector<double> accepted;
+        accepted.reserve(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            if (candidate[i] != 0 && distance[i] <= options.maxDistance) {
+                accepted.push_back(distance[i]);
+            }
+        }
+        double limit = options.maxDistance;
+        if (!accepted.empty()) {
+            std::nth_element(accepted.begin(), accepted.begin() + static_cast<std::ptrdiff_t>(accepted.size() / 2),
+                             accepted.end());
+            limit = std::min(limit, std::max(options.minRejectDistance,
+                                             options.rejectFactor * accepted[accepted.size() / 2]));
+        }
+        double sum2 = 0.0;
+        log.acceptedPairs = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            const bool ok = candidate[i] != 0 && distance[i] <= limit;
+            weight[i] = ok ? 1.0 : 0.0;
+            if (ok) {
+                ++log.acceptedPairs;
+                const auto ii = static_cast<Eigen::Index>(i);
+                sum2 += (current.row(ii) - goal.row(ii)).squaredNorm();
+            }
+        }
+        if (log.acceptedPairs == 0 && landmarkVertices.size() < 4) {
+            throw InvalidInput("nonrigid registration: no template vertex found a compatible point on the face "
+                               "(is the face near the landmarks?)");
+        }
+        log.rmsDistance =
+            log.acceptedPairs > 0 ? std::sqrt(sum2 / static_cast<double>(log.acceptedPairs)) * scale : 0.0;
+        double landmarks2 = 0.0;
+        for (std::size_t l = 0; l < landmarkVertices.size(); ++l) {
+            const auto ll = static_cast<Eigen::Index>(l);
+            landmarks2 += (current.row(landmarkVertices[l]) - landmarkGoal.row(ll)).squaredNorm();
+        }
+        const double stiff2 = (x.transpose() * (stiffnessMatrix * x)).trace();
+        log.querySeconds += secondsSince(tq);
+        return sum2 + beta * beta * landmarks2 + alpha * alpha * stiff2;
+    };
 
     const double alpha0 = options.stiffness.front();
     for (std::size_t stageIndex = 0; stageIndex < options.stiffness.size(); ++stageIndex) {
@@ -283,55 +506,21 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             reportStage(progress, name.str());
         }
         const auto stageStart = Clock::now();
+        AndersonAcceleration anderson(options.andersonDepth);
+        Eigen::MatrixXd plain = x; // the last solve's own result, to fall back to
+        double lastEnergy = std::numeric_limits<double>::infinity();
+        bool extrapolated = false; // x is an Anderson extrapolation, not yet checked against the energy
         for (int it = 0; it < options.maxInnerIterations; ++it) {
             NonrigidIteration log;
-            auto tq = Clock::now();
-            const Positions normals = vertexNormals(current, templateTriangles);
-            detail::parallelFor(n, [&](std::size_t begin, std::size_t end) {
-                for (std::size_t i = begin; i < end; ++i) {
-                    const auto ii = static_cast<Eigen::Index>(i);
-                    candidate[i] = 0;
-                    if (boundary[i] || !inTriangle[i]) {
-                        continue;
-                    }
-                    const Eigen::Vector3d world = current.row(ii).transpose() * scale + centre.transpose();
-                    const SurfaceSample s = target.closest(world);
-                    goal.row(ii) = (s.point.transpose() - centre) / scale;
-                    distance[i] = s.sampleDistance / scale;
-                    const double agreement = normals.row(ii).dot(s.normal.transpose());
-                    candidate[i] = (!s.onBoundary && agreement >= (nearHole[i] ? cosHole : cosMax)) ? 1 : 0;
-                }
-            });
-            std::vector<double> accepted;
-            accepted.reserve(n);
-            for (std::size_t i = 0; i < n; ++i) {
-                if (candidate[i] != 0 && distance[i] <= options.maxDistance) {
-                    accepted.push_back(distance[i]);
-                }
+            log.energy = correspond(alpha, beta, log);
+            if (extrapolated && log.energy > lastEnergy) {
+                // The extrapolation raised the energy (new pairs, a fold): take the plain step and start afresh.
+                x = plain;
+                current = deformed(x);
+                anderson.reset();
+                log.extrapolationRejected = true;
+                log.energy = correspond(alpha, beta, log);
             }
-            double limit = options.maxDistance;
-            if (!accepted.empty()) {
-                std::nth_element(accepted.begin(), accepted.begin() + static_cast<std::ptrdiff_t>(accepted.size() / 2),
-                                 accepted.end());
-                limit = std::min(limit, std::max(options.minRejectDistance,
-                                                 options.rejectFactor * accepted[accepted.size() / 2]));
-            }
-            double sum2 = 0.0;
-            for (std::size_t i = 0; i < n; ++i) {
-                const bool ok = candidate[i] != 0 && distance[i] <= limit;
-                weight[i] = ok ? 1.0 : 0.0;
-                if (ok) {
-                    ++log.acceptedPairs;
-                    sum2 += (current.row(static_cast<Eigen::Index>(i)) - goal.row(static_cast<Eigen::Index>(i)))
-                                .squaredNorm();
-                }
-            }
-            if (log.acceptedPairs == 0 && landmarkVertices.size() < 4) {
-                throw InvalidInput("nonrigid registration: no template vertex found a compatible point on the face "
-                                   "(is the face near the landmarks?)");
-            }
-            log.rmsDistance = log.acceptedPairs > 0 ? std::sqrt(sum2 / static_cast<double>(log.acceptedPairs)) * scale : 0.0;
-            log.querySeconds = secondsSince(tq);
 
             // The matrix depends on alpha, beta and which pairs are accepted, not on where they point: refactor
             // only at a stage's start or when enough pairs changed status. In between, a pair dropped since the
@@ -344,6 +533,7 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             const auto tf = Clock::now();
             if (refactor) {
                 factoredWeight = weight;
+                anderson.reset(); // the fixed-point map changes with the matrix
                 double* values = matrix.valuePtr();
                 const double a2 = alpha * alpha;
                 for (Eigen::Index k = 0; k < stiffnessValues.size(); ++k) {
@@ -371,12 +561,15 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
                 }
                 solver.factorise(matrix);
                 ++stage.factorisations;
+                if (result.factorNonzeros == 0.0) {
+                    std::tie(result.factorNonzeros, result.factorFlops) = solver.statistics();
+                }
             }
             log.factorSeconds = secondsSince(tf);
             const auto ts = Clock::now();
             Eigen::MatrixXd rhs = tikhonov * x;
             auto addRhs = [&](std::size_t i, double w2, const Eigen::RowVector3d& u) {
-                rhs.block<4, 3>(static_cast<Eigen::Index>(4 * i), 0) += w2 * homogeneous(i) * u;
+                rhs.block<4, 3>(rowOf(i), 0) += w2 * homogeneous(i) * u;
             };
             for (std::size_t i = 0; i < n; ++i) {
                 if (factoredWeight[i] > 0.0) {
@@ -387,12 +580,21 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             for (std::size_t l = 0; l < landmarkVertices.size(); ++l) {
                 addRhs(landmarkVertices[l], beta * beta, landmarkGoal.row(static_cast<Eigen::Index>(l)));
             }
-            x = solver.solve(rhs);
-            const Positions next = deformed(x);
-            log.solveSeconds = secondsSince(ts);
+            plain = solver.solve(rhs);
+            const Positions next = deformed(plain);
             const double move = (next - current).rowwise().norm().mean();
             log.meanMove = move * scale;
-            current = next;
+            lastEnergy = log.energy;
+            const bool done = move < options.convergence || it + 1 == options.maxInnerIterations;
+            if (done) {
+                x = plain;
+                current = next;
+                extrapolated = false;
+            } else {
+                extrapolated = anderson.step(x, plain);
+                current = extrapolated ? deformed(x) : next;
+            }
+            log.solveSeconds = secondsSince(ts);
             stage.iterations.push_back(log);
             std::ostringstream detail;
             detail << "iteration " << it + 1 << ", pairs " << log.acceptedPairs << ", rms " << log.rmsDistance;

@@ -3,6 +3,7 @@
 #include "facsmap/solver/error.hpp"
 #include "kd_tree.hpp"
 #include "parallel_for.hpp"
+#include "spatial_order.hpp"
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -72,6 +73,69 @@ Positions estimatePointNormals(const Positions& points, std::size_t k) {
         }
     });
     return normals;
+}
+
+CloudNormals estimateCloudNormals(const Positions& points, std::size_t normalNeighbours, std::size_t boundaryNeighbours,
+                                  double threshold) {
+    if (points.rows() < 3 || normalNeighbours < 3 || boundaryNeighbours < 3) {
+        throw InvalidInput("estimateCloudNormals: needs at least 3 points and k >= 3 (got " +
+                           std::to_string(points.rows()) + " points, k = " + std::to_string(normalNeighbours) + ", " +
+                           std::to_string(boundaryNeighbours) + ")");
+    }
+    const auto count = static_cast<std::size_t>(points.rows());
+    const std::size_t kn = std::min(normalNeighbours, count);
+    const std::size_t kb = std::min(boundaryNeighbours, count);
+    const std::size_t k = std::max(kn, kb);
+    const std::vector<std::uint32_t> order = detail::spatialOrder(points);
+    const Positions sorted = detail::reordered(points, order);
+    const detail::KdTree3 tree(sorted);
+    const Eigen::Vector3d centroid = points.colwise().mean();
+    CloudNormals out;
+    out.normals.resize(points.rows(), 3);
+    std::vector<char> flags(count, 0);
+    parallelFor(count, [&](std::size_t begin, std::size_t end) {
+        std::vector<std::uint32_t> idx(k);
+        std::vector<double> d2(k);
+        for (std::size_t j = begin; j < end; ++j) {
+            const Eigen::Vector3d p = sorted.row(static_cast<Eigen::Index>(j));
+            const std::size_t found = tree.knn(p, k, idx.data(), d2.data()); // nearest first
+            // Normal: PCA of the kn nearest (the same sums, in the same order, as estimatePointNormals).
+            const std::size_t fn = std::min(found, kn);
+            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+            for (std::size_t q = 0; q < fn; ++q) {
+                mean += sorted.row(idx[q]).transpose();
+            }
+            mean /= static_cast<double>(fn);
+            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+            for (std::size_t q = 0; q < fn; ++q) {
+                const Eigen::Vector3d d = sorted.row(idx[q]).transpose() - mean;
+                cov += d * d.transpose();
+            }
+            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+            Eigen::Vector3d n = eig.eigenvectors().col(0);
+            if (n.dot(p - centroid) < 0.0) {
+                n = -n;
+            }
+            out.normals.row(order[j]) = n.transpose();
+            // Edge: as estimateCloudBoundary over the kb nearest (the normal's sign does not matter there).
+            const std::size_t fb = std::min(found, kb);
+            Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+            double meanDistance = 0.0;
+            for (std::size_t q = 0; q < fb; ++q) {
+                offset += sorted.row(idx[q]).transpose() - p;
+                meanDistance += std::sqrt(d2[q]);
+            }
+            if (fb < 2 || meanDistance <= 0.0) {
+                continue;
+            }
+            offset /= static_cast<double>(fb - 1);
+            meanDistance /= static_cast<double>(fb - 1);
+            offset -= n * n.dot(offset);
+            flags[order[j]] = offset.norm() > threshold * meanDistance ? 1 : 0;
+        }
+    });
+    out.boundary.assign(flags.begin(), flags.end());
+    return out;
 }
 
 void orientNormalsLike(const Positions& points, Positions& normals, const Positions& referencePoints,

@@ -3,6 +3,7 @@
 #include "facsmap/solver/error.hpp"
 #include "facsmap/solver/point_normals.hpp"
 #include "kd_tree.hpp"
+#include "spatial_order.hpp"
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -184,6 +185,10 @@ const Positions& TriangleMeshQuery::vertexNormals() const noexcept { return impl
 const std::vector<bool>& TriangleMeshQuery::boundaryVertices() const noexcept { return impl_->boundaryVertex; }
 
 SurfaceSample TriangleMeshQuery::closest(const Eigen::Vector3d& q) const {
+    return closest(q, std::numeric_limits<std::uint32_t>::max());
+}
+
+SurfaceSample TriangleMeshQuery::closest(const Eigen::Vector3d& q, std::uint32_t hint) const {
     const Impl& m = *impl_;
     auto test = [&](std::uint32_t f, SurfaceSample& best) {
         const Triangle& t = m.triangles[f];
@@ -202,8 +207,12 @@ SurfaceSample TriangleMeshQuery::closest(const Eigen::Vector3d& q) const {
     best.distance = std::numeric_limits<double>::infinity();
     // The triangles of the nearest centroids bound the answer; any triangle that can beat that bound has its
     // centroid within bound + its own radius <= bound + its level's largest radius.
-    for (const auto& level : m.levels) {
-        test(level->faces[level->tree->nearest(q).first], best);
+    if (hint < m.triangles.size()) {
+        test(hint, best);
+    } else {
+        for (const auto& level : m.levels) {
+            test(level->faces[level->tree->nearest(q).first], best);
+        }
     }
     thread_local std::vector<std::pair<std::uint32_t, double>> candidates;
     for (const auto& level : m.levels) {
@@ -245,6 +254,10 @@ struct PointCloudQuery::Impl {
     Positions points;
     Positions normals;
     std::vector<bool> boundary;
+    // The tree is built over a copy in spatial order (its build and its queries then walk memory in order:
+    // 2x faster to build on a 1M-point cloud sampled in random order); order maps back to `points`.
+    std::vector<std::uint32_t> order;
+    Positions sorted;
     std::unique_ptr<detail::KdTree3> tree;
 };
 
@@ -266,7 +279,9 @@ PointCloudQuery::PointCloudQuery(Positions points, Positions normals, std::vecto
     impl_->points = std::move(points);
     impl_->normals = std::move(normals);
     impl_->boundary = std::move(boundary);
-    impl_->tree = std::make_unique<detail::KdTree3>(impl_->points);
+    impl_->order = detail::spatialOrder(impl_->points);
+    impl_->sorted = detail::reordered(impl_->points, impl_->order);
+    impl_->tree = std::make_unique<detail::KdTree3>(impl_->sorted);
 }
 
 PointCloudQuery::~PointCloudQuery() = default;
@@ -276,7 +291,8 @@ const Positions& PointCloudQuery::normals() const noexcept { return impl_->norma
 
 SurfaceSample PointCloudQuery::closest(const Eigen::Vector3d& q) const {
     const Impl& m = *impl_;
-    const auto [i, d2] = m.tree->nearest(q);
+    const auto [k, d2] = m.tree->nearest(q);
+    const std::uint32_t i = m.order[k];
     SurfaceSample s;
     s.element = i;
     const Eigen::Vector3d p = m.points.row(i);
@@ -295,6 +311,9 @@ std::vector<std::uint32_t> PointCloudQuery::nearest(const Eigen::Vector3d& q, st
     std::vector<std::uint32_t> idx(k);
     std::vector<double> d2(k);
     idx.resize(impl_->tree->knn(q, k, idx.data(), d2.data()));
+    for (std::uint32_t& i : idx) {
+        i = impl_->order[i];
+    }
     return idx;
 }
 

@@ -29,12 +29,20 @@
 namespace facsmap {
 
 struct NonrigidOptions {
-    /// alpha per outer stage, stiff to soft (METHOD.md section 1).
-    std::vector<double> stiffness{50, 20, 5, 2, 0.8, 0.5, 0.35, 0.2};
+    /// alpha per outer stage, stiff to soft (METHOD.md section 1). Six stages rather than METHOD.md's eight
+    /// (50, 20, 5, 2, 0.8, 0.5, 0.35, 0.2): every stage costs a factorisation, and with Anderson acceleration
+    /// the six reach the same fit. Measured on ICT skin -> ICT identity mesh (cm): eight stages, 15 plain
+    /// iterations: correspondence RMS 0.102, near landmarks 0.094, surface 0.0048 (94 iterations, 8
+    /// factorisations); these six, 8 accelerated iterations: 0.098, 0.093, 0.0048 (42, 6). Five stages
+    /// (50, 5, 0.8, 0.35, 0.2) lost accuracy near the landmarks (0.108).
+    std::vector<double> stiffness{50, 5, 2, 0.8, 0.5, 0.2};
     double gamma = 1.0;          ///< weight of the translation part in the stiffness term
     double landmarkWeight = 10.0; ///< beta in the first stage; scaled down with alpha afterwards ...
     double landmarkFloor = 2.0;   ///< ... but never below this
-    int maxInnerIterations = 15;
+    /// Cap of inner iterations per stage. Was 15, where every stage but the last two stopped (plain steps shrink
+    /// by about 0.85 per iteration); with Anderson acceleration 8 gave the same fit as 15 (correspondence RMS
+    /// 0.0998 vs 0.0935 cm on ICT, both better than 15 plain steps' 0.102) for 52 instead of 74 iterations.
+    int maxInnerIterations = 8;
     /// Refactor within a stage when more than this share of the pairs changed acceptance since the last
     /// factorisation (the matrix depends only on which pairs are accepted). Each factorisation costs as much as
     /// several iterations; on ICT -> Lee Perry-Smith 0.1 cut them from 20 to 8 and lowered the final RMS distance
@@ -43,6 +51,9 @@ struct NonrigidOptions {
     /// A stage has converged when the mean vertex move of an iteration is below this (relative to the template's
     /// RMS radius).
     double convergence = 2e-5;
+    /// Steps of history for Anderson acceleration of the inner loop (0 = plain ICP steps). On ICT with the old
+    /// eight stages: 6 plain iterations a stage gave correspondence RMS 0.122 cm, 8 accelerated ones 0.100.
+    int andersonDepth = 5;
     double maxNormalAngleDegrees = 60.0;  ///< pairs whose normals differ more are rejected
     double holeNormalAngleDegrees = 30.0; ///< the same, for vertices within holeRings of a template boundary
     int holeRings = 2;
@@ -58,7 +69,9 @@ struct NonrigidOptions {
 struct NonrigidIteration {
     std::size_t acceptedPairs = 0;
     double rmsDistance = 0.0; ///< of accepted pairs, in the units of the face
-    double meanMove = 0.0;    ///< mean vertex move of this iteration, in the units of the face
+    double meanMove = 0.0;    ///< mean vertex move of this iteration's plain step, in the units of the face
+    double energy = 0.0;      ///< E at the start of the iteration (normalised frame)
+    bool extrapolationRejected = false; ///< the last Anderson extrapolation raised E and was replaced by a plain step
     double querySeconds = 0.0;
     double factorSeconds = 0.0;
     double solveSeconds = 0.0;
@@ -76,6 +89,8 @@ struct NonrigidStage {
 struct NonrigidResult {
     Positions positions; ///< the deformed template, in the face's frame and units
     double analyseSeconds = 0.0;
+    double factorNonzeros = 0.0; ///< nonzeros of the Cholesky factor
+    double factorFlops = 0.0;    ///< floating-point operations of one factorisation (0 where the solver does not say)
     std::vector<NonrigidStage> stages;
     std::string solver; ///< "cholmod-supernodal" or "eigen-simplicial-ldlt"
 };

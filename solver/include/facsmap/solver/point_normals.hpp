@@ -20,6 +20,20 @@ Positions vertexNormals(const Positions& positions, std::span<const Triangle> tr
 /// @throws InvalidInput when there are fewer than 3 points or k < 3.
 Positions estimatePointNormals(const Positions& points, std::size_t k = 12);
 
+/// Unit PCA normals and edge flags of a point cloud.
+struct CloudNormals {
+    Positions normals;          ///< as estimatePointNormals
+    std::vector<bool> boundary; ///< as estimateCloudBoundary (which does not depend on the normals' signs)
+};
+
+/// estimatePointNormals(points, normalNeighbours) and estimateCloudBoundary(points, normals,
+/// boundaryNeighbours, threshold) from one k-d tree and one neighbour search per point, made in a spatially
+/// coherent order. Same results as the two calls (up to ties in neighbour distances); on a 1M-point cloud the
+/// two calls took most of `facsmap conform`'s time.
+/// @throws InvalidInput when there are fewer than 3 points or a k < 3.
+CloudNormals estimateCloudNormals(const Positions& points, std::size_t normalNeighbours = 12,
+                                  std::size_t boundaryNeighbours = 16, double threshold = 0.5);
+
 /// Flips each normal whose direction disagrees with the normal of the nearest reference point (for example the
 /// roughly aligned template): a consistent orientation where the centroid rule fails (nostrils, eye sockets).
 /// Points farther than `maxDistance` from every reference point keep their orientation.

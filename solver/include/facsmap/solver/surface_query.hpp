@@ -32,6 +32,13 @@ public:
     virtual ~SurfaceQuery() = default;
     /// Closest point of the face to `query`.
     virtual SurfaceSample closest(const Eigen::Vector3d& query) const = 0;
+    /// The same, given the element (SurfaceSample::element) that answered a nearby query before, which can
+    /// make the search cheaper (registration asks again for points that moved a little). The answer is the
+    /// closest point either way; among equally close elements the one reported may differ.
+    virtual SurfaceSample closest(const Eigen::Vector3d& query, std::uint32_t hint) const {
+        static_cast<void>(hint);
+        return closest(query);
+    }
     /// Distance from `query` to the face as data (mesh: exact surface distance; cloud: nearest sample).
     virtual double distanceTo(const Eigen::Vector3d& query) const = 0;
     virtual bool isPointCloud() const noexcept = 0;
@@ -51,6 +58,8 @@ public:
     TriangleMeshQuery& operator=(const TriangleMeshQuery&) = delete;
 
     SurfaceSample closest(const Eigen::Vector3d& query) const override;
+    /// The hint's triangle bounds the search at once, in place of a nearest-centroid search per size level.
+    SurfaceSample closest(const Eigen::Vector3d& query, std::uint32_t hint) const override;
     double distanceTo(const Eigen::Vector3d& query) const override { return closest(query).distance; }
     bool isPointCloud() const noexcept override { return false; }
     const Positions& points() const noexcept override;
@@ -79,6 +88,7 @@ public:
     PointCloudQuery& operator=(const PointCloudQuery&) = delete;
 
     SurfaceSample closest(const Eigen::Vector3d& query) const override;
+    using SurfaceQuery::closest;
     double distanceTo(const Eigen::Vector3d& query) const override;
     bool isPointCloud() const noexcept override { return true; }
     const Positions& points() const noexcept override;
