@@ -184,7 +184,18 @@ public:
         bound.offset = static_cast<float>(u[2]);
         double weight = 1.0 - smoothstep(options_.fadeStart * diagonal_, options_.fadeEnd * diagonal_, closest);
         if (onBorder && closest > 1e-9 * diagonal_) {
-            weight = std::min(weight, 1.0 - smoothstep(0.0, options_.boundaryFadeEnd * diagonal_, closest));
+            // How far the point lies beyond the border: its distance from the border within the triangle's plane.
+            // (Its full distance would make the weight jump where a point off the surface by some offset passes
+            // the border: from 1 just inside to the fade of that offset just outside, a spike at the mouth corners
+            // of a closed-lip target.)
+            const Eigen::Vector3d cross = (b - a).cross(c - a);
+            const Eigen::Vector3d away = p - (a + bary[0] * (b - a) + bary[1] * (c - a));
+            double beyond = closest; // a degenerate triangle has no plane
+            if (cross.norm() > 0.0) {
+                const Eigen::Vector3d normal = cross.normalized();
+                beyond = (away - away.dot(normal) * normal).norm();
+            }
+            weight = std::min(weight, 1.0 - smoothstep(0.0, options_.boundaryFadeEnd * diagonal_, beyond));
         }
         bound.weight = static_cast<float>(weight);
         return bound;
@@ -240,6 +251,115 @@ private:
     std::vector<std::uint32_t> members_;
 };
 
+// The side of a template opening each template vertex near it lies on: -1 for none, else 2 * opening + side.
+// An opening that a target can close (lips, eyelids) is a slit between two corners; its border loop is split at
+// the two loop vertices farthest apart (the mouth or eye corners) into its two sides (upper and lower lip), and every
+// vertex within `kBand` of the loop's corner-to-corner span, along the template surface, takes the side of the
+// nearest loop vertex. Near the corners the two lips are close along the surface, so the surface distance alone does
+// not tell them apart; the side does. Loops that are no slit (a neck cut) get sides too; there they only split one
+// continuous surface along a line, and a target vertex across that line finds no closer point on the other side,
+// so its binding stays as it is.
+std::vector<int> openingSides(const TemplateSurface& surface) {
+    // 0.4 of the span (about 2 cm around an adult mouth, 1.2 cm around an eye): measured on jawOpen with the ICT
+    // skin as template (tests/solver/transfer_quality_test.cpp's spike score; vertices bound to the other lip than
+    // most of their target neighbours, template lips labelled from the landmarks' mouth corners): band 0 (no sides)
+    // Lee Perry-Smith 7.0 (1 spike, 11 such vertices), 0.1: 7.0 (6), 0.25: 0.0 (5), 0.4 and 0.6: 0.0 (5);
+    // MakeHuman 4.5 for all (16, 16, 14, 10, 10). The synthetic closed mouth of binding_rig_test.cpp needs >= 0.25.
+    constexpr double kBand = 0.4;
+    const std::size_t n = surface.vertexCount();
+    std::map<std::pair<std::uint32_t, std::uint32_t>, int> edgeUse;
+    for (const Triangle& t : surface.triangles()) {
+        for (int e = 0; e < 3; ++e) ++edgeUse[std::minmax(t[e], t[(e + 1) % 3])];
+    }
+    std::vector<std::vector<std::uint32_t>> border(n);
+    for (const auto& [edge, use] : edgeUse) {
+        if (use != 1) continue;
+        border[edge.first].push_back(edge.second);
+        border[edge.second].push_back(edge.first);
+    }
+    std::vector<int> side(n, -1);
+    std::vector<double> distance(n, std::numeric_limits<double>::infinity());
+    using Entry = std::pair<double, std::uint32_t>;
+    std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
+    std::vector<double> band; // per opening
+    std::vector<int> loopOf(n, -1);
+    std::vector<int> chain(n, -1); // per loop vertex: its chain within its loop (loops are disjoint)
+    int loops = 0;
+    for (std::uint32_t start = 0; start < n; ++start) {
+        if (border[start].empty() || loopOf[start] >= 0) continue;
+        std::vector<std::uint32_t> loop{start};
+        loopOf[start] = loops;
+        for (std::size_t i = 0; i < loop.size(); ++i) {
+            for (std::uint32_t w : border[loop[i]]) {
+                if (loopOf[w] < 0) {
+                    loopOf[w] = loops;
+                    loop.push_back(w);
+                }
+            }
+        }
+        // The corners: the farthest pair (first found on ties, in loop order: deterministic).
+        std::uint32_t c0 = loop[0], c1 = loop[0];
+        double span = 0.0;
+        for (std::size_t i = 0; i < loop.size(); ++i) {
+            for (std::size_t j = i + 1; j < loop.size(); ++j) {
+                const double d = (surface.position(loop[i]) - surface.position(loop[j])).norm();
+                if (d > span) {
+                    span = d;
+                    c0 = loop[i];
+                    c1 = loop[j];
+                }
+            }
+        }
+        // The two sides: the loop without its corners falls apart into two chains.
+        int chains = 0;
+        for (std::uint32_t v : loop) {
+            if (v == c0 || v == c1 || chain[v] >= 0) continue;
+            std::vector<std::uint32_t> stack{v};
+            chain[v] = chains;
+            while (!stack.empty()) {
+                const std::uint32_t a = stack.back();
+                stack.pop_back();
+                for (std::uint32_t w : border[a]) {
+                    if (w != c0 && w != c1 && chain[w] < 0) {
+                        chain[w] = chains;
+                        stack.push_back(w);
+                    }
+                }
+            }
+            ++chains;
+        }
+        if (chains == 2) {
+            for (std::uint32_t v : loop) {
+                if (chain[v] < 0) continue;
+                side[v] = 2 * loops + chain[v];
+                distance[v] = 0.0;
+                queue.emplace(0.0, v);
+            }
+        }
+        band.push_back(kBand * span);
+        ++loops;
+    }
+    // Nearest loop vertex along the template edges, within the band of its opening.
+    while (!queue.empty()) {
+        const auto [d, v] = queue.top();
+        queue.pop();
+        if (d > distance[v]) continue;
+        const double limit = band[static_cast<std::size_t>(side[v] / 2)];
+        for (std::uint32_t w : surface.neighbours(v)) {
+            const double dw = d + (surface.position(w) - surface.position(v)).norm();
+            if (dw > limit || dw >= distance[w]) continue;
+            distance[w] = dw;
+            side[w] = side[v];
+            queue.emplace(dw, w);
+        }
+    }
+    return side;
+}
+
+// Whether anchors with these opening sides may belong to neighbouring target points: not on the two sides of one
+// opening.
+bool sidesAgree(int a, int b) { return a < 0 || b < 0 || a / 2 != b / 2 || a == b; }
+
 // The template vertex a bound point follows most: the corner with the largest barycentric weight.
 std::uint32_t anchorOf(const TemplateSurface& surface, const BoundPoint& b) {
     const Triangle& t = surface.triangles()[b.triangle];
@@ -276,12 +396,23 @@ Binding bindPoints(const TemplateSurface& surface, const Positions& densePoints,
 // vertices to one side or the other at random: when the opening moves apart, single vertices of one lip follow the
 // other and the seam tears into spikes. The target's own mesh says which vertices belong together: two target
 // neighbours are consistent when their anchors are close along the template surface too (an opening makes the
-// template path between the lips go round the mouth corner). A vertex that agrees with fewer of its neighbours than
-// it could is rebound to the closest point near a neighbour's anchor that agrees with most neighbours; repeated in
+// template path between the lips go round the mouth corner) and not on the two sides of one opening (near a corner
+// the way round is short; openingSides). A vertex that agrees with fewer of its neighbours than it could is rebound
+// to the closest point near a neighbour's anchor, on that anchor's side, that agrees with most neighbours; repeated in
 // vertex order (deterministic) until nothing changes. A target without an opening the template has keeps its
 // closest-point binding: there every vertex agrees with its neighbours.
 void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& target, Binding& binding) {
-    constexpr double kStretch = 3.0; // template path may be this much longer than the target edge...
+    // Two target neighbours agree when their anchors are within kStretch times their distance plus `slack` along
+    // the template surface: the template path may be longer than the target edge (the template is coarser and
+    // bends), but not as long as the way round a mouth corner. Chosen by judgement; measured afterwards (jawOpen
+    // spike score, Lee Perry-Smith / MakeHuman, with the sides of openings): kStretch 2, 3, 4, 6 with slack 1, 2, 3
+    // edges all give 0.0 / 4.5, and > 4x stretched target edges near the mouth 254..270 / 100 (the seam's own edges
+    // must stretch when the mouth opens); smaller radii rebind more vertices (24 against 9 at 2 and 1), so the
+    // chosen middle stays.
+    constexpr double kStretch = 3.0;
+    // At most 8 passes: a wrong vertex is rebound once most of its neighbours are right, so a run of wrong seam
+    // vertices is repaired from its ends inwards; measured: nothing changes after pass 2 (Lee Perry-Smith: 31, 5,
+    // 0 vertices rebound; MakeHuman: 6, 0; the synthetic mouth: 12, 1, 0), so 8 is a bound, not a tuned figure.
     constexpr int kPasses = 8;
     const auto n = target.vertexCount();
     std::vector<std::vector<std::uint32_t>> adjacent(n);
@@ -295,7 +426,8 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
         std::sort(list.begin(), list.end());
         list.erase(std::unique(list.begin(), list.end()), list.end());
     }
-    // ...plus this slack (in template edge lengths around the anchor), for a coarse template under a fine target.
+    // The slack: two of the longest template edges around the anchor, for a coarse template under a fine target
+    // (neighbouring target vertices may anchor on template vertices an edge or two apart).
     auto slack = [&](std::uint32_t anchor) {
         double longest = 0.0;
         for (std::uint32_t w : surface.neighbours(anchor)) {
@@ -305,6 +437,7 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
     };
     std::vector<std::uint32_t> anchor(n);
     for (std::size_t i = 0; i < n; ++i) anchor[i] = anchorOf(surface, binding.points[i]);
+    const std::vector<int> side = openingSides(surface);
     TemplateBall ball(surface);
     auto point = [&](std::size_t i) -> Eigen::Vector3d { return target.positions.row(static_cast<Eigen::Index>(i)).transpose(); };
     auto radius = [&](std::size_t i, std::size_t j, std::uint32_t from) {
@@ -316,14 +449,17 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
         const auto near = surface.neighbours(a);
         int agree = 0;
         for (std::uint32_t j : adjacent[i]) {
-            agree += anchor[j] == a || std::find(near.begin(), near.end(), anchor[j]) != near.end() ? 1 : 0;
+            agree += sidesAgree(side[a], side[anchor[j]]) &&
+                             (anchor[j] == a || std::find(near.begin(), near.end(), anchor[j]) != near.end())
+                         ? 1
+                         : 0;
         }
         if (agree == static_cast<int>(adjacent[i].size())) return agree;
         double farthest = 0.0;
         for (std::uint32_t j : adjacent[i]) farthest = std::max(farthest, radius(i, j, a));
         ball.grow(a, farthest);
         agree = 0;
-        for (std::uint32_t j : adjacent[i]) agree += ball.contains(anchor[j]) ? 1 : 0;
+        for (std::uint32_t j : adjacent[i]) agree += sidesAgree(side[a], side[anchor[j]]) && ball.contains(anchor[j]) ? 1 : 0;
         return agree;
     };
     std::vector<std::uint32_t> candidates;
@@ -346,12 +482,14 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
                 candidates.push_back(anchor[j]);
             }
             for (std::uint32_t a : candidates) {
-                // The closest point on the template near this neighbour's anchor.
+                // The closest point on the template near this neighbour's anchor, on its side of an opening (near
+                // a mouth corner the ball reaches round the corner onto the other lip).
                 ball.grow(a, kStretch * (p - surface.position(a)).norm() + slack(a));
                 double best = std::numeric_limits<double>::infinity();
                 std::uint32_t triangle = 0;
                 Eigen::Vector2d bary(0, 0);
                 for (std::uint32_t v : ball.members()) {
+                    if (!sidesAgree(side[a], side[v])) continue;
                     for (std::uint32_t t : surface.incident(v)) surface.consider(p, t, best, triangle, bary);
                 }
                 BoundPoint trial;

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <random>
 
 namespace facsmap {
 namespace {
@@ -106,6 +107,140 @@ TEST(Binding, WeightFadesWithDistanceAndBeyondTheBorder) {
     EXPECT_LT((e.positions.row(2) - points.row(2)).norm(), 1e-6);
     EXPECT_NEAR(e.positions(0, 2) - points(0, 2), 0.3, 1e-5);
     EXPECT_THROW(bindToSurface(Mesh{}, points), InvalidInput);
+}
+
+TEST(Binding, BorderFadeIsContinuousForPointsOffTheSurface) {
+    // Points 0.01 of the diagonal above the unit square (inside the distance falloff: weight 1) slide across its
+    // border at x = 1: the weight falls smoothly with the distance beyond the border, with no step where the closest
+    // point moves onto the border (measuring the full distance there would drop it from 1 to 0 at once).
+    const Mesh grid = test::planarGrid(11, 0.0, 1);
+    const double diagonal = std::sqrt(2.0);
+    const double height = 0.01 * diagonal;
+    Positions points(4, 3);
+    points << 1.0 - 1e-4, 0.5, height, // inside: 1
+        1.0 + 1e-4, 0.5, height,        // just beyond: still ~1
+        1.0 + 0.005 * diagonal, 0.5, height, // half way through the border fade (0.01 of the diagonal)
+        1.0 + 0.012 * diagonal, 0.5, height; // beyond it: 0
+    const Binding binding = bindToSurface(grid, points);
+    EXPECT_FLOAT_EQ(binding.points[0].weight, 1.0f);
+    EXPECT_GT(binding.points[1].weight, 0.99f);
+    EXPECT_NEAR(binding.points[2].weight, 0.5f, 1e-3f);
+    EXPECT_FLOAT_EQ(binding.points[3].weight, 0.0f);
+}
+
+// A template with a closed mouth slit, like the ICT skin conformed to a closed-lip scan: a grid over [-1, 1]^2
+// (spacing 0.1) cut along y = 0 for |x| < 0.5 (corners at x = +-0.5 shared by both lips). The cut's two copies of
+// each slit vertex are pushed past each other, so the lips overlap by 0.06 around the seam: the upper lip's edge
+// sags below y = 0 just behind the surface, the lower lip's rises above it just in front, as conformed lips
+// interpenetrate on a closed mouth. upperTriangle[t] says which lip (or which half of the face) triangle t belongs to.
+struct SlitTemplate {
+    Mesh mesh;
+    std::vector<bool> upperTriangle;
+};
+
+SlitTemplate closedMouthTemplate() {
+    constexpr int kN = 21;          // vertices per side
+    constexpr double kHalfSlit = 0.5;
+    constexpr double kOverlap = 0.06;
+    constexpr double kDepth = 0.02; // lip edges this far behind (upper) and in front (lower)
+    SlitTemplate out;
+    std::vector<Eigen::Vector3d> v;
+    std::vector<std::uint32_t> index(kN * kN), lowerCopy(kN * kN);
+    const double h = 2.0 / (kN - 1);
+    for (int y = 0; y < kN; ++y) {
+        for (int x = 0; x < kN; ++x) {
+            const double px = -1.0 + x * h, py = -1.0 + y * h;
+            const bool slit = y == kN / 2 && std::abs(px) < kHalfSlit - 1e-9;
+            index[y * kN + x] = static_cast<std::uint32_t>(v.size());
+            v.emplace_back(px, slit ? -kOverlap : py, slit ? -kDepth : 0.0);
+            lowerCopy[y * kN + x] = index[y * kN + x];
+            if (slit) {
+                lowerCopy[y * kN + x] = static_cast<std::uint32_t>(v.size());
+                v.emplace_back(px, kOverlap, kDepth);
+            }
+        }
+    }
+    out.mesh.positions.resize(static_cast<Eigen::Index>(v.size()), 3);
+    for (std::size_t i = 0; i < v.size(); ++i) out.mesh.positions.row(static_cast<Eigen::Index>(i)) = v[i].transpose();
+    for (int y = 0; y + 1 < kN; ++y) {
+        const bool upper = y >= kN / 2;
+        // The row below the slit uses the slit's lower copies.
+        auto at = [&](int yy, int xx) { return yy == kN / 2 && !upper ? lowerCopy[yy * kN + xx] : index[yy * kN + xx]; };
+        for (int x = 0; x + 1 < kN; ++x) {
+            out.mesh.faces.add({at(y, x), at(y, x + 1), at(y + 1, x + 1)});
+            out.mesh.faces.add({at(y, x), at(y + 1, x + 1), at(y + 1, x)});
+            out.upperTriangle.push_back(upper);
+            out.upperTriangle.push_back(upper);
+        }
+    }
+    return out;
+}
+
+TEST(Binding, ClosedLipSeamBindsEachLipToItsOwnSide) {
+    const SlitTemplate templ = closedMouthTemplate();
+    // The target: a finer welded grid (spacing 0.05) over the same square, its lip seam closed (the row y = 0 is
+    // shared by both lips), with a little scan noise across the surface, so that closest point alone picks either
+    // template lip for the target rows beside the seam. (Three times that noise makes runs of wrong vertices along
+    // the seam, with as many wrong neighbours as right ones, which no majority of neighbours can repair.)
+    Mesh target = test::planarGrid(41, 0.0, 1);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> noise(-0.01, 0.01);
+    for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
+        target.positions(i, 0) = 2.0 * target.positions(i, 0) - 1.0;
+        target.positions(i, 1) = 2.0 * target.positions(i, 1) - 1.0;
+        target.positions(i, 2) = noise(rng);
+    }
+    // Target vertices of the lips (beside the mouth slit, off the seam row itself) and the lip they belong to.
+    auto lipVertex = [&](Eigen::Index i) {
+        return std::abs(target.positions(i, 0)) < 0.5 && std::abs(target.positions(i, 1)) > 1e-9 &&
+               std::abs(target.positions(i, 1)) < 0.3;
+    };
+    auto wrongSide = [&](const Binding& binding, std::vector<Eigen::Index>* near) {
+        int wrong = 0;
+        for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
+            if (!lipVertex(i)) continue;
+            const bool upper = target.positions(i, 1) > 0.0;
+            if (templ.upperTriangle[binding.points[static_cast<std::size_t>(i)].triangle] != upper) {
+                ++wrong;
+                if (near != nullptr && std::abs(std::abs(target.positions(i, 0)) - 0.5) < 0.2) near->push_back(i);
+            }
+        }
+        return wrong;
+    };
+    // Closest point alone binds target vertices to the wrong lip, also near the corners (where the two template
+    // lips are close along the surface): the case this test is about.
+    std::vector<Eigen::Index> nearCorners;
+    const Binding closest = bindToSurface(templ.mesh, target.positions);
+    ASSERT_GT(wrongSide(closest, &nearCorners), 5);
+    ASSERT_GT(nearCorners.size(), 1U);
+    // Made consistent with the target's mesh, every lip vertex follows its own lip.
+    const Binding binding = bindToSurface(templ.mesh, target);
+    EXPECT_EQ(wrongSide(binding, nullptr), 0);
+    // Elsewhere (away from the seam) the repair changes nothing.
+    for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
+        if (std::abs(target.positions(i, 1)) > 0.3) {
+            EXPECT_EQ(binding.points[static_cast<std::size_t>(i)], closest.points[static_cast<std::size_t>(i)]) << i;
+        }
+    }
+    // Opening the mouth (the template's lower half, the vertices of no upper triangle, drops by 0.2): every lip
+    // vertex away from the corners moves with its own lip, none is torn off to the other.
+    Positions opened = templ.mesh.positions;
+    std::vector<char> inUpper(static_cast<std::size_t>(opened.rows()), 0);
+    const std::vector<Triangle> triangles = templ.mesh.triangles();
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+        if (!templ.upperTriangle[t]) continue;
+        for (std::uint32_t v : triangles[t]) inUpper[v] = 1;
+    }
+    for (Eigen::Index v = 0; v < opened.rows(); ++v) {
+        if (inUpper[static_cast<std::size_t>(v)] == 0) opened(v, 1) -= 0.2;
+    }
+    const Evaluated e = evaluate(binding, target.positions, templ.mesh, opened);
+    for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
+        // Triangles within |x| < 0.4 have no corner vertex (shared by both lips, still).
+        if (!lipVertex(i) || std::abs(target.positions(i, 0)) > 0.35) continue;
+        const double moved = target.positions(i, 1) - e.positions(i, 1);
+        EXPECT_NEAR(moved, target.positions(i, 1) > 0.0 ? 0.0 : 0.2, 1e-3) << i;
+    }
 }
 
 Rig smallRig() {

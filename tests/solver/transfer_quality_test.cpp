@@ -761,7 +761,9 @@ double mouthSpikes(const Mesh& target, const Positions& shape, const std::vector
 
 // `maxMouthSpikes`: bound on mouthSpikes of jawOpen (negative: only printed). A closed-lip scan (Lee Perry-Smith)
 // has both template lips on its seam; a binding that lets single seam vertices follow the other lip tears the seam
-// into spikes when the mouth opens (sum 67.9 before the binding was made consistent with the target's mesh, 9.4 after).
+// into spikes when the mouth opens (sum 67.9 before the binding was made consistent with the target's mesh, 9.4-11.5
+// after; 0.0 once the two sides of a template opening were told apart near the mouth corners and the border fade
+// measured beyond the border rather than off the surface; MakeHuman 12.8 -> 4.5).
 void checkBehaviour(const Ict& d, const Mesh& target, const Landmarks& landmarks, const char* name,
                     const TransferPipelineOptions& options, double maxMouthSpikes = -1.0) {
     const TransferPipelineResult r = runTransferPipeline(d.source, nullptr, target, landmarks, options);
@@ -790,7 +792,7 @@ TEST(TransferBehaviour, LeePerrySmithHead) {
     const Ict& d = ict(data);
     const Mesh head = readMesh(data / "lee-perry-smith-head" / "head.OBJ");
     checkBehaviour(d, head, readLandmarks(repoLandmarks("lee_perry_smith_head.json")), "lee-perry-smith",
-                   skinOptions(), 40.0);
+                   skinOptions(), 8.0);
 }
 
 TEST(TransferBehaviour, MakeHumanHead) {

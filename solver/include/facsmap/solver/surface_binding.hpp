@@ -16,7 +16,9 @@ struct BindingOptions {
     double fadeStart = 0.02;
     double fadeEnd = 0.08;
     /// A point whose closest template point lies on the template's border (neck cut, back of the head, mouth or eye
-    /// opening) is not covered by the template: it fades to 0 already at this distance (same units as above).
+    /// opening) is not covered by the template: it fades to 0 already at this distance beyond the border, measured
+    /// in the plane of the border triangle (so a point merely off the surface near the border fades by the distance
+    /// falloff above, not by this one; same units as above).
     double boundaryFadeEnd = 0.01;
     unsigned threads = 0; ///< 0: hardware concurrency; the result does not depend on it
 };
@@ -33,8 +35,9 @@ Binding bindToSurface(const Mesh& conformedTemplate, const Positions& densePoint
 /// mesh neighbourhood: where the template has an opening the target has closed (closed lips or eyelids on a scan),
 /// both sides of the template opening lie on the target's seam, and the closest point alone would let single seam
 /// vertices follow the wrong lip. A vertex whose bound template point is far along the template surface from those
-/// of most of its target neighbours is rebound to the closest point on the side of its neighbours. A target without
-/// faces is bound by closest point only.
+/// of most of its target neighbours, or on the other side of a template opening (each border loop is split into two
+/// sides at its two farthest-apart vertices, the mouth or eye corners), is rebound to the closest point on the side
+/// of its neighbours. A target without faces is bound by closest point only.
 /// @throws InvalidInput when the template has no faces, or positions are non-finite or face indices out of range.
 Binding bindToSurface(const Mesh& conformedTemplate, const Mesh& target, const BindingOptions& options = {});
 
