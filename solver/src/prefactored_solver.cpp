@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <mutex>
+#include <vector>
 
 namespace facsmap {
 
@@ -174,16 +175,25 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
 }
 
 double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const {
-    // The factor holds only the lower triangle's information: evaluate with the symmetric view.
-    const Eigen::MatrixXd r = matrix_.selfadjointView<Eigen::Lower>() * solution - rhs;
-    double worst = 0.0;
-    for (Eigen::Index c = 0; c < rhs.cols(); ++c) {
-        const double b = rhs.col(c).norm();
-        if (b > 0.0) {
-            worst = std::max(worst, r.col(c).norm() / b);
+    // The factor holds only the lower triangle's information: evaluate with the symmetric view. Columns are
+    // independent, so blocks of them run on the cores (the same numbers for any thread count); the worst is taken
+    // per column and then over columns, an order-free maximum.
+    std::vector<double> worst(static_cast<std::size_t>(rhs.cols()), 0.0);
+    constexpr Eigen::Index kBlock = 16;
+    const auto blocks = static_cast<std::size_t>((rhs.cols() + kBlock - 1) / kBlock);
+    detail::parallelFor(blocks, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t b = begin; b < end; ++b) {
+            const auto first = static_cast<Eigen::Index>(b) * kBlock;
+            const auto count = std::min(kBlock, rhs.cols() - first);
+            const Eigen::MatrixXd r =
+                matrix_.selfadjointView<Eigen::Lower>() * solution.middleCols(first, count) - rhs.middleCols(first, count);
+            for (Eigen::Index c = 0; c < count; ++c) {
+                const double norm = rhs.col(first + c).norm();
+                worst[static_cast<std::size_t>(first + c)] = norm > 0.0 ? r.col(c).norm() / norm : 0.0;
+            }
         }
-    }
-    return worst;
+    }, 1);
+    return worst.empty() ? 0.0 : *std::max_element(worst.begin(), worst.end());
 }
 
 std::string PrefactoredSolver::backend() const { return impl_->useCholmod ? "cholmod" : "eigen-ldlt"; }
