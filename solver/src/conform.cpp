@@ -203,7 +203,11 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
     Positions fitted = rigidPositions;
     const auto tNonrigid = Clock::now();
     if (options.nonrigidStage) {
-        NonrigidResult nr = nonrigidRegister(rigidPositions, triangles, *query, lmVertex, lmTo, options.nonrigid, progress);
+        NonrigidOptions nonrigidOptions = options.nonrigid;
+        // Estimated normals' signs are a guess (see NonrigidOptions::unsignedTargetNormals): on a 200k-sample
+        // cloud of an ICT identity the signed test left surface RMS 0.022 cm, the unsigned one 0.0073.
+        nonrigidOptions.unsignedTargetNormals = nonrigidOptions.unsignedTargetNormals || report.targetNormalsEstimated;
+        NonrigidResult nr = nonrigidRegister(rigidPositions, triangles, *query, lmVertex, lmTo, nonrigidOptions, progress);
         fitted = std::move(nr.positions);
         nr.positions = Positions();
         report.nonrigid = std::move(nr);

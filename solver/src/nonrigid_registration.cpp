@@ -448,7 +448,8 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
                 element[i] = s.element;
                 goal.row(ii) = (s.point.transpose() - centre) / scale;
                 distance[i] = s.sampleDistance / scale;
-                const double agreement = normals.row(ii).dot(s.normal.transpose());
+                const double cosine = normals.row(ii).dot(s.normal.transpose());
+                const double agreement = options.unsignedTargetNormals ? std::abs(cosine) : cosine;
                 candidate[i] = (!s.onBoundary && agreement >= (nearHole[i] ? cosHole : cosMax)) ? 1 : 0;
             }
         });

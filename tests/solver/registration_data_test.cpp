@@ -173,13 +173,14 @@ TEST(ConformIct, PointCloudTarget) {
     }
     const ConformResult r = conformTemplate(d.neutral, d.landmarks, cloud, lm, skinOptions());
     const Quality q = measure(r, skin, Similarity{}, d.landmarks);
-    // Goal 0.01 cm; measured 0.022 cm (tangent-plane feet of PCA normals, cloud-edge flags): bounded at 0.03.
-    EXPECT_LE(q.surfaceRms, 0.03);
-    EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal); // measured 0.123
+    // Measured 0.0073 cm (tangent-plane feet of PCA normals, cloud-edge flags, normals compared up to sign: with
+    // the signed test the ear's wrongly oriented PCA normals rejected their pairs and it was 0.022).
+    EXPECT_LE(q.surfaceRms, kSurfaceGoal);
+    EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal); // measured 0.106
     // Goal 0.1 cm; measured 0.094-0.0995 across tuning runs, too close to the goal to assert it reliably.
     EXPECT_LE(q.nearLandmarkRms, 0.12);
     EXPECT_EQ(q.degenerate, 0U);
-    // Goal 0 flipped; measured 6.
+    // Goal 0 flipped; measured 4.
     EXPECT_LE(q.flipped, 10U);
 }
 

@@ -56,6 +56,11 @@ struct NonrigidOptions {
     int andersonDepth = 5;
     double maxNormalAngleDegrees = 60.0;  ///< pairs whose normals differ more are rejected
     double holeNormalAngleDegrees = 30.0; ///< the same, for vertices within holeRings of a template boundary
+    /// Compare normals up to sign (|n.m|): for targets whose normals have no trustworthy sign, such as PCA
+    /// normals of a point cloud (conformTemplate sets it when it estimates them). Their sign comes from the
+    /// roughly aligned template's nearest point, which in folds (an ICT identity's ear) lies on the wrong side:
+    /// the signed test then rejected whole patches, which floated 0.3-0.4 cm off the surface on stiffness.
+    bool unsignedTargetNormals = false;
     int holeRings = 2;
     double holeStiffness = 4.0; ///< stiffness multiplier (squared weight) of edges within holeRings of a boundary
     /// Pairs farther than this (relative to the template's RMS radius) are rejected, and farther than
