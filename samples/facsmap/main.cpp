@@ -2,7 +2,7 @@
 // This is the one place where errors are caught: one line on stderr, non-zero exit, no partial output.
 
 #include "commands.hpp"
-#include "process_memory.hpp"
+#include "process_tuning.hpp"
 
 #include "facsmap/solver/error.hpp"
 
@@ -10,6 +10,7 @@
 
 int main(int argc, char** argv) {
     facsmap::cli::keepFreedMemory();
+    facsmap::cli::singleThreadedBlas();
     CLI::App app{"facsmap: map facial expressions (FACS Action Units) from a captured face onto any other face\n"
                  "and animate them in real time with Vulkan compute."};
     app.require_subcommand(1);

@@ -1,0 +1,25 @@
+#pragma once
+// Process-wide settings of the facsmap CLI (it owns its process; the libraries never touch these).
+
+namespace facsmap::cli {
+
+/// Keeps memory the process freed for its next allocations instead of returning it to the kernel.
+///
+/// Why: on the virtual machines facsmap is built and benchmarked on, the first touch of a fresh 4 KiB page costs about
+/// 20 us (100 MB of fresh memory: ~500 ms to touch, ~9 ms to touch again). glibc serves every block over its mmap
+/// threshold (128 KiB at first, at most 32 MiB) with fresh pages and unmaps it on free, so a loop that allocates a
+/// 10 MB workspace per call pays the faults on every call. Back-to-back A/B runs of `facsmap bench transfer --quick`
+/// on a loaded 2-core VM: all 35 AUs 547 -> 110 ms and 425 -> 220 ms, build + factor 88 -> 34 ms.
+/// The cost is resident memory the process keeps until it exits, bounded by its own peak.
+void keepFreedMemory();
+
+/// Runs OpenBLAS (CHOLMOD's BLAS where the Debian alternative points at it) on one thread unless the user set
+/// OPENBLAS_NUM_THREADS. Does nothing with another BLAS.
+///
+/// Why: the sparse factorisations here are of ~45k unknowns with small supernodes; OpenBLAS's threads then spend
+/// their time spinning in sched_yield between calls and take a core from facsmap's own parallel loops. Quiet 2-core
+/// machine, back to back: `facsmap bench conform` ICT mesh 3.65 -> 3.33 s, 1M cloud 6.52 -> 6.01 s; the whole
+/// `facsmap transfer` onto the Lee Perry-Smith head 6.05 / 5.62 -> 5.30 / 5.31 s (system time 3.1 -> 1.0 s).
+void singleThreadedBlas();
+
+} // namespace facsmap::cli
