@@ -20,6 +20,9 @@ void keepFreedMemory();
 /// their time spinning in sched_yield between calls and take a core from facsmap's own parallel loops. Quiet 2-core
 /// machine, back to back: `facsmap bench conform` ICT mesh 3.65 -> 3.33 s, 1M cloud 6.52 -> 6.01 s; the whole
 /// `facsmap transfer` onto the Lee Perry-Smith head 6.05 / 5.62 -> 5.30 / 5.31 s (system time 3.1 -> 1.0 s).
+/// It also keeps results independent of the core count: OpenBLAS splits its work by thread, and a rig made with two
+/// BLAS threads differs (md5) from one made with one. (OpenBLAS also picks its kernels by CPU model, so bit-identical
+/// results across CPU models are not promised by this alone.)
 void singleThreadedBlas();
 
 } // namespace facsmap::cli
