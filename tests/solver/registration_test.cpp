@@ -260,6 +260,43 @@ TEST(NonrigidIcp, FitsADeformedSurfaceKeepingCorrespondence) {
     }
 }
 
+TEST(NonrigidIcp, UnsignedNormalsFitACloudWhoseNormalSignsAreGuessedWrong) {
+    // A cloud's estimated normals have no sign; where the guess is wrong on a patch (an ear fold on a real face), the
+    // signed normal test rejects every pair there and the patch floats on stiffness. The unsigned test fits it.
+    const Mesh templ = heightField(30, 0.2);
+    const Mesh target = heightField(60, 0.2, 0.3);
+    Positions normals = vertexNormals(target.positions, target.triangles());
+    auto inPatch = [](const Eigen::Vector3d& p) { return std::abs(p.x() - 0.6) < 0.2 && std::abs(p.y() - 0.5) < 0.2; };
+    for (Eigen::Index i = 0; i < normals.rows(); ++i) {
+        if (inPatch(target.positions.row(i).transpose())) normals.row(i) *= -1.0;
+    }
+    const PointCloudQuery cloud(target.positions, normals);
+    const TriangleMeshQuery surface(target.positions, target.triangles());
+    const std::vector<std::uint32_t> lm{0, 29, 870, 899, 435};
+    Positions lmTo(static_cast<Eigen::Index>(lm.size()), 3);
+    for (std::size_t k = 0; k < lm.size(); ++k) {
+        lmTo.row(static_cast<Eigen::Index>(k)) = surface.closest(templ.positions.row(lm[k]).transpose()).point.transpose();
+    }
+    double patchRms[2] = {0.0, 0.0};
+    for (const bool unsignedNormals : {false, true}) {
+        NonrigidOptions options;
+        options.unsignedTargetNormals = unsignedNormals;
+        const NonrigidResult r = nonrigidRegister(templ.positions, templ.triangles(), cloud, lm, lmTo, options);
+        double sum2 = 0.0;
+        int count = 0;
+        for (Eigen::Index i = 0; i < r.positions.rows(); ++i) {
+            if (!inPatch(templ.positions.row(i).transpose())) continue;
+            sum2 += std::pow(surface.distanceTo(r.positions.row(i).transpose()), 2);
+            ++count;
+        }
+        ASSERT_GT(count, 10);
+        patchRms[unsignedNormals ? 1 : 0] = std::sqrt(sum2 / count);
+    }
+    std::printf("[ cloud    ] flipped-normal patch surface RMS: signed %.5f, unsigned %.5f\n", patchRms[0], patchRms[1]);
+    EXPECT_LT(patchRms[1], 5e-4);              // measured 0.00016
+    EXPECT_GT(patchRms[0], 3.0 * patchRms[1]); // the signed test leaves the patch off the surface (measured 0.00071)
+}
+
 TEST(NonrigidIcp, RejectsBadInput) {
     const Mesh templ = heightField(5, 0.1);
     const TriangleMeshQuery query(templ.positions, templ.triangles());
