@@ -39,6 +39,52 @@ Positions vertexNormals(const Positions& positions, std::span<const Triangle> tr
 
 using detail::parallelFor;
 
+namespace {
+
+// PCA normal of the first `count` of `idx` (rows of `points`), signed away from `centroid` at `p`. The one rule of
+// estimatePointNormals and estimateCloudNormals, so both give the same normals bit for bit.
+Eigen::Vector3d pcaNormal(const Positions& points, const std::uint32_t* idx, std::size_t count, const Eigen::Vector3d& p,
+                          const Eigen::Vector3d& centroid) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (std::size_t j = 0; j < count; ++j) {
+        mean += points.row(idx[j]).transpose();
+    }
+    mean /= static_cast<double>(count);
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (std::size_t j = 0; j < count; ++j) {
+        const Eigen::Vector3d d = points.row(idx[j]).transpose() - mean;
+        cov += d * d.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    Eigen::Vector3d n = eig.eigenvectors().col(0);
+    if (n.dot(p - centroid) < 0.0) {
+        n = -n;
+    }
+    return n;
+}
+
+// Cloud-edge test at `p` with normal `n` over its `count` nearest (`idx`, squared distances `d2`, the point itself
+// among them): the mean neighbour offset, in the tangent plane, is large against the mean spacing on an edge. False
+// when the neighbourhood is too small to tell. The one rule of estimateCloudBoundary and estimateCloudNormals.
+bool cloudEdge(const Positions& points, const std::uint32_t* idx, const double* d2, std::size_t count,
+              const Eigen::Vector3d& p, const Eigen::Vector3d& n, double threshold) {
+    Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+    double meanDistance = 0.0;
+    for (std::size_t j = 0; j < count; ++j) {
+        offset += points.row(idx[j]).transpose() - p;
+        meanDistance += std::sqrt(d2[j]);
+    }
+    if (count < 2 || meanDistance <= 0.0) {
+        return false;
+    }
+    offset /= static_cast<double>(count - 1); // the point itself is among its neighbours
+    meanDistance /= static_cast<double>(count - 1);
+    offset -= n * n.dot(offset);
+    return offset.norm() > threshold * meanDistance;
+}
+
+} // namespace
+
 Positions estimatePointNormals(const Positions& points, std::size_t k) {
     if (points.rows() < 3 || k < 3) {
         throw InvalidInput("estimatePointNormals: needs at least 3 points and k >= 3 (got " +
@@ -54,22 +100,7 @@ Positions estimatePointNormals(const Positions& points, std::size_t k) {
         for (std::size_t i = begin; i < end; ++i) {
             const Eigen::Vector3d p = points.row(static_cast<Eigen::Index>(i));
             const std::size_t found = tree.knn(p, k, idx.data(), d2.data());
-            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-            for (std::size_t j = 0; j < found; ++j) {
-                mean += points.row(idx[j]).transpose();
-            }
-            mean /= static_cast<double>(found);
-            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-            for (std::size_t j = 0; j < found; ++j) {
-                const Eigen::Vector3d d = points.row(idx[j]).transpose() - mean;
-                cov += d * d.transpose();
-            }
-            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-            Eigen::Vector3d n = eig.eigenvectors().col(0);
-            if (n.dot(p - centroid) < 0.0) {
-                n = -n;
-            }
-            normals.row(static_cast<Eigen::Index>(i)) = n.transpose();
+            normals.row(static_cast<Eigen::Index>(i)) = pcaNormal(points, idx.data(), found, p, centroid).transpose();
         }
     });
     return normals;
@@ -99,39 +130,10 @@ CloudNormals estimateCloudNormals(const Positions& points, std::size_t normalNei
         for (std::size_t j = begin; j < end; ++j) {
             const Eigen::Vector3d p = sorted.row(static_cast<Eigen::Index>(j));
             const std::size_t found = tree.knn(p, k, idx.data(), d2.data()); // nearest first
-            // Normal: PCA of the kn nearest (the same sums, in the same order, as estimatePointNormals).
-            const std::size_t fn = std::min(found, kn);
-            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-            for (std::size_t q = 0; q < fn; ++q) {
-                mean += sorted.row(idx[q]).transpose();
-            }
-            mean /= static_cast<double>(fn);
-            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-            for (std::size_t q = 0; q < fn; ++q) {
-                const Eigen::Vector3d d = sorted.row(idx[q]).transpose() - mean;
-                cov += d * d.transpose();
-            }
-            const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-            Eigen::Vector3d n = eig.eigenvectors().col(0);
-            if (n.dot(p - centroid) < 0.0) {
-                n = -n;
-            }
+            // Normal: PCA of the kn nearest; edge: over the kb nearest (the normal's sign does not matter there).
+            const Eigen::Vector3d n = pcaNormal(sorted, idx.data(), std::min(found, kn), p, centroid);
             out.normals.row(order[j]) = n.transpose();
-            // Edge: as estimateCloudBoundary over the kb nearest (the normal's sign does not matter there).
-            const std::size_t fb = std::min(found, kb);
-            Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-            double meanDistance = 0.0;
-            for (std::size_t q = 0; q < fb; ++q) {
-                offset += sorted.row(idx[q]).transpose() - p;
-                meanDistance += std::sqrt(d2[q]);
-            }
-            if (fb < 2 || meanDistance <= 0.0) {
-                continue;
-            }
-            offset /= static_cast<double>(fb - 1);
-            meanDistance /= static_cast<double>(fb - 1);
-            offset -= n * n.dot(offset);
-            flags[order[j]] = offset.norm() > threshold * meanDistance ? 1 : 0;
+            flags[order[j]] = cloudEdge(sorted, idx.data(), d2.data(), std::min(found, kb), p, n, threshold) ? 1 : 0;
         }
     });
     out.boundary.assign(flags.begin(), flags.end());
@@ -174,19 +176,7 @@ std::vector<bool> estimateCloudBoundary(const Positions& points, const Positions
             const Eigen::Vector3d p = points.row(static_cast<Eigen::Index>(i));
             const Eigen::Vector3d n = normals.row(static_cast<Eigen::Index>(i));
             const std::size_t found = tree.knn(p, k, idx.data(), d2.data());
-            Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-            double meanDistance = 0.0;
-            for (std::size_t j = 0; j < found; ++j) {
-                offset += points.row(idx[j]).transpose() - p;
-                meanDistance += std::sqrt(d2[j]);
-            }
-            if (found < 2 || meanDistance <= 0.0) {
-                continue;
-            }
-            offset /= static_cast<double>(found - 1); // the point itself is among its neighbours
-            meanDistance /= static_cast<double>(found - 1);
-            offset -= n * n.dot(offset);
-            flags[i] = offset.norm() > threshold * meanDistance ? 1 : 0;
+            flags[i] = cloudEdge(points, idx.data(), d2.data(), found, p, n, threshold) ? 1 : 0;
         }
     });
     return {flags.begin(), flags.end()};
