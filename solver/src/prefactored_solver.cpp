@@ -70,6 +70,18 @@ void solveLdlt(const Ldlt& ldlt, const Eigen::Ref<const Eigen::MatrixXd>& rhs, E
     }
 }
 
+// body(first, count) for consecutive blocks of at most `block` of `columns` columns, the blocks spread over the cores.
+// Columns are independent, so the result is the same for any thread count.
+template <class Body> void forColumnBlocks(Eigen::Index columns, Eigen::Index block, const Body& body) {
+    const auto blocks = static_cast<std::size_t>((columns + block - 1) / block);
+    detail::parallelFor(blocks, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t b = begin; b < end; ++b) {
+            const auto first = static_cast<Eigen::Index>(b) * block;
+            body(first, std::min(block, columns - first));
+        }
+    }, 1);
+}
+
 } // namespace
 
 struct PrefactoredSolver::Impl {
@@ -155,18 +167,11 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
     }
 #endif
     if (!impl_->useCholmod) {
-        // Columns are independent: each worker solves a contiguous block of them, so the result is the same for
-        // any thread count. Blocks of at most kBlock columns keep a worker's rows in cache while it sweeps the factor.
+        // Blocks of at most 32 columns keep a worker's rows in cache while it sweeps the factor.
         x.resize(rhs.rows(), rhs.cols());
-        constexpr Eigen::Index kBlock = 32;
-        const auto blocks = static_cast<std::size_t>((rhs.cols() + kBlock - 1) / kBlock);
-        detail::parallelFor(blocks, [&](std::size_t begin, std::size_t end) {
-            for (std::size_t b = begin; b < end; ++b) {
-                const auto first = static_cast<Eigen::Index>(b) * kBlock;
-                const auto count = std::min(kBlock, rhs.cols() - first);
-                solveLdlt(impl_->ldlt, rhs.middleCols(first, count), x.middleCols(first, count));
-            }
-        }, 1);
+        forColumnBlocks(rhs.cols(), 32, [&](Eigen::Index first, Eigen::Index count) {
+            solveLdlt(impl_->ldlt, rhs.middleCols(first, count), x.middleCols(first, count));
+        });
     }
     if (!x.allFinite()) {
         throw SolverError("PrefactoredSolver::solve: solution is not finite");
@@ -175,24 +180,17 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
 }
 
 double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const {
-    // The factor holds only the lower triangle's information: evaluate with the symmetric view. Columns are
-    // independent, so blocks of them run on the cores (the same numbers for any thread count); the worst is taken
+    // The factor holds only the lower triangle's information: evaluate with the symmetric view. The worst is taken
     // per column and then over columns, an order-free maximum.
     std::vector<double> worst(static_cast<std::size_t>(rhs.cols()), 0.0);
-    constexpr Eigen::Index kBlock = 16;
-    const auto blocks = static_cast<std::size_t>((rhs.cols() + kBlock - 1) / kBlock);
-    detail::parallelFor(blocks, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t b = begin; b < end; ++b) {
-            const auto first = static_cast<Eigen::Index>(b) * kBlock;
-            const auto count = std::min(kBlock, rhs.cols() - first);
-            const Eigen::MatrixXd r =
-                matrix_.selfadjointView<Eigen::Lower>() * solution.middleCols(first, count) - rhs.middleCols(first, count);
-            for (Eigen::Index c = 0; c < count; ++c) {
-                const double norm = rhs.col(first + c).norm();
-                worst[static_cast<std::size_t>(first + c)] = norm > 0.0 ? r.col(c).norm() / norm : 0.0;
-            }
+    forColumnBlocks(rhs.cols(), 16, [&](Eigen::Index first, Eigen::Index count) {
+        const Eigen::MatrixXd r =
+            matrix_.selfadjointView<Eigen::Lower>() * solution.middleCols(first, count) - rhs.middleCols(first, count);
+        for (Eigen::Index c = 0; c < count; ++c) {
+            const double norm = rhs.col(first + c).norm();
+            worst[static_cast<std::size_t>(first + c)] = norm > 0.0 ? r.col(c).norm() / norm : 0.0;
         }
-    }, 1);
+    });
     return worst.empty() ? 0.0 : *std::max_element(worst.begin(), worst.end());
 }
 
