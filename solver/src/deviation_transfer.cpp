@@ -62,7 +62,7 @@ void parallelFor(std::size_t jobs, unsigned threads, const Body& body) {
 }
 
 // One pass of 1-ring averaging as a sparse row-stochastic matrix: (S T)_i = (T_i + sum_j T_j) / (m + 1).
-Eigen::SparseMatrix<double, Eigen::RowMajor> ringAveraging(const OneRings& rings) {
+Eigen::SparseMatrix<double, Eigen::RowMajor> averagingMatrix(const OneRings& rings) {
     std::vector<Eigen::Triplet<double>> entries;
     for (std::size_t i = 0; i < rings.vertexCount(); ++i) {
         const auto ring = rings.neighbours(i);
@@ -101,14 +101,13 @@ void smoothOnce(const Eigen::SparseMatrix<double, Eigen::RowMajor>& s, const dou
 
 // T of every vertex for one shape, smoothed `passes` times, into `table` (n x 9); `partner` is scratch of the same
 // size. The passes ping-pong between the two; an odd count ends with a copy back.
-void smoothedTransforms(const TransferSource& source, const Eigen::SparseMatrix<double, Eigen::RowMajor>& averaging,
-                        int passes, const Positions& shape, double* table, double* partner) {
+void smoothedTransforms(const TransferSource& source, int passes, const Positions& shape, double* table, double* partner) {
     const std::size_t entries = 9 * static_cast<std::size_t>(source.neutral().rows());
     source.basis().transformsInto(shape, std::span<double>(table, entries));
     double* current = table;
     double* next = partner;
     for (int pass = 0; pass < passes; ++pass) {
-        smoothOnce(averaging, current, next);
+        smoothOnce(source.ringAveraging(), current, next);
         std::swap(current, next);
     }
     if (current != table) {
@@ -140,7 +139,8 @@ std::vector<std::uint32_t> stillVertices(const Positions& sourceNeutral, std::sp
 TransferSource::TransferSource(const Positions& sourceNeutral, std::span<const Triangle> triangles,
                                const OneRingOptions& options)
     : neutral_(sourceNeutral), rings_(static_cast<std::size_t>(sourceNeutral.rows()), triangles),
-      basis_(rings_, sourceNeutral, triangles, options), laplacian_(cotangentLaplacian(sourceNeutral, triangles)) {}
+      basis_(rings_, sourceNeutral, triangles, options), laplacian_(cotangentLaplacian(sourceNeutral, triangles)),
+      averaging_(averagingMatrix(rings_)) {}
 
 SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const Positions> sourceShapes,
                                    int smoothingPasses, unsigned threads)
@@ -153,12 +153,10 @@ SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const
         checkPositions(sourceShapes[k], vertexCount_, "SourceTransforms: source shape " + std::to_string(k));
     }
     const unsigned workers = workerCount(threads, sourceShapes.size());
-    const Eigen::SparseMatrix<double, Eigen::RowMajor> averaging =
-        smoothingPasses > 0 ? ringAveraging(source.rings()) : Eigen::SparseMatrix<double, Eigen::RowMajor>();
     std::vector<std::vector<double>> partners(workers, std::vector<double>(smoothingPasses > 0 ? 9 * vertexCount_ : 0));
     parallelFor(sourceShapes.size(), workers, [&](unsigned worker, std::size_t k) {
         tables_[k].resize(9 * vertexCount_);
-        smoothedTransforms(source, averaging, smoothingPasses, sourceShapes[k], tables_[k].data(),
+        smoothedTransforms(source, smoothingPasses, sourceShapes[k], tables_[k].data(),
                            partners[worker].data());
     });
 }
@@ -349,15 +347,12 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
     std::vector<Block> tables(prepared ? 0 : threads, Block(size, 9));
     std::vector<Block> partners(!prepared && s.options.transformSmoothing > 0 ? threads : 0, Block(size, 9));
     std::vector<Positions> sums(threads, Positions(size, 3));
-    const Eigen::SparseMatrix<double, Eigen::RowMajor> averaging =
-        !prepared && s.options.transformSmoothing > 0 ? ringAveraging(s.rings)
-                                                      : Eigen::SparseMatrix<double, Eigen::RowMajor>();
     parallelFor(shapes, threads, [&](unsigned worker, std::size_t k) {
         const double* table = nullptr;
         if (prepared) {
             table = transforms->table(k).data();
         } else {
-            smoothedTransforms(source, averaging, s.options.transformSmoothing, sourceShapes[k], tables[worker].data(),
+            smoothedTransforms(source, s.options.transformSmoothing, sourceShapes[k], tables[worker].data(),
                                partners.empty() ? nullptr : partners[worker].data());
             table = tables[worker].data();
         }

@@ -87,12 +87,16 @@ public:
     const OneRings& rings() const noexcept { return rings_; }
     const OneRingBasis& basis() const noexcept { return basis_; }
     const Eigen::SparseMatrix<double>& laplacian() const noexcept { return laplacian_; }
+    /// One pass of 1-ring averaging (row-stochastic: (S T)_i = (T_i + sum_j T_j) / (m + 1)), the smoothing of the
+    /// transforms; it depends on the topology only, so it is built once here.
+    const Eigen::SparseMatrix<double, Eigen::RowMajor>& ringAveraging() const noexcept { return averaging_; }
 
 private:
     Positions neutral_;
     OneRings rings_;
     OneRingBasis basis_;
     Eigen::SparseMatrix<double> laplacian_;
+    Eigen::SparseMatrix<double, Eigen::RowMajor> averaging_;
 };
 
 /// Everything of a transfer that depends on the source alone: every shape's per-vertex transforms T_i, smoothed.
