@@ -187,6 +187,14 @@ struct Scores {
     std::string worstName;
 };
 
+// Rows of `rows` (per ICT vertex) at target point j: blended with the weights the point was made with.
+Eigen::Vector3d atTargetPoint(const Target& t, std::size_t j, const Positions& rows) {
+    Eigen::Vector3d value = Eigen::Vector3d::Zero();
+    for (int c = 0; c < 3; ++c)
+        value += t.weights[j][c] * rows.row(t.from[j][static_cast<std::size_t>(c)]).transpose();
+    return value;
+}
+
 // rel_err per shape on the target's points against target + s R (E - neutral); `onTarget[k]` is shape k on the
 // target's points.
 Scores score(const Ict& d, const Target& t, const std::vector<Positions>& onTarget) {
@@ -199,10 +207,7 @@ Scores score(const Ict& d, const Target& t, const std::vector<Positions>& onTarg
         for (std::size_t j = 0; j < t.from.size(); ++j) {
             if (!t.inFace[j])
                 continue;
-            Eigen::Vector3d motion = Eigen::Vector3d::Zero();
-            for (int c = 0; c < 3; ++c)
-                motion += t.weights[j][c] * delta.row(t.from[j][static_cast<std::size_t>(c)]).transpose();
-            motion = linear * motion;
+            const Eigen::Vector3d motion = linear * atTargetPoint(t, j, delta);
             const auto row = static_cast<Eigen::Index>(j);
             const Eigen::Vector3d moved = onTarget[k].row(row).transpose() - t.mesh.positions.row(row).transpose();
             num += (moved - motion).squaredNorm();
@@ -285,9 +290,7 @@ void printCorrespondence(const Ict& d, const Target& t, const TransferPipelineRe
     for (std::size_t j = 0; j < t.from.size(); ++j) {
         if (!t.inFace[j])
             continue;
-        Eigen::Vector3d truth = Eigen::Vector3d::Zero();
-        for (int c = 0; c < 3; ++c)
-            truth += t.weights[j][c] * neutral.row(t.from[j][static_cast<std::size_t>(c)]).transpose();
+        const Eigen::Vector3d truth = atTargetPoint(t, j, neutral);
         const BoundPoint& b = r.rig.binding.points[j];
         const Triangle& tr = r.rig.binding.templateTriangles[b.triangle];
         const Eigen::Vector3d bound = (1 - b.b1 - b.b2) * neutral.row(r.regionVertices[tr[0]]).transpose() +
