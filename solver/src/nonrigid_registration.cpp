@@ -4,8 +4,9 @@
 #include "facsmap/solver/point_normals.hpp"
 #include "parallel_for.hpp"
 
-#include <Eigen/SparseCore>
+#include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
 #ifdef FACSMAP_HAVE_CHOLMOD
 #include <Eigen/CholmodSupport>
 #endif
@@ -69,7 +70,9 @@ std::vector<std::pair<std::uint32_t, std::uint32_t>> edgesOf(std::span<const Tri
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double secondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double secondsSince(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 
@@ -141,7 +144,7 @@ std::vector<int> blockOrder(const std::vector<std::pair<std::uint32_t, std::uint
 // Symmetric positive definite solver whose symbolic analysis happens once; numeric factorisation per call.
 // The matrix comes already in fill-reducing order (blockOrder), so the solver keeps its order as given.
 class SpdSolver {
-public:
+  public:
     SpdSolver() {
 #ifdef FACSMAP_HAVE_CHOLMOD
         cholmod_common& c = solver_.cholmod();
@@ -182,7 +185,7 @@ public:
 #endif
     }
 
-private:
+  private:
     void check(const char* what) const {
         if (solver_.info() != Eigen::Success) {
             throw SolverError(std::string("nonrigid registration: sparse ") + what +
@@ -202,7 +205,7 @@ private:
 // caller checks each extrapolated x against the energy and falls back to the plain step (Yao et al.,
 // "Quasi-Newton solver for robust non-rigid registration", CVPR 2020, do the same).
 class AndersonAcceleration {
-public:
+  public:
     explicit AndersonAcceleration(int depth) : depth_(std::max(0, depth)) {}
     void reset() {
         dF_.clear();
@@ -255,7 +258,7 @@ public:
         return true;
     }
 
-private:
+  private:
     int depth_;
     std::vector<Eigen::VectorXd> dF_;
     std::vector<Eigen::VectorXd> dG_;
@@ -264,10 +267,10 @@ private:
     bool hasPrevious_ = false;
 };
 
-// Vertices within `rings` edges of a template boundary vertex.
-std::vector<bool> nearBoundary(const std::vector<bool>& boundary,
-                               const std::vector<std::pair<std::uint32_t, std::uint32_t>>& edges, int rings) {
-    const std::size_t n = boundary.size();
+// Vertices within `rings` edges of a seed vertex (a boundary, a landmark).
+std::vector<bool> withinRings(const std::vector<bool>& seed,
+                              const std::vector<std::pair<std::uint32_t, std::uint32_t>>& edges, int rings) {
+    const std::size_t n = seed.size();
     std::vector<std::vector<std::uint32_t>> adjacency(n);
     for (const auto& [a, b] : edges) {
         adjacency[a].push_back(b);
@@ -276,7 +279,7 @@ std::vector<bool> nearBoundary(const std::vector<bool>& boundary,
     std::vector<int> depth(n, -1);
     std::queue<std::uint32_t> queue;
     for (std::size_t i = 0; i < n; ++i) {
-        if (boundary[i]) {
+        if (seed[i]) {
             depth[i] = 0;
             queue.push(static_cast<std::uint32_t>(i));
         }
@@ -305,8 +308,7 @@ std::vector<bool> nearBoundary(const std::vector<bool>& boundary,
 
 NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<const Triangle> templateTriangles,
                                 const SurfaceQuery& target, std::span<const std::uint32_t> landmarkVertices,
-                                const Positions& landmarkTargets, const NonrigidOptions& options,
-                                Progress* progress) {
+                                const Positions& landmarkTargets, const NonrigidOptions& options, Progress* progress) {
     const auto n = static_cast<std::size_t>(templatePositions.rows());
     if (templateTriangles.empty() || n == 0) {
         throw InvalidInput("nonrigid registration: the template has no triangles");
@@ -345,7 +347,7 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
 
     const auto edges = edgesOf(templateTriangles);
     const std::vector<bool> boundary = boundaryVerticesOf(templateTriangles, n);
-    const std::vector<bool> nearHole = nearBoundary(boundary, edges, options.holeRings);
+    const std::vector<bool> nearHole = withinRings(boundary, edges, options.holeRings);
     std::vector<bool> inTriangle(n, false);
     for (const Triangle& t : templateTriangles) {
         for (std::uint32_t i : t) {
@@ -360,33 +362,46 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
     const std::vector<int> order = blockOrder(edges, n);
     const auto rowOf = [&](std::size_t i) { return static_cast<Eigen::Index>(4 * order[i]); };
     const Eigen::Array4d g2(1.0, 1.0, 1.0, options.gamma * options.gamma);
-    std::vector<Eigen::Triplet<double>> triplets;
-    triplets.reserve(16 * n + 8 * edges.size());
-    for (std::size_t i = 0; i < n; ++i) {
-        for (int a = 0; a < 4; ++a) {
-            for (int b = 0; b < 4; ++b) {
-                triplets.emplace_back(static_cast<int>(rowOf(i)) + a, static_cast<int>(rowOf(i)) + b, 0.0);
+    // Per-edge stiffness multiplier (squared weight). Stiffer around openings: their rims have few data pairs
+    // and fold first (eyelids, lips); around folds after the last stage (fold repair).
+    std::vector<double> edgeFactor(edges.size(), 1.0);
+    for (std::size_t k = 0; k < edges.size(); ++k) {
+        const auto [i, j] = edges[k];
+        if (nearHole[i] || nearHole[j]) {
+            edgeFactor[k] = options.holeStiffness;
+        }
+    }
+    // The pattern with the stiffness term alone (alpha = 1) as values. The 4x4 diagonal blocks are explicit
+    // zeros, so every call gives the same pattern and value layout whatever the factors.
+    auto stiffnessTerm = [&] {
+        std::vector<Eigen::Triplet<double>> triplets;
+        triplets.reserve(16 * n + 16 * edges.size());
+        for (std::size_t i = 0; i < n; ++i) {
+            for (int a = 0; a < 4; ++a) {
+                for (int b = 0; b < 4; ++b) {
+                    triplets.emplace_back(static_cast<int>(rowOf(i)) + a, static_cast<int>(rowOf(i)) + b, 0.0);
+                }
             }
         }
-    }
-    for (const auto& [i, j] : edges) {
-        // Stiffer around openings: their rims have few data pairs and fold first (eyelids, lips).
-        const double e = (nearHole[i] || nearHole[j]) ? options.holeStiffness : 1.0;
-        for (int a = 0; a < 4; ++a) {
-            const int ri = static_cast<int>(rowOf(i)) + a;
-            const int rj = static_cast<int>(rowOf(j)) + a;
-            triplets.emplace_back(ri, ri, e * g2[a]);
-            triplets.emplace_back(rj, rj, e * g2[a]);
-            triplets.emplace_back(ri, rj, -e * g2[a]);
-            triplets.emplace_back(rj, ri, -e * g2[a]);
+        for (std::size_t k = 0; k < edges.size(); ++k) {
+            const auto [i, j] = edges[k];
+            const double e = edgeFactor[k];
+            for (int a = 0; a < 4; ++a) {
+                const int ri = static_cast<int>(rowOf(i)) + a;
+                const int rj = static_cast<int>(rowOf(j)) + a;
+                triplets.emplace_back(ri, ri, e * g2[a]);
+                triplets.emplace_back(rj, rj, e * g2[a]);
+                triplets.emplace_back(ri, rj, -e * g2[a]);
+                triplets.emplace_back(rj, ri, -e * g2[a]);
+            }
         }
-    }
-    SparseMatrix matrix(static_cast<int>(4 * n), static_cast<int>(4 * n));
-    matrix.setFromTriplets(triplets.begin(), triplets.end());
-    matrix.makeCompressed();
-    triplets = {};
-    const SparseMatrix stiffnessMatrix = matrix; // the stiffness term alone (alpha = 1), for the energy
-    const Eigen::Map<const Eigen::VectorXd> stiffnessValues(stiffnessMatrix.valuePtr(), stiffnessMatrix.nonZeros());
+        SparseMatrix m(static_cast<int>(4 * n), static_cast<int>(4 * n));
+        m.setFromTriplets(triplets.begin(), triplets.end());
+        m.makeCompressed();
+        return m;
+    };
+    SparseMatrix stiffnessMatrix = stiffnessTerm(); // for the energy, and scaled into `matrix` at each factorisation
+    SparseMatrix matrix = stiffnessMatrix;
     // Where each vertex's 4x4 diagonal block lives in the value array.
     std::vector<std::array<int, 16>> blockAt(n);
     for (std::size_t i = 0; i < n; ++i) {
@@ -417,7 +432,8 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
 
     const double cosMax = std::cos(options.maxNormalAngleDegrees * std::numbers::pi / 180.0);
     const double cosHole = std::cos(options.holeNormalAngleDegrees * std::numbers::pi / 180.0);
-    constexpr double tikhonov = 1e-8; // keeps vertices with neither data nor neighbours well posed
+    constexpr double tikhonov = 1e-8;         // keeps vertices with neither data nor neighbours well posed
+    constexpr double kDegenerateRatio = 0.01; // triangleQuality's default: area below 1% of the template's
     std::vector<double> weight(n, 0.0);
     std::vector<double> factoredWeight(n, 0.0);
     auto homogeneous = [&](std::size_t i) {
@@ -433,12 +449,16 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
 
     // Closest points of `current`, the pairs accepted among them, and the energy E of x for those pairs
     // (normalised units). Fills weight, goal and the iteration's pair figures.
-    auto correspond = [&](double alpha, double beta, NonrigidIteration& log) {
+    // `only` (when given) limits the queries to its vertices; the others keep their last pairs.
+    auto correspond = [&](double alpha, double beta, NonrigidIteration& log, const std::vector<bool>* only = nullptr) {
         const auto tq = Clock::now();
         const Positions normals = vertexNormals(current, templateTriangles);
         detail::parallelFor(n, [&](std::size_t begin, std::size_t end) {
             for (std::size_t i = begin; i < end; ++i) {
                 const auto ii = static_cast<Eigen::Index>(i);
+                if (only != nullptr && !(*only)[i]) {
+                    continue;
+                }
                 candidate[i] = 0;
                 if (boundary[i] || !inTriangle[i]) {
                     continue;
@@ -464,8 +484,8 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
         if (!accepted.empty()) {
             std::nth_element(accepted.begin(), accepted.begin() + static_cast<std::ptrdiff_t>(accepted.size() / 2),
                              accepted.end());
-            limit = std::min(limit, std::max(options.minRejectDistance,
-                                             options.rejectFactor * accepted[accepted.size() / 2]));
+            limit = std::min(limit,
+                             std::max(options.minRejectDistance, options.rejectFactor * accepted[accepted.size() / 2]));
         }
         double sum2 = 0.0;
         log.acceptedPairs = 0;
@@ -494,10 +514,136 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
         return sum2 + beta * beta * landmarks2 + alpha * alpha * stiff2;
     };
 
-    const double alpha0 = options.stiffness.front();
-    for (std::size_t stageIndex = 0; stageIndex < options.stiffness.size(); ++stageIndex) {
-        const double alpha = options.stiffness[stageIndex];
-        const double beta = std::max(options.landmarkFloor, options.landmarkWeight * alpha / alpha0);
+    // Normal matrix values for alpha, beta and the pairs of factoredWeight (the pattern is fixed).
+    auto assemble = [&](double alpha, double beta) {
+        double* values = matrix.valuePtr();
+        const double a2 = alpha * alpha;
+        const double* stiffnessValues = stiffnessMatrix.valuePtr();
+        for (Eigen::Index k = 0; k < stiffnessMatrix.nonZeros(); ++k) {
+            values[k] = a2 * stiffnessValues[k];
+        }
+        auto addBlock = [&](std::size_t i, double w2) {
+            const Eigen::Vector4d vh = homogeneous(i);
+            const Eigen::Matrix4d outer = w2 * vh * vh.transpose();
+            for (int ra = 0; ra < 4; ++ra) {
+                for (int cb = 0; cb < 4; ++cb) {
+                    values[blockAt[i][static_cast<std::size_t>(4 * ra + cb)]] += outer(ra, cb);
+                }
+            }
+        };
+        for (std::size_t i = 0; i < n; ++i) {
+            for (int ra = 0; ra < 4; ++ra) {
+                values[blockAt[i][static_cast<std::size_t>(5 * ra)]] += tikhonov;
+            }
+            if (factoredWeight[i] > 0.0) {
+                addBlock(i, factoredWeight[i] * factoredWeight[i]);
+            }
+        }
+        for (std::size_t l = 0; l < landmarkVertices.size(); ++l) {
+            addBlock(landmarkVertices[l], beta * beta);
+        }
+    };
+    // Right-hand side for the pairs of factoredWeight: a pair dropped since pulls towards its current position.
+    auto rightHandSide = [&](double beta) {
+        Eigen::MatrixXd rhs = tikhonov * x;
+        auto addRhs = [&](std::size_t i, double w2, const Eigen::RowVector3d& u) {
+            rhs.block<4, 3>(rowOf(i), 0) += w2 * homogeneous(i) * u;
+        };
+        for (std::size_t i = 0; i < n; ++i) {
+            if (factoredWeight[i] > 0.0) {
+                const auto ii = static_cast<Eigen::Index>(i);
+                addRhs(i, factoredWeight[i] * factoredWeight[i], weight[i] > 0.0 ? goal.row(ii) : current.row(ii));
+            }
+        }
+        for (std::size_t l = 0; l < landmarkVertices.size(); ++l) {
+            addRhs(landmarkVertices[l], beta * beta, landmarkGoal.row(static_cast<Eigen::Index>(l)));
+        }
+        return rhs;
+    };
+    // Fold repair solves for the affines of a patch around the folds only, the others held where they are:
+    // a few hundred unknowns and a small factorisation per iteration instead of refactoring the whole system.
+    auto repairPatch = [&](double alpha, double beta, const std::vector<bool>& patch) {
+        NonrigidStage stage;
+        stage.alpha = alpha;
+        stage.beta = beta;
+        stage.foldRepair = true;
+        reportStage(progress, "nonrigid fold repair");
+        const auto stageStart = Clock::now();
+        std::vector<Eigen::Index> rows; // the patch's rows of the full system, in local order
+        std::vector<Eigen::Index> localRow(4 * n, -1);
+        std::size_t patchVertices = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+            if (patch[i]) {
+                ++patchVertices;
+                for (int a = 0; a < 4; ++a) {
+                    localRow[static_cast<std::size_t>(rowOf(i) + a)] = static_cast<Eigen::Index>(rows.size());
+                    rows.push_back(rowOf(i) + a);
+                }
+            }
+        }
+        const auto m = static_cast<Eigen::Index>(rows.size());
+        for (int it = 0; it < options.maxInnerIterations; ++it) {
+            NonrigidIteration log;
+            log.energy = correspond(alpha, beta, log, &patch);
+            const auto tf = Clock::now();
+            factoredWeight = weight;
+            assemble(alpha, beta);
+            std::vector<Eigen::Triplet<double>> entries;
+            for (Eigen::Index c = 0; c < matrix.outerSize(); ++c) {
+                const Eigen::Index lc = localRow[static_cast<std::size_t>(c)];
+                if (lc < 0) {
+                    continue;
+                }
+                for (SparseMatrix::InnerIterator e(matrix, c); e; ++e) {
+                    const Eigen::Index lr = localRow[static_cast<std::size_t>(e.row())];
+                    if (lr >= 0) {
+                        entries.emplace_back(static_cast<int>(lr), static_cast<int>(lc), e.value());
+                    }
+                }
+            }
+            SparseMatrix local(static_cast<int>(m), static_cast<int>(m));
+            local.setFromTriplets(entries.begin(), entries.end());
+            const Eigen::SimplicialLDLT<SparseMatrix> ldlt(local);
+            if (ldlt.info() != Eigen::Success) {
+                throw SolverError("nonrigid registration: the fold-repair system cannot be factorised");
+            }
+            log.factorSeconds = secondsSince(tf);
+            const auto ts = Clock::now();
+            // The patch's equations with the held affines moved to the right: (b - A x)_p + A_pp x_p.
+            const Eigen::MatrixXd residual = rightHandSide(beta) - matrix * x;
+            Eigen::MatrixXd b(m, 3);
+            Eigen::MatrixXd xp(m, 3);
+            for (Eigen::Index k = 0; k < m; ++k) {
+                b.row(k) = residual.row(rows[static_cast<std::size_t>(k)]);
+                xp.row(k) = x.row(rows[static_cast<std::size_t>(k)]);
+            }
+            b += local * xp;
+            const Eigen::MatrixXd solved = ldlt.solve(b);
+            for (Eigen::Index k = 0; k < m; ++k) {
+                x.row(rows[static_cast<std::size_t>(k)]) = solved.row(k);
+            }
+            const Positions next = deformed(x);
+            double move = 0.0;
+            for (std::size_t i = 0; i < n; ++i) {
+                if (patch[i]) {
+                    move += (next.row(static_cast<Eigen::Index>(i)) - current.row(static_cast<Eigen::Index>(i))).norm();
+                }
+            }
+            move /= static_cast<double>(patchVertices);
+            current = next;
+            log.meanMove = move * scale;
+            log.solveSeconds = secondsSince(ts);
+            stage.iterations.push_back(log);
+            if (move < options.convergence) {
+                stage.converged = true;
+                break;
+            }
+        }
+        stage.seconds = secondsSince(stageStart);
+        result.stages.push_back(std::move(stage));
+        reportDone(progress);
+    };
+    auto runStage = [&](double alpha, double beta) {
         NonrigidStage stage;
         stage.alpha = alpha;
         stage.beta = beta;
@@ -530,36 +676,13 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             for (std::size_t i = 0; i < n; ++i) {
                 changed += (weight[i] > 0.0) != (factoredWeight[i] > 0.0) ? 1 : 0;
             }
-            const bool refactor = it == 0 || static_cast<double>(changed) > options.refactorShare * static_cast<double>(n);
+            const bool refactor =
+                it == 0 || static_cast<double>(changed) > options.refactorShare * static_cast<double>(n);
             const auto tf = Clock::now();
             if (refactor) {
                 factoredWeight = weight;
                 anderson.reset(); // the fixed-point map changes with the matrix
-                double* values = matrix.valuePtr();
-                const double a2 = alpha * alpha;
-                for (Eigen::Index k = 0; k < stiffnessValues.size(); ++k) {
-                    values[k] = a2 * stiffnessValues[k];
-                }
-                auto addBlock = [&](std::size_t i, double w2) {
-                    const Eigen::Vector4d vh = homogeneous(i);
-                    const Eigen::Matrix4d outer = w2 * vh * vh.transpose();
-                    for (int ra = 0; ra < 4; ++ra) {
-                        for (int cb = 0; cb < 4; ++cb) {
-                            values[blockAt[i][static_cast<std::size_t>(4 * ra + cb)]] += outer(ra, cb);
-                        }
-                    }
-                };
-                for (std::size_t i = 0; i < n; ++i) {
-                    for (int ra = 0; ra < 4; ++ra) {
-                        values[blockAt[i][static_cast<std::size_t>(5 * ra)]] += tikhonov;
-                    }
-                    if (factoredWeight[i] > 0.0) {
-                        addBlock(i, factoredWeight[i] * factoredWeight[i]);
-                    }
-                }
-                for (std::size_t l = 0; l < landmarkVertices.size(); ++l) {
-                    addBlock(landmarkVertices[l], beta * beta);
-                }
+                assemble(alpha, beta);
                 solver.factorise(matrix);
                 ++stage.factorisations;
                 if (result.factorNonzeros == 0.0) {
@@ -568,19 +691,7 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             }
             log.factorSeconds = secondsSince(tf);
             const auto ts = Clock::now();
-            Eigen::MatrixXd rhs = tikhonov * x;
-            auto addRhs = [&](std::size_t i, double w2, const Eigen::RowVector3d& u) {
-                rhs.block<4, 3>(rowOf(i), 0) += w2 * homogeneous(i) * u;
-            };
-            for (std::size_t i = 0; i < n; ++i) {
-                if (factoredWeight[i] > 0.0) {
-                    const auto ii = static_cast<Eigen::Index>(i);
-                    addRhs(i, factoredWeight[i] * factoredWeight[i], weight[i] > 0.0 ? goal.row(ii) : current.row(ii));
-                }
-            }
-            for (std::size_t l = 0; l < landmarkVertices.size(); ++l) {
-                addRhs(landmarkVertices[l], beta * beta, landmarkGoal.row(static_cast<Eigen::Index>(l)));
-            }
+            const Eigen::MatrixXd rhs = rightHandSide(beta);
             plain = solver.solve(rhs);
             const Positions next = deformed(plain);
             const double move = (next - current).rowwise().norm().mean();
@@ -608,6 +719,55 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
         stage.seconds = secondsSince(stageStart);
         result.stages.push_back(std::move(stage));
         reportDone(progress);
+    };
+    const double alpha0 = options.stiffness.front();
+    for (const double alpha : options.stiffness) {
+        runStage(alpha, std::max(options.landmarkFloor, options.landmarkWeight * alpha / alpha0));
+    }
+    // Fold repair (NonrigidOptions::foldRepairRounds): stiffer edges make the patch around a fold move as one
+    // affine, which keeps its triangles oriented; only that patch is solved again. A round can also fold the
+    // patch's free rim, so the fit with the fewest folds is kept.
+    // Triangles turned over or collapsed (as triangleQuality counts them), and their vertices.
+    auto foldsOf = [&](std::vector<bool>& folded) {
+        std::fill(folded.begin(), folded.end(), false);
+        std::size_t count = 0;
+        for (const Triangle& t : templateTriangles) {
+            const Eigen::Vector3d a = v.row(t[0]);
+            const Eigen::Vector3d b = current.row(t[0]);
+            const Eigen::Vector3d before = (Eigen::Vector3d(v.row(t[1])) - a).cross(Eigen::Vector3d(v.row(t[2])) - a);
+            const Eigen::Vector3d after =
+                (Eigen::Vector3d(current.row(t[1])) - b).cross(Eigen::Vector3d(current.row(t[2])) - b);
+            if (before.dot(after) <= 0.0 || after.norm() < kDegenerateRatio * before.norm()) {
+                folded[t[0]] = folded[t[1]] = folded[t[2]] = true;
+                ++count;
+            }
+        }
+        return count;
+    };
+    std::vector<bool> folded(n, false);
+    std::size_t folds = foldsOf(folded);
+    Eigen::MatrixXd bestX = x;
+    std::size_t bestFolds = folds;
+    for (int round = 0; round < options.foldRepairRounds && folds > 0; ++round) {
+        const std::vector<bool> around = withinRings(folded, edges, options.foldRings);
+        for (std::size_t k = 0; k < edges.size(); ++k) {
+            if (around[edges[k].first] && around[edges[k].second]) {
+                edgeFactor[k] *= options.foldStiffness;
+            }
+        }
+        stiffnessMatrix = stiffnessTerm();
+        const double alpha = options.stiffness.back();
+        repairPatch(alpha, std::max(options.landmarkFloor, options.landmarkWeight * alpha / alpha0),
+                    withinRings(folded, edges, options.foldRings + 2));
+        folds = foldsOf(folded);
+        if (folds < bestFolds) {
+            bestFolds = folds;
+            bestX = x;
+        }
+    }
+    if (folds > 0) { // the last round did not end the repair: go back to the round with the fewest folds
+        x = bestX;
+        current = deformed(x);
     }
     result.positions = (current * scale).rowwise() + centre;
     return result;

@@ -108,6 +108,7 @@ std::string reportToJson(const RegistrationReport& report) {
                           {"beta", s.beta},
                           {"iterations", s.iterations.size()},
                           {"converged", s.converged},
+                          {"fold_repair", s.foldRepair},
                           {"factorisations", s.factorisations},
                           {"seconds", s.seconds},
                           {"per_iteration", its}});

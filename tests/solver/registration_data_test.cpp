@@ -124,7 +124,6 @@ ConformOptions skinOptions() {
 constexpr double kSurfaceGoal = 0.01;
 constexpr double kCorrespondenceGoal = 0.15;
 constexpr double kNearLandmarkGoal = 0.1;
-constexpr std::size_t kFlippedBound = 5; // issue goal: 0 (not reached, see MeshTarget)
 
 TEST(ConformIct, MeshTarget) {
     FACSMAP_REQUIRE_DATA(data);
@@ -133,11 +132,11 @@ TEST(ConformIct, MeshTarget) {
     const ConformResult r = conformTemplate(d.neutral, d.landmarks, target, d.landmarks, skinOptions());
     const Quality q = measure(r, target, Similarity{}, d.landmarks);
     EXPECT_LE(q.surfaceRms, kSurfaceGoal);               // measured 0.0048
-    EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal); // measured 0.101
-    EXPECT_LE(q.nearLandmarkRms, kNearLandmarkGoal);     // measured 0.093
+    EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal); // measured 0.0977
+    EXPECT_LE(q.nearLandmarkRms, kNearLandmarkGoal);     // measured 0.0933
     EXPECT_EQ(q.degenerate, 0U);
-    // Goal: 0 flipped. Measured 2 (eyelid/lip rims); bounded here until the rim guard reaches 0 (lead decides).
-    EXPECT_LE(q.flipped, kFlippedBound);
+    // 2 at the mouth corners without fold repair (NonrigidOptions::foldRepairRounds = 0); one repair round.
+    EXPECT_EQ(q.flipped, 0U);
 }
 
 TEST(ConformIct, PointCloudTarget) {
@@ -180,8 +179,8 @@ TEST(ConformIct, PointCloudTarget) {
     // Goal 0.1 cm; measured 0.094-0.0995 across tuning runs, too close to the goal to assert it reliably.
     EXPECT_LE(q.nearLandmarkRms, 0.12);
     EXPECT_EQ(q.degenerate, 0U);
-    // Goal 0 flipped; measured 4.
-    EXPECT_LE(q.flipped, 10U);
+    // 4 at the mouth corners without fold repair (NonrigidOptions::foldRepairRounds = 0); one repair round.
+    EXPECT_EQ(q.flipped, 0U);
 }
 
 TEST(ConformIct, RotatedMillimetreTarget) {
@@ -201,7 +200,7 @@ TEST(ConformIct, RotatedMillimetreTarget) {
     EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal);
     EXPECT_LE(q.nearLandmarkRms, kNearLandmarkGoal);
     EXPECT_EQ(q.degenerate, 0U);
-    EXPECT_LE(q.flipped, kFlippedBound); // goal 0, see MeshTarget
+    EXPECT_EQ(q.flipped, 0U);
 }
 
 // The other shared faces (issue 3: "95th percentile surface distance over the face <= 1% of the face's eye-to-chin
@@ -245,6 +244,8 @@ void conformOtherFace(const OtherFace& face, double maxBackShare) {
     EXPECT_GE(faceRegion.covered.count * 5, faceRegion.distance.count * 2);
     EXPECT_LE(back, maxBackShare);
     EXPECT_EQ(r.report.triangles.degenerate, 0U);
+    // Flipped triangles are printed, not bounded (the issue's flip goal is for the ICT targets): Lee Perry-Smith
+    // 27 before fold repair, 2 after; MakeHuman 0; the MediaPipe portrait 9, which the repair leaves.
 }
 
 TEST(ConformOtherFaces, LeePerrySmithHead) {

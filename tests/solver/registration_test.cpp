@@ -297,6 +297,42 @@ TEST(NonrigidIcp, UnsignedNormalsFitACloudWhoseNormalSignsAreGuessedWrong) {
     EXPECT_GT(patchRms[0], 3.0 * patchRms[1]); // the signed test leaves the patch off the surface (measured 0.00071)
 }
 
+TEST(NonrigidIcp, FoldRepairUnfoldsWhatALandmarkTurnedOver) {
+    // A flat patch whose centre landmark is pulled 0.4 (5.8 grid spacings) sideways while the data term holds its
+    // neighbours in the plane: the soft last stage turns triangles over around it (measured 2 flipped); the
+    // repair rounds stiffen the edges there until the patch moves as one (4 rounds).
+    const Mesh templ = heightField(30, 0.0);
+    const Mesh target = heightField(60, 0.0);
+    const TriangleMeshQuery query(target.positions, target.triangles());
+    const auto tris = templ.triangles();
+    const std::vector<std::uint32_t> lm{0, 29, 870, 899, 435};
+    Positions lmTo(static_cast<Eigen::Index>(lm.size()), 3);
+    for (std::size_t k = 0; k < lm.size(); ++k) {
+        lmTo.row(static_cast<Eigen::Index>(k)) = templ.positions.row(lm[k]);
+    }
+    lmTo(4, 0) += 0.4;
+    NonrigidOptions plain;
+    plain.foldRepairRounds = 0;
+    const NonrigidResult folded = nonrigidRegister(templ.positions, tris, query, lm, lmTo, plain);
+    const TriangleQuality before = triangleQuality(templ.positions, folded.positions, tris);
+    EXPECT_GT(before.flipped + before.degenerate, 0U);
+    const NonrigidResult repaired = nonrigidRegister(templ.positions, tris, query, lm, lmTo);
+    const TriangleQuality after = triangleQuality(templ.positions, repaired.positions, tris);
+    EXPECT_EQ(after.flipped + after.degenerate, 0U);
+    ASSERT_GT(repaired.stages.size(), NonrigidOptions{}.stiffness.size());
+    EXPECT_TRUE(repaired.stages.back().foldRepair);
+    // Still on the surface, away from the template's rim (no data term there, by design).
+    double worst = 0.0;
+    for (Eigen::Index i = 0; i < repaired.positions.rows(); ++i) {
+        if (i % 30 >= 3 && i / 30 >= 3 && i % 30 <= 26 && i / 30 <= 26) {
+            worst = std::max(worst, query.distanceTo(repaired.positions.row(i).transpose()));
+        }
+    }
+    std::printf("[ fold     ] before: %zu flipped, %zu degenerate; after: worst interior distance %.5f\n", before.flipped,
+                before.degenerate, worst);
+    EXPECT_LT(worst, 1e-3);
+}
+
 TEST(NonrigidIcp, RejectsBadInput) {
     const Mesh templ = heightField(5, 0.1);
     const TriangleMeshQuery query(templ.positions, templ.triangles());

@@ -63,6 +63,17 @@ struct NonrigidOptions {
     bool unsignedTargetNormals = false;
     int holeRings = 2;
     double holeStiffness = 4.0; ///< stiffness multiplier (squared weight) of edges within holeRings of a boundary
+    /// Fold repair, after the last stage: triangles the fit turned over (normal against the template's) get the
+    /// edges within foldRings of their vertices foldStiffness times stiffer, and the affines within foldRings + 2
+    /// are solved again with the others held (the last stage's alpha and inner iterations, a small system), up to
+    /// foldRepairRounds times (0 = never). Folds sit where the template's triangles are smaller than the fit's
+    /// sliding: the mouth corners. Measured flipped triangles without / with: ICT identity mesh 2 / 0, its 200k
+    /// cloud 4 / 0, Lee Perry-Smith 27 / 2, MediaPipe portrait 9 / 9, at 0.03-0.05 s a round. Larger rings
+    /// (1) or milder stiffening (4) repaired more of Lee Perry-Smith but moved its mouth corners enough to tear
+    /// the lip seam under jawOpen (transfer_quality_test's spike score 11-32 against 0-4).
+    int foldRepairRounds = 5;
+    int foldRings = 0;
+    double foldStiffness = 8.0;
     /// Pairs farther than this (relative to the template's RMS radius) are rejected, and farther than
     /// rejectFactor times the median pair distance of the iteration.
     double maxDistance = 0.1;
@@ -86,6 +97,7 @@ struct NonrigidStage {
     double alpha = 0.0;
     double beta = 0.0;
     bool converged = false;
+    bool foldRepair = false; ///< a fold-repair round (NonrigidOptions::foldRepairRounds)
     int factorisations = 0;
     double seconds = 0.0;
     std::vector<NonrigidIteration> iterations;
