@@ -151,6 +151,15 @@ class SpdSolver {
         c.nmethods = 1;
         c.method[0].ordering = CHOLMOD_NATURAL;
         c.postorder = 1; // supernodes from the elimination tree; a relabelling, no extra fill
+        // Larger supernodes (relaxed amalgamation allows more explicit zeros): fewer, larger BLAS calls. The
+        // factor of the ICT skin (45k unknowns in 4x4 blocks) took 236-274 ms with CHOLMOD's defaults (4, 16, 48;
+        // 0.8, 0.1, 0.05) and 161-200 ms with these, over three runs each; larger still (24, 96, 192) was slower.
+        c.nrelax[0] = 16;
+        c.nrelax[1] = 64;
+        c.nrelax[2] = 128;
+        c.zrelax[0] = 0.8;
+        c.zrelax[1] = 0.3;
+        c.zrelax[2] = 0.1;
 #endif
     }
     void analyse(const SparseMatrix& m) {

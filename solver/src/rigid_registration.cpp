@@ -1,6 +1,7 @@
 #include "facsmap/solver/rigid_registration.hpp"
 
 #include "facsmap/solver/error.hpp"
+#include "parallel_for.hpp"
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -8,6 +9,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -133,22 +136,27 @@ RigidIcpResult rigidIcp(const Positions& templatePoints, const Positions& templa
     from.topRows(n) = templatePoints;
     from.bottomRows(nl) = templateLandmarks;
     to.bottomRows(nl) = targetLandmarks;
+    // Each point's answering element of the last iteration bounds its next search (the result is the same).
+    std::vector<std::uint32_t> element(static_cast<std::size_t>(n), std::numeric_limits<std::uint32_t>::max());
     for (int it = 0; it < options.maxIterations; ++it) {
         const Similarity& t = result.transform;
         const Positions moved = t.apply(templatePoints);
-        for (Eigen::Index i = 0; i < n; ++i) {
-            const SurfaceSample s = target.closest(moved.row(i).transpose());
-            const auto ui = static_cast<std::size_t>(i);
-            to.row(i) = s.point.transpose();
-            toNormal.row(i) = s.normal.transpose();
-            distances[ui] = s.sampleDistance;
-            bool ok = !s.onBoundary;
-            if (ok && templateNormals.rows() != 0) {
-                const Eigen::Vector3d tn = t.rotation * templateNormals.row(i).transpose();
-                ok = tn.dot(s.normal) >= cosMax;
+        detail::parallelFor(static_cast<std::size_t>(n), [&](std::size_t begin, std::size_t end) {
+            for (std::size_t ui = begin; ui < end; ++ui) {
+                const auto i = static_cast<Eigen::Index>(ui);
+                const SurfaceSample s = target.closest(moved.row(i).transpose(), element[ui]);
+                element[ui] = s.element;
+                to.row(i) = s.point.transpose();
+                toNormal.row(i) = s.normal.transpose();
+                distances[ui] = s.sampleDistance;
+                bool ok = !s.onBoundary;
+                if (ok && templateNormals.rows() != 0) {
+                    const Eigen::Vector3d tn = t.rotation * templateNormals.row(i).transpose();
+                    ok = tn.dot(s.normal) >= cosMax;
+                }
+                candidate[ui] = ok ? 1 : 0;
             }
-            candidate[ui] = ok ? 1 : 0;
-        }
+        });
         std::vector<double> accepted;
         for (Eigen::Index i = 0; i < n; ++i) {
             if (candidate[static_cast<std::size_t>(i)] != 0) {
