@@ -34,23 +34,26 @@ struct IctData {
     Landmarks landmarks;
 };
 
+// The ICT neutral and the identity neutral + sum_k w_k (identity_k - neutral), w ~ N(0, 1) from mt19937(seed).
+IctData makeIctData(const std::filesystem::path& data, std::uint32_t seed) {
+    IctData d;
+    const auto dir = data / "ict-facekit";
+    d.neutral = readMesh(dir / "generic_neutral_mesh.obj");
+    d.identity = d.neutral;
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> weight(0.0, 1.0);
+    for (int k = 0; k < 10; ++k) {
+        char name[32];
+        std::snprintf(name, sizeof name, "identity%03d.obj", k);
+        const Mesh mode = readMesh(dir / "identities" / name);
+        d.identity.positions += weight(rng) * (mode.positions - d.neutral.positions);
+    }
+    d.landmarks = readLandmarks(repoLandmarks("ict_neutral.json"));
+    return d;
+}
+
 const IctData& ictData(const std::filesystem::path& data) {
-    static const IctData loaded = [&] {
-        IctData d;
-        const auto dir = data / "ict-facekit";
-        d.neutral = readMesh(dir / "generic_neutral_mesh.obj");
-        d.identity = d.neutral;
-        std::mt19937 rng(20240611);
-        std::normal_distribution<double> weight(0.0, 1.0);
-        for (int k = 0; k < 10; ++k) {
-            char name[32];
-            std::snprintf(name, sizeof name, "identity%03d.obj", k);
-            const Mesh mode = readMesh(dir / "identities" / name);
-            d.identity.positions += weight(rng) * (mode.positions - d.neutral.positions);
-        }
-        d.landmarks = readLandmarks(repoLandmarks("ict_neutral.json"));
-        return d;
-    }();
+    static const IctData loaded = makeIctData(data, 20240611);
     return loaded;
 }
 
@@ -132,11 +135,30 @@ TEST(ConformIct, MeshTarget) {
     const ConformResult r = conformTemplate(d.neutral, d.landmarks, target, d.landmarks, skinOptions());
     const Quality q = measure(r, target, Similarity{}, d.landmarks);
     EXPECT_LE(q.surfaceRms, kSurfaceGoal);               // measured 0.0048
-    EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal); // measured 0.0977
-    EXPECT_LE(q.nearLandmarkRms, kNearLandmarkGoal);     // measured 0.0933
+    EXPECT_LE(q.correspondenceRms, kCorrespondenceGoal); // measured 0.0970
+    EXPECT_LE(q.nearLandmarkRms, kNearLandmarkGoal);     // measured 0.0928
     EXPECT_EQ(q.degenerate, 0U);
     // 2 at the mouth corners without fold repair (NonrigidOptions::foldRepairRounds = 0); one repair round.
     EXPECT_EQ(q.flipped, 0U);
+}
+
+// Other identities than the one the figures above were tuned on. Seeds 1, 3, 6, 7 are those whose large chin or
+// long throat the median rejection (NonrigidOptions::rejectFactor 10) had cut off: surface RMS 0.082, 0.044, 0.067,
+// 0.076 cm. Measured now 0.0079, 0.0057, 0.0037, 0.0033; correspondence 0.215, 0.090, 0.193, 0.086 cm: two above
+// the 0.15 goal (seed 1's jaw and seed 6's cheeks slide), bounded here at their measure.
+TEST(ConformIct, OtherSeededIdentities) {
+    FACSMAP_REQUIRE_DATA(data);
+    for (const std::uint32_t seed : {1U, 3U, 6U, 7U}) {
+        const IctData d = makeIctData(data, seed);
+        const Mesh target = skinOf(d.identity);
+        std::printf("[ seed %u   ] ", seed);
+        const ConformResult r = conformTemplate(d.neutral, d.landmarks, target, d.landmarks, skinOptions());
+        const Quality q = measure(r, target, Similarity{}, d.landmarks);
+        EXPECT_LE(q.surfaceRms, kSurfaceGoal) << "seed " << seed;
+        EXPECT_LE(q.correspondenceRms, 0.25) << "seed " << seed;
+        EXPECT_LE(q.nearLandmarkRms, 0.17) << "seed " << seed;
+        EXPECT_EQ(q.degenerate + q.flipped, 0U) << "seed " << seed;
+    }
 }
 
 TEST(ConformIct, PointCloudTarget) {
@@ -244,8 +266,8 @@ void conformOtherFace(const OtherFace& face, double maxBackShare) {
     EXPECT_GE(faceRegion.covered.count * 5, faceRegion.distance.count * 2);
     EXPECT_LE(back, maxBackShare);
     EXPECT_EQ(r.report.triangles.degenerate, 0U);
-    // Flipped triangles are printed, not bounded (the flip goal is for the ICT targets): Lee Perry-Smith
-    // 27 before fold repair, 2 after; MakeHuman 0; the MediaPipe portrait 9, which the repair leaves.
+    // Flipped triangles are printed, not bounded (the flip goal is for the ICT targets). Measured: Lee
+    // Perry-Smith 11, MakeHuman 0, MediaPipe portrait 5 (with NonrigidOptions::rejectFactor 10: 2, 0, 9).
 }
 
 TEST(ConformOtherFaces, LeePerrySmithHead) {

@@ -68,16 +68,21 @@ struct NonrigidOptions {
     /// are solved again with the others held (the last stage's alpha and inner iterations, a small system), up to
     /// foldRepairRounds times (0 = never). Folds sit where the template's triangles are smaller than the fit's
     /// sliding: the mouth corners. Measured flipped triangles without / with: ICT identity mesh 2 / 0, its 200k
-    /// cloud 4 / 0, Lee Perry-Smith 27 / 2, MediaPipe portrait 9 / 9, at 0.03-0.05 s a round. Larger rings
+    /// cloud 4 / 0, Lee Perry-Smith 27 / 2, MediaPipe portrait 9 / 9 (with rejectFactor 10), at 0.03-0.05 s a round. Larger rings
     /// (1) or milder stiffening (4) repaired more of Lee Perry-Smith but moved its mouth corners enough to tear
     /// the lip seam under jawOpen (transfer_quality_test's spike score 11-32 against 0-4).
     int foldRepairRounds = 5;
     int foldRings = 0;
     double foldStiffness = 8.0;
     /// Pairs farther than this (relative to the template's RMS radius) are rejected, and farther than
-    /// rejectFactor times the median pair distance of the iteration.
+    /// rejectFactor times the median pair distance of the iteration. The median shrinks as the fit converges, so
+    /// a region that lags behind (a large chin or a long throat of an ICT identity, 0.6-1 cm off after the stiff
+    /// stages) falls outside the limit for good: at 10, eight seeded ICT identities (mt19937 seeds 1-8, 10 modes)
+    /// ended with face surface RMS up to 0.082 cm (five above the 0.01 goal); at 30 all are <= 0.008, Lee
+    /// Perry-Smith unchanged (p95 0.27% of eye-chin; flipped 2 -> 11), MakeHuman 4.37% -> 0.93% (its closed lips
+    /// now fitted). A larger maxDistance (0.2, 0.3) as well attached the scans to the wrong geometry (40-60 flips).
     double maxDistance = 0.1;
-    double rejectFactor = 10.0;
+    double rejectFactor = 30.0;
     double minRejectDistance = 0.02; ///< the median rule never rejects closer than this (relative)
 };
 
