@@ -242,6 +242,48 @@ public:
             }
         }
     }
+    /// As grow, but stops as soon as every vertex of `targets` is within `radius`: contains() then answers
+    /// exactly for the targets (a target is reached by a path no longer than `radius` or never), not for others.
+    /// The consistency test asks about a vertex's few neighbours, which lie near the centre, so this visits a
+    /// fraction of the ball (Lee Perry-Smith: the whole binding 0.63 -> 0.2 s).
+    void reach(std::uint32_t centre, double radius, std::span<const std::uint32_t> targets) {
+        for (std::uint32_t v : members_) distance_[v] = std::numeric_limits<double>::infinity();
+        members_.clear();
+        ++stamp_;
+        if (wanted_.size() != distance_.size()) wanted_.assign(distance_.size(), 0);
+        std::size_t remaining = 0;
+        for (std::uint32_t t : targets) {
+            if (wanted_[t] != stamp_) {
+                wanted_[t] = stamp_;
+                ++remaining;
+            }
+        }
+        auto arrive = [&](std::uint32_t v) {
+            if (wanted_[v] == stamp_) --remaining;
+        };
+        using Entry = std::pair<double, std::uint32_t>;
+        std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
+        distance_[centre] = 0.0;
+        members_.push_back(centre);
+        arrive(centre);
+        queue.emplace(0.0, centre);
+        while (!queue.empty() && remaining > 0) {
+            const auto [d, v] = queue.top();
+            queue.pop();
+            if (d > distance_[v]) continue;
+            const Eigen::Vector3d pv = surface_.position(v);
+            for (std::uint32_t w : surface_.neighbours(v)) {
+                const double dw = d + (surface_.position(w) - pv).norm();
+                if (dw > radius || dw >= distance_[w]) continue;
+                if (std::isinf(distance_[w])) {
+                    members_.push_back(w);
+                    arrive(w);
+                }
+                distance_[w] = dw;
+                queue.emplace(dw, w);
+            }
+        }
+    }
     bool contains(std::uint32_t v) const { return !std::isinf(distance_[v]); }
     const std::vector<std::uint32_t>& members() const noexcept { return members_; }
 
@@ -249,6 +291,8 @@ private:
     const TemplateSurface& surface_;
     std::vector<double> distance_;
     std::vector<std::uint32_t> members_;
+    std::vector<std::uint32_t> wanted_; // == stamp_: a target of the current reach()
+    std::uint32_t stamp_ = 0;
 };
 
 // The side of a template opening each template vertex near it lies on: -1 for none, else 2 * opening + side.
@@ -439,6 +483,7 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
     for (std::size_t i = 0; i < n; ++i) anchor[i] = anchorOf(surface, binding.points[i]);
     const std::vector<int> side = openingSides(surface);
     TemplateBall ball(surface);
+    std::vector<std::uint32_t> targets; // agreement's scratch
     auto point = [&](std::size_t i) -> Eigen::Vector3d { return target.positions.row(static_cast<Eigen::Index>(i)).transpose(); };
     auto radius = [&](std::size_t i, std::size_t j, std::uint32_t from) {
         return kStretch * (point(i) - point(j)).norm() + slack(from);
@@ -456,8 +501,12 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
         }
         if (agree == static_cast<int>(adjacent[i].size())) return agree;
         double farthest = 0.0;
-        for (std::uint32_t j : adjacent[i]) farthest = std::max(farthest, radius(i, j, a));
-        ball.grow(a, farthest);
+        targets.clear();
+        for (std::uint32_t j : adjacent[i]) {
+            farthest = std::max(farthest, radius(i, j, a));
+            if (sidesAgree(side[a], side[anchor[j]])) targets.push_back(anchor[j]);
+        }
+        ball.reach(a, farthest, targets);
         agree = 0;
         for (std::uint32_t j : adjacent[i]) agree += sidesAgree(side[a], side[anchor[j]]) && ball.contains(anchor[j]) ? 1 : 0;
         return agree;
