@@ -112,6 +112,8 @@ Recipe demoRecipe() {
 }
 
 void runDemo(const DemoArgs& args) {
+    // Before the pipeline's seconds of work: a mistyped recipe fails at once.
+    const Recipe recipe = args.recipe.empty() ? demoRecipe() : loadRecipe(args.recipe);
     TerminalProgress progress;
     DemoInputs in;
     if (args.data.empty()) {
@@ -144,7 +146,6 @@ void runDemo(const DemoArgs& args) {
     }
     progress.done();
 
-    const Recipe recipe = args.recipe.empty() ? demoRecipe() : loadRecipe(args.recipe);
     PlayToFilesOptions playOptions;
     playOptions.fps = args.fps;
     const PlayToFilesResult played = playToFiles(result.rig, recipe, out / "frames", playOptions, &progress);

@@ -245,7 +245,7 @@ public:
     /// As grow, but stops as soon as every vertex of `targets` is within `radius`: contains() then answers
     /// exactly for the targets (a target is reached by a path no longer than `radius` or never), not for others.
     /// The consistency test asks about a vertex's few neighbours, which lie near the centre, so this visits a
-    /// fraction of the ball (Lee Perry-Smith: the whole binding 0.63 -> 0.2 s).
+    /// fraction of the ball (Lee Perry-Smith: the whole binding 0.63 -> 0.38 s, the same binding).
     void reach(std::uint32_t centre, double radius, std::span<const std::uint32_t> targets) {
         for (std::uint32_t v : members_) distance_[v] = std::numeric_limits<double>::infinity();
         members_.clear();
