@@ -591,6 +591,7 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             }
         }
         const auto m = static_cast<Eigen::Index>(rows.size());
+        bool failed = false;
         for (int it = 0; it < options.maxInnerIterations; ++it) {
             NonrigidIteration log;
             log.energy = correspond(alpha, beta, log, &patch);
@@ -614,7 +615,8 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             local.setFromTriplets(entries.begin(), entries.end());
             const Eigen::SimplicialLDLT<SparseMatrix> ldlt(local);
             if (ldlt.info() != Eigen::Success) {
-                throw SolverError("nonrigid registration: the fold-repair system cannot be factorised");
+                failed = true; // the repair is an improvement, not a requirement: keep the fit as it is
+                break;
             }
             log.factorSeconds = secondsSince(tf);
             const auto ts = Clock::now();
@@ -628,6 +630,10 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             }
             b += local * xp;
             const Eigen::MatrixXd solved = ldlt.solve(b);
+            if (!solved.allFinite()) {
+                failed = true;
+                break;
+            }
             for (Eigen::Index k = 0; k < m; ++k) {
                 x.row(rows[static_cast<std::size_t>(k)]) = solved.row(k);
             }
@@ -651,6 +657,7 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
         stage.seconds = secondsSince(stageStart);
         result.stages.push_back(std::move(stage));
         reportDone(progress);
+        return !failed;
     };
     auto runStage = [&](double alpha, double beta) {
         NonrigidStage stage;
@@ -766,8 +773,12 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
         }
         stiffnessMatrix = stiffnessTerm();
         const double alpha = options.stiffness.back();
-        repairPatch(alpha, std::max(options.landmarkFloor, options.landmarkWeight * alpha / alpha0),
-                    withinRings(folded, edges, options.foldRings + 2));
+        if (!repairPatch(alpha, std::max(options.landmarkFloor, options.landmarkWeight * alpha / alpha0),
+                         withinRings(folded, edges, options.foldRings + 2))) {
+            current = deformed(x);
+            folds = foldsOf(folded);
+            break;
+        }
         folds = foldsOf(folded);
         if (folds < bestFolds) {
             bestFolds = folds;
