@@ -28,15 +28,16 @@ Eigen::Vector2d closestBarycentric(const Eigen::Vector3d& p, const Eigen::Vector
 }
 
 double smoothstep(double edge0, double edge1, double x) {
-    if (edge1 <= edge0) return x < edge0 ? 0.0 : 1.0;
+    if (edge1 <= edge0)
+        return x < edge0 ? 0.0 : 1.0;
     const double t = std::clamp((x - edge0) / (edge1 - edge0), 0.0, 1.0);
     return t * t * (3.0 - 2.0 * t);
 }
 
-template <typename Body>
-void forChunks(std::size_t count, unsigned threads, const Body& body) {
-    const unsigned workers = static_cast<unsigned>(std::min<std::size_t>(
-        threads != 0 ? threads : std::max(1U, std::thread::hardware_concurrency()), std::max<std::size_t>(1, count / 4096 + 1)));
+template <typename Body> void forChunks(std::size_t count, unsigned threads, const Body& body) {
+    const unsigned workers = static_cast<unsigned>(
+        std::min<std::size_t>(threads != 0 ? threads : std::max(1U, std::thread::hardware_concurrency()),
+                              std::max<std::size_t>(1, count / 4096 + 1)));
     if (workers <= 1) {
         body(std::size_t{0}, count);
         return;
@@ -53,9 +54,11 @@ void forChunks(std::size_t count, unsigned threads, const Body& body) {
             }
         });
     }
-    for (auto& t : pool) t.join();
+    for (auto& t : pool)
+        t.join();
     for (auto& e : errors) {
-        if (e) std::rethrow_exception(e);
+        if (e)
+            std::rethrow_exception(e);
     }
 }
 
@@ -66,20 +69,26 @@ namespace {
 // The triangulated template with what binding a point to it needs: normals, vertex -> incident triangles and
 // vertex -> neighbouring vertices (CSR), the border edges, a k-d tree over the vertices.
 class TemplateSurface {
-public:
+  public:
     TemplateSurface(const Mesh& conformedTemplate, const BindingOptions& options)
         : x_(conformedTemplate.positions), tris_(conformedTemplate.triangles()), normals_(vertexNormals(x_, tris_)),
           diagonal_(boundsOf(x_).diagonal()), tree_(x_), options_(options) {
         const auto n = static_cast<std::size_t>(x_.rows());
         start_.assign(n + 1, 0);
-        for (const Triangle& t : tris_) for (std::uint32_t v : t) ++start_[v + 1];
-        for (std::size_t v = 0; v < n; ++v) start_[v + 1] += start_[v];
+        for (const Triangle& t : tris_)
+            for (std::uint32_t v : t)
+                ++start_[v + 1];
+        for (std::size_t v = 0; v < n; ++v)
+            start_[v + 1] += start_[v];
         incident_.resize(start_.back());
         std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
-        for (std::size_t t = 0; t < tris_.size(); ++t) for (std::uint32_t v : tris_[t]) incident_[fill[v]++] = static_cast<std::uint32_t>(t);
+        for (std::size_t t = 0; t < tris_.size(); ++t)
+            for (std::uint32_t v : tris_[t])
+                incident_[fill[v]++] = static_cast<std::uint32_t>(t);
         std::map<std::pair<std::uint32_t, std::uint32_t>, int> edgeUse;
         for (const Triangle& t : tris_) {
-            for (int e = 0; e < 3; ++e) ++edgeUse[std::minmax(t[e], t[(e + 1) % 3])];
+            for (int e = 0; e < 3; ++e)
+                ++edgeUse[std::minmax(t[e], t[(e + 1) % 3])];
         }
         // borderEdge_[t][k]: the edge opposite corner k of triangle t lies on the border.
         borderEdge_.resize(tris_.size());
@@ -93,7 +102,8 @@ public:
             ++neighbourStart_[edge.first + 1];
             ++neighbourStart_[edge.second + 1];
         }
-        for (std::size_t v = 0; v < n; ++v) neighbourStart_[v + 1] += neighbourStart_[v];
+        for (std::size_t v = 0; v < n; ++v)
+            neighbourStart_[v + 1] += neighbourStart_[v];
         neighbours_.resize(neighbourStart_.back());
         std::vector<std::uint32_t> next(neighbourStart_.begin(), neighbourStart_.end() - 1);
         for (const auto& [edge, use] : edgeUse) {
@@ -136,7 +146,8 @@ public:
         const Eigen::Vector3d na = normals_.row(t[0]), nb = normals_.row(t[1]), nc = normals_.row(t[2]);
         const double closest = std::sqrt(best);
         const bool onBorder = (bary[0] + bary[1] >= 1.0 - 1e-9 && borderEdge_[triangle][0]) ||
-                              (bary[0] <= 1e-9 && borderEdge_[triangle][1]) || (bary[1] <= 1e-9 && borderEdge_[triangle][2]);
+                              (bary[0] <= 1e-9 && borderEdge_[triangle][1]) ||
+                              (bary[1] <= 1e-9 && borderEdge_[triangle][2]);
 
         // Newton on F(b1, b2, d) = b0 a + b1 b + b2 c + d m(b) - p with m the normalised interpolated normal.
         auto evaluate = [&](const Eigen::Vector3d& u, Eigen::Vector3d& f, Eigen::Matrix3d* jacobian) {
@@ -162,13 +173,15 @@ public:
         bool converged = false;
         for (int iteration = 0; iteration < 8; ++iteration) {
             Eigen::Matrix3d jacobian;
-            if (!evaluate(refined, f, &jacobian)) break;
+            if (!evaluate(refined, f, &jacobian))
+                break;
             if (f.norm() <= 1e-9 * diagonal_) {
                 converged = true;
                 break;
             }
             const Eigen::FullPivLU<Eigen::Matrix3d> lu(jacobian);
-            if (!lu.isInvertible()) break;
+            if (!lu.isInvertible())
+                break;
             refined -= lu.solve(f);
         }
         // Only accept a solution that stays on (or just beside) the closest triangle; buildPlaybackRig moves
@@ -201,7 +214,7 @@ public:
         return bound;
     }
 
-private:
+  private:
     const Positions& x_;
     std::vector<Triangle> tris_;
     Positions normals_;
@@ -215,13 +228,14 @@ private:
 // Template vertices within a geodesic radius (Dijkstra along template edges) of a template vertex; reuses its
 // buffers between queries.
 class TemplateBall {
-public:
+  public:
     explicit TemplateBall(const TemplateSurface& surface)
         : surface_(surface), distance_(surface.vertexCount(), std::numeric_limits<double>::infinity()) {}
 
     // Fills members() with the vertices within `radius` of `centre`.
     void grow(std::uint32_t centre, double radius) {
-        for (std::uint32_t v : members_) distance_[v] = std::numeric_limits<double>::infinity();
+        for (std::uint32_t v : members_)
+            distance_[v] = std::numeric_limits<double>::infinity();
         members_.clear();
         using Entry = std::pair<double, std::uint32_t>;
         std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
@@ -231,12 +245,15 @@ public:
         while (!queue.empty()) {
             const auto [d, v] = queue.top();
             queue.pop();
-            if (d > distance_[v]) continue;
+            if (d > distance_[v])
+                continue;
             const Eigen::Vector3d pv = surface_.position(v);
             for (std::uint32_t w : surface_.neighbours(v)) {
                 const double dw = d + (surface_.position(w) - pv).norm();
-                if (dw > radius || dw >= distance_[w]) continue;
-                if (std::isinf(distance_[w])) members_.push_back(w);
+                if (dw > radius || dw >= distance_[w])
+                    continue;
+                if (std::isinf(distance_[w]))
+                    members_.push_back(w);
                 distance_[w] = dw;
                 queue.emplace(dw, w);
             }
@@ -247,10 +264,12 @@ public:
     /// The consistency test asks about a vertex's few neighbours, which lie near the centre, so this visits a
     /// fraction of the ball (Lee Perry-Smith: the whole binding 0.63 -> 0.38 s, the same binding).
     void reach(std::uint32_t centre, double radius, std::span<const std::uint32_t> targets) {
-        for (std::uint32_t v : members_) distance_[v] = std::numeric_limits<double>::infinity();
+        for (std::uint32_t v : members_)
+            distance_[v] = std::numeric_limits<double>::infinity();
         members_.clear();
         ++stamp_;
-        if (wanted_.size() != distance_.size()) wanted_.assign(distance_.size(), 0);
+        if (wanted_.size() != distance_.size())
+            wanted_.assign(distance_.size(), 0);
         std::size_t remaining = 0;
         for (std::uint32_t t : targets) {
             if (wanted_[t] != stamp_) {
@@ -259,7 +278,8 @@ public:
             }
         }
         auto arrive = [&](std::uint32_t v) {
-            if (wanted_[v] == stamp_) --remaining;
+            if (wanted_[v] == stamp_)
+                --remaining;
         };
         using Entry = std::pair<double, std::uint32_t>;
         std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
@@ -270,11 +290,13 @@ public:
         while (!queue.empty() && remaining > 0) {
             const auto [d, v] = queue.top();
             queue.pop();
-            if (d > distance_[v]) continue;
+            if (d > distance_[v])
+                continue;
             const Eigen::Vector3d pv = surface_.position(v);
             for (std::uint32_t w : surface_.neighbours(v)) {
                 const double dw = d + (surface_.position(w) - pv).norm();
-                if (dw > radius || dw >= distance_[w]) continue;
+                if (dw > radius || dw >= distance_[w])
+                    continue;
                 if (std::isinf(distance_[w])) {
                     members_.push_back(w);
                     arrive(w);
@@ -287,7 +309,7 @@ public:
     bool contains(std::uint32_t v) const { return !std::isinf(distance_[v]); }
     const std::vector<std::uint32_t>& members() const noexcept { return members_; }
 
-private:
+  private:
     const TemplateSurface& surface_;
     std::vector<double> distance_;
     std::vector<std::uint32_t> members_;
@@ -313,11 +335,13 @@ std::vector<int> openingSides(const TemplateSurface& surface) {
     const std::size_t n = surface.vertexCount();
     std::map<std::pair<std::uint32_t, std::uint32_t>, int> edgeUse;
     for (const Triangle& t : surface.triangles()) {
-        for (int e = 0; e < 3; ++e) ++edgeUse[std::minmax(t[e], t[(e + 1) % 3])];
+        for (int e = 0; e < 3; ++e)
+            ++edgeUse[std::minmax(t[e], t[(e + 1) % 3])];
     }
     std::vector<std::vector<std::uint32_t>> border(n);
     for (const auto& [edge, use] : edgeUse) {
-        if (use != 1) continue;
+        if (use != 1)
+            continue;
         border[edge.first].push_back(edge.second);
         border[edge.second].push_back(edge.first);
     }
@@ -330,7 +354,8 @@ std::vector<int> openingSides(const TemplateSurface& surface) {
     std::vector<int> chain(n, -1); // per loop vertex: its chain within its loop (loops are disjoint)
     int loops = 0;
     for (std::uint32_t start = 0; start < n; ++start) {
-        if (border[start].empty() || loopOf[start] >= 0) continue;
+        if (border[start].empty() || loopOf[start] >= 0)
+            continue;
         std::vector<std::uint32_t> loop{start};
         loopOf[start] = loops;
         for (std::size_t i = 0; i < loop.size(); ++i) {
@@ -357,7 +382,8 @@ std::vector<int> openingSides(const TemplateSurface& surface) {
         // The two sides: the loop without its corners falls apart into two chains.
         int chains = 0;
         for (std::uint32_t v : loop) {
-            if (v == c0 || v == c1 || chain[v] >= 0) continue;
+            if (v == c0 || v == c1 || chain[v] >= 0)
+                continue;
             std::vector<std::uint32_t> stack{v};
             chain[v] = chains;
             while (!stack.empty()) {
@@ -374,7 +400,8 @@ std::vector<int> openingSides(const TemplateSurface& surface) {
         }
         if (chains == 2) {
             for (std::uint32_t v : loop) {
-                if (chain[v] < 0) continue;
+                if (chain[v] < 0)
+                    continue;
                 side[v] = 2 * loops + chain[v];
                 distance[v] = 0.0;
                 queue.emplace(0.0, v);
@@ -387,11 +414,13 @@ std::vector<int> openingSides(const TemplateSurface& surface) {
     while (!queue.empty()) {
         const auto [d, v] = queue.top();
         queue.pop();
-        if (d > distance[v]) continue;
+        if (d > distance[v])
+            continue;
         const double limit = band[static_cast<std::size_t>(side[v] / 2)];
         for (std::uint32_t w : surface.neighbours(v)) {
             const double dw = d + (surface.position(w) - surface.position(v)).norm();
-            if (dw > limit || dw >= distance[w]) continue;
+            if (dw > limit || dw >= distance[w])
+                continue;
             distance[w] = dw;
             side[w] = side[v];
             queue.emplace(dw, w);
@@ -402,20 +431,24 @@ std::vector<int> openingSides(const TemplateSurface& surface) {
 
 // Whether anchors with these opening sides may belong to neighbouring target points: not on the two sides of one
 // opening.
-bool sidesAgree(int a, int b) { return a < 0 || b < 0 || a / 2 != b / 2 || a == b; }
+bool sidesAgree(int a, int b) {
+    return a < 0 || b < 0 || a / 2 != b / 2 || a == b;
+}
 
 // The template vertex a bound point follows most: the corner with the largest barycentric weight.
 std::uint32_t anchorOf(const TemplateSurface& surface, const BoundPoint& b) {
     const Triangle& t = surface.triangles()[b.triangle];
     const float b0 = 1.0f - b.b1 - b.b2;
-    if (b0 >= b.b1 && b0 >= b.b2) return t[0];
+    if (b0 >= b.b1 && b0 >= b.b2)
+        return t[0];
     return b.b1 >= b.b2 ? t[1] : t[2];
 }
 
 Binding bindPoints(const TemplateSurface& surface, const Positions& densePoints, const BindingOptions& options) {
     Binding binding;
     binding.templateTriangles = surface.triangles();
-    const std::size_t k = std::min<std::size_t>(std::max<std::size_t>(options.nearestVertices, 1), surface.vertexCount());
+    const std::size_t k =
+        std::min<std::size_t>(std::max<std::size_t>(options.nearestVertices, 1), surface.vertexCount());
     binding.points.resize(static_cast<std::size_t>(densePoints.rows()));
     forChunks(binding.points.size(), options.threads, [&](std::size_t begin, std::size_t end) {
         std::vector<std::uint32_t> nearest(k);
@@ -427,7 +460,8 @@ Binding bindPoints(const TemplateSurface& surface, const Positions& densePoints,
             std::uint32_t bestTriangle = 0;
             Eigen::Vector2d bestBary(0, 0);
             for (std::size_t q = 0; q < found; ++q) {
-                for (std::uint32_t t : surface.incident(nearest[q])) surface.consider(p, t, best, bestTriangle, bestBary);
+                for (std::uint32_t t : surface.incident(nearest[q]))
+                    surface.consider(p, t, best, bestTriangle, bestBary);
             }
             binding.points[i] = surface.bind(p, bestTriangle, bestBary, best);
         }
@@ -445,7 +479,8 @@ Binding bindPoints(const TemplateSurface& surface, const Positions& densePoints,
 // to the closest point near a neighbour's anchor, on that anchor's side, that agrees with most neighbours; repeated in
 // vertex order (deterministic) until nothing changes. A target without an opening the template has keeps its
 // closest-point binding: there every vertex agrees with its neighbours.
-void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& target, Binding& binding) {
+void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& target, Binding& binding,
+                                 unsigned threads) {
     // Two target neighbours agree when their anchors are within kStretch times their distance plus `slack` along
     // the template surface: the template path may be longer than the target edge (the template is coarser and
     // bends), but not as long as the way round a mouth corner. Chosen by judgement; measured afterwards (jawOpen
@@ -480,16 +515,24 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
         return 2.0 * longest;
     };
     std::vector<std::uint32_t> anchor(n);
-    for (std::size_t i = 0; i < n; ++i) anchor[i] = anchorOf(surface, binding.points[i]);
+    for (std::size_t i = 0; i < n; ++i)
+        anchor[i] = anchorOf(surface, binding.points[i]);
     const std::vector<int> side = openingSides(surface);
-    TemplateBall ball(surface);
-    std::vector<std::uint32_t> targets; // agreement's scratch
-    auto point = [&](std::size_t i) -> Eigen::Vector3d { return target.positions.row(static_cast<Eigen::Index>(i)).transpose(); };
+    auto point = [&](std::size_t i) -> Eigen::Vector3d {
+        return target.positions.row(static_cast<Eigen::Index>(i)).transpose();
+    };
     auto radius = [&](std::size_t i, std::size_t j, std::uint32_t from) {
         return kStretch * (point(i) - point(j)).norm() + slack(from);
     };
+    // Per thread: the ball and the targets list are scratch.
+    struct Scratch {
+        explicit Scratch(const TemplateSurface& surface) : ball(surface) {}
+        TemplateBall ball;
+        std::vector<std::uint32_t> targets;
+        std::vector<std::uint32_t> candidates;
+    };
     // Neighbours of i consistent with i bound near template vertex `a`.
-    auto agreement = [&](std::size_t i, std::uint32_t a) {
+    auto agreement = [&](std::size_t i, std::uint32_t a, Scratch& scratch) {
         // Most neighbours share the anchor or an adjacent one: no search needed.
         const auto near = surface.neighbours(a);
         int agree = 0;
@@ -499,71 +542,118 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
                          ? 1
                          : 0;
         }
-        if (agree == static_cast<int>(adjacent[i].size())) return agree;
+        if (agree == static_cast<int>(adjacent[i].size()))
+            return agree;
         double farthest = 0.0;
-        targets.clear();
+        scratch.targets.clear();
         for (std::uint32_t j : adjacent[i]) {
             farthest = std::max(farthest, radius(i, j, a));
-            if (sidesAgree(side[a], side[anchor[j]])) targets.push_back(anchor[j]);
+            if (sidesAgree(side[a], side[anchor[j]]))
+                scratch.targets.push_back(anchor[j]);
         }
-        ball.reach(a, farthest, targets);
+        scratch.ball.reach(a, farthest, scratch.targets);
         agree = 0;
-        for (std::uint32_t j : adjacent[i]) agree += sidesAgree(side[a], side[anchor[j]]) && ball.contains(anchor[j]) ? 1 : 0;
+        for (std::uint32_t j : adjacent[i]) {
+            agree += sidesAgree(side[a], side[anchor[j]]) && scratch.ball.contains(anchor[j]) ? 1 : 0;
+        }
         return agree;
     };
-    std::vector<std::uint32_t> candidates;
-    // After the first pass only vertices next to a rebound one can change.
-    std::vector<char> dirty(n, 1), nextDirty(n, 0);
-    for (int pass = 0; pass < kPasses; ++pass) {
-        std::size_t changed = 0;
-        for (std::size_t i = 0; i < n; ++i) {
-            if (!dirty[i] || binding.points[i].weight <= 0.0f || adjacent[i].empty()) continue;
-            const int current = agreement(i, anchor[i]);
-            if (current == static_cast<int>(adjacent[i].size())) continue;
-            const Eigen::Vector3d p = point(i);
-            int bestAgree = current;
-            double bestDistance = std::numeric_limits<double>::infinity();
-            std::uint32_t bestTriangle = 0;
-            Eigen::Vector2d bestBary(0, 0);
-            candidates.clear();
-            for (std::uint32_t j : adjacent[i]) {
-                if (std::find(candidates.begin(), candidates.end(), anchor[j]) != candidates.end()) continue;
-                candidates.push_back(anchor[j]);
+    // What rebinding vertex i could gain, given the present anchors (reads only).
+    struct Proposal {
+        int current = 0; // neighbours agreeing with i's present anchor
+        int bestAgree = 0;
+        double bestDistance = std::numeric_limits<double>::infinity();
+        std::uint32_t bestTriangle = 0;
+        Eigen::Vector2d bestBary{0.0, 0.0};
+    };
+    auto propose = [&](std::size_t i, Scratch& scratch) {
+        Proposal r;
+        r.current = agreement(i, anchor[i], scratch);
+        r.bestAgree = r.current;
+        if (r.current == static_cast<int>(adjacent[i].size()))
+            return r;
+        const Eigen::Vector3d p = point(i);
+        auto& candidates = scratch.candidates;
+        candidates.clear();
+        for (std::uint32_t j : adjacent[i]) {
+            if (std::find(candidates.begin(), candidates.end(), anchor[j]) != candidates.end())
+                continue;
+            candidates.push_back(anchor[j]);
+        }
+        for (std::uint32_t a : candidates) {
+            // The closest point on the template near this neighbour's anchor, on its side of an opening (near
+            // a mouth corner the ball reaches round the corner onto the other lip).
+            scratch.ball.grow(a, kStretch * (p - surface.position(a)).norm() + slack(a));
+            double best = std::numeric_limits<double>::infinity();
+            std::uint32_t triangle = 0;
+            Eigen::Vector2d bary(0, 0);
+            for (std::uint32_t v : scratch.ball.members()) {
+                if (!sidesAgree(side[a], side[v]))
+                    continue;
+                for (std::uint32_t t : surface.incident(v))
+                    surface.consider(p, t, best, triangle, bary);
             }
-            for (std::uint32_t a : candidates) {
-                // The closest point on the template near this neighbour's anchor, on its side of an opening (near
-                // a mouth corner the ball reaches round the corner onto the other lip).
-                ball.grow(a, kStretch * (p - surface.position(a)).norm() + slack(a));
-                double best = std::numeric_limits<double>::infinity();
-                std::uint32_t triangle = 0;
-                Eigen::Vector2d bary(0, 0);
-                for (std::uint32_t v : ball.members()) {
-                    if (!sidesAgree(side[a], side[v])) continue;
-                    for (std::uint32_t t : surface.incident(v)) surface.consider(p, t, best, triangle, bary);
-                }
-                BoundPoint trial;
-                trial.triangle = triangle;
-                trial.b1 = static_cast<float>(bary[0]);
-                trial.b2 = static_cast<float>(bary[1]);
-                const int agree = agreement(i, anchorOf(surface, trial));
-                if (agree > bestAgree || (agree == bestAgree && agree > current && best < bestDistance)) {
-                    bestAgree = agree;
-                    bestDistance = best;
-                    bestTriangle = triangle;
-                    bestBary = bary;
-                }
-            }
-            if (bestAgree > current) {
-                const float weight = binding.points[i].weight;
-                binding.points[i] = surface.bind(p, bestTriangle, bestBary, bestDistance);
-                // The fade belongs to the target point's distance from the template, not to the side it follows.
-                binding.points[i].weight = std::max(binding.points[i].weight, weight);
-                anchor[i] = anchorOf(surface, binding.points[i]);
-                for (std::uint32_t j : adjacent[i]) nextDirty[j] = 1;
-                ++changed;
+            BoundPoint trial;
+            trial.triangle = triangle;
+            trial.b1 = static_cast<float>(bary[0]);
+            trial.b2 = static_cast<float>(bary[1]);
+            const int agree = agreement(i, anchorOf(surface, trial), scratch);
+            if (agree > r.bestAgree || (agree == r.bestAgree && agree > r.current && best < r.bestDistance)) {
+                r.bestAgree = agree;
+                r.bestDistance = best;
+                r.bestTriangle = triangle;
+                r.bestBary = bary;
             }
         }
-        if (changed == 0) break;
+        return r;
+    };
+    auto eligible = [&](std::size_t i) { return binding.points[i].weight > 0.0f && !adjacent[i].empty(); };
+    Scratch own(surface);
+    std::vector<Proposal> proposal(n);
+    std::vector<std::size_t> work;
+    // After the first pass only vertices next to a rebound one can change.
+    std::vector<char> dirty(n, 1), nextDirty(n, 0), moved(n, 0);
+    for (int pass = 0; pass < kPasses; ++pass) {
+        // The passes rebind in vertex order, each vertex seeing the rebinds before it (deterministic). A vertex's
+        // proposal depends only on its neighbours' anchors, so every proposal is first made on the cores from the
+        // anchors at the pass's start and used as is where no neighbour was rebound before the vertex's turn:
+        // the same result as one thread (Lee Perry-Smith: 542 of 7,895 vertices search for a better binding).
+        work.clear();
+        for (std::size_t i = 0; i < n; ++i) {
+            if (dirty[i] && eligible(i))
+                work.push_back(i);
+        }
+        // Interleaved, so both halves of the list get their share of the costly vertices (near the openings).
+        std::vector<std::size_t> interleaved;
+        interleaved.reserve(work.size());
+        for (std::size_t start = 0; start < 2; ++start) {
+            for (std::size_t k = start; k < work.size(); k += 2)
+                interleaved.push_back(work[k]);
+        }
+        forChunks(interleaved.size(), threads, [&](std::size_t begin, std::size_t end) {
+            Scratch scratch(surface);
+            for (std::size_t k = begin; k < end; ++k)
+                proposal[interleaved[k]] = propose(interleaved[k], scratch);
+        });
+        std::fill(moved.begin(), moved.end(), 0);
+        std::size_t changed = 0;
+        for (std::size_t i : work) {
+            const Proposal r = moved[i] ? propose(i, own) : proposal[i];
+            if (r.current == static_cast<int>(adjacent[i].size()) || r.bestAgree <= r.current)
+                continue;
+            const float weight = binding.points[i].weight;
+            binding.points[i] = surface.bind(point(i), r.bestTriangle, r.bestBary, r.bestDistance);
+            // The fade belongs to the target point's distance from the template, not to the side it follows.
+            binding.points[i].weight = std::max(binding.points[i].weight, weight);
+            anchor[i] = anchorOf(surface, binding.points[i]);
+            for (std::uint32_t j : adjacent[i]) {
+                nextDirty[j] = 1;
+                moved[j] = 1; // its proposal, if still to come in this pass, is stale
+            }
+            ++changed;
+        }
+        if (changed == 0)
+            break;
         dirty.swap(nextDirty);
         std::fill(nextDirty.begin(), nextDirty.end(), 0);
     }
@@ -592,13 +682,15 @@ Binding bindToSurface(const Mesh& conformedTemplate, const Mesh& target, const B
     target.validate("bindToSurface: target");
     const TemplateSurface surface(conformedTemplate, options);
     Binding binding = bindPoints(surface, target.positions, options);
-    if (!target.faces.empty()) makeNeighbourhoodConsistent(surface, target, binding);
+    if (!target.faces.empty())
+        makeNeighbourhoodConsistent(surface, target, binding, options.threads);
     return binding;
 }
 
 void applyBinding(const Binding& binding, const Positions& targetRest, const Positions& targetRestNormals,
-                  const Positions& restTemplate, const Positions& restTemplateNormals, const Positions& deformedTemplate,
-                  const Positions& deformedTemplateNormals, Positions& positions, Positions& normals, unsigned threads) {
+                  const Positions& restTemplate, const Positions& restTemplateNormals,
+                  const Positions& deformedTemplate, const Positions& deformedTemplateNormals, Positions& positions,
+                  Positions& normals, unsigned threads) {
     const auto count = static_cast<Eigen::Index>(binding.points.size());
     if (targetRest.rows() != count || (targetRestNormals.rows() != 0 && targetRestNormals.rows() != count)) {
         throw InvalidInput("applyBinding: target rest positions/normals do not match the binding's " +
@@ -611,11 +703,13 @@ void applyBinding(const Binding& binding, const Positions& targetRest, const Pos
     }
     for (const Triangle& t : binding.templateTriangles) {
         for (std::uint32_t v : t) {
-            if (v >= templateSize) throw InvalidInput("applyBinding: binding triangle uses a vertex beyond the template");
+            if (v >= templateSize)
+                throw InvalidInput("applyBinding: binding triangle uses a vertex beyond the template");
         }
     }
     for (const BoundPoint& b : binding.points) {
-        if (b.triangle >= binding.templateTriangles.size()) throw InvalidInput("applyBinding: triangle index out of range");
+        if (b.triangle >= binding.templateTriangles.size())
+            throw InvalidInput("applyBinding: triangle index out of range");
     }
     positions.resize(count, 3);
     normals.resize(count, 3);
@@ -638,7 +732,8 @@ void applyBinding(const Binding& binding, const Positions& targetRest, const Pos
             const auto r = static_cast<Eigen::Index>(i);
             const V3 rest = targetRest.row(r).transpose().cast<float>();
             positions.row(r) = (rest + b.weight * (q1 - q0)).cast<double>().transpose();
-            const V3 restNormal = targetRestNormals.rows() != 0 ? V3(targetRestNormals.row(r).transpose().cast<float>()) : m0;
+            const V3 restNormal =
+                targetRestNormals.rows() != 0 ? V3(targetRestNormals.row(r).transpose().cast<float>()) : m0;
             V3 normal = restNormal + b.weight * (m1 - m0);
             const float length = normal.norm();
             normal = length > 0.0f ? V3(normal / length) : restNormal;
