@@ -2,9 +2,9 @@
 
 #include "facsmap/solver/error.hpp"
 #include "facsmap/solver/point_normals.hpp"
+#include "facsmap/solver/registration_report.hpp"
 #include "parallel_for.hpp"
 
-#include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #ifdef FACSMAP_HAVE_CHOLMOD
@@ -441,8 +441,7 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
 
     const double cosMax = std::cos(options.maxNormalAngleDegrees * std::numbers::pi / 180.0);
     const double cosHole = std::cos(options.holeNormalAngleDegrees * std::numbers::pi / 180.0);
-    constexpr double tikhonov = 1e-8;         // keeps vertices with neither data nor neighbours well posed
-    constexpr double kDegenerateRatio = 0.01; // triangleQuality's default: area below 1% of the template's
+    constexpr double tikhonov = 1e-8; // keeps vertices with neither data nor neighbours well posed
     std::vector<double> weight(n, 0.0);
     std::vector<double> factoredWeight(n, 0.0);
     auto homogeneous = [&](std::size_t i) {
@@ -569,6 +568,20 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
         }
         return rhs;
     };
+    // Shared by the stages and the fold repair: an iteration's log and progress; true once the stage converged.
+    auto recordIteration = [&](NonrigidStage& stage, const NonrigidIteration& log, int it, double move) {
+        stage.iterations.push_back(log);
+        std::ostringstream detail;
+        detail << "iteration " << it + 1 << ", pairs " << log.acceptedPairs << ", rms " << log.rmsDistance;
+        reportUpdate(progress, static_cast<double>(it + 1) / options.maxInnerIterations, detail.str());
+        stage.converged = move < options.convergence;
+        return stage.converged;
+    };
+    auto closeStage = [&](NonrigidStage&& stage, Clock::time_point start) {
+        stage.seconds = secondsSince(start);
+        result.stages.push_back(std::move(stage));
+        reportDone(progress);
+    };
     // Fold repair solves for the affines of a patch around the folds only, the others held where they are:
     // a few hundred unknowns and a small factorisation per iteration instead of refactoring the whole system.
     auto repairPatch = [&](double alpha, double beta, const std::vector<bool>& patch) {
@@ -648,15 +661,11 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
             current = next;
             log.meanMove = move * scale;
             log.solveSeconds = secondsSince(ts);
-            stage.iterations.push_back(log);
-            if (move < options.convergence) {
-                stage.converged = true;
+            if (recordIteration(stage, log, it, move)) {
                 break;
             }
         }
-        stage.seconds = secondsSince(stageStart);
-        result.stages.push_back(std::move(stage));
-        reportDone(progress);
+        closeStage(std::move(stage), stageStart);
         return !failed;
     };
     auto runStage = [&](double alpha, double beta) {
@@ -723,18 +732,11 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
                 current = extrapolated ? deformed(x) : next;
             }
             log.solveSeconds = secondsSince(ts);
-            stage.iterations.push_back(log);
-            std::ostringstream detail;
-            detail << "iteration " << it + 1 << ", pairs " << log.acceptedPairs << ", rms " << log.rmsDistance;
-            reportUpdate(progress, static_cast<double>(it + 1) / options.maxInnerIterations, detail.str());
-            if (move < options.convergence) {
-                stage.converged = true;
+            if (recordIteration(stage, log, it, move)) {
                 break;
             }
         }
-        stage.seconds = secondsSince(stageStart);
-        result.stages.push_back(std::move(stage));
-        reportDone(progress);
+        closeStage(std::move(stage), stageStart);
     };
     const double alpha0 = options.stiffness.front();
     for (const double alpha : options.stiffness) {
@@ -743,17 +745,12 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
     // Fold repair (NonrigidOptions::foldRepairRounds): stiffer edges make the patch around a fold move as one
     // affine, which keeps its triangles oriented; only that patch is solved again. A round can also fold the
     // patch's free rim, so the fit with the fewest folds is kept.
-    // Triangles turned over or collapsed (as triangleQuality counts them), and their vertices.
+    // Triangles turned over or collapsed (triangleShape, as the report counts them), and their vertices.
     auto foldsOf = [&](std::vector<bool>& folded) {
         std::fill(folded.begin(), folded.end(), false);
         std::size_t count = 0;
         for (const Triangle& t : templateTriangles) {
-            const Eigen::Vector3d a = v.row(t[0]);
-            const Eigen::Vector3d b = current.row(t[0]);
-            const Eigen::Vector3d before = (Eigen::Vector3d(v.row(t[1])) - a).cross(Eigen::Vector3d(v.row(t[2])) - a);
-            const Eigen::Vector3d after =
-                (Eigen::Vector3d(current.row(t[1])) - b).cross(Eigen::Vector3d(current.row(t[2])) - b);
-            if (before.dot(after) <= 0.0 || after.norm() < kDegenerateRatio * before.norm()) {
+            if (triangleShape(v, current, t) != TriangleShape::Kept) {
                 folded[t[0]] = folded[t[1]] = folded[t[2]] = true;
                 ++count;
             }

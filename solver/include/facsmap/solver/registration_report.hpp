@@ -37,6 +37,11 @@ struct TriangleQuality {
 TriangleQuality triangleQuality(const Positions& reference, const Positions& deformed,
                                 std::span<const Triangle> triangles, double degenerateRatio = 0.01);
 
+enum class TriangleShape { Kept, Degenerate, Flipped };
+/// One triangle as triangleQuality counts it (the fold repair of nonrigidRegister uses the same test).
+TriangleShape triangleShape(const Positions& reference, const Positions& deformed, const Triangle& triangle,
+                            double degenerateRatio = 0.01);
+
 struct RegionDistance {
     std::string name;
     std::string ranges; ///< in template vertex indices
