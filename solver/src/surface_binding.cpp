@@ -233,37 +233,21 @@ class TemplateBall {
         : surface_(surface), distance_(surface.vertexCount(), std::numeric_limits<double>::infinity()) {}
 
     // Fills members() with the vertices within `radius` of `centre`.
-    void grow(std::uint32_t centre, double radius) {
-        for (std::uint32_t v : members_)
-            distance_[v] = std::numeric_limits<double>::infinity();
-        members_.clear();
-        using Entry = std::pair<double, std::uint32_t>;
-        std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
-        distance_[centre] = 0.0;
-        members_.push_back(centre);
-        queue.emplace(0.0, centre);
-        while (!queue.empty()) {
-            const auto [d, v] = queue.top();
-            queue.pop();
-            if (d > distance_[v])
-                continue;
-            const Eigen::Vector3d pv = surface_.position(v);
-            for (std::uint32_t w : surface_.neighbours(v)) {
-                const double dw = d + (surface_.position(w) - pv).norm();
-                if (dw > radius || dw >= distance_[w])
-                    continue;
-                if (std::isinf(distance_[w]))
-                    members_.push_back(w);
-                distance_[w] = dw;
-                queue.emplace(dw, w);
-            }
-        }
-    }
+    void grow(std::uint32_t centre, double radius) { search(centre, radius, {}, false); }
     /// As grow, but stops as soon as every vertex of `targets` is within `radius`: contains() then answers
     /// exactly for the targets (a target is reached by a path no longer than `radius` or never), not for others.
     /// The consistency test asks about a vertex's few neighbours, which lie near the centre, so this visits a
     /// fraction of the ball (Lee Perry-Smith: the whole binding 0.63 -> 0.38 s, the same binding).
     void reach(std::uint32_t centre, double radius, std::span<const std::uint32_t> targets) {
+        search(centre, radius, targets, true);
+    }
+    bool contains(std::uint32_t v) const { return !std::isinf(distance_[v]); }
+    const std::vector<std::uint32_t>& members() const noexcept { return members_; }
+
+  private:
+    // Dijkstra along template edges from `centre` within `radius`; with `untilTargets`, stops once every target
+    // has been reached.
+    void search(std::uint32_t centre, double radius, std::span<const std::uint32_t> targets, bool untilTargets) {
         for (std::uint32_t v : members_)
             distance_[v] = std::numeric_limits<double>::infinity();
         members_.clear();
@@ -278,16 +262,16 @@ class TemplateBall {
             }
         }
         auto arrive = [&](std::uint32_t v) {
+            members_.push_back(v);
             if (wanted_[v] == stamp_)
                 --remaining;
         };
         using Entry = std::pair<double, std::uint32_t>;
         std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
         distance_[centre] = 0.0;
-        members_.push_back(centre);
         arrive(centre);
         queue.emplace(0.0, centre);
-        while (!queue.empty() && remaining > 0) {
+        while (!queue.empty() && (!untilTargets || remaining > 0)) {
             const auto [d, v] = queue.top();
             queue.pop();
             if (d > distance_[v])
@@ -297,24 +281,19 @@ class TemplateBall {
                 const double dw = d + (surface_.position(w) - pv).norm();
                 if (dw > radius || dw >= distance_[w])
                     continue;
-                if (std::isinf(distance_[w])) {
-                    members_.push_back(w);
+                if (std::isinf(distance_[w]))
                     arrive(w);
-                }
                 distance_[w] = dw;
                 queue.emplace(dw, w);
             }
         }
     }
-    bool contains(std::uint32_t v) const { return !std::isinf(distance_[v]); }
-    const std::vector<std::uint32_t>& members() const noexcept { return members_; }
 
-  private:
     const TemplateSurface& surface_;
     std::vector<double> distance_;
     std::vector<std::uint32_t> members_;
-    std::vector<std::uint32_t> wanted_; // == stamp_: a target of the current reach()
-    std::uint32_t stamp_ = 0;
+    std::vector<std::uint64_t> wanted_; // == stamp_: a target of the current search
+    std::uint64_t stamp_ = 0;
 };
 
 // The side of a template opening each template vertex near it lies on: -1 for none, else 2 * opening + side.
