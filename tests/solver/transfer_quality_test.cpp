@@ -373,6 +373,17 @@ TEST(TransferQualityIct, HardPointCloudTarget) {
     EXPECT_LE(m.ours.worst, 0.29);   // half of 0.58
 }
 
+// Ours and the naive baseline when the template is not the source. The baseline reads the frames of `bound` (the
+// part of the source the pipeline conformed the template to) on the template through the pipeline's source fit.
+Measured scoreTemplateNotSource(const Ict& d, const Target& t, const TransferPipelineResult& r, const SourceFace& bound) {
+    Positions onSource(static_cast<Eigen::Index>(r.regionVertices.size()), 3);
+    for (std::size_t i = 0; i < r.regionVertices.size(); ++i) {
+        onSource.row(static_cast<Eigen::Index>(i)) = r.sourceConform->positions.row(r.regionVertices[i]);
+    }
+    const std::vector<Positions> frames = sourceShapesOnTemplate(bound, onSource);
+    return {score(d, t, everyShapeOnTarget(r.rig)), score(d, t, naiveOnTarget(d, r, onSource, frames))};
+}
+
 // Template != source: template = ICT neutral skin, source = an ICT identity with its expressions (identity + E -
 // neutral, the data README's construction), target = another identity, same topology. The source frames are read on the
 // template through a binding to the source surface; the naive baseline reads them the same way.
@@ -394,14 +405,7 @@ TEST(TransferQualityIct, TemplateIsNotTheSource) {
     const TransferPipelineResult r = runTransferPipeline(source, &templ, t.mesh, t.landmarks, skinOptions());
     ASSERT_TRUE(r.sourceConform.has_value());
 
-    // The pipeline's reading of the source frames on the template, for the naive baseline.
-    Positions onSource(static_cast<Eigen::Index>(r.regionVertices.size()), 3);
-    for (std::size_t i = 0; i < r.regionVertices.size(); ++i) {
-        onSource.row(static_cast<Eigen::Index>(i)) = r.sourceConform->positions.row(r.regionVertices[i]);
-    }
-    const std::vector<Positions> frames = sourceShapesOnTemplate(source, onSource);
-    const Scores ours = score(d, t, everyShapeOnTarget(r.rig));
-    const Scores naive = score(d, t, naiveOnTarget(d, r, onSource, frames));
+    const auto [ours, naive] = scoreTemplateNotSource(d, t, r, source);
     report("template-not-source", ours, naive, totalSeconds(r.seconds));
     // No goal in the issue; two correspondences (template -> source, template -> target) add up. Measured 0.0855 /
     // 0.1159 (mouthClose); asserted at the level reached.
@@ -485,13 +489,7 @@ Scores templateOnWholeSource(const Ict& d, const TransferPipelineOptions& option
     // The naive baseline reads the source frames on the same part of the source as the pipeline.
     const SourceFace bound =
         sourceRegion.size() == source.neutral.vertexCount() ? source : cutSourceFace(source, sourceRegion);
-    Positions onSource(static_cast<Eigen::Index>(r.regionVertices.size()), 3);
-    for (std::size_t i = 0; i < r.regionVertices.size(); ++i) {
-        onSource.row(static_cast<Eigen::Index>(i)) = r.sourceConform->positions.row(r.regionVertices[i]);
-    }
-    const std::vector<Positions> frames = sourceShapesOnTemplate(bound, onSource);
-    const Scores ours = score(d, t, everyShapeOnTarget(r.rig));
-    const Scores naive = score(d, t, naiveOnTarget(d, r, onSource, frames));
+    const auto [ours, naive] = scoreTemplateNotSource(d, t, r, bound);
     std::printf("[quality %s] template conformed and bound to %zu of the source's %zu vertices\n", name,
                 sourceRegion.size(), source.neutral.vertexCount());
     report(name, ours, naive, totalSeconds(r.seconds));
