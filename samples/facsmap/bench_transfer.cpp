@@ -124,12 +124,14 @@ void benchTransfer(BenchEnv& env) {
     }, slow);
     env.report.add({"transfer", caseName, "prepare_source_ms", prepare.median * 1e3, "ms", device});
     const TransferSource source(neutral, triangles, defaults.oneRing);
+    // Several iterations per repetition (0.1 s each): "each further AU" is a difference of two timings, and one
+    // iteration per repetition left it at the mercy of this VM's noise.
     const Timing all = measure("transfer/all-aus", [&](benchmark::State& state) {
         for (auto _ : state) {
             TransferResult result = transfer.transfer(source, shapes);
             benchmark::DoNotOptimize(result.displacements.data());
         }
-    }, slow);
+    }, options);
     env.report.add({"transfer", caseName, "all_aus_ms", all.median * 1e3, "ms", device});
     // A batch over many targets prepares the source's transforms once (SourceTransforms); a further target then
     // costs its right-hand sides and the back-substitution only.
@@ -146,8 +148,22 @@ void benchTransfer(BenchEnv& env) {
             TransferResult result = transfer.transfer(source, prepared, shapes);
             benchmark::DoNotOptimize(result.displacements.data());
         }
-    }, slow);
+    }, options);
     env.report.add({"transfer", caseName, "all_aus_prepared_source_ms", perTarget.median * 1e3, "ms", device});
+    const SourceTransforms preparedOne(source, std::span<const Positions>(shapes.data(), 1), defaults.transformSmoothing,
+                                       defaults.threads);
+    const Timing perTargetOne = measure("transfer/one-au-prepared-source", [&](benchmark::State& state) {
+        for (auto _ : state) {
+            TransferResult result = transfer.transfer(source, preparedOne, std::span<const Positions>(shapes.data(), 1));
+            benchmark::DoNotOptimize(result.displacements.data());
+        }
+    }, options);
+    // The same marginal cost once a batch has prepared the source: right-hand side and back-substitution only.
+    if (shapes.size() > 1) {
+        env.report.add({"transfer", caseName, "further_au_prepared_source_ms",
+                        (perTarget.median - perTargetOne.median) * 1e3 / static_cast<double>(shapes.size() - 1), "ms",
+                        device});
+    }
     const std::span<const Positions> one(shapes.data(), 1);
     const Timing perAu = measure("transfer/one-au", [&](benchmark::State& state) {
         for (auto _ : state) {

@@ -375,14 +375,14 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
                 const std::size_t j = flat[e];
                 const double* l = lp + 3 * static_cast<std::size_t>(e);
                 double r[3];
-                for (int k = 0; k < 3; ++k) r[k] = delta[k] * l[0] + delta[3 + k] * l[1] + delta[6 + k] * l[2];
+                for (int c = 0; c < 3; ++c) r[c] = delta[c] * l[0] + delta[3 + c] * l[1] + delta[6 + c] * l[2];
                 if (residual) {
-                    for (int k = 0; k < 3; ++k) r[k] += ui[k] - (xp[3 * j + k] - vp[3 * j + k]);
+                    for (int c = 0; c < 3; ++c) r[c] += ui[c] - (xp[3 * j + c] - vp[3 * j + c]);
                 }
                 const double w = s.weights[e];
-                for (int k = 0; k < 3; ++k) {
-                    bp[3 * i + k] += w * r[k];
-                    bp[3 * j + k] -= w * r[k];
+                for (int c = 0; c < 3; ++c) {
+                    bp[3 * i + c] += w * r[c];
+                    bp[3 * j + c] -= w * r[c];
                 }
             }
             if (normalTerm) {

@@ -36,35 +36,26 @@ double clampedCot(double cosine, double sine, double maxCotangent) {
 
 } // namespace
 
-Positions oneRingNormalColumns(const Positions& positions, std::span<const Triangle> triangles, const OneRings& rings,
-                               const OneRingOptions& options) {
-    checkShape(positions, rings, "oneRingNormalColumns");
-    for (const Triangle& tri : triangles) {
-        if (tri[0] >= rings.vertexCount() || tri[1] >= rings.vertexCount() || tri[2] >= rings.vertexCount()) {
-            throw InvalidInput("oneRingNormalColumns: a triangle index is out of range");
-        }
-    }
-    // This runs once per AU frame, so it is one pass over the triangles that accumulates what discrete_geometry
-    // computes in three (mixedVoronoiAreas, meanCurvatureNormals, vertexNormals), with the same formulas: each
-    // corner's cotangent is computed once instead of twice, and rows are read through raw pointers.
-    const auto n = positions.rows();
-    const double* p = positions.data();
+namespace {
+
+// What one pass over the triangles sums per vertex, `stride` doubles apart: the mixed Voronoi area, the cotangent
+// sum of the edges (2 A H) and the area-weighted normal (unnormalised).
+constexpr std::size_t kArea = 0;
+constexpr std::size_t kCurvature = 1;
+constexpr std::size_t kNormal = 4;
+constexpr std::size_t kSums = 7;
+
+// The per-AU pass: what discrete_geometry computes in three (mixedVoronoiAreas, meanCurvatureNormals,
+// vertexNormals), with the same formulas in one pass: each corner's cotangent is computed once instead of twice,
+// and every corner's sine is the triangle's |cross product| (twice its area), one square root per triangle.
+// `sums` must be zero on entry.
+void accumulateTriangleSums(const double* p, std::span<const Triangle> triangles, double* sums, std::size_t stride) {
     const double maxCotangent = CotangentOptions{}.maxCotangent;
-    std::vector<double> areas(static_cast<std::size_t>(n), 0.0);
-    Positions curvature = Positions::Zero(n, 3);
-    Positions normals = Positions::Zero(n, 3);
-    double* hc = curvature.data();
-    double* nc = normals.data();
     // Plain scalars: Eigen's fixed-size 3-vectors, mapped from the position array, ran at half this speed here.
     const auto sub = [](const double* x, const double* y, double* out) {
         out[0] = x[0] - y[0];
         out[1] = x[1] - y[1];
         out[2] = x[2] - y[2];
-    };
-    const auto cross = [](const double* x, const double* y, double* out) {
-        out[0] = x[1] * y[2] - x[2] * y[1];
-        out[1] = x[2] * y[0] - x[0] * y[2];
-        out[2] = x[0] * y[1] - x[1] * y[0];
     };
     const auto dot = [](const double* x, const double* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
     for (const Triangle& tri : triangles) {
@@ -73,13 +64,16 @@ Positions oneRingNormalColumns(const Positions& positions, std::span<const Trian
         // side[c] = q[c+1] - q[c]; the corner at q[c] sees u = side[c] and w = -side[c+2].
         double side[3][3];
         for (int c = 0; c < 3; ++c) sub(q[(c + 1) % 3], q[c], side[c]);
-        double crossed[3];
-        const double back[3] = {-side[2][0], -side[2][1], -side[2][2]};
-        cross(side[0], back, crossed);
+        // side[0] x -side[2]: the same vector (twice the area along the normal) at every corner.
+        const double crossed[3] = {side[0][2] * side[2][1] - side[0][1] * side[2][2],
+                                   side[0][0] * side[2][2] - side[0][2] * side[2][0],
+                                   side[0][1] * side[2][0] - side[0][0] * side[2][1]};
         for (std::uint32_t v : tri) {
-            for (int k = 0; k < 3; ++k) nc[3 * static_cast<std::size_t>(v) + k] += crossed[k];
+            double* normal = sums + stride * v + kNormal;
+            for (int k = 0; k < 3; ++k) normal[k] += crossed[k];
         }
-        const double area = 0.5 * std::sqrt(dot(crossed, crossed));
+        const double twiceArea = std::sqrt(dot(crossed, crossed));
+        const double area = 0.5 * twiceArea;
         const double length2[3] = {dot(side[0], side[0]), dot(side[1], side[1]), dot(side[2], side[2])};
         const double scale = std::max({length2[0], length2[1], length2[2]});
         const bool degenerate = area <= 1e-12 * scale;
@@ -87,21 +81,19 @@ Positions oneRingNormalColumns(const Positions& positions, std::span<const Trian
         int obtuse = -1;
         for (int c = 0; c < 3; ++c) {
             const double* u = side[c];
-            const double w[3] = {-side[(c + 2) % 3][0], -side[(c + 2) % 3][1], -side[(c + 2) % 3][2]};
-            double uw[3];
-            cross(u, w, uw);
-            const double cosine = dot(u, w);
-            cot[c] = clampedCot(cosine, std::sqrt(dot(uw, uw)), maxCotangent);
+            const double* w = side[(c + 2) % 3]; // negated: cos = -u.w
+            const double cosine = -dot(u, w);
+            cot[c] = clampedCot(cosine, twiceArea, maxCotangent);
             if (cosine < 0.0) obtuse = c;
             // Curvature: the edge opposite corner c, q[c+1] - q[c+2] = -side[c+1], gets w = cot/2
             // (meanCurvatureNormals).
-            const std::size_t a = tri[(c + 1) % 3];
-            const std::size_t b = tri[(c + 2) % 3];
+            double* a = sums + stride * tri[(c + 1) % 3] + kCurvature;
+            double* b = sums + stride * tri[(c + 2) % 3] + kCurvature;
             const double half = 0.5 * cot[c];
             for (int k = 0; k < 3; ++k) {
                 const double edge = -side[(c + 1) % 3][k];
-                hc[3 * a + k] += half * edge;
-                hc[3 * b + k] -= half * edge;
+                a[k] += half * edge;
+                b[k] -= half * edge;
             }
         }
         // Mixed Voronoi area (Meyer et al.): Voronoi region of a non-obtuse triangle, else area halves and quarters.
@@ -115,9 +107,50 @@ Positions oneRingNormalColumns(const Positions& positions, std::span<const Trian
             } else {
                 share = c == obtuse ? area / 2.0 : area / 4.0;
             }
-            areas[tri[c]] += share;
+            sums[stride * tri[c] + kArea] += share;
         }
     }
+}
+
+// One vertex's normal column from its triangle sums and mean ring edge length (see the header's file comment).
+void normalColumn(const double* sums, double meanEdge, bool boundary, const OneRingOptions& options, double* out) {
+    const double* normal = sums + kNormal;
+    double direction[3] = {normal[0], normal[1], normal[2]};
+    const double length = std::sqrt(direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2]);
+    if (length > 1e-300) {
+        for (double& d : direction) d /= length;
+    }
+    const double area = sums[kArea];
+    double h[3] = {0.0, 0.0, 0.0};
+    if (area > 0.0) {
+        for (int k = 0; k < 3; ++k) h[k] = sums[kCurvature + k] / (2.0 * area);
+    }
+    const double hn = std::sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+    if (!boundary && hn * meanEdge > options.flatTolerance) {
+        // Mean curvature normal points outward on convex parts and inward on concave ones: align the sign.
+        double along = (h[0] * direction[0] + h[1] * direction[1] + h[2] * direction[2]) / hn;
+        const double sign = along < 0.0 ? -1.0 : 1.0;
+        along *= sign;
+        if (along > 0.5) {
+            for (int k = 0; k < 3; ++k) direction[k] = sign * h[k] / hn;
+        }
+    }
+    for (int k = 0; k < 3; ++k) out[k] = meanEdge * direction[k];
+}
+
+} // namespace
+
+Positions oneRingNormalColumns(const Positions& positions, std::span<const Triangle> triangles, const OneRings& rings,
+                               const OneRingOptions& options) {
+    checkShape(positions, rings, "oneRingNormalColumns");
+    for (const Triangle& tri : triangles) {
+        if (tri[0] >= rings.vertexCount() || tri[1] >= rings.vertexCount() || tri[2] >= rings.vertexCount()) {
+            throw InvalidInput("oneRingNormalColumns: a triangle index is out of range");
+        }
+    }
+    const auto n = positions.rows();
+    std::vector<double> sums(kSums * static_cast<std::size_t>(n), 0.0);
+    accumulateTriangleSums(positions.data(), triangles, sums.data(), kSums);
     const auto& offsets = rings.offsets();
     const auto& flat = rings.flatNeighbours();
     Positions columns(n, 3);
@@ -129,23 +162,7 @@ Positions oneRingNormalColumns(const Positions& positions, std::span<const Trian
         }
         const std::uint32_t ringSize = offsets[vi + 1] - offsets[vi];
         const double edge = ringSize == 0 ? 0.0 : edgeSum / static_cast<double>(ringSize);
-        Eigen::RowVector3d direction = normals.row(i);
-        const double length = direction.norm();
-        if (length > 1e-300) direction /= length;
-        const Eigen::RowVector3d h = areas[vi] > 0.0 ? Eigen::RowVector3d(curvature.row(i) / (2.0 * areas[vi]))
-                                                     : Eigen::RowVector3d::Zero();
-        const double hn = h.norm();
-        if (!rings.isBoundary(vi) && hn * edge > options.flatTolerance) {
-            Eigen::RowVector3d mcn = h / hn;
-            // Mean curvature normal points outward on convex parts and inward on concave ones: align the sign.
-            if (mcn.dot(direction) < 0.0) {
-                mcn = -mcn;
-            }
-            if (mcn.dot(direction) > 0.5) {
-                direction = mcn;
-            }
-        }
-        columns.row(i) = edge * direction;
+        normalColumn(sums.data() + kSums * vi, edge, rings.isBoundary(vi), options, columns.data() + 3 * vi);
     }
     return columns;
 }
@@ -187,7 +204,10 @@ void OneRingBasis::transformsInto(const Positions& deformed, std::span<double> t
         throw InvalidInput("OneRingBasis::transformsInto: the table has " + std::to_string(table.size()) +
                            " entries, expected " + std::to_string(9 * inverses_.size()));
     }
-    const Positions deformedColumns = oneRingNormalColumns(deformed, triangles_, rings_, options_);
+    // The table is the triangle pass's accumulator first (kSums of each row's 9 numbers) and receives T_i in place:
+    // row i of the sums is read only for vertex i, before T_i overwrites it. No workspace is allocated per AU.
+    std::fill(table.begin(), table.end(), 0.0);
+    accumulateTriangleSums(deformed.data(), triangles_, table.data(), 9);
     const auto& offsets = rings_.offsets();
     const auto& flat = rings_.flatNeighbours();
     const double* p = neutral_.data();
@@ -195,12 +215,8 @@ void OneRingBasis::transformsInto(const Positions& deformed, std::span<double> t
     // Per AU frame and vertex: cross = V~ V^T accumulated in scalars (Eigen's fixed-size temporaries cost twice as
     // much here), then T = (cross + eps I) (V V^T + eps I)^-1.
     for (std::size_t i = 0; i < inverses_.size(); ++i) {
-        const double* dn = deformedColumns.data() + 3 * i;
-        const double* nn = normalColumns_.data() + 3 * i;
-        double c[9]; // column-major
-        for (int col = 0; col < 3; ++col) {
-            for (int r = 0; r < 3; ++r) c[3 * col + r] = dn[r] * nn[col];
-        }
+        double c[9] = {}; // column-major
+        double edgeSum = 0.0;
         const double* pi = p + 3 * i;
         const double* qi = q + 3 * i;
         for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
@@ -208,13 +224,22 @@ void OneRingBasis::transformsInto(const Positions& deformed, std::span<double> t
             const double* qj = q + 3 * static_cast<std::size_t>(flat[e]);
             const double en[3] = {pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]};
             const double d[3] = {qi[0] - qj[0], qi[1] - qj[1], qi[2] - qj[2]};
+            edgeSum += std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
             for (int col = 0; col < 3; ++col) {
                 for (int r = 0; r < 3; ++r) c[3 * col + r] += d[r] * en[col];
             }
         }
+        double* out = table.data() + 9 * i;
+        const std::uint32_t ringSize = offsets[i + 1] - offsets[i];
+        double dn[3];
+        normalColumn(out, ringSize == 0 ? 0.0 : edgeSum / static_cast<double>(ringSize), rings_.isBoundary(i), options_,
+                     dn);
+        const double* nn = normalColumns_.data() + 3 * i;
+        for (int col = 0; col < 3; ++col) {
+            for (int r = 0; r < 3; ++r) c[3 * col + r] += dn[r] * nn[col];
+        }
         for (int k = 0; k < 3; ++k) c[4 * k] += eps_[i];
         const Eigen::Matrix3d& inverse = inverses_[i];
-        double* out = table.data() + 9 * i;
         for (int col = 0; col < 3; ++col) {
             for (int r = 0; r < 3; ++r) {
                 out[3 * col + r] = c[r] * inverse(0, col) + c[3 + r] * inverse(1, col) + c[6 + r] * inverse(2, col);

@@ -116,7 +116,8 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, 
             throw SolverError("PrefactoredSolver: matrix has a non-finite entry");
         }
     }
-    matrix_ = matrix;
+    // Both factorisations read the lower triangle only; keeping only it halves the residual's reads.
+    matrix_ = matrix.triangularView<Eigen::Lower>();
     matrix_.makeCompressed();
 #ifdef FACSMAP_HAVE_CHOLMOD
     if (impl_->useCholmod) {
@@ -180,15 +181,36 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
 }
 
 double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const {
-    // The factor holds only the lower triangle's information: evaluate with the symmetric view. The worst is taken
-    // per column and then over columns, an order-free maximum.
+    // A x from the stored lower triangle: a_ij x_j goes to row i and, off the diagonal, a_ij x_i to row j. One column
+    // at a time into a reused vector (Eigen's symmetric product made a temporary of 16 solution columns per block and
+    // cost a sizeable share of a transfer). The worst is taken per column and then over columns, an order-free maximum.
+    if (solution.rows() != size_ || rhs.rows() != size_ || solution.cols() != rhs.cols()) {
+        throw SolverError("PrefactoredSolver::residual: solution " + std::to_string(solution.rows()) + " x " +
+                          std::to_string(solution.cols()) + " and right-hand side " + std::to_string(rhs.rows()) +
+                          " x " + std::to_string(rhs.cols()) + " do not match the " + std::to_string(size_) +
+                          "-row matrix");
+    }
     std::vector<double> worst(static_cast<std::size_t>(rhs.cols()), 0.0);
+    const int* outer = matrix_.outerIndexPtr();
+    const int* inner = matrix_.innerIndexPtr();
+    const double* value = matrix_.valuePtr();
     forColumnBlocks(rhs.cols(), 16, [&](Eigen::Index first, Eigen::Index count) {
-        const Eigen::MatrixXd r =
-            matrix_.selfadjointView<Eigen::Lower>() * solution.middleCols(first, count) - rhs.middleCols(first, count);
-        for (Eigen::Index c = 0; c < count; ++c) {
-            const double norm = rhs.col(first + c).norm();
-            worst[static_cast<std::size_t>(first + c)] = norm > 0.0 ? r.col(c).norm() / norm : 0.0;
+        Eigen::VectorXd product(size_);
+        for (Eigen::Index c = first; c < first + count; ++c) {
+            product.setZero();
+            const double* x = solution.col(c).data();
+            for (Eigen::Index j = 0; j < size_; ++j) {
+                const double xj = x[j];
+                double transposed = 0.0;
+                for (int k = outer[j]; k < outer[j + 1]; ++k) {
+                    const int i = inner[k];
+                    product[i] += value[k] * xj;
+                    if (i != j) transposed += value[k] * x[i];
+                }
+                product[j] += transposed;
+            }
+            const double norm = rhs.col(c).norm();
+            worst[static_cast<std::size_t>(c)] = norm > 0.0 ? (product - rhs.col(c)).norm() / norm : 0.0;
         }
     });
     return worst.empty() ? 0.0 : *std::max_element(worst.begin(), worst.end());

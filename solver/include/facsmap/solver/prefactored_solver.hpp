@@ -38,6 +38,7 @@ public:
     Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
 
     /// Largest relative residual ||A x - b|| / ||b|| over the columns of a solve (0 for b = 0).
+    /// @throws SolverError when the sizes of `solution` and `rhs` do not match the matrix and each other.
     double residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const;
 
     Eigen::Index size() const noexcept { return size_; }
@@ -47,7 +48,7 @@ public:
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
-    Eigen::SparseMatrix<double> matrix_; // kept for residuals
+    Eigen::SparseMatrix<double> matrix_; // its lower triangle, kept for residuals
     Eigen::Index size_ = 0;
 };
 
