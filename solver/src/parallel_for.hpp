@@ -9,8 +9,13 @@
 
 namespace facsmap::detail {
 
+// The threads parallelFor uses: the hardware's, at most 16.
+inline std::size_t coreCount() {
+    return std::max<std::size_t>(1, std::min<std::size_t>(std::thread::hardware_concurrency(), 16));
+}
+
 template <class Body> void parallelFor(std::size_t count, const Body& body, std::size_t minPerThread = 2048) {
-    const std::size_t cores = std::max<std::size_t>(1, std::min<std::size_t>(std::thread::hardware_concurrency(), 16));
+    const std::size_t cores = coreCount();
     const std::size_t threads = std::min(cores, std::max<std::size_t>(1, count / minPerThread));
     if (threads <= 1) {
         body(std::size_t{0}, count);

@@ -70,14 +70,23 @@ void solveLdlt(const Ldlt& ldlt, const Eigen::Ref<const Eigen::MatrixXd>& rhs, E
     }
 }
 
-// body(first, count) for consecutive blocks of at most `block` of `columns` columns, the blocks spread over the cores.
+// body(first, count) for consecutive blocks of at most `maxBlock` of `columns` columns, the blocks spread over the
+// cores. The block count is a multiple of the core count and the blocks are of equal size (within one column), so
+// every core gets the same share: 105 columns in blocks of 32 gave one of two cores 64 columns and the other 41.
 // Columns are independent, so the result is the same for any thread count.
-template <class Body> void forColumnBlocks(Eigen::Index columns, Eigen::Index block, const Body& body) {
-    const auto blocks = static_cast<std::size_t>((columns + block - 1) / block);
-    detail::parallelFor(blocks, [&](std::size_t begin, std::size_t end) {
+template <class Body> void forColumnBlocks(Eigen::Index columns, Eigen::Index maxBlock, const Body& body) {
+    if (columns <= 0) {
+        return;
+    }
+    const auto cores = static_cast<Eigen::Index>(detail::coreCount());
+    const Eigen::Index rounds = (columns + cores * maxBlock - 1) / (cores * maxBlock);
+    const Eigen::Index blocks = std::min(columns, cores * rounds);
+    const Eigen::Index base = columns / blocks;
+    const Eigen::Index extra = columns % blocks; // the first `extra` blocks take one column more
+    detail::parallelFor(static_cast<std::size_t>(blocks), [&](std::size_t begin, std::size_t end) {
         for (std::size_t b = begin; b < end; ++b) {
-            const auto first = static_cast<Eigen::Index>(b) * block;
-            body(first, std::min(block, columns - first));
+            const auto k = static_cast<Eigen::Index>(b);
+            body(k * base + std::min(k, extra), base + (k < extra ? 1 : 0));
         }
     }, 1);
 }
