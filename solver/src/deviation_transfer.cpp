@@ -2,11 +2,12 @@
 
 #include "facsmap/solver/error.hpp"
 
+#include "parallel_for.hpp"
+
 #include <Eigen/LU>
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
 namespace facsmap {
 namespace {
@@ -21,44 +22,11 @@ void checkPositions(const Positions& positions, std::size_t vertexCount, const s
     }
 }
 
+// The workers for `jobs` AU-sized jobs: the requested count (0: the cores), at most one a job. Per-worker scratch is
+// sized by it.
 unsigned workerCount(unsigned requested, std::size_t jobs) {
-    unsigned count = requested != 0 ? requested : std::max(1U, std::thread::hardware_concurrency());
+    const std::size_t count = requested != 0 ? requested : detail::coreCount();
     return static_cast<unsigned>(std::min<std::size_t>(count, std::max<std::size_t>(jobs, 1)));
-}
-
-// Runs body(worker, k) for k in [0, jobs) on `threads` workers (worker < threads names the caller's scratch); each
-// k is independent, so the result does not depend on the scheduling. The first exception is rethrown after every
-// worker stopped.
-template <typename Body>
-void parallelFor(std::size_t jobs, unsigned threads, const Body& body) {
-    if (threads <= 1 || jobs <= 1) {
-        for (std::size_t k = 0; k < jobs; ++k) {
-            body(0U, k);
-        }
-        return;
-    }
-    std::vector<std::exception_ptr> errors(threads);
-    std::vector<std::thread> workers;
-    workers.reserve(threads);
-    for (unsigned t = 0; t < threads; ++t) {
-        workers.emplace_back([&, t] {
-            try {
-                for (std::size_t k = t; k < jobs; k += threads) {
-                    body(t, k);
-                }
-            } catch (...) {
-                errors[t] = std::current_exception();
-            }
-        });
-    }
-    for (std::thread& worker : workers) {
-        worker.join();
-    }
-    for (const std::exception_ptr& error : errors) {
-        if (error) {
-            std::rethrow_exception(error);
-        }
-    }
 }
 
 // One pass of 1-ring averaging as a sparse row-stochastic matrix: (S T)_i = (T_i + sum_j T_j) / (m + 1).
@@ -154,7 +122,7 @@ SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const
     }
     const unsigned workers = workerCount(threads, sourceShapes.size());
     std::vector<std::vector<double>> partners(workers, std::vector<double>(smoothingPasses > 0 ? 9 * vertexCount_ : 0));
-    parallelFor(sourceShapes.size(), workers, [&](unsigned worker, std::size_t k) {
+    detail::parallelForStrided(sourceShapes.size(), workers, [&](unsigned worker, std::size_t k) {
         tables_[k].resize(9 * vertexCount_);
         smoothedTransforms(source, smoothingPasses, sourceShapes[k], tables_[k].data(),
                            partners[worker].data());
@@ -347,7 +315,7 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
     std::vector<Block> tables(prepared ? 0 : threads, Block(size, 9));
     std::vector<Block> partners(!prepared && s.options.transformSmoothing > 0 ? threads : 0, Block(size, 9));
     std::vector<Positions> sums(threads, Positions(size, 3));
-    parallelFor(shapes, threads, [&](unsigned worker, std::size_t k) {
+    detail::parallelForStrided(shapes, threads, [&](unsigned worker, std::size_t k) {
         const double* table = nullptr;
         if (prepared) {
             table = transforms->table(k).data();
@@ -410,7 +378,7 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
         // Local step: every ring edge keeps the direction the current solution gives it and takes the length the
         // source strain asks for, |e^t| |e~| / |e|; global step: the same factorised system.
         Eigen::MatrixXd refined(size, rhs.cols());
-        parallelFor(shapes, threads, [&](unsigned, std::size_t k) {
+        detail::parallelForStrided(shapes, threads, [&](unsigned, std::size_t k) {
             const Positions& deformed = sourceShapes[k];
             const Positions displacement = solution.middleCols(static_cast<Eigen::Index>(3 * k), 3);
             const Positions x = s.neutral + displacement;

@@ -5,6 +5,7 @@
 #include "facsmap/solver/surface_query.hpp"
 
 #include "kd_tree.hpp"
+#include "parallel_for.hpp"
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
@@ -34,32 +35,10 @@ double smoothstep(double edge0, double edge1, double x) {
     return t * t * (3.0 - 2.0 * t);
 }
 
+// body(begin, end) over contiguous ranges of [0, count) on the requested threads (0: the cores), at least 2048
+// points a thread.
 template <typename Body> void forChunks(std::size_t count, unsigned threads, const Body& body) {
-    const unsigned workers = static_cast<unsigned>(
-        std::min<std::size_t>(threads != 0 ? threads : std::max(1U, std::thread::hardware_concurrency()),
-                              std::max<std::size_t>(1, count / 4096 + 1)));
-    if (workers <= 1) {
-        body(std::size_t{0}, count);
-        return;
-    }
-    std::vector<std::thread> pool;
-    std::vector<std::exception_ptr> errors(workers);
-    const std::size_t chunk = (count + workers - 1) / workers;
-    for (unsigned w = 0; w < workers; ++w) {
-        pool.emplace_back([&, w] {
-            try {
-                body(std::min(count, w * chunk), std::min(count, (w + 1) * chunk));
-            } catch (...) {
-                errors[w] = std::current_exception();
-            }
-        });
-    }
-    for (auto& t : pool)
-        t.join();
-    for (auto& e : errors) {
-        if (e)
-            std::rethrow_exception(e);
-    }
+    detail::parallelFor(count, body, 2048, threads);
 }
 
 } // namespace
