@@ -3,6 +3,7 @@ add_executable(facsmap
   facsmap/main.cpp
   facsmap/process_tuning.cpp
   facsmap/terminal_progress.cpp
+  facsmap/fit_messages.cpp
   facsmap/bench_harness.cpp
   facsmap/cmd_bench.cpp
   facsmap/cmd_conform.cpp

@@ -82,4 +82,10 @@ if(TARGET facsmap)
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_transfer_source_region
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/transfer_source_region.cmake)
   set_tests_properties(cli_transfer_source_region PROPERTIES TIMEOUT 120)
+  # `facsmap transfer` onto a target it cannot place: refused, naming the target and its landmark file.
+  add_test(NAME cli_transfer_bad_target
+           COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap>
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_transfer_bad_target
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/transfer_bad_target.cmake)
+  set_tests_properties(cli_transfer_bad_target PROPERTIES TIMEOUT 120)
 endif()

@@ -6,6 +6,7 @@
 // view in the template's frame, viridis 0 .. p95, with a colour bar).
 
 #include "commands.hpp"
+#include "fit_messages.hpp"
 #include "terminal_progress.hpp"
 
 #include "facsmap/solver/conform.hpp"
@@ -74,10 +75,18 @@ void runConform(const ConformArgs& args) {
     }
     options.nonrigidStage = !args.rigidOnly;
 
+    TerminalProgress progress;
+    const ConformResult result = [&] {
+        try {
+            return conformTemplate(templ, templLm, target, targetLm, options, &progress);
+        } catch (const InvalidInput& e) {
+            throw InvalidInput(args.target + " with " + args.targetLandmarks + ": " + e.what());
+        }
+    }();
+    noteUnmatchedLandmarks(result.report, args.targetLandmarks);
+    // Created after the fit: a fit that fails leaves no output directory behind.
     const std::filesystem::path out(args.out);
     std::filesystem::create_directories(out);
-    TerminalProgress progress;
-    const ConformResult result = conformTemplate(templ, templLm, target, targetLm, options, &progress);
 
     Mesh conformed = templ;
     conformed.positions = result.positions;

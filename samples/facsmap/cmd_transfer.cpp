@@ -7,6 +7,7 @@
 // Everything is computed before the first file is written, and every file is written under a temporary name.
 
 #include "commands.hpp"
+#include "fit_messages.hpp"
 #include "source_loading.hpp"
 #include "terminal_progress.hpp"
 
@@ -84,9 +85,15 @@ void runTransfer(const TransferArgs& args) {
         (void)landmarksInCut(targetLandmarks, cutToVertices(target, options.targetRegion).fromOriginal,
                              args.targetLandmarks); // fail before the fit, naming the file
     }
+    options.targetName = args.target + " with " + args.targetLandmarks;
+    options.sourceName = args.sourceNeutral + " with " + args.sourceLandmarks;
     TerminalProgress progress;
     const TransferPipelineResult result =
         runTransferPipeline(source, templ.get(), target, targetLandmarks, options, &progress);
+    noteUnmatchedLandmarks(result.targetConform.report, args.targetLandmarks);
+    if (result.sourceConform) {
+        noteUnmatchedLandmarks(result.sourceConform->report, args.sourceLandmarks);
+    }
 
     const auto writeStart = Clock::now();
     const fs::path out(args.out);

@@ -8,6 +8,7 @@
 #include "parallel_for.hpp"
 #include "spatial_order.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <algorithm>
@@ -40,6 +41,9 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
     }
     if (target.vertexCount() < 3) {
         throw InvalidInput("target: it has fewer than 3 points");
+    }
+    if (!(boundsOf(target.positions).diagonal() > 0.0)) {
+        throw InvalidInput("target: all its " + std::to_string(target.vertexCount()) + " points coincide");
     }
     const auto tStart = Clock::now();
     reportStage(progress, "prepare");
@@ -77,8 +81,10 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
     std::vector<std::uint32_t> lmVertex;
     std::vector<Eigen::Vector3d> lmTarget;
     const detail::KdTree3 regionTree(sub.mesh.positions);
+    std::vector<std::string> unmatched;
     for (const auto& [name, lm] : templateLandmarks.byName) {
         if (!targetLandmarks.contains(name)) {
+            unmatched.push_back(name);
             continue;
         }
         std::uint32_t v = 0;
@@ -115,8 +121,29 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
         lmTo.row(l) = lmTarget[static_cast<std::size_t>(l)].transpose();
     }
 
+    // Named before the fit: umeyama alone would only say that "the points" are degenerate.
+    auto spanned = [](const Positions& points) {
+        const Eigen::RowVector3d mean = points.colwise().mean();
+        const Eigen::Matrix3d scatter = (points.rowwise() - mean).transpose() * (points.rowwise() - mean);
+        const Eigen::Vector3d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
+        return spread[2] > 0.0 && spread[1] > 1e-12 * spread[2]; // not all on one point or one line
+    };
+    std::string list;
+    for (const auto& name : names) {
+        list += (list.empty() ? "" : ", ") + name;
+    }
+    if (!spanned(lmTo)) {
+        throw InvalidInput("target landmarks: the " + std::to_string(names.size()) + " in common with the template (" +
+                           list + ") lie on one point or one line; they cannot place the template");
+    }
+    if (!spanned(lmFrom)) {
+        throw InvalidInput("template landmarks: the " + std::to_string(names.size()) + " in common with the target (" +
+                           list + ") lie on one point or one line; they cannot place the template");
+    }
+
     ConformResult result;
     RegistrationReport& report = result.report;
+    report.unmatchedLandmarks = unmatched;
     report.targetKind = target.isPointCloud() ? "point cloud" : "mesh";
     report.targetUnits = targetLandmarks.units;
     report.templateVertices = region.size();

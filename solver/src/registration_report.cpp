@@ -139,6 +139,7 @@ std::string reportToJson(const RegistrationReport& report) {
         lm[l.name] = {{"after_rigid", l.afterRigid}, {"after_nonrigid", l.afterNonrigid}};
     }
     j["landmark_residuals"] = lm;
+    j["unmatched_template_landmarks"] = report.unmatchedLandmarks;
     j["triangles"] = {{"count", report.triangles.triangles},
                       {"degenerate", report.triangles.degenerate},
                       {"flipped", report.triangles.flipped}};

@@ -14,6 +14,16 @@
 namespace facsmap {
 namespace {
 
+// Runs a fit whose input errors should name the face they are about: conformTemplate's own messages say what is
+// wrong ("target landmarks: ...") but not which of the pipeline's files.
+template <typename Fit> auto namingErrors(const std::string& name, const Fit& fit) {
+    try {
+        return fit();
+    } catch (const InvalidInput& e) {
+        throw InvalidInput(name + ": " + e.what());
+    }
+}
+
 using Clock = std::chrono::steady_clock;
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
@@ -198,8 +208,10 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     if (templateFace != nullptr) {
         const auto start = Clock::now();
         reportStage(progress, "conform template to source");
-        result.sourceConform = conformTemplate(templateMesh, templateLandmarks, bound.neutral, bound.landmarks,
-                                               conformOptions, nullptr);
+        result.sourceConform = namingErrors(options.sourceName, [&] {
+            return conformTemplate(templateMesh, templateLandmarks, bound.neutral, bound.landmarks, conformOptions,
+                                   nullptr);
+        });
         templateOnSource = selectRows(result.sourceConform->positions, region);
         reportDone(progress);
         result.seconds.conformSource = secondsSince(start);
@@ -212,15 +224,16 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     {
         const auto start = Clock::now();
         // conformTemplate reports its own stages (rigid, nonrigid alpha=...).
-        if (options.targetRegion.empty()) {
-            result.targetConform =
-                conformTemplate(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions, progress);
-        } else {
+        result.targetConform = namingErrors(options.targetName, [&] {
+            if (options.targetRegion.empty()) {
+                return conformTemplate(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions,
+                                       progress);
+            }
             const SubMesh fitted = cutToVertices(target, options.targetRegion);
-            result.targetConform = conformTemplate(templateMesh, templateLandmarks, fitted.mesh,
-                                                   landmarksInCut(targetLandmarks, fitted.fromOriginal, "target"),
-                                                   conformOptions, progress);
-        }
+            return conformTemplate(templateMesh, templateLandmarks, fitted.mesh,
+                                   landmarksInCut(targetLandmarks, fitted.fromOriginal, "target"), conformOptions,
+                                   progress);
+        });
         result.seconds.conformTarget = secondsSince(start);
     }
     Mesh conformed = cut.mesh;

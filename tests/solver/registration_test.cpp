@@ -401,6 +401,37 @@ TEST(Conform, FailsClearlyOnBadInput) {
     flat.positions.col(0).setZero();
     flat.positions.col(1).setZero();
     EXPECT_THROW(conformTemplate(flat, five, templ, five), InvalidInput); // degenerate template
+
+    // The messages say which side is wrong and how (the CLI adds the file names).
+    auto expectMessage = [](const auto& call, const std::string& part) {
+        try {
+            call();
+            ADD_FAILURE() << "no InvalidInput; expected one saying '" << part << "'";
+        } catch (const InvalidInput& e) {
+            EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+        }
+    };
+    Landmarks onALine;
+    for (const auto& [name, lm] : five.byName) {
+        onALine.byName[name].position = Eigen::Vector3d(0.1 * static_cast<double>(*lm.vertex % 7), 0.0, 0.0);
+    }
+    expectMessage([&] { conformTemplate(templ, five, templ, onALine); }, "target landmarks: the 5 in common");
+    expectMessage([&] { conformTemplate(templ, five, templ, onALine); }, "lie on one point or one line");
+    Mesh collapsed = templ;
+    collapsed.positions.rowwise() = Eigen::RowVector3d(1.0, 2.0, 3.0);
+    expectMessage([&] { conformTemplate(templ, five, collapsed, five); }, "target: all its 144 points coincide");
+}
+
+TEST(Conform, ReportsTemplateLandmarksTheTargetLacks) {
+    const Mesh templ = heightField(12, 0.2);
+    const Landmarks six = gridLandmarks({0, 11, 132, 143, 70, 30});
+    const Landmarks five = gridLandmarks({0, 11, 132, 143, 70});
+    const ConformResult r = conformTemplate(templ, six, templ, five);
+    EXPECT_EQ(r.report.unmatchedLandmarks, std::vector<std::string>{"f"});
+    EXPECT_EQ(r.report.landmarks.size(), 5U);
+    EXPECT_NE(reportToJson(r.report).find("\"unmatched_template_landmarks\": [\n    \"f\""), std::string::npos)
+        << reportToJson(r.report);
+    EXPECT_TRUE(conformTemplate(templ, five, templ, six).report.unmatchedLandmarks.empty()); // extra target ones
 }
 
 TEST(Conform, PointCloudTargetInAnotherPose) {

@@ -86,6 +86,8 @@ struct RegistrationReport {
     DistanceStats targetToTemplate;
     std::vector<RegionDistance> regions;
     std::vector<LandmarkResidual> landmarks;
+    /// Template landmarks the face's landmark file does not name: the fit used the others (at least 5 in common).
+    std::vector<std::string> unmatchedLandmarks;
     TriangleQuality triangles;
 };
 

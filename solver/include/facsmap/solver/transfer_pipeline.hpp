@@ -58,6 +58,10 @@ struct TransferPipelineOptions {
     BindingOptions binding;
     /// Relative motion tolerance of the anchor set (vertices still in every source shape), see stillVertices().
     double anchorTolerance = 1.0e-3;
+    /// How errors of conforming the template to the target / the source name them ("head.obj with head.json"):
+    /// an InvalidInput of that fit reads "<name>: <what is wrong>".
+    std::string targetName = "target";
+    std::string sourceName = "source";
 };
 
 /// Seconds per stage, for report.json and the benchmark.
