@@ -4,6 +4,7 @@ add_executable(facsmap
   facsmap/process_tuning.cpp
   facsmap/terminal_progress.cpp
   facsmap/fit_messages.cpp
+  facsmap/output_directory.cpp
   facsmap/bench_harness.cpp
   facsmap/cmd_bench.cpp
   facsmap/cmd_conform.cpp

@@ -6,6 +6,7 @@
 // view in the template's frame, viridis 0 .. p95, with a colour bar).
 
 #include "commands.hpp"
+#include "output_directory.hpp"
 #include "fit_messages.hpp"
 #include "terminal_progress.hpp"
 
@@ -41,6 +42,7 @@ struct ConformArgs {
 };
 
 void runConform(const ConformArgs& args) {
+    checkOutputDirectory(args.out);
     const Mesh templ = readMesh(args.templateMesh);
     const Landmarks templLm = readLandmarks(args.templateLandmarks);
     checkLandmarks(templLm, templ, args.templateLandmarks);

@@ -5,6 +5,7 @@
 // fresh machine; with --data it uses ICT-FaceKit as the source and the Lee Perry-Smith head scan as the target.
 
 #include "commands.hpp"
+#include "output_directory.hpp"
 #include "play_to_files.hpp"
 #include "source_loading.hpp"
 #include "terminal_progress.hpp"
@@ -112,6 +113,7 @@ Recipe demoRecipe() {
 }
 
 void runDemo(const DemoArgs& args) {
+    checkOutputDirectory(args.out);
     // Before the pipeline's seconds of work: a mistyped recipe fails at once.
     const Recipe recipe = args.recipe.empty() ? demoRecipe() : loadRecipe(args.recipe);
     TerminalProgress progress;

@@ -7,6 +7,7 @@
 // Everything is computed before the first file is written, and every file is written under a temporary name.
 
 #include "commands.hpp"
+#include "output_directory.hpp"
 #include "fit_messages.hpp"
 #include "source_loading.hpp"
 #include "terminal_progress.hpp"
@@ -51,6 +52,7 @@ nlohmann::json timingsJson(const TransferTimings& t, double readSeconds, double 
 void runTransfer(const TransferArgs& args) {
     namespace fs = std::filesystem;
     using Clock = std::chrono::steady_clock;
+    checkOutputDirectory(args.out);
     const auto readStart = Clock::now();
     const SourceFace source = readSourceFace(args.sourceNeutral, shapeFiles(args.sourceShapes), args.sourceLandmarks);
     std::unique_ptr<TemplateFace> templ;

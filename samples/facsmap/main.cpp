@@ -6,6 +6,7 @@
 
 #include "facsmap/solver/error.hpp"
 
+#include <filesystem>
 #include <iostream>
 
 int main(int argc, char** argv) {
@@ -32,6 +33,10 @@ int main(int argc, char** argv) {
         return app.exit(e);
     } catch (const facsmap::Error& e) {
         std::cerr << "facsmap: " << e.what() << '\n';
+        return 1;
+    } catch (const std::filesystem::filesystem_error& e) {
+        // A path the user gave that the system refuses (permissions, a file in the way): theirs to fix, not ours.
+        std::cerr << "facsmap: " << e.path1().string() << ": " << e.code().message() << '\n';
         return 1;
     } catch (const std::exception& e) {
         std::cerr << "facsmap: internal error: " << e.what() << '\n';
