@@ -53,6 +53,18 @@ SourceFace readSourceFace(const std::filesystem::path& neutral, const std::vecto
                                     std::to_string(source.neutral.vertexCount()) +
                                     ": an AU frame must share the neutral's topology");
         }
+        // Same count but other faces: another mesh, or a re-exported one whose vertex order changed; its rows
+        // would be read as the wrong vertices. A frame without faces (positions only) is taken as it is.
+        if (!shape.faces.empty() && !(shape.faces == source.neutral.faces)) {
+            std::size_t f = 0;
+            while (f < shape.faces.size() && f < source.neutral.faces.size() &&
+                   std::equal(shape.faces[f].begin(), shape.faces[f].end(), source.neutral.faces[f].begin(),
+                              source.neutral.faces[f].end())) {
+                ++f;
+            }
+            throw IoError(file, "face " + std::to_string(f + 1) + " differs from the source neutral's (" +
+                                    neutral.string() + "): an AU frame must share the neutral's topology");
+        }
         source.shapeNames.push_back(file.stem().string());
         source.shapes.push_back(std::move(shape.positions));
     }

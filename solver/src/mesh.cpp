@@ -71,6 +71,17 @@ void Mesh::validate(const std::string& what) const {
         throw InvalidInput(what + ": a face uses vertex " + std::to_string(bound - 1) + " but there are only " +
                            std::to_string(vertexCount()) + " vertices");
     }
+    for (std::size_t f = 0; f < faces.size(); ++f) {
+        const auto face = faces[f];
+        for (std::size_t a = 0; a < face.size(); ++a) {
+            for (std::size_t b = a + 1; b < face.size(); ++b) {
+                if (face[a] == face[b]) {
+                    throw InvalidInput(what + ": face " + std::to_string(f) + " uses vertex " +
+                                       std::to_string(face[a]) + " twice");
+                }
+            }
+        }
+    }
     if (normals.rows() != 0 && normals.rows() != positions.rows()) {
         throw InvalidInput(what + ": " + std::to_string(normals.rows()) + " normals for " +
                            std::to_string(vertexCount()) + " vertices");

@@ -1,6 +1,6 @@
 # CLI check of `facsmap transfer` on a target it cannot place: landmarks that lie on one line and a mesh whose points
 # all coincide are refused with one stderr line naming the target and its landmark file, a non-zero exit and nothing
-# written; an --out below a file is refused before any work. Run by ctest:
+# written; so are an AU frame whose faces differ from the neutral's and an --out below a file. Run by ctest:
 #   cmake -DFACSMAP=<exe> -DWORK=<dir> -P transfer_bad_target.cmake
 if(NOT FACSMAP OR NOT WORK)
   message(FATAL_ERROR "pass -DFACSMAP=... -DWORK=...")
@@ -64,6 +64,20 @@ endfunction()
 refused(neutral.obj on_a_line.json
         "^facsmap: .*neutral\\.obj with .*on_a_line\\.json: target landmarks: the 5 in common .* lie on one point or one line")
 refused(collapsed.obj landmarks.json "^facsmap: .*collapsed\\.obj with .*landmarks\\.json: target: all its 25 points coincide")
+
+# An AU frame with the neutral's vertex count but other faces is refused, naming the frame.
+file(MAKE_DIRECTORY "${WORK}/other_shapes")
+string(REPLACE "f 1 2 7 6\n" "f 2 7 6 1\n" rotated "${faces}")
+file(WRITE "${WORK}/other_shapes/smile.obj" "${grid}${rotated}")
+execute_process(COMMAND "${FACSMAP}" transfer --source-neutral "${WORK}/neutral.obj" --source-shapes
+                "${WORK}/other_shapes" --source-landmarks "${WORK}/landmarks.json" --target "${WORK}/neutral.obj"
+                --target-landmarks "${WORK}/landmarks.json" --out "${WORK}/out"
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+string(STRIP "${err}" err)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "^facsmap: .*other_shapes/smile\\.obj: face 1 differs from the source neutral's"
+   OR EXISTS "${WORK}/out")
+  message(FATAL_ERROR "an AU frame with other faces was not refused clearly (rc ${rc}):\n${err}")
+endif()
 
 # An --out that cannot be a directory (a file is in the way) is refused before any work, naming the file.
 file(WRITE "${WORK}/a_file" "")

@@ -63,6 +63,14 @@ TEST(Mesh, ValidateFindsNonFiniteCoordinatesAndBadIndices) {
     mesh = unitQuad();
     mesh.faces.add({1, 2, 9});
     EXPECT_THROW(mesh.validate("quad"), InvalidInput);
+    mesh = unitQuad();
+    mesh.faces.add({0, 2, 2});
+    try {
+        mesh.validate("quad");
+        ADD_FAILURE() << "a face with a repeated vertex passed";
+    } catch (const InvalidInput& e) {
+        EXPECT_NE(std::string(e.what()).find("quad: face 1 uses vertex 2 twice"), std::string::npos) << e.what();
+    }
 }
 
 TEST(Mesh, PointCloudHasNoFaces) {

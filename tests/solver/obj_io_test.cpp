@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cstring>
 #include <random>
 
@@ -118,6 +120,9 @@ TEST(ObjRead, RejectsOutOfRangeIndicesWithLine) {
     expectIoError([&] { readMesh(negative); }, negative, Where::Line, 4, "relative vertex index -4");
     const auto normal = writeBytes(dir / "normal.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//2\n");
     expectIoError([&] { readMesh(normal); }, normal, Where::Line, 5, "normal 2");
+    // A corner repeated within a face (also through a relative index): degenerate by construction.
+    const auto repeated = writeBytes(dir / "repeated.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 -3\n");
+    expectIoError([&] { readMesh(repeated); }, repeated, Where::Line, 5, "uses vertex 1 twice");
 }
 
 TEST(ObjRead, RejectsFacesWithFewerThanThreeVertices) {
@@ -158,9 +163,12 @@ Mesh randomMesh(std::uint32_t seed, bool withNormals) {
     std::uniform_int_distribution<std::uint32_t> vertex(0, n - 1);
     for (int f = 0; f < 150; ++f) {
         const std::size_t arity = 3 + static_cast<std::size_t>(f % 4);
-        std::vector<std::uint32_t> polygon(arity);
-        for (auto& v : polygon)
-            v = vertex(rng);
+        std::vector<std::uint32_t> polygon;
+        while (polygon.size() < arity) { // distinct corners: a repeated one is invalid (degenerate) input
+            const std::uint32_t v = vertex(rng);
+            if (std::find(polygon.begin(), polygon.end(), v) == polygon.end())
+                polygon.push_back(v);
+        }
         mesh.faces.add(polygon);
     }
     return mesh;

@@ -140,6 +140,8 @@ TEST(PlyRead, RejectsBadIndicesNanAndSmallFaces) {
     expectIoError([&] { readMesh(high); }, high, Where::Line, 13, "uses vertex 3");
     const auto negative = writeBytes(dir / "negative.ply", header + vertices + "3 0 -1 2\n");
     expectIoError([&] { readMesh(negative); }, negative, Where::Line, 13, "uses vertex -1");
+    const auto repeated = writeBytes(dir / "repeated.ply", header + vertices + "3 0 2 2\n");
+    expectIoError([&] { readMesh(repeated); }, repeated, Where::Line, 13, "uses vertex 2 twice");
     const auto small = writeBytes(dir / "small.ply", header + vertices + "2 0 1\n");
     expectIoError([&] { readMesh(small); }, small, Where::Line, 13, "at least 3");
     const auto nan = writeBytes(dir / "nan.ply", header + "0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n");
