@@ -64,9 +64,20 @@ void benchIo(BenchEnv& env) {
             }
         },
         allOptions);
+    // The same files through readMeshes, on the cores (what `facsmap transfer` does with a source's frames).
+    const Timing parallel = measure(
+        "io/ict-expressions-on-the-cores",
+        [&](benchmark::State& state) {
+            for (auto _ : state) {
+                std::vector<Mesh> meshes = readMeshes(expressions);
+                benchmark::DoNotOptimize(meshes.data());
+            }
+        },
+        allOptions);
     const std::string caseName = "ict-" + std::to_string(expressions.size()) + "-expressions";
     env.report.add({"io", caseName, "read_s", all.median, "s", device});
     env.report.add({"io", caseName, "read_MBps", allBytes / all.median / 1e6, "MB/s", device});
+    env.report.add({"io", caseName, "read_on_the_cores_s", parallel.median, "s", device});
 }
 
 } // namespace facsmap::cli

@@ -46,8 +46,11 @@ SourceFace readSourceFace(const std::filesystem::path& neutral, const std::vecto
     source.neutral = readMesh(neutral);
     source.landmarks = readLandmarks(landmarks);
     checkLandmarks(source.landmarks, source.neutral, landmarks);
-    for (const auto& file : shapes) {
-        Mesh shape = readMesh(file);
+    // The frames are read on the cores (35 ICT expressions: about 0.35 s on one); checked in order.
+    std::vector<Mesh> frames = readMeshes(shapes);
+    for (std::size_t k = 0; k < shapes.size(); ++k) {
+        const std::filesystem::path& file = shapes[k];
+        Mesh& shape = frames[k];
         if (shape.vertexCount() != source.neutral.vertexCount()) {
             throw IoError(file, "has " + std::to_string(shape.vertexCount()) + " vertices, the source neutral " +
                                     std::to_string(source.neutral.vertexCount()) +

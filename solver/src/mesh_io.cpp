@@ -2,6 +2,8 @@
 
 #include "facsmap/solver/error.hpp"
 
+#include "parallel_for.hpp"
+
 #include <algorithm>
 #include <cctype>
 
@@ -33,6 +35,18 @@ bool isMeshFile(const std::filesystem::path& file) noexcept {
 
 Mesh readMesh(const std::filesystem::path& file) {
     return meshFormatOf(file) == MeshFormat::Obj ? readObj(file) : readPly(file);
+}
+
+std::vector<Mesh> readMeshes(std::span<const std::filesystem::path> files, unsigned threads) {
+    std::vector<Mesh> meshes(files.size());
+    // Contiguous ranges, each stopping at its first failure: the first failing range's error, rethrown, is the
+    // first failing file in the given order.
+    detail::parallelFor(files.size(), [&](std::size_t begin, std::size_t end) {
+        for (std::size_t k = begin; k < end; ++k) {
+            meshes[k] = readMesh(files[k]);
+        }
+    }, 1, threads);
+    return meshes;
 }
 
 void writeMesh(const std::filesystem::path& file, const Mesh& mesh) {

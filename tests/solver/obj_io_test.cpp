@@ -125,6 +125,25 @@ TEST(ObjRead, RejectsOutOfRangeIndicesWithLine) {
     expectIoError([&] { readMesh(repeated); }, repeated, Where::Line, 5, "uses vertex 1 twice");
 }
 
+TEST(MeshRead, ManyFilesInOrderAndTheFirstFailureReported) {
+    ScratchDir dir("obj");
+    std::vector<std::filesystem::path> files;
+    for (int k = 0; k < 9; ++k) {
+        files.push_back(writeBytes(dir / ("m" + std::to_string(k) + ".obj"),
+                                   "v " + std::to_string(k) + " 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
+    }
+    const std::vector<Mesh> meshes = readMeshes(files, 4);
+    ASSERT_EQ(meshes.size(), files.size());
+    for (int k = 0; k < 9; ++k) EXPECT_EQ(meshes[static_cast<std::size_t>(k)].positions(0, 0), k);
+    // Two bad files: the one earlier in the list is the one reported, whatever the threads.
+    files[6] = writeBytes(dir / "late.obj", "v 0 0 0\nf 1 2 3\n");
+    files[2] = writeBytes(dir / "early.obj", "v 0 0\n");
+    for (unsigned threads : {1U, 2U, 4U}) {
+        expectIoError([&] { readMeshes(files, threads); }, files[2], Where::Line, 1, "needs 3 numbers");
+    }
+    EXPECT_TRUE(readMeshes({}).empty());
+}
+
 TEST(ObjRead, RejectsFacesWithFewerThanThreeVertices) {
     ScratchDir dir("obj");
     const auto two = writeBytes(dir / "two.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2\n");

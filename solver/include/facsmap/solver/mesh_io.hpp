@@ -9,6 +9,8 @@
 #include "facsmap/solver/ply_io.hpp"
 
 #include <filesystem>
+#include <span>
+#include <vector>
 
 namespace facsmap {
 
@@ -26,6 +28,11 @@ bool isMeshFile(const std::filesystem::path& file) noexcept;
 /// The result satisfies Mesh::validate.
 /// @throws IoError naming the file (and line or byte offset) for unknown extensions, unreadable or malformed files.
 Mesh readMesh(const std::filesystem::path& file);
+
+/// Reads several files as readMesh does, on up to `threads` cores (0: all): the result is in the order given and does
+/// not depend on the thread count.
+/// @throws IoError of the first file, in the order given, that cannot be read.
+std::vector<Mesh> readMeshes(std::span<const std::filesystem::path> files, unsigned threads = 0);
 
 /// Writes `mesh` as OBJ or PLY (chosen by extension); PLY is binary little endian with double coordinates.
 /// @throws IoError naming the file when it cannot be written or the extension is unknown;
