@@ -86,9 +86,10 @@ void runConform(const ConformArgs& args) {
         }
     }();
     noteUnmatchedLandmarks(result.report, args.targetLandmarks);
-    // Created after the fit: a fit that fails leaves no output directory behind.
-    const std::filesystem::path out(args.out);
-    std::filesystem::create_directories(out);
+    // Staged after the fit and moved into --out once every file is written: a fit or a write that fails leaves
+    // --out as it was.
+    StagedOutput staged(args.out);
+    const std::filesystem::path& out = staged.path();
 
     Mesh conformed = templ;
     conformed.positions = result.positions;
@@ -124,6 +125,9 @@ void runConform(const ConformArgs& args) {
         }
     }
 
+    staged.commit({"report.json"});
+    const std::filesystem::path written(args.out);
+
     const auto& d = result.report.distance;
     std::cout << "conformed " << region.size() << " template vertices to " << result.report.targetKind << " ("
               << target.vertexCount() << " points): distance mean " << d.mean << ", rms " << d.rms << ", p95 " << d.p95
@@ -132,8 +136,8 @@ void runConform(const ConformArgs& args) {
               << " over " << result.report.covered.count << " vertices)"
               << "; degenerate triangles " << result.report.triangles.degenerate << ", flipped "
               << result.report.triangles.flipped << "\n"
-              << "wrote " << (out / "conformed.obj").string() << ", " << (out / "report.json").string() << ", "
-              << (out / "error.ply").string() << ", " << (out / "error.png").string() << "\n";
+              << "wrote " << (written / "conformed.obj").string() << ", " << (written / "report.json").string()
+              << ", " << (written / "error.ply").string() << ", " << (written / "error.png").string() << "\n";
 }
 
 } // namespace

@@ -135,7 +135,9 @@ void runDemo(const DemoArgs& args) {
         runTransferPipeline(in.source, nullptr, in.target, in.targetLandmarks, in.options, &progress);
     const RegistrationReport& fit = result.targetConform.report;
 
-    const fs::path out(args.out);
+    // Written beside --out and moved in once complete (frames included): a failed run leaves --out as it was.
+    StagedOutput staged(args.out);
+    const fs::path& out = staged.path();
     fs::create_directories(out / "shapes");
     writeRig(out / "rig.facsrig", result.rig);
     Mesh shapeMesh = in.target;
@@ -169,6 +171,7 @@ void runDemo(const DemoArgs& args) {
         {"device", played.device}};
     const std::string text = summary.dump(2) + "\n";
     writeFileAtomically(out / "demo.json", [&](std::ostream& os) { os << text; }, false);
+    staged.commit({"demo.json"});
 
     std::printf("  fit: RMS %.4g, p95 %.4g %s (flipped triangles: %zu)\n", fit.distance.rms, fit.distance.p95,
                 in.targetLandmarks.units.c_str(), static_cast<std::size_t>(fit.triangles.flipped));
@@ -176,7 +179,7 @@ void runDemo(const DemoArgs& args) {
                 result.seconds.factor, result.seconds.transfer, result.seconds.bind);
     std::printf("  animation '%s': %zu frames at %.0f fps, %.3f ms GPU per frame on %s\n", recipe.name.c_str(),
                 played.frames, args.fps, played.gpuMillisecondsMedian, played.device.c_str());
-    std::printf("  wrote %s/{rig.facsrig, shapes/, frames/, demo.json}\n", out.string().c_str());
+    std::printf("  wrote %s/{rig.facsrig, shapes/, frames/, demo.json}\n", args.out.c_str());
 }
 
 } // namespace

@@ -98,7 +98,9 @@ void runTransfer(const TransferArgs& args) {
     }
 
     const auto writeStart = Clock::now();
-    const fs::path out(args.out);
+    // Written beside --out and moved in once complete: a failed write leaves no rig without its shapes.
+    StagedOutput staged(args.out);
+    const fs::path& out = staged.path();
     fs::create_directories(out / "shapes");
     progress.stage("write rig and shapes");
     writeRig(out / "rig.facsrig", result.rig);
@@ -141,6 +143,7 @@ void runTransfer(const TransferArgs& args) {
     }
     const std::string text = report.dump(2) + "\n";
     writeFileAtomically(out / "report.json", [&](std::ostream& os) { os << text; }, false);
+    staged.commit({"report.json"});
 }
 
 } // namespace

@@ -2,6 +2,12 @@
 
 #include "facsmap/solver/error.hpp"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <system_error>
+
 namespace facsmap::cli {
 
 void checkOutputDirectory(const std::filesystem::path& directory) {
@@ -23,6 +29,96 @@ void checkOutputDirectory(const std::filesystem::path& directory) {
             return;
         }
     }
+}
+
+namespace {
+
+// Moves one staged file into place: a rename, or a copy where the two lie on different file systems.
+void moveInto(const std::filesystem::path& from, const std::filesystem::path& to) {
+    namespace fs = std::filesystem;
+    std::error_code error;
+    fs::create_directories(to.parent_path(), error);
+    if (error) {
+        throw IoError(to.parent_path(), "cannot create the directory: " + error.message());
+    }
+    fs::rename(from, to, error);
+    if (!error) {
+        return;
+    }
+    error.clear();
+    fs::copy_file(from, to, fs::copy_options::overwrite_existing, error);
+    if (error) {
+        throw IoError(to, "cannot move the result into place: " + error.message());
+    }
+}
+
+} // namespace
+
+StagedOutput::StagedOutput(const std::filesystem::path& out) : out_(std::filesystem::absolute(out).lexically_normal()) {
+    namespace fs = std::filesystem;
+    if (!out_.has_filename()) {
+        out_ = out_.parent_path(); // "dir/" and "." name the directory itself
+    }
+    checkOutputDirectory(out_);
+    // Hidden, named by process and a per-process count: two runs never share one. Beside --out where its parent
+    // lets us write (then --out is untouched until the commit), else inside --out.
+    static std::atomic<unsigned> count{0};
+    std::string name = ".";
+    name += out_.filename().string();
+    name += ".partial-";
+    name += std::to_string(::getpid());
+    name += '-';
+    name += std::to_string(count.fetch_add(1));
+    std::error_code error;
+    staging_ = out_.parent_path() / name;
+    fs::create_directories(staging_, error);
+    if (error) {
+        error.clear();
+        staging_ = out_ / name;
+        fs::create_directories(staging_, error);
+    }
+    if (error) {
+        throw IoError(staging_, "cannot create the staging directory for " + out.string() + ": " + error.message());
+    }
+}
+
+StagedOutput::~StagedOutput() {
+    // Gone already after a commit. A destructor must not throw: a leftover hidden directory is the worst case.
+    std::error_code ignored;
+    std::filesystem::remove_all(staging_, ignored);
+}
+
+void StagedOutput::commit(const std::vector<std::string>& last) {
+    namespace fs = std::filesystem;
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::recursive_directory_iterator(staging_)) {
+        if (entry.is_regular_file()) {
+            files.push_back(fs::relative(entry.path(), staging_));
+        }
+    }
+    // Deterministic order; the `last` names after everything else.
+    std::sort(files.begin(), files.end());
+    std::stable_partition(files.begin(), files.end(), [&](const fs::path& f) {
+        return std::find(last.begin(), last.end(), f.string()) == last.end();
+    });
+    // Everything that could stop the moves half way is checked first: a directory where a result goes, or a file
+    // where a result's directory goes (a run's results then stay all out, not half in).
+    for (const fs::path& file : files) {
+        if (fs::is_directory(out_ / file)) {
+            throw IoError(out_ / file, "is a directory, in the way of this run's result of that name");
+        }
+        for (fs::path dir = (out_ / file).parent_path(); dir != out_.parent_path(); dir = dir.parent_path()) {
+            if (fs::exists(dir) && !fs::is_directory(dir)) {
+                throw IoError(dir, "is a file, in the way of this run's results in a directory of that name");
+            }
+        }
+    }
+    fs::create_directories(out_);
+    for (const fs::path& file : files) {
+        moveInto(staging_ / file, out_ / file);
+    }
+    std::error_code ignored;
+    fs::remove_all(staging_, ignored);
 }
 
 } // namespace facsmap::cli

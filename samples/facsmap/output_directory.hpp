@@ -2,6 +2,8 @@
 // The commands' --out directories.
 
 #include <filesystem>
+#include <string>
+#include <vector>
 
 namespace facsmap::cli {
 
@@ -9,5 +11,30 @@ namespace facsmap::cli {
 /// is not a directory. (A long transfer used to run to its end and then fail creating the directory.)
 /// @throws IoError naming the path that is in the way.
 void checkOutputDirectory(const std::filesystem::path& directory);
+
+/// A command's results written beside --out first and moved in once all are complete, so a run that fails half way
+/// (a full disk, an interrupt, a bad frame) leaves --out as it was: no rig without its shapes. The staging directory
+/// is a hidden sibling of --out (same file system: the moves are renames). Files already in --out that this run does
+/// not write are kept; the ones it writes are replaced.
+class StagedOutput {
+public:
+    /// Creates the staging directory. @throws IoError when it cannot be made.
+    explicit StagedOutput(const std::filesystem::path& out);
+    ~StagedOutput(); ///< removes the staging directory (and what a failed run left in it)
+    StagedOutput(const StagedOutput&) = delete;
+    StagedOutput& operator=(const StagedOutput&) = delete;
+
+    /// Where to write: the staging directory (create subdirectories in it as needed).
+    const std::filesystem::path& path() const noexcept { return staging_; }
+    /// Moves every staged file into --out (creating it and its subdirectories), the names in `last` after all the
+    /// others (a report that says the run is complete), then removes the staging directory. Nothing is moved when a
+    /// directory of --out stands where a result goes or a file where a result's directory goes.
+    /// @throws IoError naming what is in the way, or the file that could not be moved.
+    void commit(const std::vector<std::string>& last = {});
+
+private:
+    std::filesystem::path out_;
+    std::filesystem::path staging_;
+};
 
 } // namespace facsmap::cli

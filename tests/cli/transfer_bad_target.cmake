@@ -1,6 +1,7 @@
 # CLI check of `facsmap transfer` on a target it cannot place: landmarks that lie on one line and a mesh whose points
 # all coincide are refused with one stderr line naming the target and its landmark file, a non-zero exit and nothing
-# written; so are an AU frame whose faces differ from the neutral's and an --out below a file. Run by ctest:
+# written; so are an AU frame whose faces differ from the neutral's and an --out below a file; results are moved into
+# --out only once all are written. Run by ctest:
 #   cmake -DFACSMAP=<exe> -DWORK=<dir> -P transfer_bad_target.cmake
 if(NOT FACSMAP OR NOT WORK)
   message(FATAL_ERROR "pass -DFACSMAP=... -DWORK=...")
@@ -77,6 +78,30 @@ string(STRIP "${err}" err)
 if(NOT rc EQUAL 1 OR NOT err MATCHES "^facsmap: .*other_shapes/smile\\.obj: face 1 differs from the source neutral's"
    OR EXISTS "${WORK}/out")
   message(FATAL_ERROR "an AU frame with other faces was not refused clearly (rc ${rc}):\n${err}")
+endif()
+
+# A run writes beside --out and moves its results in once all are written: a file named like a result directory
+# (shapes) stops it before anything is moved, and a successful run keeps the user's own files and leaves no
+# staging directory behind.
+file(MAKE_DIRECTORY "${WORK}/kept")
+file(WRITE "${WORK}/kept/mine.txt" "the user's")
+file(WRITE "${WORK}/kept/shapes" "a file where the shapes directory goes")
+set(transfer_into_kept "${FACSMAP}" transfer --source-neutral "${WORK}/neutral.obj" --source-shapes "${WORK}/shapes"
+    --source-landmarks "${WORK}/landmarks.json" --target "${WORK}/neutral.obj" --target-landmarks
+    "${WORK}/landmarks.json" --out "${WORK}/kept")
+execute_process(COMMAND ${transfer_into_kept} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+string(STRIP "${err}" err)
+string(REGEX REPLACE ".*\n" "" line "${err}")
+if(NOT rc EQUAL 1 OR NOT line MATCHES "^facsmap: .*kept/shapes: is a file, in the way" OR EXISTS "${WORK}/kept/rig.facsrig")
+  message(FATAL_ERROR "a file in the way of the results was not refused before moving them (rc ${rc}):\n${err}")
+endif()
+file(REMOVE "${WORK}/kept/shapes")
+execute_process(COMMAND ${transfer_into_kept} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+file(GLOB leftovers LIST_DIRECTORIES true "${WORK}/.kept.partial-*" "${WORK}/kept/.kept.partial-*")
+if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK}/kept/rig.facsrig" OR NOT EXISTS "${WORK}/kept/report.json"
+   OR NOT EXISTS "${WORK}/kept/shapes/smile.obj" OR NOT EXISTS "${WORK}/kept/mine.txt" OR leftovers)
+  message(FATAL_ERROR "the transfer into an existing directory (rc ${rc}) did not leave exactly its results and the "
+                      "user's file (leftovers: ${leftovers}):\n${err}")
 endif()
 
 # An --out that cannot be a directory (a file is in the way) is refused before any work, naming the file.
