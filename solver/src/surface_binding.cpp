@@ -542,19 +542,53 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
             // The closest point on the template near this neighbour's anchor, on its side of an opening (near
             // a mouth corner the ball reaches round the corner onto the other lip).
             scratch.ball.grow(a, kStretch * (p - surface.position(a)).norm() + slack(a));
+            // wholeOnly: only triangles with every corner on a's side.
+            auto closestOnSide = [&](bool wholeOnly, double& best, std::uint32_t& triangle, Eigen::Vector2d& bary) {
+                for (std::uint32_t v : scratch.ball.members()) {
+                    if (!sidesAgree(side[a], side[v]))
+                        continue;
+                    for (std::uint32_t t : surface.incident(v)) {
+                        const Triangle& c = surface.triangles()[t];
+                        if (!wholeOnly || (sidesAgree(side[a], side[c[0]]) && sidesAgree(side[a], side[c[1]]) &&
+                                           sidesAgree(side[a], side[c[2]])))
+                            surface.consider(p, t, best, triangle, bary);
+                    }
+                }
+            };
+            auto pointOn = [](std::uint32_t triangle, const Eigen::Vector2d& bary) {
+                BoundPoint b;
+                b.triangle = triangle;
+                b.b1 = static_cast<float>(bary[0]);
+                b.b2 = static_cast<float>(bary[1]);
+                return b;
+            };
             double best = std::numeric_limits<double>::infinity();
             std::uint32_t triangle = 0;
             Eigen::Vector2d bary(0, 0);
-            for (std::uint32_t v : scratch.ball.members()) {
-                if (!sidesAgree(side[a], side[v]))
-                    continue;
-                for (std::uint32_t t : surface.incident(v))
-                    surface.consider(p, t, best, triangle, bary);
+            closestOnSide(false, best, triangle, bary);
+            BoundPoint trial = pointOn(triangle, bary);
+            // Near a corner, a triangle of a vertex on a's side can have its other corners on the other side, and
+            // the closest point on it then anchors there again. Where a triangle wholly on a's side is about as
+            // close (within a tenth of a template edge: the point lies where the two sides meet, a closed seam), it
+            // is taken instead. Measured, jawOpen spike score on Lee Perry-Smith: 0.0 as before with the default
+            // fit; with one factorisation per stage (refactorShare 1) 17.0 -> 2.1 (0.0 within a fifth of an edge,
+            // but that moved a point of the synthetic closed mouth, 0.35 from its slit, 0.035 off its projection);
+            // with landmark floor 8 21.0 -> 14.5 (a seam vertex whose six neighbours followed the upper lip found
+            // only such a triangle and stayed on the lower lip). Taken at any distance, the MediaPipe mask's open
+            // eyes lost their blink (lid gap 0.23 against at most 0.14): its eye-corner points lie on the
+            // straddling triangles themselves.
+            if (!sidesAgree(side[a], side[anchorOf(surface, trial)])) {
+                double wholeBest = std::numeric_limits<double>::infinity();
+                std::uint32_t wholeTriangle = 0;
+                Eigen::Vector2d wholeBary(0, 0);
+                closestOnSide(true, wholeBest, wholeTriangle, wholeBary);
+                if (std::isfinite(wholeBest) && std::sqrt(wholeBest) <= std::sqrt(best) + 0.05 * slack(a)) {
+                    best = wholeBest;
+                    triangle = wholeTriangle;
+                    bary = wholeBary;
+                    trial = pointOn(triangle, bary);
+                }
             }
-            BoundPoint trial;
-            trial.triangle = triangle;
-            trial.b1 = static_cast<float>(bary[0]);
-            trial.b2 = static_cast<float>(bary[1]);
             const int agree = agreement(i, anchorOf(surface, trial), scratch);
             if (agree > r.bestAgree || (agree == r.bestAgree && agree > r.current && best < r.bestDistance)) {
                 r.bestAgree = agree;
