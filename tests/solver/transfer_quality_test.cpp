@@ -796,6 +796,19 @@ TEST(TransferBehaviour, LeePerrySmithHead) {
                    skinOptions(), 8.0);
 }
 
+// The seam binding must not hang on one particular fit of the mouth corners: with one factorisation per NICP stage
+// (refactorShare 1, a slightly different fit there) the score was 17.0 until a candidate binding whose closest
+// triangle straddled both lips could take a triangle wholly on its own lip (surface_binding.cpp); now 2.1.
+TEST(TransferBehaviour, LeePerrySmithSeamUnderAnotherFit) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const Mesh head = readMesh(data / "lee-perry-smith-head" / "head.OBJ");
+    TransferPipelineOptions options = skinOptions();
+    options.conform.nonrigid.refactorShare = 1.0;
+    checkBehaviour(d, head, readLandmarks(repoLandmarks("lee_perry_smith_head.json")), "lee-perry-smith-other-fit",
+                   options, 8.0);
+}
+
 TEST(TransferBehaviour, MakeHumanHead) {
     FACSMAP_REQUIRE_DATA(data);
     const Ict& d = ict(data);
