@@ -72,14 +72,8 @@ void Mesh::validate(const std::string& what) const {
                            std::to_string(vertexCount()) + " vertices");
     }
     for (std::size_t f = 0; f < faces.size(); ++f) {
-        const auto face = faces[f];
-        for (std::size_t a = 0; a < face.size(); ++a) {
-            for (std::size_t b = a + 1; b < face.size(); ++b) {
-                if (face[a] == face[b]) {
-                    throw InvalidInput(what + ": face " + std::to_string(f) + " uses vertex " +
-                                       std::to_string(face[a]) + " twice");
-                }
-            }
+        if (const auto v = repeatedCorner(faces[f])) {
+            throw InvalidInput(what + ": face " + std::to_string(f) + " uses vertex " + std::to_string(*v) + " twice");
         }
     }
     if (normals.rows() != 0 && normals.rows() != positions.rows()) {
@@ -90,6 +84,23 @@ void Mesh::validate(const std::string& what) const {
         throw InvalidInput(what + ": " + std::to_string(texcoords.rows()) + " texture coordinates for " +
                            std::to_string(vertexCount()) + " vertices");
     }
+}
+
+std::optional<std::uint32_t> repeatedCorner(std::span<const std::uint32_t> face) {
+    if (face.size() <= 16) {
+        for (std::size_t a = 0; a < face.size(); ++a) {
+            for (std::size_t b = a + 1; b < face.size(); ++b) {
+                if (face[a] == face[b]) {
+                    return face[a];
+                }
+            }
+        }
+        return std::nullopt;
+    }
+    std::vector<std::uint32_t> sorted(face.begin(), face.end());
+    std::sort(sorted.begin(), sorted.end());
+    const auto twice = std::adjacent_find(sorted.begin(), sorted.end());
+    return twice != sorted.end() ? std::optional<std::uint32_t>(*twice) : std::nullopt;
 }
 
 Bounds boundsOf(const Positions& positions) {

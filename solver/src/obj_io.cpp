@@ -170,14 +170,10 @@ struct ObjParser {
             fail("face with " + std::to_string(corners) + " vertices; a face needs at least 3");
         }
         // A corner repeated within a face makes it degenerate by construction (no area, no normal, a 1-ring that
-        // meets itself); faces are small, so the quadratic test costs nothing.
-        const std::size_t begin = faceIndices.size() - corners;
-        for (std::size_t a = begin; a < faceIndices.size(); ++a) {
-            for (std::size_t b = a + 1; b < faceIndices.size(); ++b) {
-                if (faceIndices[a] == faceIndices[b]) {
-                    fail("face uses vertex " + std::to_string(faceIndices[a] + 1) + " twice");
-                }
-            }
+        // meets itself).
+        const std::span<const std::uint32_t> face(faceIndices.data() + (faceIndices.size() - corners), corners);
+        if (const auto v = repeatedCorner(face)) {
+            fail("face uses vertex " + std::to_string(*v + 1) + " twice");
         }
         faceOffsets.push_back(static_cast<std::uint32_t>(faceIndices.size()));
     }

@@ -458,13 +458,8 @@ Mesh readPly(const std::filesystem::path& file) {
                         polygon.push_back(static_cast<std::uint32_t>(index));
                     }
                     // A repeated corner makes the face degenerate by construction (as the OBJ reader says).
-                    for (std::size_t a = 0; a < polygon.size(); ++a) {
-                        for (std::size_t b = a + 1; b < polygon.size(); ++b) {
-                            if (polygon[a] == polygon[b]) {
-                                reader.fail("face " + std::to_string(f) + " uses vertex " + std::to_string(polygon[a]) +
-                                            " twice");
-                            }
-                        }
+                    if (const auto v = repeatedCorner(polygon)) {
+                        reader.fail("face " + std::to_string(f) + " uses vertex " + std::to_string(*v) + " twice");
                     }
                     mesh.faces.add(polygon);
                 }

@@ -123,6 +123,17 @@ TEST(ObjRead, RejectsOutOfRangeIndicesWithLine) {
     // A corner repeated within a face (also through a relative index): degenerate by construction.
     const auto repeated = writeBytes(dir / "repeated.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 -3\n");
     expectIoError([&] { readMesh(repeated); }, repeated, Where::Line, 5, "uses vertex 1 twice");
+    // A hostile polygon of 200,000 corners: found by sorting (a pairwise test would take ~2e10 comparisons).
+    std::string vertices;
+    std::string face = "f";
+    for (int k = 1; k <= 200000; ++k) {
+        vertices += "v " + std::to_string(k) + " 0 0\n";
+        face += " " + std::to_string(k);
+    }
+    const auto huge = writeBytes(dir / "huge.obj", vertices + face + " 77777\n");
+    expectIoError([&] { readMesh(huge); }, huge, Where::Line, 200001, "uses vertex 77777 twice");
+    EXPECT_EQ(repeatedCorner(std::vector<std::uint32_t>{5, 9, 2}), std::nullopt);
+    EXPECT_EQ(repeatedCorner(std::vector<std::uint32_t>{5, 9, 2, 9}), std::optional<std::uint32_t>(9));
 }
 
 TEST(MeshRead, ManyFilesInOrderAndTheFirstFailureReported) {

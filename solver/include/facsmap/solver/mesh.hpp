@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -79,5 +80,9 @@ struct Bounds {
     double diagonal() const { return extent().norm(); }
 };
 Bounds boundsOf(const Positions& positions);
+
+/// A vertex that `face` lists more than once (a degenerate face), if any: quadratic for small faces, a sorted copy
+/// for large ones, so a hostile file's million-corner face costs O(k log k).
+std::optional<std::uint32_t> repeatedCorner(std::span<const std::uint32_t> face);
 
 } // namespace facsmap
