@@ -393,6 +393,15 @@ bool sidesAgree(int a, int b) {
     return a < 0 || b < 0 || a / 2 != b / 2 || a == b;
 }
 
+// A point on `triangle` at barycentrics (b1, b2), as far as anchorOf needs it (no offset, no weight).
+BoundPoint pointOn(std::uint32_t triangle, const Eigen::Vector2d& bary) {
+    BoundPoint b;
+    b.triangle = triangle;
+    b.b1 = static_cast<float>(bary[0]);
+    b.b2 = static_cast<float>(bary[1]);
+    return b;
+}
+
 // The template vertex a bound point follows most: the corner with the largest barycentric weight.
 std::uint32_t anchorOf(const TemplateSurface& surface, const BoundPoint& b) {
     const Triangle& t = surface.triangles()[b.triangle];
@@ -516,6 +525,21 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
         }
         return agree;
     };
+    // The closest point to p on the triangles of the ball's vertices on a's side (the ball grown around a); with
+    // wholeOnly, only on triangles whose every corner is on a's side.
+    auto closestOnSide = [&](const Eigen::Vector3d& p, std::uint32_t a, bool wholeOnly, const Scratch& scratch,
+                             double& best, std::uint32_t& triangle, Eigen::Vector2d& bary) {
+        for (std::uint32_t v : scratch.ball.members()) {
+            if (!sidesAgree(side[a], side[v]))
+                continue;
+            for (std::uint32_t t : surface.incident(v)) {
+                const Triangle& c = surface.triangles()[t];
+                if (!wholeOnly || (sidesAgree(side[a], side[c[0]]) && sidesAgree(side[a], side[c[1]]) &&
+                                   sidesAgree(side[a], side[c[2]])))
+                    surface.consider(p, t, best, triangle, bary);
+            }
+        }
+    };
     // What rebinding vertex i could gain, given the present anchors (reads only).
     struct Proposal {
         int current = 0; // neighbours agreeing with i's present anchor
@@ -542,30 +566,10 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
             // The closest point on the template near this neighbour's anchor, on its side of an opening (near
             // a mouth corner the ball reaches round the corner onto the other lip).
             scratch.ball.grow(a, kStretch * (p - surface.position(a)).norm() + slack(a));
-            // wholeOnly: only triangles with every corner on a's side.
-            auto closestOnSide = [&](bool wholeOnly, double& best, std::uint32_t& triangle, Eigen::Vector2d& bary) {
-                for (std::uint32_t v : scratch.ball.members()) {
-                    if (!sidesAgree(side[a], side[v]))
-                        continue;
-                    for (std::uint32_t t : surface.incident(v)) {
-                        const Triangle& c = surface.triangles()[t];
-                        if (!wholeOnly || (sidesAgree(side[a], side[c[0]]) && sidesAgree(side[a], side[c[1]]) &&
-                                           sidesAgree(side[a], side[c[2]])))
-                            surface.consider(p, t, best, triangle, bary);
-                    }
-                }
-            };
-            auto pointOn = [](std::uint32_t triangle, const Eigen::Vector2d& bary) {
-                BoundPoint b;
-                b.triangle = triangle;
-                b.b1 = static_cast<float>(bary[0]);
-                b.b2 = static_cast<float>(bary[1]);
-                return b;
-            };
             double best = std::numeric_limits<double>::infinity();
             std::uint32_t triangle = 0;
             Eigen::Vector2d bary(0, 0);
-            closestOnSide(false, best, triangle, bary);
+            closestOnSide(p, a, false, scratch, best, triangle, bary);
             BoundPoint trial = pointOn(triangle, bary);
             // Near a corner, a triangle of a vertex on a's side can have its other corners on the other side, and
             // the closest point on it then anchors there again. Where a triangle wholly on a's side is about as
@@ -581,7 +585,7 @@ void makeNeighbourhoodConsistent(const TemplateSurface& surface, const Mesh& tar
                 double wholeBest = std::numeric_limits<double>::infinity();
                 std::uint32_t wholeTriangle = 0;
                 Eigen::Vector2d wholeBary(0, 0);
-                closestOnSide(true, wholeBest, wholeTriangle, wholeBary);
+                closestOnSide(p, a, true, scratch, wholeBest, wholeTriangle, wholeBary);
                 if (std::isfinite(wholeBest) && std::sqrt(wholeBest) <= std::sqrt(best) + 0.05 * slack(a)) {
                     best = wholeBest;
                     triangle = wholeTriangle;
