@@ -105,11 +105,11 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
         lmVertex.push_back(v);
         lmTarget.push_back(targetLandmarks.positionOf(name, target)); // throws for an out-of-range vertex
     }
+    std::string list; // the names in common, for the messages below
+    for (const auto& name : names) {
+        list += (list.empty() ? "" : ", ") + name;
+    }
     if (names.size() < 5) {
-        std::string list;
-        for (const auto& n : names) {
-            list += (list.empty() ? "" : ", ") + n;
-        }
         throw InvalidInput("template and target have " + std::to_string(names.size()) +
                            " landmarks in common (" + (list.empty() ? "none" : list) + "); at least 5 are needed");
     }
@@ -128,10 +128,6 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
         const Eigen::Vector3d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvalues();
         return spread[2] > 0.0 && spread[1] > 1e-12 * spread[2]; // not all on one point or one line
     };
-    std::string list;
-    for (const auto& name : names) {
-        list += (list.empty() ? "" : ", ") + name;
-    }
     if (!spanned(lmTo)) {
         throw InvalidInput("target landmarks: the " + std::to_string(names.size()) + " in common with the template (" +
                            list + ") lie on one point or one line; they cannot place the template");
@@ -143,7 +139,7 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
 
     ConformResult result;
     RegistrationReport& report = result.report;
-    report.unmatchedLandmarks = unmatched;
+    report.unmatchedLandmarks = std::move(unmatched);
     report.targetKind = target.isPointCloud() ? "point cloud" : "mesh";
     report.targetUnits = targetLandmarks.units;
     report.templateVertices = region.size();
