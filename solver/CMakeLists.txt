@@ -24,6 +24,7 @@ add_library(facsmap_solver
   src/discrete_geometry.cpp
   src/one_ring_transform.cpp
   src/prefactored_solver.cpp
+  src/delta_smoothing.cpp
   src/deviation_transfer.cpp
   src/surface_binding.cpp
   src/rig_file.cpp

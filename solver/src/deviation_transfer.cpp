@@ -2,6 +2,7 @@
 
 #include "facsmap/solver/error.hpp"
 
+#include "delta_smoothing.hpp"
 #include "parallel_for.hpp"
 
 #include <Eigen/LU>
@@ -44,42 +45,101 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> averagingMatrix(const OneRings& rin
     return s;
 }
 
-// out = S in for an n x 9 row-major block: the same sums in the same order as Eigen's sparse x dense product
-// (bit-identical), with the 9 columns fixed at compile time so they stay in registers.
-// It is the largest per-AU cost (20 passes), so x86-64 builds also carry an AVX2 clone, picked at load time where
-// the CPU has it. AVX2 without FMA: the compiler cannot contract a multiply-add, so both clones round alike and the
-// result does not depend on the machine.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-void smoothOnce(const Eigen::SparseMatrix<double, Eigen::RowMajor>& s, const double* in, double* out) {
-    const int* outer = s.outerIndexPtr();
-    const int* inner = s.innerIndexPtr();
-    const double* value = s.valuePtr();
-    for (Eigen::Index i = 0; i < s.rows(); ++i) {
-        double sum[9] = {};
-        for (int k = outer[i]; k < outer[i + 1]; ++k) {
-            const double* row = in + static_cast<std::ptrdiff_t>(inner[k]) * 9;
-            const double v = value[k];
-            for (int c = 0; c < 9; ++c) sum[c] += v * row[c];
+// Consecutive groups of `jobs` AUs smoothed in one table: at most kMaxSmoothedTogether each, a multiple of the
+// workers in number and of equal size within one, so every worker gets the same share of AUs.
+struct Batches {
+    std::size_t count = 0;
+    std::size_t base = 0;  // AUs in each batch...
+    std::size_t extra = 0; // ...plus one in the first `extra`
+    std::size_t first(std::size_t b) const { return b * base + std::min(b, extra); }
+    std::size_t size(std::size_t b) const { return base + (b < extra ? 1 : 0); }
+};
+
+Batches batchesOf(std::size_t jobs, unsigned workers) {
+    Batches batches;
+    if (jobs == 0) {
+        return batches;
+    }
+    const std::size_t perRound = std::max<std::size_t>(workers, 1) * detail::kMaxSmoothedTogether;
+    const std::size_t rounds = (jobs + perRound - 1) / perRound;
+    batches.count = std::min(jobs, std::max<std::size_t>(workers, 1) * rounds);
+    batches.base = jobs / batches.count;
+    batches.extra = jobs % batches.count;
+    return batches;
+}
+
+// Per-worker scratch of the transform fit and smoothing for one batch.
+struct DeltaScratch {
+    std::vector<double> fit; // one shape's T, n x 9
+    std::vector<float> partner;
+
+    DeltaScratch(std::size_t vertices, int passes)
+        : fit(9 * vertices), partner(passes > 0 ? 9 * detail::kMaxSmoothedTogether * vertices : 0) {}
+};
+
+// Delta = T - I of `shapes` into `deltas` (vertex-major, the shapes' 9 floats side by side, column-major 3x3),
+// smoothed `passes` times.
+void smoothedDeltas(const TransferSource& source, int passes, std::span<const Positions> shapes, float* deltas,
+                    DeltaScratch& scratch) {
+    const auto n = static_cast<std::size_t>(source.neutral().rows());
+    const std::size_t width = 9 * shapes.size();
+    for (std::size_t a = 0; a < shapes.size(); ++a) {
+        source.basis().transformsInto(shapes[a], scratch.fit);
+        const double* t = scratch.fit.data();
+        for (std::size_t i = 0; i < n; ++i) {
+            float* out = deltas + i * width + 9 * a;
+            for (int c = 0; c < 9; ++c) out[c] = static_cast<float>(t[9 * i + c] - (c % 4 == 0 ? 1.0 : 0.0));
         }
-        for (int c = 0; c < 9; ++c) out[i * 9 + c] = sum[c];
+    }
+    if (passes > 0) {
+        detail::smoothDeltas(source.ringAveraging(), shapes.size(), passes, deltas, scratch.partner.data());
     }
 }
 
-// T of every vertex for one shape, smoothed `passes` times, into `table` (n x 9); `partner` is scratch of the same
-// size. The passes ping-pong between the two; an odd count ends with a copy back.
-void smoothedTransforms(const TransferSource& source, int passes, const Positions& shape, double* table, double* partner) {
-    const std::size_t entries = 9 * static_cast<std::size_t>(source.neutral().rows());
-    source.basis().transformsInto(shape, std::span<double>(table, entries));
-    double* current = table;
-    double* next = partner;
-    for (int pass = 0; pass < passes; ++pass) {
-        smoothOnce(source.ringAveraging(), current, next);
-        std::swap(current, next);
-    }
-    if (current != table) {
-        std::copy(current, current + entries, table);
+// The edge term's part of A^T b for one AU, gathered per vertex. The energy's edge targets are, per directed ring
+// edge (i, j), r_ij = Delta_i l_ij + (u_i - u_j) with l_ji = -l_ij (see run()); row i of A^T b takes w_ij r_ij from
+// its own edges and -w_ji r_ji from its neighbours', together
+//   b_i = Delta_i L_i + sum_j (w_ji Delta_j l_ij - W_ij u_j) + (sum_j W_ij) u_i,
+// with L_i = sum_j w_ij l_ij and W_ij = w_ij + w_ji. Gathered, every row is summed in registers and stored once;
+// the scatter it replaces loaded and stored two rows per edge.
+struct EdgeGather {
+    Positions vertexLever;  // L_i
+    Positions reverseLever; // w_ji l_ij per directed edge (i, j)
+};
+
+// b (n x 3, row-major) of one AU from its Delta table (vertex i's 9 floats at table + stride * i) and, in
+// residual mode, its displacement u (n x 3, row-major; nullptr in plain mode).
+void gatherRightHandSide(const OneRings& rings, const EdgeGather& gather, std::span<const double> pairWeight,
+                         std::span<const double> pairWeightSum, const float* table, std::size_t stride,
+                         const double* u, double* b) {
+    const auto& offsets = rings.offsets();
+    const auto& flat = rings.flatNeighbours();
+    const double* vertexLever = gather.vertexLever.data();
+    const double* reverseLever = gather.reverseLever.data();
+    for (std::size_t i = 0; i < rings.vertexCount(); ++i) {
+        const float* d = table + stride * i;
+        const double* l = vertexLever + 3 * i;
+        double sum[3];
+        for (int c = 0; c < 3; ++c) {
+            sum[c] = static_cast<double>(d[c]) * l[0] + static_cast<double>(d[3 + c]) * l[1] +
+                     static_cast<double>(d[6 + c]) * l[2];
+        }
+        if (u != nullptr) {
+            for (int c = 0; c < 3; ++c) sum[c] += pairWeightSum[i] * u[3 * i + c];
+        }
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+            const std::size_t j = flat[e];
+            const float* dj = table + stride * j;
+            const double* r = reverseLever + 3 * static_cast<std::size_t>(e);
+            for (int c = 0; c < 3; ++c) {
+                sum[c] += static_cast<double>(dj[c]) * r[0] + static_cast<double>(dj[3 + c]) * r[1] +
+                          static_cast<double>(dj[6 + c]) * r[2];
+            }
+            if (u != nullptr) {
+                for (int c = 0; c < 3; ++c) sum[c] -= pairWeight[e] * u[3 * j + c];
+            }
+        }
+        for (int c = 0; c < 3; ++c) b[3 * i + c] = sum[c];
     }
 }
 
@@ -113,7 +173,7 @@ TransferSource::TransferSource(const Positions& sourceNeutral, std::span<const T
 SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const Positions> sourceShapes,
                                    int smoothingPasses, unsigned threads)
     : vertexCount_(static_cast<std::size_t>(source.neutral().rows())), smoothingPasses_(smoothingPasses),
-      tables_(sourceShapes.size()) {
+      deviations_(sourceShapes.size()) {
     if (smoothingPasses < 0) {
         throw InvalidInput("SourceTransforms: negative smoothing passes");
     }
@@ -121,11 +181,23 @@ SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const
         checkPositions(sourceShapes[k], vertexCount_, "SourceTransforms: source shape " + std::to_string(k));
     }
     const unsigned workers = workerCount(threads, sourceShapes.size());
-    std::vector<std::vector<double>> partners(workers, std::vector<double>(smoothingPasses > 0 ? 9 * vertexCount_ : 0));
-    detail::parallelForStrided(sourceShapes.size(), workers, [&](unsigned worker, std::size_t k) {
-        tables_[k].resize(9 * vertexCount_);
-        smoothedTransforms(source, smoothingPasses, sourceShapes[k], tables_[k].data(),
-                           partners[worker].data());
+    const Batches batches = batchesOf(sourceShapes.size(), workers);
+    std::vector<DeltaScratch> scratch(std::min<std::size_t>(workers, batches.count),
+                                      DeltaScratch(vertexCount_, smoothingPasses));
+    std::vector<std::vector<float>> tables(scratch.size());
+    detail::parallelForStrided(batches.count, scratch.size(), [&](unsigned worker, std::size_t b) {
+        const std::size_t first = batches.first(b);
+        const std::size_t count = batches.size(b);
+        std::vector<float>& table = tables[worker];
+        table.resize(9 * count * vertexCount_);
+        smoothedDeltas(source, smoothingPasses, sourceShapes.subspan(first, count), table.data(), scratch[worker]);
+        for (std::size_t a = 0; a < count; ++a) {
+            std::vector<float>& own = deviations_[first + a];
+            own.resize(9 * vertexCount_);
+            for (std::size_t i = 0; i < vertexCount_; ++i) {
+                std::copy_n(table.data() + 9 * (i * count + a), 9, own.data() + 9 * i);
+            }
+        }
     });
 }
 
@@ -144,6 +216,11 @@ struct DeviationTransfer::System {
     Eigen::Matrix3d toTarget;
     Eigen::Matrix3d toSource;
     std::unique_ptr<PrefactoredSolver> solver;
+    // For the right-hand side gathered per vertex (see EdgeGather): per directed ring edge (i, j) the index of
+    // (j, i), W_ij = w_ij + w_ji, and per vertex sum_j W_ij.
+    std::vector<std::uint32_t> reverseEdge;
+    std::vector<double> pairWeight;
+    std::vector<double> pairWeightSum;
 
     // The edge term's part of A^T b for one shape's per-edge targets r.
     Positions edgeRightHandSide(const Positions& edgeTargets) const {
@@ -216,6 +293,25 @@ DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<c
         }
     }
     s.targetEdgesInSource = s.targetEdges * s.toSource.transpose();
+    s.reverseEdge.resize(edges);
+    s.pairWeight.resize(edges);
+    s.pairWeightSum.assign(s.n, 0.0);
+    for (std::size_t i = 0; i < s.n; ++i) {
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+            const std::uint32_t j = flat[e];
+            const auto* back = std::find(flat.data() + offsets[j], flat.data() + offsets[j + 1], static_cast<std::uint32_t>(i));
+            if (back == flat.data() + offsets[j + 1]) {
+                throw InvalidInput("DeviationTransfer: the triangles give non-symmetric 1-rings");
+            }
+            s.reverseEdge[e] = static_cast<std::uint32_t>(back - flat.data());
+        }
+    }
+    for (std::size_t i = 0; i < s.n; ++i) {
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+            s.pairWeight[e] = s.weights[e] + s.weights[s.reverseEdge[e]];
+            s.pairWeightSum[i] += s.pairWeight[e];
+        }
+    }
     for (std::uint32_t a : anchors) {
         entries.emplace_back(a, a, options.anchorWeight);
     }
@@ -298,6 +394,15 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
             if (residual) lever.row(e) -= v.row(row) - v.row(flat[e]);
         }
     }
+    EdgeGather gather;
+    gather.vertexLever = Positions::Zero(size, 3);
+    gather.reverseLever.resize(static_cast<Eigen::Index>(flat.size()), 3);
+    for (std::size_t i = 0; i < s.n; ++i) {
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+            gather.vertexLever.row(static_cast<Eigen::Index>(i)) += s.weights[e] * lever.row(e);
+            gather.reverseLever.row(e) = s.weights[s.reverseEdge[e]] * lever.row(e);
+        }
+    }
     Positions normalLever;
     if (normalTerm) {
         normalLever = s.targetDeltaInSource;
@@ -308,66 +413,58 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
     // The curvature-normal term's part of A^T b, kept apart: the edge-length refinement changes the edge targets only.
     Eigen::MatrixXd normalPart(normalTerm ? size : 0, static_cast<Eigen::Index>(3 * shapes));
     const unsigned threads = workerCount(s.options.threads, shapes);
-    // Per worker: the AU's 3x3 transforms as an n x 9 row-major block (column-major 3x3 per row) and its smoothing
-    // partner, reused from AU to AU so they stay in cache and are not faulted in again per AU.
-    using Block = Eigen::Matrix<double, Eigen::Dynamic, 9, Eigen::RowMajor>;
+    // Per worker: a batch of AUs' smoothed Delta table and its scratch, reused from batch to batch so they stay in
+    // cache and are not faulted in again.
     const bool prepared = transforms != nullptr;
-    std::vector<Block> tables(prepared ? 0 : threads, Block(size, 9));
-    std::vector<Block> partners(!prepared && s.options.transformSmoothing > 0 ? threads : 0, Block(size, 9));
-    std::vector<Positions> sums(threads, Positions(size, 3));
-    detail::parallelForStrided(shapes, threads, [&](unsigned worker, std::size_t k) {
-        const double* table = nullptr;
-        if (prepared) {
-            table = transforms->table(k).data();
-        } else {
-            smoothedTransforms(source, s.options.transformSmoothing, sourceShapes[k], tables[worker].data(),
-                               partners.empty() ? nullptr : partners[worker].data());
-            table = tables[worker].data();
+    const Batches batches = batchesOf(shapes, threads);
+    const std::size_t workers = std::min<std::size_t>(threads, batches.count);
+    std::vector<DeltaScratch> scratch(prepared ? 0 : workers, DeltaScratch(s.n, s.options.transformSmoothing));
+    std::vector<std::vector<float>> tables(prepared ? 0 : workers,
+                                           std::vector<float>(9 * detail::kMaxSmoothedTogether * s.n));
+    std::vector<Positions> sums(workers, Positions(size, 3));
+    std::vector<Positions> displacements(workers, Positions(residual ? size : 0, 3));
+    detail::parallelForStrided(batches.count, workers, [&](unsigned worker, std::size_t batch) {
+        const std::size_t first = batches.first(batch);
+        const std::size_t count = batches.size(batch);
+        if (!prepared) {
+            smoothedDeltas(source, s.options.transformSmoothing, sourceShapes.subspan(first, count),
+                           tables[worker].data(), scratch[worker]);
         }
-        const Positions& deformed = sourceShapes[k];
-        Positions& b = sums[worker];
-        b.setZero();
-        Positions normalTargets(normalTerm ? size : 0, 3);
-        const Positions deformedDelta = normalTerm && residual ? Positions(source.laplacian() * (deformed - v)) : Positions();
-        // Every edge target carries the factor M, so the sums are taken without it and M is applied once per
-        // vertex at the end. Plain scalars: this loop runs per AU over every ring edge.
-        const double* vp = v.data();
-        const double* xp = deformed.data();
-        const double* lp = lever.data();
-        double* bp = b.data();
-        for (std::size_t i = 0; i < s.n; ++i) {
-            const double* t = table + 9 * i;
-            const double delta[9] = {t[0] - 1.0, t[1], t[2], t[3], t[4] - 1.0, t[5], t[6], t[7], t[8] - 1.0};
-            const double ui[3] = {xp[3 * i] - vp[3 * i], xp[3 * i + 1] - vp[3 * i + 1], xp[3 * i + 2] - vp[3 * i + 2]};
-            for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-                const std::size_t j = flat[e];
-                const double* l = lp + 3 * static_cast<std::size_t>(e);
-                double r[3];
-                for (int c = 0; c < 3; ++c) r[c] = delta[c] * l[0] + delta[3 + c] * l[1] + delta[6 + c] * l[2];
-                if (residual) {
-                    for (int c = 0; c < 3; ++c) r[c] += ui[c] - (xp[3 * j + c] - vp[3 * j + c]);
+        for (std::size_t k = first; k < first + count; ++k) {
+            // Row i's Delta_i: 9 floats, `stride` apart from vertex to vertex.
+            const float* table = prepared ? transforms->deviations(k).data() : tables[worker].data() + 9 * (k - first);
+            const std::size_t stride = prepared ? 9 : 9 * count;
+            const Positions& deformed = sourceShapes[k];
+            Positions& b = sums[worker];
+            // Every edge target carries the factor M, so the sums are taken without it and M is applied once per
+            // vertex at the end.
+            Positions& u = displacements[worker]; // u = source shape - source neutral
+            if (residual) {
+                u = deformed - v;
+            }
+            gatherRightHandSide(s.rings, gather, s.pairWeight, s.pairWeightSum, table, stride,
+                                residual ? u.data() : nullptr, b.data());
+            Positions normalTargets(normalTerm ? size : 0, 3);
+            if (normalTerm) {
+                const Positions deformedDelta = residual ? Positions(source.laplacian() * u) : Positions();
+                for (std::size_t i = 0; i < s.n; ++i) {
+                    const auto row = static_cast<Eigen::Index>(i);
+                    double delta[9];
+                    for (int c = 0; c < 9; ++c) delta[c] = table[stride * i + c];
+                    Eigen::Vector3d local = Eigen::Map<const Eigen::Matrix3d>(delta) * normalLever.row(row).transpose();
+                    if (residual) local += deformedDelta.row(row).transpose();
+                    normalTargets.row(row) = (M * local).transpose();
                 }
-                const double w = s.weights[e];
-                for (int c = 0; c < 3; ++c) {
-                    bp[3 * i + c] += w * r[c];
-                    bp[3 * j + c] -= w * r[c];
-                }
+            }
+            if (!M.isIdentity(0.0)) {
+                b = b * M.transpose();
             }
             if (normalTerm) {
-                const auto row = static_cast<Eigen::Index>(i);
-                Eigen::Vector3d local = Eigen::Map<const Eigen::Matrix3d>(delta) * normalLever.row(row).transpose();
-                if (residual) local += deformedDelta.row(row).transpose();
-                normalTargets.row(row) = (M * local).transpose();
+                normalPart.middleCols(static_cast<Eigen::Index>(3 * k), 3) =
+                    s.options.normalWeight * (s.laplacian.transpose() * normalTargets);
             }
+            rhs.middleCols(static_cast<Eigen::Index>(3 * k), 3) = b;
         }
-        if (!M.isIdentity(0.0)) {
-            b = b * M.transpose();
-        }
-        if (normalTerm) {
-            normalPart.middleCols(static_cast<Eigen::Index>(3 * k), 3) =
-                s.options.normalWeight * (s.laplacian.transpose() * normalTargets);
-        }
-        rhs.middleCols(static_cast<Eigen::Index>(3 * k), 3) = b;
     });
     if (normalTerm) {
         rhs += normalPart;

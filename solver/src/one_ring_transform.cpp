@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace facsmap {
 namespace {
@@ -48,8 +49,10 @@ constexpr std::size_t kSums = 7;
 // The per-AU pass: what discrete_geometry computes in three (mixedVoronoiAreas, meanCurvatureNormals,
 // vertexNormals), with the same formulas in one pass: each corner's cotangent is computed once instead of twice,
 // and every corner's sine is the triangle's |cross product| (twice its area), one square root per triangle.
-// `sums` must be zero on entry.
-void accumulateTriangleSums(const double* p, std::span<const Triangle> triangles, double* sums, std::size_t stride) {
+// `sums` must be zero on entry. Where `wanted` is given, only triangles with a corner v whose row has
+// sums[stride * v + wanted] != 0 are summed (the rows of other vertices are left incomplete).
+void accumulateTriangleSums(const double* p, std::span<const Triangle> triangles, double* sums, std::size_t stride,
+                            std::optional<std::size_t> wanted = std::nullopt) {
     const double maxCotangent = CotangentOptions{}.maxCotangent;
     // Plain scalars: Eigen's fixed-size 3-vectors, mapped from the position array, ran at half this speed here.
     const auto sub = [](const double* x, const double* y, double* out) {
@@ -59,6 +62,10 @@ void accumulateTriangleSums(const double* p, std::span<const Triangle> triangles
     };
     const auto dot = [](const double* x, const double* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
     for (const Triangle& tri : triangles) {
+        if (wanted && sums[stride * tri[0] + *wanted] == 0.0 && sums[stride * tri[1] + *wanted] == 0.0 &&
+            sums[stride * tri[2] + *wanted] == 0.0) {
+            continue;
+        }
         const double* q[3] = {p + 3 * static_cast<std::size_t>(tri[0]), p + 3 * static_cast<std::size_t>(tri[1]),
                               p + 3 * static_cast<std::size_t>(tri[2])};
         // side[c] = q[c+1] - q[c]; the corner at q[c] sees u = side[c] and w = -side[c+2].
@@ -206,15 +213,40 @@ void OneRingBasis::transformsInto(const Positions& deformed, std::span<double> t
     }
     // The table is the triangle pass's accumulator first (kSums of each row's 9 numbers) and receives T_i in place:
     // row i of the sums is read only for vertex i, before T_i overwrites it. No workspace is allocated per AU.
+    // T_i depends on the closed 1-ring of i alone. Where none of it moved (an AU leaves most of a face exactly where
+    // it was), T_i is I by definition and not fitted: it would only be I up to rounding, at the full cost. The two
+    // spare numbers of each row mark the moved vertices and those to fit.
+    constexpr std::size_t kMoved = 8;
+    constexpr std::size_t kFit = 7;
+    static_assert(kSums <= kFit);
     std::fill(table.begin(), table.end(), 0.0);
-    accumulateTriangleSums(deformed.data(), triangles_, table.data(), 9);
     const auto& offsets = rings_.offsets();
     const auto& flat = rings_.flatNeighbours();
     const double* p = neutral_.data();
     const double* q = deformed.data();
+    const std::size_t n = inverses_.size();
+    for (std::size_t i = 0; i < n; ++i) {
+        if (p[3 * i] != q[3 * i] || p[3 * i + 1] != q[3 * i + 1] || p[3 * i + 2] != q[3 * i + 2]) {
+            table[9 * i + kMoved] = 1.0;
+        }
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        bool fit = table[9 * i + kMoved] != 0.0;
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1] && !fit; ++e) {
+            fit = table[9 * static_cast<std::size_t>(flat[e]) + kMoved] != 0.0;
+        }
+        table[9 * i + kFit] = fit ? 1.0 : 0.0;
+    }
+    accumulateTriangleSums(deformed.data(), triangles_, table.data(), 9, kFit);
     // Per AU frame and vertex: cross = V~ V^T accumulated in scalars (Eigen's fixed-size temporaries cost twice as
     // much here), then T = (cross + eps I) (V V^T + eps I)^-1.
-    for (std::size_t i = 0; i < inverses_.size(); ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
+        double* out = table.data() + 9 * i;
+        if (out[kFit] == 0.0) {
+            std::fill(out, out + 9, 0.0);
+            out[0] = out[4] = out[8] = 1.0;
+            continue;
+        }
         double c[9] = {}; // column-major
         double edgeSum = 0.0;
         const double* pi = p + 3 * i;
@@ -229,7 +261,6 @@ void OneRingBasis::transformsInto(const Positions& deformed, std::span<double> t
                 for (int r = 0; r < 3; ++r) c[3 * col + r] += d[r] * en[col];
             }
         }
-        double* out = table.data() + 9 * i;
         const std::uint32_t ringSize = offsets[i + 1] - offsets[i];
         double dn[3];
         normalColumn(out, ringSize == 0 ? 0.0 : edgeSum / static_cast<double>(ringSize), rings_.isBoundary(i), options_,

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <mutex>
 #include <vector>
 
@@ -19,68 +20,113 @@ namespace facsmap {
 namespace {
 
 using Ldlt = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
+using RowMajorL = Eigen::SparseMatrix<double, Eigen::RowMajor>;
 
-// P^T L^-T D^-1 L^-1 P b for all columns at once. Eigen's own solve sweeps the factor once per column; here every
-// sweep updates whole rows of a row-major copy, so L is read once and the column loop is contiguous. Each column sees
-// exactly Eigen's operations in Eigen's order, so the result is bit-identical to ldlt.solve(rhs).
-void solveLdlt(const Ldlt& ldlt, const Eigen::Ref<const Eigen::MatrixXd>& rhs, Eigen::Ref<Eigen::MatrixXd> x) {
-    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-    const Eigen::SparseMatrix<double>& l = ldlt.matrixL().nestedExpression();
-    const auto n = rhs.rows();
-    const auto cols = rhs.cols();
-    const auto& p = ldlt.permutationP().indices();
-    RowMajor y(n, cols);
-    if (p.size() > 0) {
-        for (Eigen::Index i = 0; i < n; ++i) y.row(p[i]) = rhs.row(i);
-    } else {
-        y = rhs;
+// Four doubles, loaded and stored unaligned. GCC's generic vectors: the AVX2 clone does each as one instruction,
+// the baseline clone as two SSE ones; both are plain IEEE multiplies and subtractions (the clone has no FMA to
+// contract them into), so the result does not depend on the machine.
+typedef double Lanes __attribute__((vector_size(32), aligned(8)));
+
+// The sweeps of P^T L^-T D^-1 L^-1 P for a row-major block y of 4 * Vectors columns. Both sweeps gather: row i takes
+// sum_j L_ij y_j (forward, from `rows`, L's strictly lower triangle by rows) or sum_r L_ri y_r (backward, L's own
+// columns) into vector registers and stores once. Eigen's forward sweep scatters, a load and a store of y per factor
+// entry; the gather applies the same updates to each y_i in the same order (ascending j), so every column gets
+// exactly Eigen's operations and the result is bit-identical to ldlt.solve(rhs), at half the time (ICT template,
+// 105 columns on one core: 8.8 ms against 17.5).
+template <int Vectors>
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void sweeps(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& inverseD, double* y) {
+    constexpr int width = 4 * Vectors;
+    const Eigen::Index n = rows.rows();
+    {
+        const int* outer = rows.outerIndexPtr();
+        const int* inner = rows.innerIndexPtr();
+        const double* value = rows.valuePtr();
+        for (Eigen::Index i = 0; i < n; ++i) {
+            double* yi = y + i * width;
+            Lanes sum[Vectors];
+            for (int c = 0; c < Vectors; ++c) std::memcpy(&sum[c], yi + 4 * c, sizeof(Lanes));
+            for (int k = outer[i]; k < outer[i + 1]; ++k) {
+                const double* yj = y + static_cast<std::ptrdiff_t>(inner[k]) * width;
+                const double v = value[k];
+                for (int c = 0; c < Vectors; ++c) {
+                    Lanes lanes;
+                    std::memcpy(&lanes, yj + 4 * c, sizeof(Lanes));
+                    sum[c] -= lanes * v;
+                }
+            }
+            for (int c = 0; c < Vectors; ++c) std::memcpy(yi + 4 * c, &sum[c], sizeof(Lanes));
+        }
     }
+    for (Eigen::Index i = 0; i < n; ++i) {
+        for (int c = 0; c < width; ++c) y[i * width + c] *= inverseD[i];
+    }
+    const Eigen::SparseMatrix<double>& l = ldlt.matrixL().nestedExpression();
     const int* outer = l.outerIndexPtr();
     const int* inner = l.innerIndexPtr();
     const double* value = l.valuePtr();
-    // Unit lower: forward substitution, column by column of L.
-    for (Eigen::Index i = 0; i < n; ++i) {
-        const double* yi = y.data() + i * cols;
-        for (int k = outer[i]; k < outer[i + 1]; ++k) {
-            const Eigen::Index r = inner[k];
-            if (r <= i) continue;
-            double* yr = y.data() + r * cols;
-            const double v = value[k];
-            for (Eigen::Index c = 0; c < cols; ++c) yr[c] -= yi[c] * v;
-        }
-    }
-    const Eigen::VectorXd inverse = ldlt.vectorD().cwiseInverse();
-    for (Eigen::Index i = 0; i < n; ++i) y.row(i) *= inverse[i];
-    // Unit upper L^T: backward substitution, row i of L^T is column i of L.
     for (Eigen::Index i = n - 1; i >= 0; --i) {
-        double* yi = y.data() + i * cols;
+        double* yi = y + i * width;
+        Lanes sum[Vectors];
+        for (int c = 0; c < Vectors; ++c) std::memcpy(&sum[c], yi + 4 * c, sizeof(Lanes));
         for (int k = outer[i]; k < outer[i + 1]; ++k) {
             const Eigen::Index r = inner[k];
             if (r <= i) continue;
-            const double* yr = y.data() + r * cols;
+            const double* yr = y + r * width;
             const double v = value[k];
-            for (Eigen::Index c = 0; c < cols; ++c) yi[c] -= v * yr[c];
+            for (int c = 0; c < Vectors; ++c) {
+                Lanes lanes;
+                std::memcpy(&lanes, yr + 4 * c, sizeof(Lanes));
+                sum[c] -= v * lanes;
+            }
         }
+        for (int c = 0; c < Vectors; ++c) std::memcpy(yi + 4 * c, &sum[c], sizeof(Lanes));
+    }
+}
+
+constexpr Eigen::Index kMaxSolveBlock = 32; // columns per sweep: 8 vectors of sums, within AVX2's 16 registers
+
+// x = A^-1 rhs for at most kMaxSolveBlock columns: the columns are permuted into a row-major block padded with zero
+// columns to a multiple of 4, swept, and permuted back.
+void solveLdlt(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& inverseD,
+               const Eigen::Ref<const Eigen::MatrixXd>& rhs, Eigen::Ref<Eigen::MatrixXd> x) {
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    const auto n = rhs.rows();
+    const auto cols = rhs.cols();
+    const Eigen::Index vectors = (cols + 3) / 4;
+    const auto& p = ldlt.permutationP().indices();
+    RowMajor y = RowMajor::Zero(n, 4 * vectors);
+    for (Eigen::Index i = 0; i < n; ++i) y.row(p.size() > 0 ? p[i] : i).head(cols) = rhs.row(i);
+    switch (vectors) {
+    case 1: sweeps<1>(ldlt, rows, inverseD, y.data()); break;
+    case 2: sweeps<2>(ldlt, rows, inverseD, y.data()); break;
+    case 3: sweeps<3>(ldlt, rows, inverseD, y.data()); break;
+    case 4: sweeps<4>(ldlt, rows, inverseD, y.data()); break;
+    case 5: sweeps<5>(ldlt, rows, inverseD, y.data()); break;
+    case 6: sweeps<6>(ldlt, rows, inverseD, y.data()); break;
+    case 7: sweeps<7>(ldlt, rows, inverseD, y.data()); break;
+    case 8: sweeps<8>(ldlt, rows, inverseD, y.data()); break;
+    default: throw SolverError("solveLdlt: " + std::to_string(cols) + " columns in one block");
     }
     const auto& pinv = ldlt.permutationPinv().indices();
-    if (pinv.size() > 0) {
-        for (Eigen::Index i = 0; i < n; ++i) x.row(pinv[i]) = y.row(i);
-    } else {
-        x = y;
-    }
+    for (Eigen::Index i = 0; i < n; ++i) x.row(pinv.size() > 0 ? pinv[i] : i) = y.row(i).head(cols);
 }
 
 // body(first, count) for consecutive blocks of at most `maxBlock` of `columns` columns, the blocks spread over the
 // cores. The block count is a multiple of the core count and the blocks are of equal size (within one column), so
 // every core gets the same share: 105 columns in blocks of 32 gave one of two cores 64 columns and the other 41.
+// Blocks have at least `minBlock` columns where there are that many (a sweep costs the same for 1 to 4 columns).
 // Columns are independent, so the result is the same for any thread count.
-template <class Body> void forColumnBlocks(Eigen::Index columns, Eigen::Index maxBlock, const Body& body) {
+template <class Body>
+void forColumnBlocks(Eigen::Index columns, Eigen::Index maxBlock, Eigen::Index minBlock, const Body& body) {
     if (columns <= 0) {
         return;
     }
     const auto cores = static_cast<Eigen::Index>(detail::coreCount());
     const Eigen::Index rounds = (columns + cores * maxBlock - 1) / (cores * maxBlock);
-    const Eigen::Index blocks = std::min(columns, cores * rounds);
+    const Eigen::Index blocks = std::max<Eigen::Index>(1, std::min(columns / minBlock, cores * rounds));
     const Eigen::Index base = columns / blocks;
     const Eigen::Index extra = columns % blocks; // the first `extra` blocks take one column more
     detail::parallelFor(static_cast<std::size_t>(blocks), [&](std::size_t begin, std::size_t end) {
@@ -101,6 +147,8 @@ struct PrefactoredSolver::Impl {
     std::mutex mutex;
 #endif
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
+    RowMajorL rows;           // L's strictly lower triangle by rows, for the gathering forward sweep
+    Eigen::VectorXd inverseD; // D^-1
 };
 
 PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, SolverBackend backend)
@@ -152,6 +200,9 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, 
                               " is " + std::to_string(d[i]) + ")");
         }
     }
+    impl_->rows = impl_->ldlt.matrixL().nestedExpression().triangularView<Eigen::StrictlyLower>();
+    impl_->rows.makeCompressed();
+    impl_->inverseD = d.cwiseInverse();
 }
 
 PrefactoredSolver::~PrefactoredSolver() = default;
@@ -177,10 +228,10 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
     }
 #endif
     if (!impl_->useCholmod) {
-        // Blocks of at most 32 columns keep a worker's rows in cache while it sweeps the factor.
         x.resize(rhs.rows(), rhs.cols());
-        forColumnBlocks(rhs.cols(), 32, [&](Eigen::Index first, Eigen::Index count) {
-            solveLdlt(impl_->ldlt, rhs.middleCols(first, count), x.middleCols(first, count));
+        forColumnBlocks(rhs.cols(), kMaxSolveBlock, 4, [&](Eigen::Index first, Eigen::Index count) {
+            solveLdlt(impl_->ldlt, impl_->rows, impl_->inverseD, rhs.middleCols(first, count),
+                      x.middleCols(first, count));
         });
     }
     if (!x.allFinite()) {
@@ -190,36 +241,43 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
 }
 
 double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const {
-    // A x from the stored lower triangle: a_ij x_j goes to row i and, off the diagonal, a_ij x_i to row j. One column
-    // at a time into a reused vector (Eigen's symmetric product made a temporary of 16 solution columns per block and
-    // cost a sizeable share of a transfer). The worst is taken per column and then over columns, an order-free maximum.
+    // A x from the stored lower triangle: a_ij x_j goes to row i and, off the diagonal, a_ij x_i to row j. A block of
+    // columns at a time in row-major copies, so the matrix is read once per block and each entry updates a whole
+    // contiguous row (one column at a time read the matrix 105 times for 35 AUs). Each column sees the same
+    // operations in the same order whatever block it is in. The worst is taken per column and then over columns, an
+    // order-free maximum.
     if (solution.rows() != size_ || rhs.rows() != size_ || solution.cols() != rhs.cols()) {
         throw SolverError("PrefactoredSolver::residual: solution " + std::to_string(solution.rows()) + " x " +
                           std::to_string(solution.cols()) + " and right-hand side " + std::to_string(rhs.rows()) +
                           " x " + std::to_string(rhs.cols()) + " do not match the " + std::to_string(size_) +
                           "-row matrix");
     }
+    using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     std::vector<double> worst(static_cast<std::size_t>(rhs.cols()), 0.0);
     const int* outer = matrix_.outerIndexPtr();
     const int* inner = matrix_.innerIndexPtr();
     const double* value = matrix_.valuePtr();
-    forColumnBlocks(rhs.cols(), 16, [&](Eigen::Index first, Eigen::Index count) {
-        Eigen::VectorXd product(size_);
-        for (Eigen::Index c = first; c < first + count; ++c) {
-            product.setZero();
-            const double* x = solution.col(c).data();
-            for (Eigen::Index j = 0; j < size_; ++j) {
-                const double xj = x[j];
-                double transposed = 0.0;
-                for (int k = outer[j]; k < outer[j + 1]; ++k) {
-                    const int i = inner[k];
-                    product[i] += value[k] * xj;
-                    if (i != j) transposed += value[k] * x[i];
+    forColumnBlocks(rhs.cols(), 16, 1, [&](Eigen::Index first, Eigen::Index count) {
+        const RowMajor x = solution.middleCols(first, count);
+        RowMajor product = RowMajor::Zero(size_, count);
+        for (Eigen::Index j = 0; j < size_; ++j) {
+            const double* xj = x.data() + j * count;
+            double* pj = product.data() + j * count;
+            for (int k = outer[j]; k < outer[j + 1]; ++k) {
+                const Eigen::Index i = inner[k];
+                const double a = value[k];
+                double* pi = product.data() + i * count;
+                for (Eigen::Index c = 0; c < count; ++c) pi[c] += a * xj[c];
+                if (i != j) {
+                    const double* xi = x.data() + i * count;
+                    for (Eigen::Index c = 0; c < count; ++c) pj[c] += a * xi[c];
                 }
-                product[j] += transposed;
             }
-            const double norm = rhs.col(c).norm();
-            worst[static_cast<std::size_t>(c)] = norm > 0.0 ? (product - rhs.col(c)).norm() / norm : 0.0;
+        }
+        for (Eigen::Index c = 0; c < count; ++c) {
+            const double norm = rhs.col(first + c).norm();
+            worst[static_cast<std::size_t>(first + c)] =
+                norm > 0.0 ? (product.col(c) - rhs.col(first + c)).norm() / norm : 0.0;
         }
     });
     return worst.empty() ? 0.0 : *std::max_element(worst.begin(), worst.end());

@@ -5,7 +5,10 @@
 #include "facsmap/solver/one_ring_transform.hpp"
 #include "facsmap/solver/prefactored_solver.hpp"
 
+#include <Eigen/SparseCholesky>
 #include <gtest/gtest.h>
+
+#include <algorithm>
 
 #include <limits>
 #include <random>
@@ -113,6 +116,22 @@ TEST(OneRingTransform, UndeformedGivesIdentityAndRotationGivesTheRotation) {
         EXPECT_NEAR(std::abs(columns(i, 2)), edges[i], 1e-12);
     }
     const OneRingBasis gridBasis(gridRings, grid.positions, gridTriangles);
+    // Only vertex 14 moves: exactly I wherever the closed 1-ring is still, the full fit elsewhere.
+    Positions nudged = grid.positions;
+    nudged(14, 2) += 0.05;
+    const std::vector<Eigen::Matrix3d> nudgedTransforms = gridBasis.transforms(nudged);
+    int fitted = 0;
+    for (std::size_t i = 0; i < grid.vertexCount(); ++i) {
+        const auto ring = gridRings.neighbours(i);
+        const bool near = i == 14 || std::find(ring.begin(), ring.end(), 14u) != ring.end();
+        if (near) {
+            ++fitted;
+            EXPECT_GT((nudgedTransforms[i] - Eigen::Matrix3d::Identity()).norm(), 1e-3) << "vertex " << i;
+        } else {
+            EXPECT_EQ(nudgedTransforms[i], Eigen::Matrix3d::Identity()) << "vertex " << i;
+        }
+    }
+    EXPECT_EQ(fitted, 1 + static_cast<int>(gridRings.neighbours(14).size()));
     const Positions stretched = grid.positions * Eigen::Vector3d(1.2, 0.9, 1.0).asDiagonal();
     for (const Eigen::Matrix3d& t : gridBasis.transforms(stretched)) {
         EXPECT_TRUE(t.allFinite());
@@ -152,6 +171,25 @@ TEST_P(PrefactoredSolverBackends, SolvesManyRightHandSides) {
     Eigen::MatrixXd bad = rhs;
     bad(4, 2) = std::numeric_limits<double>::quiet_NaN();
     EXPECT_THROW(solver.solve(bad), SolverError);
+}
+
+TEST(PrefactoredSolverLdlt, BitIdenticalToEigenForAnyColumnCount) {
+    // The row-major gathering sweeps promise Eigen's operations in Eigen's order for every column, whatever block
+    // (padded to a multiple of 4 columns, 1 to 8 vectors wide) the column is solved in.
+    const Eigen::SparseMatrix<double> a = randomSpd(400, 7);
+    const PrefactoredSolver solver(a, SolverBackend::EigenLdlt);
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> eigen(a);
+    std::mt19937 rng(3);
+    std::normal_distribution<double> g;
+    for (const Eigen::Index columns : {1, 3, 4, 5, 8, 31, 33, 70}) {
+        Eigen::MatrixXd rhs(400, columns);
+        for (Eigen::Index i = 0; i < rhs.size(); ++i) rhs.data()[i] = g(rng);
+        const Eigen::MatrixXd x = solver.solve(rhs);
+        const Eigen::MatrixXd reference = eigen.solve(rhs);
+        EXPECT_EQ(x, reference) << columns << " columns";
+        const Eigen::Index last = columns - 1;
+        EXPECT_EQ(Eigen::MatrixXd(solver.solve(rhs.col(last))), Eigen::MatrixXd(x.col(last))) << columns << " columns";
+    }
 }
 
 TEST_P(PrefactoredSolverBackends, RejectsNonFiniteAndIndefiniteMatrices) {

@@ -54,7 +54,8 @@ struct DeviationTransferOptions {
     /// A 3x3 fitted to 6-7 vectors is noisy, and that noise multiplies the target-vs-source shape difference;
     /// averaging measures the deformation gradient over a few rings instead (20 passes ~ a 4-5 ring radius).
     /// Detail is not lost: the residual of the smoothed transform is carried. Larger values tend towards copying
-    /// the source displacement.
+    /// the source displacement. The deviations T - I are smoothed and applied in single precision (a rounding of
+    /// ~1e-7 of the deviation; it halves the bytes of the largest per-AU cost).
     int transformSmoothing = 20;
     double anchorWeight = 10.0; ///< mu
     /// Optional local/global refinement towards the paper's edge lengths |e^t| |e~| / |e| (0 = off). The global
@@ -110,16 +111,17 @@ public:
     SourceTransforms(const TransferSource& source, std::span<const Positions> sourceShapes, int smoothingPasses,
                      unsigned threads = 0);
 
-    std::size_t shapeCount() const noexcept { return tables_.size(); }
+    std::size_t shapeCount() const noexcept { return deviations_.size(); }
     std::size_t vertexCount() const noexcept { return vertexCount_; }
     int smoothingPasses() const noexcept { return smoothingPasses_; }
-    /// Shape k's table: vertexCount() rows of 9 numbers, T_i column-major.
-    std::span<const double> table(std::size_t k) const { return tables_.at(k); }
+    /// Shape k's smoothed deviations T_i - I: vertexCount() rows of 9 floats, column-major (single precision, as the
+    /// transfer smooths them; see DeviationTransferOptions::transformSmoothing).
+    std::span<const float> deviations(std::size_t k) const { return deviations_.at(k); }
 
 private:
     std::size_t vertexCount_ = 0;
     int smoothingPasses_ = 0;
-    std::vector<std::vector<double>> tables_;
+    std::vector<std::vector<float>> deviations_;
 };
 
 struct TransferResult {

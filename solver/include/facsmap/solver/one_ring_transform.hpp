@@ -48,7 +48,8 @@ public:
     std::size_t vertexCount() const noexcept { return inverses_.size(); }
     const Positions& normalColumns() const noexcept { return normalColumns_; }
 
-    /// T_i of every vertex for one deformed shape (same topology as the neutral).
+    /// T_i of every vertex for one deformed shape (same topology as the neutral); exactly I where neither the vertex
+    /// nor any of its 1-ring moved (the fit would give I up to rounding).
     /// @throws InvalidInput when `deformed` has the wrong size or is non-finite.
     std::vector<Eigen::Matrix3d> transforms(const Positions& deformed) const;
     /// The same into a caller's table of 9 * vertexCount() numbers: row i holds T_i column-major. No allocation

@@ -1,0 +1,99 @@
+#include "delta_smoothing.hpp"
+
+#include "facsmap/solver/error.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <string>
+
+namespace facsmap::detail {
+namespace {
+
+// Eight floats, loaded and stored unaligned (rows are 36 bytes apart per AU). GCC's generic vectors: the AVX2 clone
+// below does each as one instruction, the baseline clone as two SSE ones; both are plain IEEE single-precision adds
+// and multiplies (no fused multiply-add: there is none to contract), so the result does not depend on the machine.
+typedef float Lanes __attribute__((vector_size(32), aligned(4)));
+
+// One pass over a table of Shapes x 9 floats per vertex; see the header.
+template <int Shapes>
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void smoothOnce(Eigen::Index rows, const int* outer, const int* inner, const double* value, const float* in,
+                float* out) {
+    constexpr int width = 9 * Shapes;
+    constexpr int vectors = width / 8;
+    constexpr int tail = width % 8;
+    for (Eigen::Index i = 0; i < rows; ++i) {
+        Lanes sum[vectors > 0 ? vectors : 1];
+        float rest[tail > 0 ? tail : 1];
+        const int first = outer[i];
+        {
+            const float* row = in + static_cast<std::ptrdiff_t>(inner[first]) * width;
+            for (int c = 0; c < vectors; ++c) std::memcpy(&sum[c], row + 8 * c, sizeof(Lanes));
+            for (int c = 0; c < tail; ++c) rest[c] = row[8 * vectors + c];
+        }
+        for (int k = first + 1; k < outer[i + 1]; ++k) {
+            const float* row = in + static_cast<std::ptrdiff_t>(inner[k]) * width;
+            for (int c = 0; c < vectors; ++c) {
+                Lanes lanes;
+                std::memcpy(&lanes, row + 8 * c, sizeof(Lanes));
+                sum[c] += lanes;
+            }
+            for (int c = 0; c < tail; ++c) rest[c] += row[8 * vectors + c];
+        }
+        // Every weight of the row is the same 1 / (m + 1): one multiply after the sum.
+        const auto weight = static_cast<float>(value[first]);
+        float* target = out + i * width;
+        for (int c = 0; c < vectors; ++c) {
+            const Lanes scaled = weight * sum[c];
+            std::memcpy(target + 8 * c, &scaled, sizeof(Lanes));
+        }
+        for (int c = 0; c < tail; ++c) target[8 * vectors + c] = weight * rest[c];
+    }
+}
+
+template <int Shapes>
+void smoothPasses(const Eigen::SparseMatrix<double, Eigen::RowMajor>& averaging, int passes, float* table,
+                  float* partner) {
+    float* current = table;
+    float* next = partner;
+    for (int pass = 0; pass < passes; ++pass) {
+        smoothOnce<Shapes>(averaging.rows(), averaging.outerIndexPtr(), averaging.innerIndexPtr(),
+                           averaging.valuePtr(), current, next);
+        std::swap(current, next);
+    }
+    if (current != table) {
+        std::copy(current, current + 9 * Shapes * averaging.rows(), table);
+    }
+}
+
+} // namespace
+
+void smoothDeltas(const Eigen::SparseMatrix<double, Eigen::RowMajor>& averaging, std::size_t shapes, int passes,
+                  float* table, float* partner) {
+    if (!averaging.isCompressed()) {
+        throw InvalidInput("smoothDeltas: the averaging matrix is not compressed");
+    }
+    for (Eigen::Index i = 0; i < averaging.rows(); ++i) {
+        if (averaging.outerIndexPtr()[i + 1] == averaging.outerIndexPtr()[i]) {
+            throw InvalidInput("smoothDeltas: row " + std::to_string(i) + " of the averaging matrix is empty");
+        }
+    }
+    switch (shapes) {
+    case 0: return;
+    case 1: return smoothPasses<1>(averaging, passes, table, partner);
+    case 2: return smoothPasses<2>(averaging, passes, table, partner);
+    case 3: return smoothPasses<3>(averaging, passes, table, partner);
+    case 4: return smoothPasses<4>(averaging, passes, table, partner);
+    case 5: return smoothPasses<5>(averaging, passes, table, partner);
+    case 6: return smoothPasses<6>(averaging, passes, table, partner);
+    case 7: return smoothPasses<7>(averaging, passes, table, partner);
+    case 8: return smoothPasses<8>(averaging, passes, table, partner);
+    default:
+        throw InvalidInput("smoothDeltas: " + std::to_string(shapes) + " shapes in one table, at most " +
+                           std::to_string(kMaxSmoothedTogether));
+    }
+}
+
+} // namespace facsmap::detail
