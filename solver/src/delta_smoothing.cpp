@@ -9,30 +9,25 @@
 namespace facsmap::detail {
 namespace {
 
-// Eight floats, loaded and stored unaligned (rows are 36 bytes apart per AU). GCC's generic vectors: the AVX2 clone
+// Eight floats, loaded and stored unaligned (a row of 1 AU is 64 bytes, of 2 AUs 96). GCC's generic vectors: the AVX2 clone
 // below does each as one instruction, the baseline clone as two SSE ones; both are plain IEEE single-precision adds
 // and multiplies (no fused multiply-add: there is none to contract), so the result does not depend on the machine.
 typedef float Lanes __attribute__((vector_size(32), aligned(4)));
 
-// One pass over a table of Shapes x 9 floats per vertex; see the header.
+// One pass over a table of Shapes AUs; see the header.
 template <int Shapes>
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 __attribute__((target_clones("avx2", "default")))
 #endif
 void smoothOnce(Eigen::Index rows, const int* outer, const int* inner, const double* value, const float* in,
                 float* out) {
-    constexpr int width = 9 * Shapes;
-    constexpr int vectors = width / 8;
-    constexpr int tail = width % 8;
+    constexpr auto width = static_cast<std::ptrdiff_t>(deltaRowWidth(Shapes));
+    constexpr int vectors = static_cast<int>(width / 8);
     for (Eigen::Index i = 0; i < rows; ++i) {
-        Lanes sum[vectors > 0 ? vectors : 1];
-        float rest[tail > 0 ? tail : 1];
+        Lanes sum[vectors];
         const int first = outer[i];
-        {
-            const float* row = in + static_cast<std::ptrdiff_t>(inner[first]) * width;
-            for (int c = 0; c < vectors; ++c) std::memcpy(&sum[c], row + 8 * c, sizeof(Lanes));
-            for (int c = 0; c < tail; ++c) rest[c] = row[8 * vectors + c];
-        }
+        const float* own = in + static_cast<std::ptrdiff_t>(inner[first]) * width;
+        for (int c = 0; c < vectors; ++c) std::memcpy(&sum[c], own + 8 * c, sizeof(Lanes));
         for (int k = first + 1; k < outer[i + 1]; ++k) {
             const float* row = in + static_cast<std::ptrdiff_t>(inner[k]) * width;
             for (int c = 0; c < vectors; ++c) {
@@ -40,7 +35,6 @@ void smoothOnce(Eigen::Index rows, const int* outer, const int* inner, const dou
                 std::memcpy(&lanes, row + 8 * c, sizeof(Lanes));
                 sum[c] += lanes;
             }
-            for (int c = 0; c < tail; ++c) rest[c] += row[8 * vectors + c];
         }
         // Every weight of the row is the same 1 / (m + 1): one multiply after the sum.
         const auto weight = static_cast<float>(value[first]);
@@ -49,7 +43,6 @@ void smoothOnce(Eigen::Index rows, const int* outer, const int* inner, const dou
             const Lanes scaled = weight * sum[c];
             std::memcpy(target + 8 * c, &scaled, sizeof(Lanes));
         }
-        for (int c = 0; c < tail; ++c) target[8 * vectors + c] = weight * rest[c];
     }
 }
 
@@ -64,7 +57,7 @@ void smoothPasses(const Eigen::SparseMatrix<double, Eigen::RowMajor>& averaging,
         std::swap(current, next);
     }
     if (current != table) {
-        std::copy(current, current + 9 * Shapes * averaging.rows(), table);
+        std::copy(current, current + deltaRowWidth(Shapes) * static_cast<std::size_t>(averaging.rows()), table);
     }
 }
 

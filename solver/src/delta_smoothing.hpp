@@ -17,9 +17,14 @@ namespace facsmap::detail {
 // The most AUs one table holds (8 x 9 floats: nine 8-wide vector sums, within the 16 registers of AVX2).
 constexpr std::size_t kMaxSmoothedTogether = 8;
 
+// The floats of one vertex's row in a table of `shapes` AUs: their 9 x shapes numbers side by side, padded to whole
+// 8-float vectors (the padding must be zero; it keeps the sums free of a scalar tail: 6 AUs, 54 floats, smooth 10%
+// faster as 56).
+constexpr std::size_t deltaRowWidth(std::size_t shapes) { return (9 * shapes + 7) / 8 * 8; }
+
 // `passes` of out_i = w_i sum_{j in row i} in_j (the rows of `averaging`: the vertex and its 1-ring, every weight of a
-// row equal) over a table of `shapes` x 9 floats per vertex, ping-ponging between `table` and `partner` (both
-// vertexCount x 9 x shapes); the result ends in `table`. Each column's sums are taken in the row's order whatever
+// row equal) over a table of deltaRowWidth(shapes) floats per vertex, ping-ponging between `table` and `partner`
+// (both vertexCount rows); the result ends in `table`. Each column's sums are taken in the row's order whatever
 // `shapes` is, so an AU's result does not depend on which AUs share its table.
 void smoothDeltas(const Eigen::SparseMatrix<double, Eigen::RowMajor>& averaging, std::size_t shapes, int passes,
                   float* table, float* partner);

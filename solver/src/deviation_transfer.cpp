@@ -74,15 +74,19 @@ struct DeltaScratch {
     std::vector<float> partner;
 
     DeltaScratch(std::size_t vertices, int passes)
-        : fit(9 * vertices), partner(passes > 0 ? 9 * detail::kMaxSmoothedTogether * vertices : 0) {}
+        : fit(9 * vertices),
+          partner(passes > 0 ? detail::deltaRowWidth(detail::kMaxSmoothedTogether) * vertices : 0) {}
 };
 
-// Delta = T - I of `shapes` into `deltas` (vertex-major, the shapes' 9 floats side by side, column-major 3x3),
-// smoothed `passes` times.
+// Delta = T - I of `shapes` into `deltas` (vertex-major rows of detail::deltaRowWidth(shapes) floats: the shapes'
+// 9 numbers side by side, column-major 3x3, then zero padding), smoothed `passes` times.
 void smoothedDeltas(const TransferSource& source, int passes, std::span<const Positions> shapes, float* deltas,
                     DeltaScratch& scratch) {
     const auto n = static_cast<std::size_t>(source.neutral().rows());
-    const std::size_t width = 9 * shapes.size();
+    const std::size_t width = detail::deltaRowWidth(shapes.size());
+    for (std::size_t i = 0; i < n; ++i) {
+        std::fill(deltas + i * width + 9 * shapes.size(), deltas + (i + 1) * width, 0.0f);
+    }
     for (std::size_t a = 0; a < shapes.size(); ++a) {
         source.basis().transformsInto(shapes[a], scratch.fit);
         const double* t = scratch.fit.data();
@@ -189,13 +193,14 @@ SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const
         const std::size_t first = batches.first(b);
         const std::size_t count = batches.size(b);
         std::vector<float>& table = tables[worker];
-        table.resize(9 * count * vertexCount_);
+        const std::size_t width = detail::deltaRowWidth(count);
+        table.resize(width * vertexCount_);
         smoothedDeltas(source, smoothingPasses, sourceShapes.subspan(first, count), table.data(), scratch[worker]);
         for (std::size_t a = 0; a < count; ++a) {
             std::vector<float>& own = deviations_[first + a];
             own.resize(9 * vertexCount_);
             for (std::size_t i = 0; i < vertexCount_; ++i) {
-                std::copy_n(table.data() + 9 * (i * count + a), 9, own.data() + 9 * i);
+                std::copy_n(table.data() + i * width + 9 * a, 9, own.data() + 9 * i);
             }
         }
     });
@@ -420,7 +425,7 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
     const std::size_t workers = std::min<std::size_t>(threads, batches.count);
     std::vector<DeltaScratch> scratch(prepared ? 0 : workers, DeltaScratch(s.n, s.options.transformSmoothing));
     std::vector<std::vector<float>> tables(prepared ? 0 : workers,
-                                           std::vector<float>(9 * detail::kMaxSmoothedTogether * s.n));
+                                           std::vector<float>(detail::deltaRowWidth(detail::kMaxSmoothedTogether) * s.n));
     std::vector<Positions> sums(workers, Positions(size, 3));
     std::vector<Positions> displacements(workers, Positions(residual ? size : 0, 3));
     detail::parallelForStrided(batches.count, workers, [&](unsigned worker, std::size_t batch) {
@@ -433,7 +438,7 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
         for (std::size_t k = first; k < first + count; ++k) {
             // Row i's Delta_i: 9 floats, `stride` apart from vertex to vertex.
             const float* table = prepared ? transforms->deviations(k).data() : tables[worker].data() + 9 * (k - first);
-            const std::size_t stride = prepared ? 9 : 9 * count;
+            const std::size_t stride = prepared ? 9 : detail::deltaRowWidth(count);
             const Positions& deformed = sourceShapes[k];
             Positions& b = sums[worker];
             // Every edge target carries the factor M, so the sums are taken without it and M is applied once per

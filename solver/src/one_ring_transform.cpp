@@ -86,11 +86,14 @@ void accumulateTriangleSums(const double* p, std::span<const Triangle> triangles
         const bool degenerate = area <= 1e-12 * scale;
         double cot[3];
         int obtuse = -1;
+        // Every corner's sine is twiceArea: one division for the three cotangents.
+        const double inverseSine = twiceArea > 1e-300 ? 1.0 / twiceArea : 0.0;
         for (int c = 0; c < 3; ++c) {
             const double* u = side[c];
             const double* w = side[(c + 2) % 3]; // negated: cos = -u.w
             const double cosine = -dot(u, w);
-            cot[c] = clampedCot(cosine, twiceArea, maxCotangent);
+            cot[c] = twiceArea > 1e-300 ? std::clamp(cosine * inverseSine, -maxCotangent, maxCotangent)
+                                        : clampedCot(cosine, twiceArea, maxCotangent);
             if (cosine < 0.0) obtuse = c;
             // Curvature: the edge opposite corner c, q[c+1] - q[c+2] = -side[c+1], gets w = cot/2
             // (meanCurvatureNormals).
@@ -124,22 +127,26 @@ void normalColumn(const double* sums, double meanEdge, bool boundary, const OneR
     const double* normal = sums + kNormal;
     double direction[3] = {normal[0], normal[1], normal[2]};
     const double length = std::sqrt(direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2]);
+    // Reciprocals once, multiplications after: this runs per vertex and AU.
     if (length > 1e-300) {
-        for (double& d : direction) d /= length;
+        const double inverse = 1.0 / length;
+        for (double& d : direction) d *= inverse;
     }
     const double area = sums[kArea];
     double h[3] = {0.0, 0.0, 0.0};
     if (area > 0.0) {
-        for (int k = 0; k < 3; ++k) h[k] = sums[kCurvature + k] / (2.0 * area);
+        const double inverse = 1.0 / (2.0 * area);
+        for (int k = 0; k < 3; ++k) h[k] = sums[kCurvature + k] * inverse;
     }
     const double hn = std::sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
     if (!boundary && hn * meanEdge > options.flatTolerance) {
         // Mean curvature normal points outward on convex parts and inward on concave ones: align the sign.
-        double along = (h[0] * direction[0] + h[1] * direction[1] + h[2] * direction[2]) / hn;
+        const double inverse = 1.0 / hn;
+        double along = (h[0] * direction[0] + h[1] * direction[1] + h[2] * direction[2]) * inverse;
         const double sign = along < 0.0 ? -1.0 : 1.0;
         along *= sign;
         if (along > 0.5) {
-            for (int k = 0; k < 3; ++k) direction[k] = sign * h[k] / hn;
+            for (int k = 0; k < 3; ++k) direction[k] = sign * h[k] * inverse;
         }
     }
     for (int k = 0; k < 3; ++k) out[k] = meanEdge * direction[k];
