@@ -97,8 +97,18 @@ void solveLdlt(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& i
     const auto cols = rhs.cols();
     const Eigen::Index vectors = (cols + 3) / 4;
     const auto& p = ldlt.permutationP().indices();
+    const auto permuted = [&](Eigen::Index i) { return p.size() > 0 ? static_cast<Eigen::Index>(p[i]) : i; };
+    // Row i of rhs is row p[i] of y (and of the solution in y, row i of x). In chunks of rows so that both sides stay
+    // in cache: the column-major side is read or written contiguously per column, the chunk's y rows are reused.
+    constexpr Eigen::Index chunk = 64;
     RowMajor y = RowMajor::Zero(n, 4 * vectors);
-    for (Eigen::Index i = 0; i < n; ++i) y.row(p.size() > 0 ? p[i] : i).head(cols) = rhs.row(i);
+    for (Eigen::Index begin = 0; begin < n; begin += chunk) {
+        const Eigen::Index end = std::min(n, begin + chunk);
+        for (Eigen::Index c = 0; c < cols; ++c) {
+            const double* from = rhs.col(c).data();
+            for (Eigen::Index i = begin; i < end; ++i) y(permuted(i), c) = from[i];
+        }
+    }
     switch (vectors) {
     case 1: sweeps<1>(ldlt, rows, inverseD, y.data()); break;
     case 2: sweeps<2>(ldlt, rows, inverseD, y.data()); break;
@@ -110,8 +120,13 @@ void solveLdlt(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& i
     case 8: sweeps<8>(ldlt, rows, inverseD, y.data()); break;
     default: throw SolverError("solveLdlt: " + std::to_string(cols) + " columns in one block");
     }
-    const auto& pinv = ldlt.permutationPinv().indices();
-    for (Eigen::Index i = 0; i < n; ++i) x.row(pinv.size() > 0 ? pinv[i] : i) = y.row(i).head(cols);
+    for (Eigen::Index begin = 0; begin < n; begin += chunk) {
+        const Eigen::Index end = std::min(n, begin + chunk);
+        for (Eigen::Index c = 0; c < cols; ++c) {
+            double* to = x.col(c).data();
+            for (Eigen::Index i = begin; i < end; ++i) to[i] = y(permuted(i), c);
+        }
+    }
 }
 
 // body(first, count) for consecutive blocks of at most `maxBlock` of `columns` columns, the blocks spread over the
