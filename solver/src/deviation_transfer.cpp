@@ -73,9 +73,9 @@ struct DeltaScratch {
     std::vector<double> fit; // one shape's T, n x 9
     std::vector<float> partner;
 
-    DeltaScratch(std::size_t vertices, int passes)
-        : fit(9 * vertices),
-          partner(passes > 0 ? detail::deltaRowWidth(detail::kMaxSmoothedTogether) * vertices : 0) {}
+    // For batches of at most `shapes` AUs.
+    DeltaScratch(std::size_t vertices, int passes, std::size_t shapes)
+        : fit(9 * vertices), partner(passes > 0 ? detail::deltaRowWidth(shapes) * vertices : 0) {}
 };
 
 // Delta = T - I of `shapes` into `deltas` (vertex-major rows of detail::deltaRowWidth(shapes) floats: the shapes'
@@ -187,7 +187,7 @@ SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const
     const unsigned workers = workerCount(threads, sourceShapes.size());
     const Batches batches = batchesOf(sourceShapes.size(), workers);
     std::vector<DeltaScratch> scratch(std::min<std::size_t>(workers, batches.count),
-                                      DeltaScratch(vertexCount_, smoothingPasses));
+                                      DeltaScratch(vertexCount_, smoothingPasses, batches.size(0)));
     std::vector<std::vector<float>> tables(scratch.size());
     detail::parallelForStrided(batches.count, scratch.size(), [&](unsigned worker, std::size_t b) {
         const std::size_t first = batches.first(b);
@@ -423,9 +423,11 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
     const bool prepared = transforms != nullptr;
     const Batches batches = batchesOf(shapes, threads);
     const std::size_t workers = std::min<std::size_t>(threads, batches.count);
-    std::vector<DeltaScratch> scratch(prepared ? 0 : workers, DeltaScratch(s.n, s.options.transformSmoothing));
+    // batches.size(0) is the largest batch.
+    std::vector<DeltaScratch> scratch(prepared ? 0 : workers,
+                                      DeltaScratch(s.n, s.options.transformSmoothing, batches.size(0)));
     std::vector<std::vector<float>> tables(prepared ? 0 : workers,
-                                           std::vector<float>(detail::deltaRowWidth(detail::kMaxSmoothedTogether) * s.n));
+                                           std::vector<float>(detail::deltaRowWidth(batches.size(0)) * s.n));
     std::vector<Positions> sums(workers, Positions(size, 3));
     std::vector<Positions> displacements(workers, Positions(residual ? size : 0, 3));
     detail::parallelForStrided(batches.count, workers, [&](unsigned worker, std::size_t batch) {
