@@ -108,6 +108,36 @@ TEST(DeviationTransfer, PreparedSourceTransformsGiveTheSameResult) {
     EXPECT_THROW(SourceTransforms(source, shapes, -1), InvalidInput);
 }
 
+TEST(DeviationTransfer, ResultDoesNotDependOnThreadsOrBatching) {
+    // The AUs are fitted and smoothed in batches of up to 8 per worker (how many per batch follows from the thread
+    // count) and solved in column blocks spread over the cores: every AU's result must be the same bits anyway.
+    const Mesh grid = test::bumpyGrid(15, 0.3);
+    const auto triangles = grid.triangles();
+    std::vector<Positions> shapes;
+    for (int k = 0; k < 19; ++k) {
+        shapes.push_back(expression(grid.positions, 0.3 + 0.02 * k, 0.4 + 0.01 * k, 0.05 + 0.003 * k));
+    }
+    const auto anchors = stillVertices(grid.positions, shapes, 0.0);
+    Positions target = grid.positions;
+    target.col(2) *= 1.3;
+    const TransferSource source(grid.positions, triangles);
+    DeviationTransferOptions one;
+    one.threads = 1;
+    const TransferResult reference = DeviationTransfer(target, triangles, anchors, one).transfer(source, shapes);
+    for (const unsigned threads : {2U, 3U, 5U}) {
+        DeviationTransferOptions options;
+        options.threads = threads;
+        const DeviationTransfer transfer(target, triangles, anchors, options);
+        const TransferResult all = transfer.transfer(source, shapes);
+        for (std::size_t k = 0; k < shapes.size(); ++k) {
+            EXPECT_EQ(all.displacements[k], reference.displacements[k]) << threads << " threads, shape " << k;
+        }
+        // Alone, in a batch of its own.
+        const TransferResult alone = transfer.transfer(source, std::span<const Positions>(shapes.data() + 7, 1));
+        EXPECT_EQ(alone.displacements[0], reference.displacements[7]) << threads << " threads";
+    }
+}
+
 TEST(DeviationTransfer, RejectsBadInput) {
     const Mesh grid = test::bumpyGrid(8, 0.3);
     const auto triangles = grid.triangles();
