@@ -88,10 +88,17 @@ void sweeps(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& inve
 
 constexpr Eigen::Index kMaxSolveBlock = 32; // columns per sweep: 8 vectors of sums, within AVX2's 16 registers
 
+// Whether a block's right-hand side and solution were finite: checked while they are copied anyway, on the worker,
+// instead of two more serial passes over every column.
+struct BlockCheck {
+    bool rhsFinite = true;
+    bool solutionFinite = true;
+};
+
 // x = A^-1 rhs for at most kMaxSolveBlock columns: the columns are permuted into a row-major block padded with zero
 // columns to a multiple of 4, swept, and permuted back.
-void solveLdlt(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& inverseD,
-               const Eigen::Ref<const Eigen::MatrixXd>& rhs, Eigen::Ref<Eigen::MatrixXd> x) {
+BlockCheck solveLdlt(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& inverseD,
+                     const Eigen::Ref<const Eigen::MatrixXd>& rhs, Eigen::Ref<Eigen::MatrixXd> x) {
     using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     const auto n = rhs.rows();
     const auto cols = rhs.cols();
@@ -101,12 +108,19 @@ void solveLdlt(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& i
     // Row i of rhs is row p[i] of y (and of the solution in y, row i of x). In chunks of rows so that both sides stay
     // in cache: the column-major side is read or written contiguously per column, the chunk's y rows are reused.
     constexpr Eigen::Index chunk = 64;
-    RowMajor y = RowMajor::Zero(n, 4 * vectors);
+    BlockCheck check;
+    RowMajor y(n, 4 * vectors);
+    if (4 * vectors > cols) {
+        y.rightCols(4 * vectors - cols).setZero();
+    }
     for (Eigen::Index begin = 0; begin < n; begin += chunk) {
         const Eigen::Index end = std::min(n, begin + chunk);
         for (Eigen::Index c = 0; c < cols; ++c) {
             const double* from = rhs.col(c).data();
-            for (Eigen::Index i = begin; i < end; ++i) y(permuted(i), c) = from[i];
+            for (Eigen::Index i = begin; i < end; ++i) {
+                y(permuted(i), c) = from[i];
+                check.rhsFinite = check.rhsFinite && std::isfinite(from[i]);
+            }
         }
     }
     switch (vectors) {
@@ -124,9 +138,13 @@ void solveLdlt(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& i
         const Eigen::Index end = std::min(n, begin + chunk);
         for (Eigen::Index c = 0; c < cols; ++c) {
             double* to = x.col(c).data();
-            for (Eigen::Index i = begin; i < end; ++i) to[i] = y(permuted(i), c);
+            for (Eigen::Index i = begin; i < end; ++i) {
+                to[i] = y(permuted(i), c);
+                check.solutionFinite = check.solutionFinite && std::isfinite(to[i]);
+            }
         }
     }
+    return check;
 }
 
 // body(first, count) for consecutive blocks of at most `maxBlock` of `columns` columns, the blocks spread over the
@@ -229,27 +247,38 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
         throw SolverError("PrefactoredSolver::solve: right-hand side has " + std::to_string(rhs.rows()) +
                           " rows, the matrix " + std::to_string(size_));
     }
-    if (!rhs.allFinite()) {
-        throw SolverError("PrefactoredSolver::solve: right-hand side has a non-finite entry");
-    }
+    bool rhsFinite = true;
+    bool solutionFinite = true;
     Eigen::MatrixXd x;
 #ifdef FACSMAP_HAVE_CHOLMOD
     if (impl_->useCholmod) {
-        const std::lock_guard<std::mutex> lock(impl_->mutex);
-        x = impl_->cholmod.solve(rhs);
-        if (impl_->cholmod.info() != Eigen::Success) {
-            throw SolverError("PrefactoredSolver::solve: back-substitution failed");
+        rhsFinite = rhs.allFinite();
+        if (rhsFinite) {
+            const std::lock_guard<std::mutex> lock(impl_->mutex);
+            x = impl_->cholmod.solve(rhs);
+            if (impl_->cholmod.info() != Eigen::Success) {
+                throw SolverError("PrefactoredSolver::solve: back-substitution failed");
+            }
+            solutionFinite = x.allFinite();
         }
     }
 #endif
     if (!impl_->useCholmod) {
         x.resize(rhs.rows(), rhs.cols());
+        std::vector<BlockCheck> checks(static_cast<std::size_t>(rhs.cols()));
         forColumnBlocks(rhs.cols(), kMaxSolveBlock, 4, [&](Eigen::Index first, Eigen::Index count) {
-            solveLdlt(impl_->ldlt, impl_->rows, impl_->inverseD, rhs.middleCols(first, count),
-                      x.middleCols(first, count));
+            checks[static_cast<std::size_t>(first)] = solveLdlt(impl_->ldlt, impl_->rows, impl_->inverseD,
+                                                                rhs.middleCols(first, count), x.middleCols(first, count));
         });
+        for (const BlockCheck& check : checks) {
+            rhsFinite = rhsFinite && check.rhsFinite;
+            solutionFinite = solutionFinite && check.solutionFinite;
+        }
     }
-    if (!x.allFinite()) {
+    if (!rhsFinite) {
+        throw SolverError("PrefactoredSolver::solve: right-hand side has a non-finite entry");
+    }
+    if (!solutionFinite) {
         throw SolverError("PrefactoredSolver::solve: solution is not finite");
     }
     return x;
