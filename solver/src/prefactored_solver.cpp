@@ -147,6 +147,42 @@ BlockCheck solveLdlt(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::Vecto
     return check;
 }
 
+// Squared norms, per column of a row-major block of 4 * Vectors columns, of A x - b and of b, A given by all its rows
+// (both triangles). Gathered like the sweeps: (A x)_i is summed in registers, so no product matrix is written.
+template <int Vectors>
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void residualNorms(const RowMajorL& a, const double* x, const double* b, double* residualSquared, double* rhsSquared) {
+    constexpr int width = 4 * Vectors;
+    Lanes residual[Vectors] = {};
+    Lanes right[Vectors] = {};
+    const int* outer = a.outerIndexPtr();
+    const int* inner = a.innerIndexPtr();
+    const double* value = a.valuePtr();
+    for (Eigen::Index i = 0; i < a.rows(); ++i) {
+        Lanes sum[Vectors] = {};
+        for (int k = outer[i]; k < outer[i + 1]; ++k) {
+            const double* xj = x + static_cast<std::ptrdiff_t>(inner[k]) * width;
+            const double v = value[k];
+            for (int c = 0; c < Vectors; ++c) {
+                Lanes lanes;
+                std::memcpy(&lanes, xj + 4 * c, sizeof(Lanes));
+                sum[c] += v * lanes;
+            }
+        }
+        for (int c = 0; c < Vectors; ++c) {
+            Lanes bi;
+            std::memcpy(&bi, b + i * width + 4 * c, sizeof(Lanes));
+            const Lanes r = sum[c] - bi;
+            residual[c] += r * r;
+            right[c] += bi * bi;
+        }
+    }
+    std::memcpy(residualSquared, residual, sizeof(residual));
+    std::memcpy(rhsSquared, right, sizeof(right));
+}
+
 // body(first, count) for consecutive blocks of at most `maxBlock` of `columns` columns, the blocks spread over the
 // cores. The block count is a multiple of the core count and the blocks are of equal size (within one column), so
 // every core gets the same share: 105 columns in blocks of 32 gave one of two cores 64 columns and the other 41.
@@ -206,9 +242,13 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, 
             throw SolverError("PrefactoredSolver: matrix has a non-finite entry");
         }
     }
-    // Both factorisations read the lower triangle only; keeping only it halves the residual's reads.
+    // Both factorisations read the lower triangle only; the residual gathers whole rows of both triangles.
     matrix_ = matrix.triangularView<Eigen::Lower>();
     matrix_.makeCompressed();
+    const Eigen::SparseMatrix<double> strictlyLower = matrix_.triangularView<Eigen::StrictlyLower>();
+    full_ = Eigen::SparseMatrix<double, Eigen::RowMajor>(matrix_) +
+            Eigen::SparseMatrix<double, Eigen::RowMajor>(strictlyLower.transpose());
+    full_.makeCompressed();
 #ifdef FACSMAP_HAVE_CHOLMOD
     if (impl_->useCholmod) {
         // A non-positive-definite matrix is reported through SolverError below; keep CHOLMOD itself quiet on stderr.
@@ -285,11 +325,9 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
 }
 
 double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const {
-    // A x from the stored lower triangle: a_ij x_j goes to row i and, off the diagonal, a_ij x_i to row j. A block of
-    // columns at a time in row-major copies, so the matrix is read once per block and each entry updates a whole
-    // contiguous row (one column at a time read the matrix 105 times for 35 AUs). Each column sees the same
-    // operations in the same order whatever block it is in. The worst is taken per column and then over columns, an
-    // order-free maximum.
+    // |A x - b| / |b| per column, the worst over the columns (an order-free maximum). Blocks of at most 16 columns
+    // in row-major copies, padded with zero columns to a multiple of 4; each column sees the same operations in the
+    // same order whatever block it is in.
     if (solution.rows() != size_ || rhs.rows() != size_ || solution.cols() != rhs.cols()) {
         throw SolverError("PrefactoredSolver::residual: solution " + std::to_string(solution.rows()) + " x " +
                           std::to_string(solution.cols()) + " and right-hand side " + std::to_string(rhs.rows()) +
@@ -298,30 +336,24 @@ double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen:
     }
     using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     std::vector<double> worst(static_cast<std::size_t>(rhs.cols()), 0.0);
-    const int* outer = matrix_.outerIndexPtr();
-    const int* inner = matrix_.innerIndexPtr();
-    const double* value = matrix_.valuePtr();
-    forColumnBlocks(rhs.cols(), 16, 1, [&](Eigen::Index first, Eigen::Index count) {
-        const RowMajor x = solution.middleCols(first, count);
-        RowMajor product = RowMajor::Zero(size_, count);
-        for (Eigen::Index j = 0; j < size_; ++j) {
-            const double* xj = x.data() + j * count;
-            double* pj = product.data() + j * count;
-            for (int k = outer[j]; k < outer[j + 1]; ++k) {
-                const Eigen::Index i = inner[k];
-                const double a = value[k];
-                double* pi = product.data() + i * count;
-                for (Eigen::Index c = 0; c < count; ++c) pi[c] += a * xj[c];
-                if (i != j) {
-                    const double* xi = x.data() + i * count;
-                    for (Eigen::Index c = 0; c < count; ++c) pj[c] += a * xi[c];
-                }
-            }
+    forColumnBlocks(rhs.cols(), 16, 4, [&](Eigen::Index first, Eigen::Index count) {
+        const Eigen::Index vectors = (count + 3) / 4;
+        RowMajor x = RowMajor::Zero(size_, 4 * vectors);
+        RowMajor b = RowMajor::Zero(size_, 4 * vectors);
+        x.leftCols(count) = solution.middleCols(first, count);
+        b.leftCols(count) = rhs.middleCols(first, count);
+        double residualSquared[16];
+        double rhsSquared[16];
+        switch (vectors) {
+        case 1: residualNorms<1>(full_, x.data(), b.data(), residualSquared, rhsSquared); break;
+        case 2: residualNorms<2>(full_, x.data(), b.data(), residualSquared, rhsSquared); break;
+        case 3: residualNorms<3>(full_, x.data(), b.data(), residualSquared, rhsSquared); break;
+        case 4: residualNorms<4>(full_, x.data(), b.data(), residualSquared, rhsSquared); break;
+        default: throw SolverError("PrefactoredSolver::residual: " + std::to_string(count) + " columns in one block");
         }
         for (Eigen::Index c = 0; c < count; ++c) {
-            const double norm = rhs.col(first + c).norm();
-            worst[static_cast<std::size_t>(first + c)] =
-                norm > 0.0 ? (product.col(c) - rhs.col(first + c)).norm() / norm : 0.0;
+            const double norm = std::sqrt(rhsSquared[c]);
+            worst[static_cast<std::size_t>(first + c)] = norm > 0.0 ? std::sqrt(residualSquared[c]) / norm : 0.0;
         }
     });
     return worst.empty() ? 0.0 : *std::max_element(worst.begin(), worst.end());

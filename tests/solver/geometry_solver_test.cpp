@@ -165,6 +165,15 @@ TEST_P(PrefactoredSolverBackends, SolvesManyRightHandSides) {
     const Eigen::MatrixXd x = solver.solve(rhs);
     EXPECT_LT(solver.residual(x, rhs), 1e-10);
     EXPECT_LT((Eigen::MatrixXd(a) * x - rhs).norm() / rhs.norm(), 1e-10);
+    // The residual of a wrong solution: the worst column's |A x - b| / |b|, as a dense product gives it.
+    Eigen::MatrixXd wrong = x;
+    wrong.col(5) *= 1.01;
+    wrong(17, 2) += 0.5;
+    const Eigen::MatrixXd product = Eigen::MatrixXd(a) * wrong - rhs;
+    double expected = 0.0;
+    for (Eigen::Index c = 0; c < rhs.cols(); ++c) expected = std::max(expected, product.col(c).norm() / rhs.col(c).norm());
+    EXPECT_GT(expected, 1e-3);
+    EXPECT_NEAR(solver.residual(wrong, rhs), expected, 1e-12 * expected);
     const Eigen::MatrixXd again = solver.solve(rhs.col(3));
     EXPECT_LT((again - x.col(3)).norm(), 1e-10 * x.col(3).norm());
     EXPECT_THROW(solver.solve(Eigen::MatrixXd::Ones(299, 1)), SolverError);

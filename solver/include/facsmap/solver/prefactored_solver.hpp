@@ -48,7 +48,8 @@ public:
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
-    Eigen::SparseMatrix<double> matrix_; // its lower triangle, kept for residuals
+    Eigen::SparseMatrix<double> matrix_;                 // its lower triangle, factored
+    Eigen::SparseMatrix<double, Eigen::RowMajor> full_; // all of it by rows, for residuals
     Eigen::Index size_ = 0;
 };
 
