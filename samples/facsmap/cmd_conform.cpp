@@ -78,13 +78,9 @@ void runConform(const ConformArgs& args) {
     options.nonrigidStage = !args.rigidOnly;
 
     TerminalProgress progress;
-    const ConformResult result = [&] {
-        try {
-            return conformTemplate(templ, templLm, target, targetLm, options, &progress);
-        } catch (const InvalidInput& e) {
-            throw InvalidInput(args.target + " with " + args.targetLandmarks + ": " + e.what());
-        }
-    }();
+    const ConformResult result = namingInvalidInput(args.target + " with " + args.targetLandmarks, [&] {
+        return conformTemplate(templ, templLm, target, targetLm, options, &progress);
+    });
     noteUnmatchedLandmarks(result.report, args.targetLandmarks);
     // Staged after the fit and moved into --out once every file is written: a fit or a write that fails leaves
     // --out as it was.

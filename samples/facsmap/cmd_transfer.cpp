@@ -74,11 +74,9 @@ void runTransfer(const TransferArgs& args) {
     }
     if (!args.sourceRegion.empty()) {
         // Errors name the file the region refers to: the neutral for its ranges, the landmarks for a landmark outside.
-        try {
-            options.sourceRegion = parseVertexRanges(args.sourceRegion, source.neutral.vertexCount());
-        } catch (const InvalidInput& e) {
-            throw InvalidInput(args.sourceNeutral + ": --source-region: " + e.what());
-        }
+        options.sourceRegion = namingInvalidInput(args.sourceNeutral + ": --source-region", [&] {
+            return parseVertexRanges(args.sourceRegion, source.neutral.vertexCount());
+        });
         (void)landmarksInCut(source.landmarks, cutToVertices(source.neutral, options.sourceRegion).fromOriginal,
                              args.sourceLandmarks, "source"); // fail before the fit, naming the file
     }

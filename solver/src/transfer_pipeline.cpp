@@ -14,16 +14,6 @@
 namespace facsmap {
 namespace {
 
-// Runs a fit whose input errors should name the face they are about: conformTemplate's own messages say what is
-// wrong ("target landmarks: ...") but not which of the pipeline's files.
-template <typename Fit> auto namingErrors(const std::string& name, const Fit& fit) {
-    try {
-        return fit();
-    } catch (const InvalidInput& e) {
-        throw InvalidInput(name + ": " + e.what());
-    }
-}
-
 using Clock = std::chrono::steady_clock;
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
@@ -208,7 +198,8 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     if (templateFace != nullptr) {
         const auto start = Clock::now();
         reportStage(progress, "conform template to source");
-        result.sourceConform = namingErrors(options.sourceName, [&] {
+        // conformTemplate's own messages say what is wrong ("target landmarks: ...") but not which of the files.
+        result.sourceConform = namingInvalidInput(options.sourceName, [&] {
             return conformTemplate(templateMesh, templateLandmarks, bound.neutral, bound.landmarks, conformOptions,
                                    nullptr);
         });
@@ -224,7 +215,7 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     {
         const auto start = Clock::now();
         // conformTemplate reports its own stages (rigid, nonrigid alpha=...).
-        result.targetConform = namingErrors(options.targetName, [&] {
+        result.targetConform = namingInvalidInput(options.targetName, [&] {
             if (options.targetRegion.empty()) {
                 return conformTemplate(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions,
                                        progress);

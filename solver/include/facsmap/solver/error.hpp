@@ -56,4 +56,14 @@ public:
     using Error::Error;
 };
 
+/// Runs `work` and rethrows an InvalidInput it throws with "name: " in front, so that the one-line error names the
+/// file (or face) the offending input came from.
+template <typename Work> auto namingInvalidInput(const std::string& name, const Work& work) -> decltype(work()) {
+    try {
+        return work();
+    } catch (const InvalidInput& e) {
+        throw InvalidInput(name + ": " + e.what());
+    }
+}
+
 } // namespace facsmap
