@@ -6,6 +6,7 @@
 
 #include "commands.hpp"
 #include "gltf_summary.hpp"
+#include "output_directory.hpp"
 #include "play_to_files.hpp"
 #include "terminal_progress.hpp"
 
@@ -34,6 +35,9 @@ void runAnimate(const AnimateArgs& args) {
     if (args.format != "obj" && args.format != "ply" && args.format != "glb") {
         throw InvalidInput("--format " + args.format + ": expected obj, ply or glb");
     }
+    checkOutputDirectory(args.format == "glb" && std::filesystem::path(args.out).extension() == ".glb"
+                             ? std::filesystem::path(args.out).parent_path()
+                             : std::filesystem::path(args.out));
     TerminalProgress progress;
     progress.stage("loading rig");
     const Rig rig = readRig(args.rig);
@@ -56,7 +60,10 @@ void runAnimate(const AnimateArgs& args) {
     PlayToFilesOptions options;
     options.fps = args.fps;
     options.extension = "." + args.format;
-    const PlayToFilesResult result = playToFiles(rig, recipe, args.out, options, &progress);
+    // Staged beside --out and moved in once every frame is written: a failure half way leaves --out as it was.
+    StagedOutput staged(args.out);
+    const PlayToFilesResult result = playToFiles(rig, recipe, staged.path(), options, &progress);
+    staged.commit();
     std::cout << "wrote " << result.frames << " frames of " << rig.target.vertexCount() << " vertices to " << args.out
               << " (" << result.gpuMillisecondsMedian << " ms GPU per frame on " << result.device << ")\n";
 }

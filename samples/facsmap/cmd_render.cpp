@@ -13,6 +13,7 @@
 // tile; with --recipe A,B,... instead every listed recipe at its peak (the time its AU weights sum highest).
 
 #include "commands.hpp"
+#include "output_directory.hpp"
 #include "terminal_progress.hpp"
 
 #include "facsmap/engine/camera.hpp"
@@ -348,6 +349,7 @@ void renderAnimation(const RenderArgs& args) {
         throw InvalidInput("--fps " + std::to_string(args.fps) + ": expected a rate in (0, 1000]");
     }
     (void)parseBackground(args.background); // refuse bad options before the rig loads
+    checkOutputDirectory(args.out);
     CameraOptions cameraOptions;
     cameraOptions.view = parseView(args.view);
     const bool turntable = cameraOptions.view == CameraView::Turntable;
@@ -384,8 +386,10 @@ void renderAnimation(const RenderArgs& args) {
             times.push_back(static_cast<double>(k) / args.fps);
         }
     }
-    const fs::path out(args.out);
-    fs::create_directories(out);
+    // Frames (and the video) are staged beside --out and moved in once all are written: a render that fails half
+    // way leaves --out as it was, not with the first half of a clip.
+    StagedOutput staged(args.out);
+    const fs::path& out = staged.path();
     const std::size_t workers = std::clamp<std::size_t>(std::thread::hardware_concurrency() / 2, 1, 4);
     AsyncPngWriter writer(2 * workers + 2, workers);
     progress.stage("render '" + recipe.name + "' (" + std::to_string(times.size()) + " frames, " +
@@ -424,15 +428,17 @@ void renderAnimation(const RenderArgs& args) {
     collect(previous, times.size() - 1);
     writer.finish();
     progress.done();
-    std::sort(drawMs.begin(), drawMs.end());
-    std::cout << "wrote " << times.size() << " frames (" << width << "x" << height << ") to " << out.string() << " ("
-              << drawMs[drawMs.size() / 2] << " ms GPU draw per frame on " << scene->context.deviceName() << ")\n";
     if (args.mp4) {
         progress.stage("encode mp4 with ffmpeg");
-        const fs::path video = out / (recipe.name + ".mp4");
-        encodeMp4(ffmpeg, out, args.fps, video);
+        encodeMp4(ffmpeg, out, args.fps, out / (recipe.name + ".mp4"));
         progress.done();
-        std::cout << "wrote " << video.string() << "\n";
+    }
+    staged.commit();
+    std::sort(drawMs.begin(), drawMs.end());
+    std::cout << "wrote " << times.size() << " frames (" << width << "x" << height << ") to " << args.out << " ("
+              << drawMs[drawMs.size() / 2] << " ms GPU draw per frame on " << scene->context.deviceName() << ")\n";
+    if (args.mp4) {
+        std::cout << "wrote " << (fs::path(args.out) / (recipe.name + ".mp4")).string() << "\n";
     }
 }
 
@@ -443,6 +449,7 @@ void renderContactSheet(const RenderArgs& args) {
         throw InvalidInput("--contact-sheet takes neither --mp4 nor --peak");
     }
     (void)parseBackground(args.background);
+    checkOutputDirectory(args.out);
     CameraOptions cameraOptions;
     cameraOptions.view = parseView(args.view);
     if (cameraOptions.view == CameraView::Turntable) {

@@ -1,5 +1,6 @@
-# CLI smoke test of `facsmap render`: the synthetic demo rig, a few small frames and a contact sheet, checked to
-# exist, to be PNGs of the asked size, and to leave no temporary file. Run by ctest:
+# CLI smoke test of `facsmap render` and `animate`: the synthetic demo rig, a few small frames and a contact sheet,
+# checked to exist, to be PNGs of the asked size, to leave no temporary file, and, where a render cannot be
+# completed, to leave --out as it was. Run by ctest:
 #   cmake -DFACSMAP=<exe> -DWORK=<dir> -P render_smoke.cmake
 if(NOT FACSMAP OR NOT WORK)
   message(FATAL_ERROR "pass -DFACSMAP=... -DWORK=...")
@@ -47,6 +48,28 @@ check_png("${WORK}/sheet/contact_sheet.png" "" "")
 file(GLOB temporaries "${WORK}/frames/*.tmp-*" "${WORK}/sheet/*.tmp-*")
 if(temporaries)
   message(FATAL_ERROR "temporary files left: ${temporaries}")
+endif()
+# `animate` writes mesh frames, staged like the render's.
+run("${FACSMAP}" animate "${WORK}/demo/rig.facsrig" --recipe happiness --fps 2 --out "${WORK}/meshes")
+file(GLOB meshes "${WORK}/meshes/*.obj")
+list(LENGTH meshes count)
+if(count LESS 2)
+  message(FATAL_ERROR "expected at least 2 mesh frames, got ${count}")
+endif()
+# A render that cannot be completed leaves --out as it was: a directory stands where frame 1 would go, so the
+# frames are staged, the move is refused, and frame 0 does not appear either.
+file(MAKE_DIRECTORY "${WORK}/blocked/frame_00001.png")
+execute_process(COMMAND "${FACSMAP}" render "${WORK}/demo/rig.facsrig" --recipe happiness --size 32x32 --fps 3
+                --out "${WORK}/blocked" RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(rc EQUAL 0 OR NOT err MATCHES "frame_00001.png")
+  message(FATAL_ERROR "a render into a blocked --out was not refused clearly (rc ${rc}): ${err}")
+endif()
+if(EXISTS "${WORK}/blocked/frame_00000.png")
+  message(FATAL_ERROR "a failed render left frame_00000.png in --out")
+endif()
+file(GLOB staging LIST_DIRECTORIES true "${WORK}/.*partial*")
+if(staging)
+  message(FATAL_ERROR "staging directories left: ${staging}")
 endif()
 # Bad input: one line, non-zero exit, nothing written.
 execute_process(COMMAND "${FACSMAP}" render "${WORK}/demo/rig.facsrig" --recipe happiness --size 12 --out
