@@ -476,7 +476,7 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
     if (normalTerm) {
         rhs += normalPart;
     }
-    Eigen::MatrixXd solution = s.solver->solve(rhs);
+    Eigen::MatrixXd solution = s.solver->solve(rhs, s.options.threads);
 
     for (int iteration = 0; iteration < s.options.edgeLengthIterations; ++iteration) {
         // Local step: every ring edge keeps the direction the current solution gives it and takes the length the
@@ -503,9 +503,9 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
             refined.middleCols(static_cast<Eigen::Index>(3 * k), 3) = s.edgeRightHandSide(edgeTargets);
         });
         rhs = normalTerm ? Eigen::MatrixXd(refined + normalPart) : refined;
-        solution = s.solver->solve(rhs);
+        solution = s.solver->solve(rhs, s.options.threads);
     }
-    result.solveResidual = s.solver->residual(solution, rhs);
+    result.solveResidual = s.solver->residual(solution, rhs, s.options.threads);
     result.displacements.reserve(shapes);
     for (std::size_t k = 0; k < shapes; ++k) {
         result.displacements.emplace_back(solution.middleCols(static_cast<Eigen::Index>(3 * k), 3));

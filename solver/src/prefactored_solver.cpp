@@ -189,11 +189,12 @@ void residualNorms(const RowMajorL& a, const double* x, const double* b, double*
 // Blocks have at least `minBlock` columns where there are that many (a sweep costs the same for 1 to 4 columns).
 // Columns are independent, so the result is the same for any thread count.
 template <class Body>
-void forColumnBlocks(Eigen::Index columns, Eigen::Index maxBlock, Eigen::Index minBlock, const Body& body) {
+void forColumnBlocks(Eigen::Index columns, Eigen::Index maxBlock, Eigen::Index minBlock, unsigned threads,
+                     const Body& body) {
     if (columns <= 0) {
         return;
     }
-    const auto cores = static_cast<Eigen::Index>(detail::coreCount());
+    const auto cores = static_cast<Eigen::Index>(threads != 0 ? threads : detail::coreCount());
     const Eigen::Index rounds = (columns + cores * maxBlock - 1) / (cores * maxBlock);
     const Eigen::Index blocks = std::max<Eigen::Index>(1, std::min(columns / minBlock, cores * rounds));
     const Eigen::Index base = columns / blocks;
@@ -203,7 +204,7 @@ void forColumnBlocks(Eigen::Index columns, Eigen::Index maxBlock, Eigen::Index m
             const auto k = static_cast<Eigen::Index>(b);
             body(k * base + std::min(k, extra), base + (k < extra ? 1 : 0));
         }
-    }, 1);
+    }, 1, static_cast<std::size_t>(cores));
 }
 
 } // namespace
@@ -282,7 +283,7 @@ PrefactoredSolver::~PrefactoredSolver() = default;
 PrefactoredSolver::PrefactoredSolver(PrefactoredSolver&&) noexcept = default;
 PrefactoredSolver& PrefactoredSolver::operator=(PrefactoredSolver&&) noexcept = default;
 
-Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
+Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs, unsigned threads) const {
     if (rhs.rows() != size_) {
         throw SolverError("PrefactoredSolver::solve: right-hand side has " + std::to_string(rhs.rows()) +
                           " rows, the matrix " + std::to_string(size_));
@@ -306,7 +307,7 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
     if (!impl_->useCholmod) {
         x.resize(rhs.rows(), rhs.cols());
         std::vector<BlockCheck> checks(static_cast<std::size_t>(rhs.cols()));
-        forColumnBlocks(rhs.cols(), kMaxSolveBlock, 4, [&](Eigen::Index first, Eigen::Index count) {
+        forColumnBlocks(rhs.cols(), kMaxSolveBlock, 4, threads, [&](Eigen::Index first, Eigen::Index count) {
             checks[static_cast<std::size_t>(first)] = solveLdlt(impl_->ldlt, impl_->rows, impl_->inverseD,
                                                                 rhs.middleCols(first, count), x.middleCols(first, count));
         });
@@ -324,7 +325,8 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs) const {
     return x;
 }
 
-double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const {
+double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs,
+                                   unsigned threads) const {
     // |A x - b| / |b| per column, the worst over the columns (an order-free maximum). Blocks of at most 16 columns
     // in row-major copies, padded with zero columns to a multiple of 4; each column sees the same operations in the
     // same order whatever block it is in.
@@ -336,7 +338,7 @@ double PrefactoredSolver::residual(const Eigen::MatrixXd& solution, const Eigen:
     }
     using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
     std::vector<double> worst(static_cast<std::size_t>(rhs.cols()), 0.0);
-    forColumnBlocks(rhs.cols(), 16, 4, [&](Eigen::Index first, Eigen::Index count) {
+    forColumnBlocks(rhs.cols(), 16, 4, threads, [&](Eigen::Index first, Eigen::Index count) {
         const Eigen::Index vectors = (count + 3) / 4;
         RowMajor x = RowMajor::Zero(size_, 4 * vectors);
         RowMajor b = RowMajor::Zero(size_, 4 * vectors);

@@ -196,6 +196,10 @@ TEST(PrefactoredSolverLdlt, BitIdenticalToEigenForAnyColumnCount) {
         const Eigen::MatrixXd x = solver.solve(rhs);
         const Eigen::MatrixXd reference = eigen.solve(rhs);
         EXPECT_EQ(x, reference) << columns << " columns";
+        for (const unsigned threads : {1U, 3U}) {
+            EXPECT_EQ(solver.solve(rhs, threads), reference) << columns << " columns, " << threads << " threads";
+            EXPECT_EQ(solver.residual(x, rhs, threads), solver.residual(x, rhs)) << threads << " threads";
+        }
         const Eigen::Index last = columns - 1;
         EXPECT_EQ(Eigen::MatrixXd(solver.solve(rhs.col(last))), Eigen::MatrixXd(x.col(last))) << columns << " columns";
     }

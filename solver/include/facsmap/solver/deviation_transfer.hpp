@@ -67,8 +67,8 @@ struct DeviationTransferOptions {
     /// Eigen's SimplicialLDLT by default: measured with Debian's reference BLAS on the 11k-vertex ICT template it
     /// factors in 38 ms and solves 105 columns in 97 ms, CHOLMOD (supernodal) 158 ms and 224 ms.
     SolverBackend solverBackend = SolverBackend::EigenLdlt;
-    /// Worker threads for the per-AU transforms and right-hand sides (0: hardware concurrency). Results do not
-    /// depend on it.
+    /// Threads of a transfer: the per-AU transforms and right-hand sides, the solve and the residual (0: the cores,
+    /// at most 16). Results do not depend on it (tested).
     unsigned threads = 0;
 };
 

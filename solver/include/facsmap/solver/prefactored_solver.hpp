@@ -32,14 +32,16 @@ public:
     PrefactoredSolver(const PrefactoredSolver&) = delete;
     PrefactoredSolver& operator=(const PrefactoredSolver&) = delete;
 
-    /// Solves A X = B for every column of `rhs` at once. Thread-compatible (const) for the Eigen backend;
-    /// the CHOLMOD backend serialises concurrent calls.
+    /// Solves A X = B for every column of `rhs` at once, on `threads` threads (0: the cores; the Eigen backend;
+    /// the result does not depend on it). Thread-compatible (const) for the Eigen backend; the CHOLMOD backend
+    /// serialises concurrent calls.
     /// @throws SolverError when `rhs` has the wrong number of rows or a non-finite entry, or the solve fails.
-    Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
+    Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs, unsigned threads = 0) const;
 
-    /// Largest relative residual ||A x - b|| / ||b|| over the columns of a solve (0 for b = 0).
+    /// Largest relative residual ||A x - b|| / ||b|| over the columns of a solve (0 for b = 0), on `threads` threads
+    /// (0: the cores).
     /// @throws SolverError when the sizes of `solution` and `rhs` do not match the matrix and each other.
-    double residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs) const;
+    double residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs, unsigned threads = 0) const;
 
     Eigen::Index size() const noexcept { return size_; }
     /// "cholmod" or "eigen-ldlt".
