@@ -9,9 +9,10 @@
 namespace facsmap::detail {
 namespace {
 
-// Eight floats, loaded and stored unaligned (a row of 1 AU is 64 bytes, of 2 AUs 96). GCC's generic vectors: the AVX2 clone
-// below does each as one instruction, the baseline clone as two SSE ones; both are plain IEEE single-precision adds
-// and multiplies (no fused multiply-add: there is none to contract), so the result does not depend on the machine.
+// Eight floats, loaded and stored unaligned (a row of 1 AU is 64 bytes, of 2 AUs 96). GCC's generic vectors: the
+// AVX2 clone below does each as one instruction, the baseline clone as two SSE ones; both are plain IEEE
+// single-precision adds and multiplies (no fused multiply-add: there is none to contract), so the result does not
+// depend on the machine.
 typedef float Lanes __attribute__((vector_size(32), aligned(4)));
 
 // One pass over a table of Shapes AUs; see the header.

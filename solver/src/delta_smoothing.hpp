@@ -5,8 +5,8 @@
 // neighbour's row is one contiguous read that serves all of them, and the sums stay in vector registers. In single
 // precision: Delta is smoothed, not T, so a still region stays exactly zero and the rounding is relative to the
 // deviation itself (~1e-7 of it, far below the method's error); it halves the bytes each pass moves. Measured on the
-// ICT template (11k vertices, 20 passes, one core): 0.59 ms per AU with 8 together against 1.8 ms for the double,
-// one-AU-at-a-time product it replaces.
+// ICT template (11k vertices, 20 passes, one core): 0.50-0.53 ms per AU with 6-8 together against 1.8 ms for the
+// double, one-AU-at-a-time product it replaces.
 
 #include <Eigen/SparseCore>
 

@@ -304,7 +304,8 @@ DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<c
     for (std::size_t i = 0; i < s.n; ++i) {
         for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
             const std::uint32_t j = flat[e];
-            const auto* back = std::find(flat.data() + offsets[j], flat.data() + offsets[j + 1], static_cast<std::uint32_t>(i));
+            const std::uint32_t* ringOfJ = flat.data() + offsets[j];
+            const auto* back = std::find(ringOfJ, flat.data() + offsets[j + 1], static_cast<std::uint32_t>(i));
             if (back == flat.data() + offsets[j + 1]) {
                 throw InvalidInput("DeviationTransfer: the triangles give non-symmetric 1-rings");
             }

@@ -308,8 +308,9 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs, unsigned th
         x.resize(rhs.rows(), rhs.cols());
         std::vector<BlockCheck> checks(static_cast<std::size_t>(rhs.cols()));
         forColumnBlocks(rhs.cols(), kMaxSolveBlock, 4, threads, [&](Eigen::Index first, Eigen::Index count) {
-            checks[static_cast<std::size_t>(first)] = solveLdlt(impl_->ldlt, impl_->rows, impl_->inverseD,
-                                                                rhs.middleCols(first, count), x.middleCols(first, count));
+            checks[static_cast<std::size_t>(first)] =
+                solveLdlt(impl_->ldlt, impl_->rows, impl_->inverseD, rhs.middleCols(first, count),
+                          x.middleCols(first, count));
         });
         for (const BlockCheck& check : checks) {
             rhsFinite = rhsFinite && check.rhsFinite;

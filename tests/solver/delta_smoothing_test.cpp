@@ -52,7 +52,8 @@ TEST(DeltaSmoothing, MatchesTheDoublePassesAndIgnoresTheCompany) {
         for (std::size_t i = 0; i < n; ++i) {
             for (int c = 0; c < 9; ++c) {
                 ASSERT_EQ(alone[aloneWidth * i + c], together[width * i + 9 * a + c]) << "AU " << a << " vertex " << i;
-                worst = std::max(worst, std::abs(alone[aloneWidth * i + c] - reference(static_cast<Eigen::Index>(i), c)));
+                const double exact = reference(static_cast<Eigen::Index>(i), c);
+                worst = std::max(worst, std::abs(alone[aloneWidth * i + c] - exact));
             }
         }
         // Single precision against double: ~1e-7 of the deviations' size (0.1), not more.

@@ -171,7 +171,9 @@ TEST_P(PrefactoredSolverBackends, SolvesManyRightHandSides) {
     wrong(17, 2) += 0.5;
     const Eigen::MatrixXd product = Eigen::MatrixXd(a) * wrong - rhs;
     double expected = 0.0;
-    for (Eigen::Index c = 0; c < rhs.cols(); ++c) expected = std::max(expected, product.col(c).norm() / rhs.col(c).norm());
+    for (Eigen::Index c = 0; c < rhs.cols(); ++c) {
+        expected = std::max(expected, product.col(c).norm() / rhs.col(c).norm());
+    }
     EXPECT_GT(expected, 1e-3);
     EXPECT_NEAR(solver.residual(wrong, rhs), expected, 1e-12 * expected);
     const Eigen::MatrixXd again = solver.solve(rhs.col(3));
