@@ -39,6 +39,7 @@ struct ConformArgs {
     double landmarkWeight = -1.0;
     double landmarkFloor = -1.0;
     bool rigidOnly = false;
+    unsigned threads = 0;
 };
 
 void runConform(const ConformArgs& args) {
@@ -58,6 +59,7 @@ void runConform(const ConformArgs& args) {
     }
 
     ConformOptions options;
+    options.threads = args.threads;
     if (!args.templateRegion.empty()) {
         options.region = parseVertexRanges(args.templateRegion, templ.vertexCount());
     }
@@ -150,6 +152,9 @@ void addConformCommand(CLI::App& app) {
                     "Target vertex ranges to fit to (e.g. 0-13379, MakeHuman's skin); the rest is ignored");
     sub->add_option("--target-landmarks", args->targetLandmarks, "Target landmarks JSON (same names)")->required();
     sub->add_option("--out", args->out, "Output directory")->required();
+    sub->add_option("--threads", args->threads, "Threads of every stage (default 0: the cores); results do not "
+                                                "depend on it")
+        ->check(CLI::Range(0U, 256U));
     sub->add_option("--report-region", args->reportRegions,
                     "NAME=RANGES: also report distances over these template vertices (repeatable)");
     sub->add_option("--landmark-weight", args->landmarkWeight, "Landmark weight in the stiffest stage (default 10)");

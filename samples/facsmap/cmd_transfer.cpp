@@ -41,6 +41,7 @@ struct TransferArgs {
     std::string targetRegion;
     std::string targetLandmarks;
     std::string out;
+    unsigned threads = 0;
 };
 
 nlohmann::json timingsJson(const TransferTimings& t, double readSeconds, double writeSeconds) {
@@ -54,7 +55,8 @@ void runTransfer(const TransferArgs& args) {
     using Clock = std::chrono::steady_clock;
     checkOutputDirectory(args.out);
     const auto readStart = Clock::now();
-    const SourceFace source = readSourceFace(args.sourceNeutral, shapeFiles(args.sourceShapes), args.sourceLandmarks);
+    const SourceFace source =
+        readSourceFace(args.sourceNeutral, shapeFiles(args.sourceShapes), args.sourceLandmarks, args.threads);
     std::unique_ptr<TemplateFace> templ;
     if (!args.templateMesh.empty()) {
         templ = std::make_unique<TemplateFace>();
@@ -68,6 +70,9 @@ void runTransfer(const TransferArgs& args) {
     const double readSeconds = std::chrono::duration<double>(Clock::now() - readStart).count();
 
     TransferPipelineOptions options;
+    options.conform.threads = args.threads;
+    options.transfer.threads = args.threads;
+    options.binding.threads = args.threads;
     const Mesh& templateMesh = templ ? templ->mesh : source.neutral;
     if (!args.templateRegion.empty()) {
         options.templateRegion = parseVertexRanges(args.templateRegion, templateMesh.vertexCount());
@@ -166,6 +171,9 @@ void addTransferCommand(CLI::App& app) {
                     "still");
     sub->add_option("--target-landmarks", args->targetLandmarks, "Landmarks JSON of the target")->required();
     sub->add_option("--out", args->out, "Output directory")->required();
+    sub->add_option("--threads", args->threads, "Threads of every stage (default 0: the cores); results do not "
+                                                "depend on it")
+        ->check(CLI::Range(0U, 256U));
     sub->callback([args] { runTransfer(*args); });
 }
 

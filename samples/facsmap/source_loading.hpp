@@ -17,6 +17,6 @@ std::vector<std::filesystem::path> shapeFiles(const std::vector<std::string>& di
 /// Reads the neutral, every shape (each must have the neutral's vertex count) and the landmarks.
 /// @throws IoError naming the file for unreadable or mismatched inputs.
 SourceFace readSourceFace(const std::filesystem::path& neutral, const std::vector<std::filesystem::path>& shapes,
-                          const std::filesystem::path& landmarks);
+                          const std::filesystem::path& landmarks, unsigned threads = 0);
 
 } // namespace facsmap::cli

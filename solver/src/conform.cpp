@@ -185,7 +185,9 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
         std::vector<bool> boundary;
         if (normals.rows() == 0) {
             // Normals and edge flags from one neighbour search (the flags do not depend on the normals' signs).
-            CloudNormals estimated = estimateCloudNormals(target.positions, options.normalNeighbours);
+            CloudNormals estimated =
+                estimateCloudNormals(target.positions, options.normalNeighbours, kCloudBoundaryNeighbours,
+                                     kCloudBoundaryThreshold, options.threads);
             normals = std::move(estimated.normals);
             boundary = std::move(estimated.boundary);
             report.targetNormalsEstimated = true;
@@ -197,10 +199,11 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
         if (report.targetNormalsEstimated) {
             // PCA normals have no sign: agree with the landmark-aligned template where it is near.
             orientNormalsLike(target.positions, normals, landmarkT.apply(sub.mesh.positions),
-                              landmarkT.applyToDirections(templateNormals), 0.3 * lmSpread);
+                              landmarkT.applyToDirections(templateNormals), 0.3 * lmSpread, options.threads);
         }
         if (boundary.empty()) {
-            boundary = estimateCloudBoundary(target.positions, normals);
+            boundary = estimateCloudBoundary(target.positions, normals, kCloudBoundaryNeighbours, kCloudBoundaryThreshold,
+                                             options.threads);
         }
         query = std::make_unique<PointCloudQuery>(target.positions, normals, std::move(boundary));
     } else {
@@ -212,7 +215,9 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
     // Rigid.
     reportStage(progress, "rigid");
     const auto tRigid = Clock::now();
-    const RigidIcpResult icp = rigidIcp(sub.mesh.positions, templateNormals, *query, landmarkT, lmFrom, lmTo, options.rigid);
+    RigidIcpOptions rigidOptions = options.rigid;
+    rigidOptions.threads = options.threads;
+    const RigidIcpResult icp = rigidIcp(sub.mesh.positions, templateNormals, *query, landmarkT, lmFrom, lmTo, rigidOptions);
     result.rigid = icp.transform;
     report.rigidTransform = icp.transform;
     report.icpIterations = icp.iterations;
@@ -227,6 +232,7 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
     const auto tNonrigid = Clock::now();
     if (options.nonrigidStage) {
         NonrigidOptions nonrigidOptions = options.nonrigid;
+        nonrigidOptions.threads = options.threads;
         // Estimated normals' signs are a guess (see NonrigidOptions::unsignedTargetNormals): on a 200k-sample
         // cloud of an ICT identity the signed test left surface RMS 0.022 cm, the unsigned one 0.0073.
         nonrigidOptions.unsignedTargetNormals = nonrigidOptions.unsignedTargetNormals || report.targetNormalsEstimated;
@@ -255,7 +261,7 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
             const double cosine = fittedNormals.row(row).dot(s.normal.transpose());
             covered[i] = (!s.onBoundary && cosine >= minCos) ? 1 : 0;
         }
-    });
+    }, 2048, options.threads);
     const auto coveredOnly = [&](const std::vector<std::size_t>& subset) {
         std::vector<double> d;
         d.reserve(subset.size());
@@ -302,7 +308,7 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
                     backTriangle[i] = s.element;
                 }
             }
-        }, 8); // 8 blocks = 2,048 points at least per thread, as parallelFor's default
+        }, 8, options.threads); // 8 blocks = 2,048 points at least per thread, as parallelFor's default
         report.targetToTemplate = distanceStats(backDistance);
     }
     result.positions = icp.transform.apply(templateMesh.positions);

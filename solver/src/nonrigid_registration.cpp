@@ -480,7 +480,7 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
                 const double agreement = options.unsignedTargetNormals ? std::abs(cosine) : cosine;
                 candidate[i] = (!s.onBoundary && agreement >= (nearHole[i] ? cosHole : cosMax)) ? 1 : 0;
             }
-        });
+        }, 2048, options.threads);
         std::vector<double> accepted;
         accepted.reserve(n);
         for (std::size_t i = 0; i < n; ++i) {

@@ -85,7 +85,7 @@ bool cloudEdge(const Positions& points, const std::uint32_t* idx, const double* 
 
 } // namespace
 
-Positions estimatePointNormals(const Positions& points, std::size_t k) {
+Positions estimatePointNormals(const Positions& points, std::size_t k, unsigned threads) {
     if (points.rows() < 3 || k < 3) {
         throw InvalidInput("estimatePointNormals: needs at least 3 points and k >= 3 (got " +
                            std::to_string(points.rows()) + " points, k = " + std::to_string(k) + ")");
@@ -102,12 +102,12 @@ Positions estimatePointNormals(const Positions& points, std::size_t k) {
             const std::size_t found = tree.knn(p, k, idx.data(), d2.data());
             normals.row(static_cast<Eigen::Index>(i)) = pcaNormal(points, idx.data(), found, p, centroid).transpose();
         }
-    });
+    }, 2048, threads);
     return normals;
 }
 
 CloudNormals estimateCloudNormals(const Positions& points, std::size_t normalNeighbours, std::size_t boundaryNeighbours,
-                                  double threshold) {
+                                  double threshold, unsigned threads) {
     if (points.rows() < 3 || normalNeighbours < 3 || boundaryNeighbours < 3) {
         throw InvalidInput("estimateCloudNormals: needs at least 3 points and k >= 3 (got " +
                            std::to_string(points.rows()) + " points, k = " + std::to_string(normalNeighbours) + ", " +
@@ -135,13 +135,13 @@ CloudNormals estimateCloudNormals(const Positions& points, std::size_t normalNei
             out.normals.row(order[j]) = n.transpose();
             flags[order[j]] = cloudEdge(sorted, idx.data(), d2.data(), std::min(found, kb), p, n, threshold) ? 1 : 0;
         }
-    });
+    }, 2048, threads);
     out.boundary.assign(flags.begin(), flags.end());
     return out;
 }
 
 void orientNormalsLike(const Positions& points, Positions& normals, const Positions& referencePoints,
-                       const Positions& referenceNormals, double maxDistance) {
+                       const Positions& referenceNormals, double maxDistance, unsigned threads) {
     if (normals.rows() != points.rows() || referenceNormals.rows() != referencePoints.rows()) {
         throw InvalidInput("orientNormalsLike: normals do not match their points");
     }
@@ -158,11 +158,11 @@ void orientNormalsLike(const Positions& points, Positions& normals, const Positi
                 normals.row(i) = -normals.row(i);
             }
         }
-    });
+    }, 2048, threads);
 }
 
 std::vector<bool> estimateCloudBoundary(const Positions& points, const Positions& normals, std::size_t k,
-                                        double threshold) {
+                                        double threshold, unsigned threads) {
     if (normals.rows() != points.rows() || k < 3) {
         throw InvalidInput("estimateCloudBoundary: normals do not match the points, or k < 3");
     }
@@ -178,7 +178,7 @@ std::vector<bool> estimateCloudBoundary(const Positions& points, const Positions
             const std::size_t found = tree.knn(p, k, idx.data(), d2.data());
             flags[i] = cloudEdge(points, idx.data(), d2.data(), found, p, n, threshold) ? 1 : 0;
         }
-    });
+    }, 2048, threads);
     return {flags.begin(), flags.end()};
 }
 

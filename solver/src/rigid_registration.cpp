@@ -156,7 +156,7 @@ RigidIcpResult rigidIcp(const Positions& templatePoints, const Positions& templa
                 }
                 candidate[ui] = ok ? 1 : 0;
             }
-        });
+        }, 2048, options.threads);
         std::vector<double> accepted;
         for (Eigen::Index i = 0; i < n; ++i) {
             if (candidate[static_cast<std::size_t>(i)] != 0) {

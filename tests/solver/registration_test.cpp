@@ -463,5 +463,34 @@ TEST(Conform, PointCloudTargetInAnotherPose) {
     EXPECT_NE(reportToJson(r.report).find("\"stages\""), std::string::npos);
 }
 
+TEST(Conform, ResultDoesNotDependOnThreads) {
+    // Every stage (cloud normals, rigid, nonrigid, report) runs on ConformOptions::threads; each point's query is
+    // written by one thread and its hint chain does not cross a thread's range, so the fit is the same bits.
+    // Large enough for every parallel loop to split (at least 2,048 items a thread): 4,225 template vertices,
+    // 10,000 cloud points.
+    const Mesh templ = heightField(65, 0.25);
+    Mesh dense = heightField(100, 0.25, 0.15);
+    Mesh cloud;
+    cloud.positions = dense.positions;
+    const Landmarks lmT = gridLandmarks({0, 64, 4160, 4224, 2112, 400});
+    Landmarks lmX;
+    for (const auto& [name, lm] : lmT.byName) {
+        const Eigen::Vector3d p = templ.positions.row(*lm.vertex).transpose();
+        lmX.byName[name].position = Eigen::Vector3d(
+            p.x(), p.y(), 0.25 * (std::sin(2.0 * p.x() + 0.15) * std::cos(1.5 * p.y()) + 0.5 * p.x() * p.x() -
+                                  0.3 * p.y() * p.y()));
+    }
+    ConformOptions one;
+    one.threads = 1;
+    const ConformResult reference = conformTemplate(templ, lmT, cloud, lmX, one);
+    for (const unsigned threads : {2U, 3U}) {
+        ConformOptions options;
+        options.threads = threads;
+        const ConformResult r = conformTemplate(templ, lmT, cloud, lmX, options);
+        EXPECT_EQ(r.positions, reference.positions) << threads << " threads";
+        EXPECT_EQ(r.distance, reference.distance) << threads << " threads";
+    }
+}
+
 } // namespace
 } // namespace facsmap

@@ -35,6 +35,9 @@ struct ConformOptions {
     /// Landmarks whose Umeyama residual exceeds this share of the landmarks' RMS spread make the run fail:
     /// a mislabelled landmark silently ruins a fit, so it is an error rather than a warning.
     double maxLandmarkResidual = 0.35;
+    /// Threads of every stage (normals of a cloud, rigid, nonrigid, report); 0 = the cores. It replaces
+    /// rigid.threads and nonrigid.threads; the result does not depend on it.
+    unsigned threads = 0;
 };
 
 struct ConformResult {

@@ -84,6 +84,7 @@ struct NonrigidOptions {
     double maxDistance = 0.1;
     double rejectFactor = 30.0;
     double minRejectDistance = 0.02; ///< the median rule never rejects closer than this (relative)
+    unsigned threads = 0; ///< for the closest-point queries; 0 = the cores; the result does not depend on it
 };
 
 /// One inner iteration.

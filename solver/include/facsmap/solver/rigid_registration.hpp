@@ -44,6 +44,7 @@ struct RigidIcpOptions {
     /// Landmarks as a share of the total data weight: they keep ICP from sliding along a smooth face.
     double landmarkShare = 0.2;
     bool estimateScale = true;
+    unsigned threads = 0; ///< for the closest-point queries; 0 = the cores; the result does not depend on it
 };
 
 struct RigidIcpResult {
