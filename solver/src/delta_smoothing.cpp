@@ -1,49 +1,37 @@
 #include "delta_smoothing.hpp"
+#include "vector_lanes.hpp"
 
 #include "facsmap/solver/error.hpp"
 
 #include <algorithm>
-#include <cstring>
 #include <string>
 
 namespace facsmap::detail {
 namespace {
 
-// Eight floats, loaded and stored unaligned (a row of 1 AU is 64 bytes, of 2 AUs 96). GCC's generic vectors: the
-// AVX2 clone below does each as one instruction, the baseline clone as two SSE ones; both are plain IEEE
-// single-precision adds and multiplies (no fused multiply-add: there is none to contract), so the result does not
-// depend on the machine.
-typedef float Lanes __attribute__((vector_size(32), aligned(4)));
-
-// One pass over a table of Shapes AUs; see the header.
+// One pass over a table of Shapes AUs; see the header. (A row of 1 AU is 64 bytes, of 2 AUs 96: unaligned vectors.)
 template <int Shapes>
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-void smoothOnce(Eigen::Index rows, const int* outer, const int* inner, const double* value, const float* in,
-                float* out) {
+FACSMAP_AVX2_CLONES void smoothOnce(Eigen::Index rows, const int* outer, const int* inner, const double* value,
+                                    const float* in, float* out) {
     constexpr auto width = static_cast<std::ptrdiff_t>(deltaRowWidth(Shapes));
     constexpr int vectors = static_cast<int>(width / 8);
     for (Eigen::Index i = 0; i < rows; ++i) {
-        Lanes sum[vectors];
+        Floats8 sum[vectors];
         const int first = outer[i];
         const float* own = in + static_cast<std::ptrdiff_t>(inner[first]) * width;
-        for (int c = 0; c < vectors; ++c) std::memcpy(&sum[c], own + 8 * c, sizeof(Lanes));
+        for (int c = 0; c < vectors; ++c) loadLanes(sum[c], own + 8 * c);
         for (int k = first + 1; k < outer[i + 1]; ++k) {
             const float* row = in + static_cast<std::ptrdiff_t>(inner[k]) * width;
             for (int c = 0; c < vectors; ++c) {
-                Lanes lanes;
-                std::memcpy(&lanes, row + 8 * c, sizeof(Lanes));
+                Floats8 lanes;
+                loadLanes(lanes, row + 8 * c);
                 sum[c] += lanes;
             }
         }
         // Every weight of the row is the same 1 / (m + 1): one multiply after the sum.
         const auto weight = static_cast<float>(value[first]);
         float* target = out + i * width;
-        for (int c = 0; c < vectors; ++c) {
-            const Lanes scaled = weight * sum[c];
-            std::memcpy(target + 8 * c, &scaled, sizeof(Lanes));
-        }
+        for (int c = 0; c < vectors; ++c) storeLanes(target + 8 * c, weight * sum[c]);
     }
 }
 

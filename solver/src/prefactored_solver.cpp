@@ -8,6 +8,7 @@
 #endif
 
 #include "parallel_for.hpp"
+#include "vector_lanes.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -22,10 +23,41 @@ namespace {
 using Ldlt = Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower>;
 using RowMajorL = Eigen::SparseMatrix<double, Eigen::RowMajor>;
 
-// Four doubles, loaded and stored unaligned. GCC's generic vectors: the AVX2 clone does each as one instruction,
-// the baseline clone as two SSE ones; both are plain IEEE multiplies and subtractions (the clone has no FMA to
-// contract them into), so the result does not depend on the machine.
-typedef double Lanes __attribute__((vector_size(32), aligned(8)));
+using detail::Doubles4;
+
+// sum += Sign * sum_k value[k] y_inner[k] over k in [begin, end) with inner[k] > after, the rows of y 4 * Vectors
+// doubles apart: one row of a gathering sweep or product, summed in vector registers.
+template <int Vectors, int Sign>
+inline void gatherRow(Doubles4 (&sum)[Vectors], const double* y, const int* inner, const double* value, int begin,
+                      int end, Eigen::Index after) {
+    for (int k = begin; k < end; ++k) {
+        const Eigen::Index r = inner[k];
+        if (r <= after) continue;
+        const double* yr = y + r * (4 * Vectors);
+        const double v = value[k];
+        for (int c = 0; c < Vectors; ++c) {
+            Doubles4 lanes;
+            detail::loadLanes(lanes, yr + 4 * c);
+            if constexpr (Sign < 0) {
+                sum[c] -= v * lanes;
+            } else {
+                sum[c] += v * lanes;
+            }
+        }
+    }
+}
+
+// y_i -= sum_k value[k] y_inner[k] over k in [begin, end) with inner[k] > after: one row of a sweep, y_i loaded and
+// stored once.
+template <int Vectors>
+inline void subtractGathered(double* y, Eigen::Index i, const int* inner, const double* value, int begin, int end,
+                             Eigen::Index after) {
+    double* yi = y + i * (4 * Vectors);
+    Doubles4 sum[Vectors];
+    for (int c = 0; c < Vectors; ++c) detail::loadLanes(sum[c], yi + 4 * c);
+    gatherRow<Vectors, -1>(sum, y, inner, value, begin, end, after);
+    for (int c = 0; c < Vectors; ++c) detail::storeLanes(yi + 4 * c, sum[c]);
+}
 
 // The sweeps of P^T L^-T D^-1 L^-1 P for a row-major block y of 4 * Vectors columns. Both sweeps gather: row i takes
 // sum_j L_ij y_j (forward, from `rows`, L's strictly lower triangle by rows) or sum_r L_ri y_r (backward, L's own
@@ -34,55 +66,20 @@ typedef double Lanes __attribute__((vector_size(32), aligned(8)));
 // exactly Eigen's operations and the result is bit-identical to ldlt.solve(rhs), at half the time (ICT template,
 // 105 columns on one core: 8.8 ms against 17.5).
 template <int Vectors>
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-void sweeps(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& inverseD, double* y) {
+FACSMAP_AVX2_CLONES void sweeps(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::VectorXd& inverseD, double* y) {
     constexpr int width = 4 * Vectors;
     const Eigen::Index n = rows.rows();
-    {
-        const int* outer = rows.outerIndexPtr();
-        const int* inner = rows.innerIndexPtr();
-        const double* value = rows.valuePtr();
-        for (Eigen::Index i = 0; i < n; ++i) {
-            double* yi = y + i * width;
-            Lanes sum[Vectors];
-            for (int c = 0; c < Vectors; ++c) std::memcpy(&sum[c], yi + 4 * c, sizeof(Lanes));
-            for (int k = outer[i]; k < outer[i + 1]; ++k) {
-                const double* yj = y + static_cast<std::ptrdiff_t>(inner[k]) * width;
-                const double v = value[k];
-                for (int c = 0; c < Vectors; ++c) {
-                    Lanes lanes;
-                    std::memcpy(&lanes, yj + 4 * c, sizeof(Lanes));
-                    sum[c] -= lanes * v;
-                }
-            }
-            for (int c = 0; c < Vectors; ++c) std::memcpy(yi + 4 * c, &sum[c], sizeof(Lanes));
-        }
+    for (Eigen::Index i = 0; i < n; ++i) { // rows: strictly lower already
+        subtractGathered<Vectors>(y, i, rows.innerIndexPtr(), rows.valuePtr(), rows.outerIndexPtr()[i],
+                                  rows.outerIndexPtr()[i + 1], -1);
     }
     for (Eigen::Index i = 0; i < n; ++i) {
         for (int c = 0; c < width; ++c) y[i * width + c] *= inverseD[i];
     }
     const Eigen::SparseMatrix<double>& l = ldlt.matrixL().nestedExpression();
-    const int* outer = l.outerIndexPtr();
-    const int* inner = l.innerIndexPtr();
-    const double* value = l.valuePtr();
-    for (Eigen::Index i = n - 1; i >= 0; --i) {
-        double* yi = y + i * width;
-        Lanes sum[Vectors];
-        for (int c = 0; c < Vectors; ++c) std::memcpy(&sum[c], yi + 4 * c, sizeof(Lanes));
-        for (int k = outer[i]; k < outer[i + 1]; ++k) {
-            const Eigen::Index r = inner[k];
-            if (r <= i) continue;
-            const double* yr = y + r * width;
-            const double v = value[k];
-            for (int c = 0; c < Vectors; ++c) {
-                Lanes lanes;
-                std::memcpy(&lanes, yr + 4 * c, sizeof(Lanes));
-                sum[c] -= v * lanes;
-            }
-        }
-        for (int c = 0; c < Vectors; ++c) std::memcpy(yi + 4 * c, &sum[c], sizeof(Lanes));
+    for (Eigen::Index i = n - 1; i >= 0; --i) { // column i of L below its diagonal
+        subtractGathered<Vectors>(y, i, l.innerIndexPtr(), l.valuePtr(), l.outerIndexPtr()[i], l.outerIndexPtr()[i + 1],
+                                  i);
     }
 }
 
@@ -150,31 +147,19 @@ BlockCheck solveLdlt(const Ldlt& ldlt, const RowMajorL& rows, const Eigen::Vecto
 // Squared norms, per column of a row-major block of 4 * Vectors columns, of A x - b and of b, A given by all its rows
 // (both triangles). Gathered like the sweeps: (A x)_i is summed in registers, so no product matrix is written.
 template <int Vectors>
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-void residualNorms(const RowMajorL& a, const double* x, const double* b, double* residualSquared, double* rhsSquared) {
+FACSMAP_AVX2_CLONES void residualNorms(const RowMajorL& a, const double* x, const double* b, double* residualSquared,
+                                       double* rhsSquared) {
     constexpr int width = 4 * Vectors;
-    Lanes residual[Vectors] = {};
-    Lanes right[Vectors] = {};
-    const int* outer = a.outerIndexPtr();
-    const int* inner = a.innerIndexPtr();
-    const double* value = a.valuePtr();
+    Doubles4 residual[Vectors] = {};
+    Doubles4 right[Vectors] = {};
     for (Eigen::Index i = 0; i < a.rows(); ++i) {
-        Lanes sum[Vectors] = {};
-        for (int k = outer[i]; k < outer[i + 1]; ++k) {
-            const double* xj = x + static_cast<std::ptrdiff_t>(inner[k]) * width;
-            const double v = value[k];
-            for (int c = 0; c < Vectors; ++c) {
-                Lanes lanes;
-                std::memcpy(&lanes, xj + 4 * c, sizeof(Lanes));
-                sum[c] += v * lanes;
-            }
-        }
+        Doubles4 sum[Vectors] = {};
+        gatherRow<Vectors, 1>(sum, x, a.innerIndexPtr(), a.valuePtr(), a.outerIndexPtr()[i], a.outerIndexPtr()[i + 1],
+                              -1);
         for (int c = 0; c < Vectors; ++c) {
-            Lanes bi;
-            std::memcpy(&bi, b + i * width + 4 * c, sizeof(Lanes));
-            const Lanes r = sum[c] - bi;
+            Doubles4 bi;
+            detail::loadLanes(bi, b + i * width + 4 * c);
+            const Doubles4 r = sum[c] - bi;
             residual[c] += r * r;
             right[c] += bi * bi;
         }
