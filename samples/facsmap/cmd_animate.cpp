@@ -35,17 +35,18 @@ void runAnimate(const AnimateArgs& args) {
     if (args.format != "obj" && args.format != "ply" && args.format != "glb") {
         throw InvalidInput("--format " + args.format + ": expected obj, ply or glb");
     }
-    checkOutputDirectory(args.format == "glb" && std::filesystem::path(args.out).extension() == ".glb"
-                             ? std::filesystem::path(args.out).parent_path()
-                             : std::filesystem::path(args.out));
+    // glb: --out is the file itself or a directory for RECIPE.glb.
+    const std::filesystem::path out = args.out;
+    const bool glbFile = args.format == "glb" && out.extension() == ".glb";
+    checkOutputDirectory(glbFile ? out.parent_path() : out);
     TerminalProgress progress;
     progress.stage("loading rig");
     const Rig rig = readRig(args.rig);
     const Recipe recipe = loadRecipe(args.recipe);
     progress.done();
     if (args.format == "glb") {
-        std::filesystem::path file = args.out;
-        if (file.extension() != ".glb") {
+        std::filesystem::path file = out;
+        if (!glbFile) {
             std::filesystem::create_directories(file);
             file /= recipe.name + ".glb";
         }

@@ -221,9 +221,9 @@ struct DeviationTransfer::System {
     Eigen::Matrix3d toTarget;
     Eigen::Matrix3d toSource;
     std::unique_ptr<PrefactoredSolver> solver;
-    // For the right-hand side gathered per vertex (see EdgeGather): per directed ring edge (i, j) the index of
-    // (j, i), W_ij = w_ij + w_ji, and per vertex sum_j W_ij.
-    std::vector<std::uint32_t> reverseEdge;
+    // For the right-hand side gathered per vertex (see EdgeGather): per directed ring edge (i, j) the weight w_ji
+    // of (j, i) and W_ij = w_ij + w_ji, and per vertex sum_j W_ij.
+    std::vector<double> reverseWeight;
     std::vector<double> pairWeight;
     std::vector<double> pairWeightSum;
 
@@ -298,7 +298,7 @@ DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<c
         }
     }
     s.targetEdgesInSource = s.targetEdges * s.toSource.transpose();
-    s.reverseEdge.resize(edges);
+    s.reverseWeight.resize(edges);
     s.pairWeight.resize(edges);
     s.pairWeightSum.assign(s.n, 0.0);
     for (std::size_t i = 0; i < s.n; ++i) {
@@ -309,12 +309,8 @@ DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<c
             if (back == flat.data() + offsets[j + 1]) {
                 throw InvalidInput("DeviationTransfer: the triangles give non-symmetric 1-rings");
             }
-            s.reverseEdge[e] = static_cast<std::uint32_t>(back - flat.data());
-        }
-    }
-    for (std::size_t i = 0; i < s.n; ++i) {
-        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-            s.pairWeight[e] = s.weights[e] + s.weights[s.reverseEdge[e]];
+            s.reverseWeight[e] = s.weights[static_cast<std::size_t>(back - flat.data())];
+            s.pairWeight[e] = s.weights[e] + s.reverseWeight[e];
             s.pairWeightSum[i] += s.pairWeight[e];
         }
     }
@@ -406,7 +402,7 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
     for (std::size_t i = 0; i < s.n; ++i) {
         for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
             gather.vertexLever.row(static_cast<Eigen::Index>(i)) += s.weights[e] * lever.row(e);
-            gather.reverseLever.row(e) = s.weights[s.reverseEdge[e]] * lever.row(e);
+            gather.reverseLever.row(e) = s.reverseWeight[e] * lever.row(e);
         }
     }
     Positions normalLever;

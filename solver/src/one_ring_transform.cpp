@@ -26,13 +26,13 @@ void checkShape(const Positions& positions, const OneRings& rings, const char* w
 
 namespace {
 
-// The cotangent of the angle between u and v, clamped to [-max, max] (discrete_geometry's rule); a degenerate corner
-// gives +-max.
-double clampedCot(double cosine, double sine, double maxCotangent) {
-    if (sine <= 1e-300) {
+// The cotangent cosine / sine of a corner from its cosine and 1 / sine, clamped to [-max, max] (discrete_geometry's
+// rule); a degenerate corner (sine <= 1e-300, passed as inverseSine 0) gives +-max.
+double clampedCot(double cosine, double inverseSine, double maxCotangent) {
+    if (inverseSine == 0.0) {
         return cosine >= 0.0 ? maxCotangent : -maxCotangent;
     }
-    return std::clamp(cosine / sine, -maxCotangent, maxCotangent);
+    return std::clamp(cosine * inverseSine, -maxCotangent, maxCotangent);
 }
 
 } // namespace
@@ -92,8 +92,7 @@ void accumulateTriangleSums(const double* p, std::span<const Triangle> triangles
             const double* u = side[c];
             const double* w = side[(c + 2) % 3]; // negated: cos = -u.w
             const double cosine = -dot(u, w);
-            cot[c] = twiceArea > 1e-300 ? std::clamp(cosine * inverseSine, -maxCotangent, maxCotangent)
-                                        : clampedCot(cosine, twiceArea, maxCotangent);
+            cot[c] = clampedCot(cosine, inverseSine, maxCotangent);
             if (cosine < 0.0) obtuse = c;
             // Curvature: the edge opposite corner c, q[c+1] - q[c+2] = -side[c+1], gets w = cot/2
             // (meanCurvatureNormals).
