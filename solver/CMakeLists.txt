@@ -41,6 +41,11 @@ add_library(facsmap_solver
   src/error_image.cpp
 )
 add_library(facsmap::solver ALIAS facsmap_solver)
+# The transform fit's square roots (of sums of squares, never negative) need no errno; without it GCC vectorises
+# them. Its lane helpers return AVX vectors but are always inlined, so no call crosses the ABI -Wpsabi warns about.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(src/one_ring_transform.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi")
+endif()
 target_compile_features(facsmap_solver PUBLIC cxx_std_20)
 target_include_directories(facsmap_solver PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -24,7 +24,8 @@ facsmap_add_test(solver_mesh_tests solver/mesh_test.cpp)
 facsmap_add_test(solver_transfer_tests solver/geometry_solver_test.cpp solver/transfer_test.cpp solver/binding_rig_test.cpp)
 facsmap_add_test(solver_io_tests solver/obj_io_test.cpp solver/ply_io_test.cpp solver/landmarks_test.cpp
                  solver/mesh_topology_test.cpp solver/atomic_file_test.cpp solver/mesh_data_test.cpp)
-facsmap_add_test(solver_parallel_tests solver/parallel_for_test.cpp solver/delta_smoothing_test.cpp)
+facsmap_add_test(solver_parallel_tests solver/parallel_for_test.cpp solver/delta_smoothing_test.cpp
+                 solver/one_ring_lanes_test.cpp)
 # They test private headers of the solver.
 target_include_directories(solver_parallel_tests PRIVATE ${PROJECT_SOURCE_DIR}/solver/src)
 facsmap_add_test(solver_animation_tests solver/curve_test.cpp solver/recipe_test.cpp

@@ -3,6 +3,7 @@
 #include "facsmap/solver/error.hpp"
 
 #include "delta_smoothing.hpp"
+#include "one_ring_lanes.hpp"
 #include "parallel_for.hpp"
 
 #include <Eigen/LU>
@@ -70,16 +71,17 @@ Batches batchesOf(std::size_t jobs, unsigned workers) {
 
 // Per-worker scratch of the transform fit and smoothing for one batch.
 struct DeltaScratch {
-    std::vector<double> fit; // one shape's T, n x 9
+    detail::FitWorkspace fit;
     std::vector<float> partner;
 
     // For batches of at most `shapes` AUs.
     DeltaScratch(std::size_t vertices, int passes, std::size_t shapes)
-        : fit(9 * vertices), partner(passes > 0 ? detail::deltaRowWidth(shapes) * vertices : 0) {}
+        : partner(passes > 0 ? detail::deltaRowWidth(shapes) * vertices : 0) {}
 };
 
-// Delta = T - I of `shapes` into `deltas` (vertex-major rows of detail::deltaRowWidth(shapes) floats: the shapes'
-// 9 numbers side by side, column-major 3x3, then zero padding), smoothed `passes` times.
+// Delta = T - I of `shapes` into `deltas` (vertex-major rows of detail::deltaRowWidth(shapes) floats: the 9 entries
+// of the column-major 3x3 one after the other, each with the shapes side by side, then zero padding), smoothed
+// `passes` times. Entry c of shape a at vertex i is deltas[i * width + c * shapes + a].
 void smoothedDeltas(const TransferSource& source, int passes, std::span<const Positions> shapes, float* deltas,
                     DeltaScratch& scratch) {
     const auto n = static_cast<std::size_t>(source.neutral().rows());
@@ -87,13 +89,12 @@ void smoothedDeltas(const TransferSource& source, int passes, std::span<const Po
     for (std::size_t i = 0; i < n; ++i) {
         std::fill(deltas + i * width + 9 * shapes.size(), deltas + (i + 1) * width, 0.0f);
     }
-    for (std::size_t a = 0; a < shapes.size(); ++a) {
-        source.basis().transformsInto(shapes[a], scratch.fit);
-        const double* t = scratch.fit.data();
-        for (std::size_t i = 0; i < n; ++i) {
-            float* out = deltas + i * width + 9 * a;
-            for (int c = 0; c < 9; ++c) out[c] = static_cast<float>(t[9 * i + c] - (c % 4 == 0 ? 1.0 : 0.0));
-        }
+    for (std::size_t first = 0; first < shapes.size(); first += detail::kFitLanes) {
+        const Positions* group[detail::kFitLanes];
+        const std::size_t count = std::min(detail::kFitLanes, shapes.size() - first);
+        for (std::size_t a = 0; a < count; ++a) group[a] = &shapes[first + a];
+        detail::fitDeviations(source.basis(), std::span<const Positions* const>(group, count), deltas + first, width,
+                              shapes.size(), scratch.fit);
     }
     if (passes > 0) {
         detail::smoothDeltas(source.ringAveraging(), shapes.size(), passes, deltas, scratch.partner.data());
@@ -111,33 +112,38 @@ struct EdgeGather {
     Positions reverseLever; // w_ji l_ij per directed edge (i, j)
 };
 
-// b (n x 3, row-major) of one AU from its Delta table (vertex i's 9 floats at table + stride * i) and, in
-// residual mode, its displacement u (n x 3, row-major; nullptr in plain mode).
+// Where one AU's Delta_i is: entry c of vertex i at table[i * stride + c * component].
+struct DeltaView {
+    const float* table = nullptr;
+    std::size_t stride = 9;
+    std::size_t component = 1;
+    float at(std::size_t i, int c) const { return table[i * stride + static_cast<std::size_t>(c) * component]; }
+};
+
+// b (n x 3, row-major) of one AU from its Delta table and, in residual mode, its displacement u (n x 3,
+// row-major; nullptr in plain mode).
 void gatherRightHandSide(const OneRings& rings, const EdgeGather& gather, std::span<const double> pairWeight,
-                         std::span<const double> pairWeightSum, const float* table, std::size_t stride,
-                         const double* u, double* b) {
+                         std::span<const double> pairWeightSum, const DeltaView& delta, const double* u, double* b) {
     const auto& offsets = rings.offsets();
     const auto& flat = rings.flatNeighbours();
     const double* vertexLever = gather.vertexLever.data();
     const double* reverseLever = gather.reverseLever.data();
     for (std::size_t i = 0; i < rings.vertexCount(); ++i) {
-        const float* d = table + stride * i;
         const double* l = vertexLever + 3 * i;
         double sum[3];
         for (int c = 0; c < 3; ++c) {
-            sum[c] = static_cast<double>(d[c]) * l[0] + static_cast<double>(d[3 + c]) * l[1] +
-                     static_cast<double>(d[6 + c]) * l[2];
+            sum[c] = static_cast<double>(delta.at(i, c)) * l[0] + static_cast<double>(delta.at(i, 3 + c)) * l[1] +
+                     static_cast<double>(delta.at(i, 6 + c)) * l[2];
         }
         if (u != nullptr) {
             for (int c = 0; c < 3; ++c) sum[c] += pairWeightSum[i] * u[3 * i + c];
         }
         for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
             const std::size_t j = flat[e];
-            const float* dj = table + stride * j;
             const double* r = reverseLever + 3 * static_cast<std::size_t>(e);
             for (int c = 0; c < 3; ++c) {
-                sum[c] += static_cast<double>(dj[c]) * r[0] + static_cast<double>(dj[3 + c]) * r[1] +
-                          static_cast<double>(dj[6 + c]) * r[2];
+                sum[c] += static_cast<double>(delta.at(j, c)) * r[0] + static_cast<double>(delta.at(j, 3 + c)) * r[1] +
+                          static_cast<double>(delta.at(j, 6 + c)) * r[2];
             }
             if (u != nullptr) {
                 for (int c = 0; c < 3; ++c) sum[c] -= pairWeight[e] * u[3 * j + c];
@@ -200,7 +206,7 @@ SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const
             std::vector<float>& own = deviations_[first + a];
             own.resize(9 * vertexCount_);
             for (std::size_t i = 0; i < vertexCount_; ++i) {
-                std::copy_n(table.data() + i * width + 9 * a, 9, own.data() + 9 * i);
+                for (std::size_t c = 0; c < 9; ++c) own[9 * i + c] = table[i * width + c * count + a];
             }
         }
     });
@@ -435,9 +441,9 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
                            tables[worker].data(), scratch[worker]);
         }
         for (std::size_t k = first; k < first + count; ++k) {
-            // Row i's Delta_i: 9 floats, `stride` apart from vertex to vertex.
-            const float* table = prepared ? transforms->deviations(k).data() : tables[worker].data() + 9 * (k - first);
-            const std::size_t stride = prepared ? 9 : detail::deltaRowWidth(count);
+            const DeltaView delta = prepared ? DeltaView{transforms->deviations(k).data(), 9, 1}
+                                             : DeltaView{tables[worker].data() + (k - first),
+                                                         detail::deltaRowWidth(count), count};
             const Positions& deformed = sourceShapes[k];
             Positions& b = sums[worker];
             // Every edge target carries the factor M, so the sums are taken without it and M is applied once per
@@ -446,16 +452,16 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
             if (residual) {
                 u = deformed - v;
             }
-            gatherRightHandSide(s.rings, gather, s.pairWeight, s.pairWeightSum, table, stride,
-                                residual ? u.data() : nullptr, b.data());
+            gatherRightHandSide(s.rings, gather, s.pairWeight, s.pairWeightSum, delta, residual ? u.data() : nullptr,
+                                b.data());
             Positions normalTargets(normalTerm ? size : 0, 3);
             if (normalTerm) {
                 const Positions deformedDelta = residual ? Positions(source.laplacian() * u) : Positions();
                 for (std::size_t i = 0; i < s.n; ++i) {
                     const auto row = static_cast<Eigen::Index>(i);
-                    double delta[9];
-                    for (int c = 0; c < 9; ++c) delta[c] = table[stride * i + c];
-                    Eigen::Vector3d local = Eigen::Map<const Eigen::Matrix3d>(delta) * normalLever.row(row).transpose();
+                    double entries[9];
+                    for (int c = 0; c < 9; ++c) entries[c] = delta.at(i, c);
+                    Eigen::Vector3d local = Eigen::Map<const Eigen::Matrix3d>(entries) * normalLever.row(row).transpose();
                     if (residual) local += deformedDelta.row(row).transpose();
                     normalTargets.row(row) = (M * local).transpose();
                 }

@@ -2,12 +2,15 @@
 
 #include "facsmap/solver/error.hpp"
 
+#include "one_ring_lanes.hpp"
+#include "vector_lanes.hpp"
+
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 
 #include <algorithm>
 #include <cmath>
-#include <optional>
+#include <cstring>
 
 namespace facsmap {
 namespace {
@@ -26,20 +29,46 @@ void checkShape(const Positions& positions, const OneRings& rings, const char* w
 
 namespace {
 
-// The cotangent cosine / sine of a corner from its cosine and 1 / sine, clamped to [-max, max] (discrete_geometry's
-// rule); a degenerate corner (sine <= 1e-300, passed as inverseSine 0) gives +-max.
-double clampedCot(double cosine, double inverseSine, double maxCotangent) {
-    if (inverseSine == 0.0) {
-        return cosine >= 0.0 ? maxCotangent : -maxCotangent;
-    }
-    return std::clamp(cosine * inverseSine, -maxCotangent, maxCotangent);
+// The fit is written once, for L lanes of doubles (one shape per lane); L = 1 is the scalar fit. Lane ops are
+// plain IEEE ones; selects replace the scalar fit's branches, computing both sides and keeping the one the branch
+// would take, so every lane's numbers are the scalar ones. Everything is forced inline so that the AVX2 clone of the
+// 4-lane entry point compiles all of it for AVX2.
+#define FACSMAP_LANE_INLINE [[gnu::always_inline]] inline
+
+template <int L> struct Lanes;
+template <> struct Lanes<1> {
+    typedef double V __attribute__((vector_size(8)));
+    typedef long long M __attribute__((vector_size(8)));
+};
+template <> struct Lanes<4> {
+    typedef double V __attribute__((vector_size(32)));
+    typedef long long M __attribute__((vector_size(32)));
+};
+
+// x in every lane (a loop, not V{} + x: 0 + -0 is +0).
+template <int L> FACSMAP_LANE_INLINE typename Lanes<L>::V broadcast(double x) {
+    typename Lanes<L>::V v;
+    for (int l = 0; l < L; ++l) v[l] = x;
+    return v;
 }
 
-} // namespace
+// Vectorised where the file is built without errno for sqrt (the arguments are sums of squares, never negative).
+template <int L> FACSMAP_LANE_INLINE typename Lanes<L>::V sqrtLanes(typename Lanes<L>::V x) {
+    typename Lanes<L>::V r;
+    for (int l = 0; l < L; ++l) r[l] = __builtin_sqrt(x[l]);
+    return r;
+}
 
-namespace {
+// Lane l set where bit l of `bits` is.
+template <int L> FACSMAP_LANE_INLINE typename Lanes<L>::M maskOf(std::uint8_t bits) {
+    typename Lanes<L>::M m;
+    for (int l = 0; l < L; ++l) m[l] = ((bits >> l) & 1) != 0 ? -1 : 0;
+    return m;
+}
 
-// What one pass over the triangles sums per vertex, `stride` doubles apart: the mixed Voronoi area, the cotangent
+template <class V> FACSMAP_LANE_INLINE V dot3(const V* x, const V* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; }
+
+// What one pass over the triangles sums per vertex, kSums lanes-vectors apart: the mixed Voronoi area, the cotangent
 // sum of the edges (2 A H) and the area-weighted normal (unnormalised).
 constexpr std::size_t kArea = 0;
 constexpr std::size_t kCurvature = 1;
@@ -49,106 +78,231 @@ constexpr std::size_t kSums = 7;
 // The per-AU pass: what discrete_geometry computes in three (mixedVoronoiAreas, meanCurvatureNormals,
 // vertexNormals), with the same formulas in one pass: each corner's cotangent is computed once instead of twice,
 // and every corner's sine is the triangle's |cross product| (twice its area), one square root per triangle.
-// `sums` must be zero on entry. Where `wanted` is given, only triangles with a corner v whose row has
-// sums[stride * v + wanted] != 0 are summed (the rows of other vertices are left incomplete).
-void accumulateTriangleSums(const double* p, std::span<const Triangle> triangles, double* sums, std::size_t stride,
-                            std::optional<std::size_t> wanted = std::nullopt) {
-    const double maxCotangent = CotangentOptions{}.maxCotangent;
-    // Plain scalars: Eigen's fixed-size 3-vectors, mapped from the position array, ran at half this speed here.
-    const auto sub = [](const double* x, const double* y, double* out) {
-        out[0] = x[0] - y[0];
-        out[1] = x[1] - y[1];
-        out[2] = x[2] - y[2];
-    };
-    const auto dot = [](const double* x, const double* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
+// `q` holds 3 vectors per vertex, `sums` kSums per vertex, zero on entry. Where `wanted` is given, only triangles
+// with a corner v of wanted[v] != 0 are summed (the rows of other vertices are left incomplete).
+template <int L>
+FACSMAP_LANE_INLINE void accumulateTriangleSums(const typename Lanes<L>::V* q, std::span<const Triangle> triangles,
+                                                typename Lanes<L>::V* sums, const std::uint8_t* wanted) {
+    using V = typename Lanes<L>::V;
+    using M = typename Lanes<L>::M;
+    const V maxCotangent = broadcast<L>(CotangentOptions{}.maxCotangent);
+    const V zero = broadcast<L>(0.0);
     for (const Triangle& tri : triangles) {
-        if (wanted && sums[stride * tri[0] + *wanted] == 0.0 && sums[stride * tri[1] + *wanted] == 0.0 &&
-            sums[stride * tri[2] + *wanted] == 0.0) {
+        if (wanted != nullptr && wanted[tri[0]] == 0 && wanted[tri[1]] == 0 && wanted[tri[2]] == 0) {
             continue;
         }
-        const double* q[3] = {p + 3 * static_cast<std::size_t>(tri[0]), p + 3 * static_cast<std::size_t>(tri[1]),
-                              p + 3 * static_cast<std::size_t>(tri[2])};
-        // side[c] = q[c+1] - q[c]; the corner at q[c] sees u = side[c] and w = -side[c+2].
-        double side[3][3];
-        for (int c = 0; c < 3; ++c) sub(q[(c + 1) % 3], q[c], side[c]);
+        const V* p[3] = {q + 3 * static_cast<std::size_t>(tri[0]), q + 3 * static_cast<std::size_t>(tri[1]),
+                         q + 3 * static_cast<std::size_t>(tri[2])};
+        // side[c] = p[c+1] - p[c]; the corner at p[c] sees u = side[c] and w = -side[c+2].
+        V side[3][3];
+        for (int c = 0; c < 3; ++c) {
+            for (int k = 0; k < 3; ++k) side[c][k] = p[(c + 1) % 3][k] - p[c][k];
+        }
         // side[0] x -side[2]: the same vector (twice the area along the normal) at every corner.
-        const double crossed[3] = {side[0][2] * side[2][1] - side[0][1] * side[2][2],
-                                   side[0][0] * side[2][2] - side[0][2] * side[2][0],
-                                   side[0][1] * side[2][0] - side[0][0] * side[2][1]};
+        const V crossed[3] = {side[0][2] * side[2][1] - side[0][1] * side[2][2],
+                              side[0][0] * side[2][2] - side[0][2] * side[2][0],
+                              side[0][1] * side[2][0] - side[0][0] * side[2][1]};
         for (std::uint32_t v : tri) {
-            double* normal = sums + stride * v + kNormal;
+            V* normal = sums + kSums * v + kNormal;
             for (int k = 0; k < 3; ++k) normal[k] += crossed[k];
         }
-        const double twiceArea = std::sqrt(dot(crossed, crossed));
-        const double area = 0.5 * twiceArea;
-        const double length2[3] = {dot(side[0], side[0]), dot(side[1], side[1]), dot(side[2], side[2])};
-        const double scale = std::max({length2[0], length2[1], length2[2]});
-        const bool degenerate = area <= 1e-12 * scale;
-        double cot[3];
-        int obtuse = -1;
-        // Every corner's sine is twiceArea: one division for the three cotangents.
-        const double inverseSine = twiceArea > 1e-300 ? 1.0 / twiceArea : 0.0;
+        const V twiceArea = sqrtLanes<L>(dot3(crossed, crossed));
+        const V area = 0.5 * twiceArea;
+        const V length2[3] = {dot3(side[0], side[0]), dot3(side[1], side[1]), dot3(side[2], side[2])};
+        // std::max({a, b, c}): the first of the largest.
+        V scale = length2[0];
+        for (int c = 1; c < 3; ++c) scale = scale < length2[c] ? length2[c] : scale;
+        const M degenerate = area <= 1e-12 * scale;
+        // Every corner's sine is twiceArea: one division for the three cotangents; a degenerate corner (sine <=
+        // 1e-300, inverse 0) gets +-max, the rest cosine / sine clamped to [-max, max] (discrete_geometry's rule).
+        const V inverseSine = twiceArea > 1e-300 ? 1.0 / twiceArea : zero;
+        V cot[3];
+        M obtuseAt[3];
         for (int c = 0; c < 3; ++c) {
-            const double* u = side[c];
-            const double* w = side[(c + 2) % 3]; // negated: cos = -u.w
-            const double cosine = -dot(u, w);
-            cot[c] = clampedCot(cosine, inverseSine, maxCotangent);
-            if (cosine < 0.0) obtuse = c;
-            // Curvature: the edge opposite corner c, q[c+1] - q[c+2] = -side[c+1], gets w = cot/2
+            const V* u = side[c];
+            const V* w = side[(c + 2) % 3]; // negated: cos = -u.w
+            const V cosine = -dot3(u, w);
+            const V ratio = cosine * inverseSine;
+            const V clamped = ratio < -maxCotangent ? -maxCotangent : (maxCotangent < ratio ? maxCotangent : ratio);
+            cot[c] = inverseSine == zero ? (cosine >= zero ? maxCotangent : -maxCotangent) : clamped;
+            obtuseAt[c] = cosine < zero;
+            // Curvature: the edge opposite corner c, p[c+1] - p[c+2] = -side[c+1], gets w = cot/2
             // (meanCurvatureNormals).
-            double* a = sums + stride * tri[(c + 1) % 3] + kCurvature;
-            double* b = sums + stride * tri[(c + 2) % 3] + kCurvature;
-            const double half = 0.5 * cot[c];
+            V* a = sums + kSums * tri[(c + 1) % 3] + kCurvature;
+            V* b = sums + kSums * tri[(c + 2) % 3] + kCurvature;
+            const V half = 0.5 * cot[c];
             for (int k = 0; k < 3; ++k) {
-                const double edge = -side[(c + 1) % 3][k];
+                const V edge = -side[(c + 1) % 3][k];
                 a[k] += half * edge;
                 b[k] -= half * edge;
             }
         }
+        // The obtuse corner is the last with a negative cosine (there is at most one but for rounding).
+        const M anyObtuse = obtuseAt[0] | obtuseAt[1] | obtuseAt[2];
+        const M isObtuse[3] = {obtuseAt[0] & ~obtuseAt[1] & ~obtuseAt[2], obtuseAt[1] & ~obtuseAt[2], obtuseAt[2]};
         // Mixed Voronoi area (Meyer et al.): Voronoi region of a non-obtuse triangle, else area halves and quarters.
-        // At corner c: |R - P|^2 = |side[c+2]|^2 with cot at Q = q[c+1], |Q - P|^2 = |side[c]|^2 with cot at R.
+        // At corner c: |R - P|^2 = |side[c+2]|^2 with cot at Q = p[c+1], |Q - P|^2 = |side[c]|^2 with cot at R.
+        const V third = area / 3.0;
+        const V halfArea = area / 2.0;
+        const V quarter = area / 4.0;
         for (int c = 0; c < 3; ++c) {
-            double share = 0.0;
-            if (degenerate) {
-                share = area / 3.0;
-            } else if (obtuse == -1) {
-                share = 0.125 * (length2[(c + 2) % 3] * cot[(c + 1) % 3] + length2[c] * cot[(c + 2) % 3]);
-            } else {
-                share = c == obtuse ? area / 2.0 : area / 4.0;
-            }
-            sums[stride * tri[c] + kArea] += share;
+            const V voronoi = 0.125 * (length2[(c + 2) % 3] * cot[(c + 1) % 3] + length2[c] * cot[(c + 2) % 3]);
+            const V split = isObtuse[c] ? halfArea : quarter;
+            const V share = degenerate ? third : (anyObtuse ? split : voronoi);
+            sums[kSums * tri[c] + kArea] += share;
         }
     }
 }
 
 // One vertex's normal column from its triangle sums and mean ring edge length (see the header's file comment).
-void normalColumn(const double* sums, double meanEdge, bool boundary, const OneRingOptions& options, double* out) {
-    const double* normal = sums + kNormal;
-    double direction[3] = {normal[0], normal[1], normal[2]};
-    const double length = std::sqrt(direction[0] * direction[0] + direction[1] * direction[1] + direction[2] * direction[2]);
+template <int L>
+FACSMAP_LANE_INLINE void normalColumn(const typename Lanes<L>::V* sums, typename Lanes<L>::V meanEdge, bool boundary,
+                                      const OneRingOptions& options, typename Lanes<L>::V* out) {
+    using V = typename Lanes<L>::V;
+    using M = typename Lanes<L>::M;
+    const V zero = broadcast<L>(0.0);
+    const V* normal = sums + kNormal;
+    V direction[3] = {normal[0], normal[1], normal[2]};
+    const V length = sqrtLanes<L>(dot3(direction, direction));
     // Reciprocals once, multiplications after: this runs per vertex and AU.
-    if (length > 1e-300) {
-        const double inverse = 1.0 / length;
-        for (double& d : direction) d *= inverse;
-    }
-    const double area = sums[kArea];
-    double h[3] = {0.0, 0.0, 0.0};
-    if (area > 0.0) {
-        const double inverse = 1.0 / (2.0 * area);
-        for (int k = 0; k < 3; ++k) h[k] = sums[kCurvature + k] * inverse;
-    }
-    const double hn = std::sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
-    if (!boundary && hn * meanEdge > options.flatTolerance) {
+    const M long_ = length > 1e-300;
+    const V inverseLength = 1.0 / length;
+    for (V& d : direction) d = long_ ? d * inverseLength : d;
+    const V area = sums[kArea];
+    const M positive = area > zero;
+    const V inverseArea = 1.0 / (2.0 * area);
+    V h[3];
+    for (int k = 0; k < 3; ++k) h[k] = positive ? sums[kCurvature + k] * inverseArea : zero;
+    const V hn = sqrtLanes<L>(dot3(h, h));
+    if (!boundary) {
         // Mean curvature normal points outward on convex parts and inward on concave ones: align the sign.
-        const double inverse = 1.0 / hn;
-        double along = (h[0] * direction[0] + h[1] * direction[1] + h[2] * direction[2]) * inverse;
-        const double sign = along < 0.0 ? -1.0 : 1.0;
+        const M curved = hn * meanEdge > options.flatTolerance;
+        const V inverse = 1.0 / hn;
+        V along = dot3(h, direction) * inverse;
+        const V sign = along < zero ? broadcast<L>(-1.0) : broadcast<L>(1.0);
         along *= sign;
-        if (along > 0.5) {
-            for (int k = 0; k < 3; ++k) direction[k] = sign * h[k] * inverse;
-        }
+        const M take = curved & (along > 0.5);
+        for (int k = 0; k < 3; ++k) direction[k] = take ? sign * h[k] * inverse : direction[k];
     }
     for (int k = 0; k < 3; ++k) out[k] = meanEdge * direction[k];
+}
+
+// The neutral's part of the fit, shared by every lane.
+struct FitBasis {
+    const OneRings& rings;
+    std::span<const Triangle> triangles;
+    const OneRingOptions& options;
+    const double* neutral;       // n x 3
+    const double* normalColumns; // n x 3
+    const Eigen::Matrix3d* inverses;
+    const double* eps;
+};
+
+// T_i of every vertex for L deformed shapes, positions side by side in `q` (3 vectors per vertex); `fit` bit l of
+// vertex i says whether lane l's vertex or 1-ring moved (else its T_i is I). store(i, t) receives T_i column-major.
+template <int L, class Store>
+FACSMAP_LANE_INLINE void fitTransforms(const FitBasis& basis, const typename Lanes<L>::V* q, typename Lanes<L>::V* sums,
+                                       const std::uint8_t* fit, Store&& store) {
+    using V = typename Lanes<L>::V;
+    using M = typename Lanes<L>::M;
+    const std::size_t n = basis.rings.vertexCount();
+    std::memset(static_cast<void*>(sums), 0, sizeof(V) * kSums * n);
+    accumulateTriangleSums<L>(q, basis.triangles, sums, fit);
+    const auto& offsets = basis.rings.offsets();
+    const auto& flat = basis.rings.flatNeighbours();
+    V identity[9];
+    for (int c = 0; c < 9; ++c) identity[c] = broadcast<L>(c % 4 == 0 ? 1.0 : 0.0);
+    // Per vertex: cross = V~ V^T accumulated in lanes, then T = (cross + eps I) (V V^T + eps I)^-1.
+    for (std::size_t i = 0; i < n; ++i) {
+        if (fit[i] == 0) {
+            store(i, identity);
+            continue;
+        }
+        V c[9];
+        for (V& x : c) x = broadcast<L>(0.0);
+        V edgeSum = broadcast<L>(0.0);
+        const double* pi = basis.neutral + 3 * i;
+        const V* qi = q + 3 * i;
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+            const double* pj = basis.neutral + 3 * static_cast<std::size_t>(flat[e]);
+            const V* qj = q + 3 * static_cast<std::size_t>(flat[e]);
+            const V en[3] = {broadcast<L>(pi[0] - pj[0]), broadcast<L>(pi[1] - pj[1]), broadcast<L>(pi[2] - pj[2])};
+            const V d[3] = {qi[0] - qj[0], qi[1] - qj[1], qi[2] - qj[2]};
+            edgeSum += sqrtLanes<L>(dot3(d, d));
+            for (int col = 0; col < 3; ++col) {
+                for (int r = 0; r < 3; ++r) c[3 * col + r] += d[r] * en[col];
+            }
+        }
+        const std::uint32_t ringSize = offsets[i + 1] - offsets[i];
+        V dn[3];
+        normalColumn<L>(sums + kSums * i, ringSize == 0 ? broadcast<L>(0.0) : edgeSum / static_cast<double>(ringSize),
+                        basis.rings.isBoundary(i), basis.options, dn);
+        const double* nn = basis.normalColumns + 3 * i;
+        for (int col = 0; col < 3; ++col) {
+            for (int r = 0; r < 3; ++r) c[3 * col + r] += dn[r] * nn[col];
+        }
+        for (int k = 0; k < 3; ++k) c[4 * k] += basis.eps[i];
+        const Eigen::Matrix3d& inverse = basis.inverses[i];
+        const M fitted = maskOf<L>(fit[i]);
+        V t[9];
+        for (int col = 0; col < 3; ++col) {
+            for (int r = 0; r < 3; ++r) {
+                const V value = c[r] * inverse(0, col) + c[3 + r] * inverse(1, col) + c[6 + r] * inverse(2, col);
+                t[3 * col + r] = fitted ? value : identity[3 * col + r];
+            }
+        }
+        store(i, t);
+    }
+}
+
+// Lane vectors in a double buffer, aligned to a whole vector (std::vector guarantees only 16 bytes).
+template <int L> typename Lanes<L>::V* lanesIn(std::vector<double>& storage, std::size_t vectors) {
+    storage.resize(L * (vectors + 1));
+    const auto address = reinterpret_cast<std::uintptr_t>(storage.data());
+    const std::uintptr_t aligned = (address + sizeof(typename Lanes<L>::V) - 1) / sizeof(typename Lanes<L>::V) *
+                                   sizeof(typename Lanes<L>::V);
+    return reinterpret_cast<typename Lanes<L>::V*>(aligned);
+}
+
+// Lays `shapes` side by side in q (lanes past shapes.size() get the neutral: still, never fitted) and marks the
+// lanes of every vertex to fit: those where the vertex or one of its 1-ring moved (exact comparison).
+template <int L>
+void layOut(const FitBasis& basis, std::span<const Positions* const> shapes, typename Lanes<L>::V* q,
+            std::uint8_t* fit) {
+    const std::size_t n = basis.rings.vertexCount();
+    std::vector<std::uint8_t> moved(n, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+        const double* p = basis.neutral + 3 * i;
+        for (int r = 0; r < 3; ++r) {
+            for (int l = 0; l < L; ++l) {
+                const double x = static_cast<std::size_t>(l) < shapes.size() ? shapes[l]->data()[3 * i + r] : p[r];
+                q[3 * i + r][l] = x;
+                if (x != p[r]) moved[i] |= static_cast<std::uint8_t>(1u << l);
+            }
+        }
+    }
+    const auto& offsets = basis.rings.offsets();
+    const auto& flat = basis.rings.flatNeighbours();
+    for (std::size_t i = 0; i < n; ++i) {
+        std::uint8_t bits = moved[i];
+        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) bits |= moved[flat[e]];
+        fit[i] = bits;
+    }
+}
+
+// The 4-lane fit as one function, so its AVX2 clone holds all of it.
+FACSMAP_AVX2_CLONES void fitDeviations4(const FitBasis& basis, const Lanes<4>::V* q, Lanes<4>::V* sums,
+                                        const std::uint8_t* fit, std::size_t count, float* out, std::size_t rowStride,
+                                        std::size_t componentStride) {
+    fitTransforms<4>(basis, q, sums, fit, [&](std::size_t i, const Lanes<4>::V* t) {
+        float* row = out + i * rowStride;
+        for (int c = 0; c < 9; ++c) {
+            const Lanes<4>::V delta = t[c] - (c % 4 == 0 ? 1.0 : 0.0);
+            for (std::size_t l = 0; l < count; ++l) {
+                row[static_cast<std::size_t>(c) * componentStride + l] = static_cast<float>(delta[l]);
+            }
+        }
+    });
 }
 
 } // namespace
@@ -161,9 +315,12 @@ Positions oneRingNormalColumns(const Positions& positions, std::span<const Trian
             throw InvalidInput("oneRingNormalColumns: a triangle index is out of range");
         }
     }
+    using V = Lanes<1>::V;
     const auto n = positions.rows();
-    std::vector<double> sums(kSums * static_cast<std::size_t>(n), 0.0);
-    accumulateTriangleSums(positions.data(), triangles, sums.data(), kSums);
+    std::vector<V> q(3 * static_cast<std::size_t>(n));
+    for (std::size_t k = 0; k < q.size(); ++k) q[k][0] = positions.data()[k];
+    std::vector<V> sums(kSums * static_cast<std::size_t>(n), broadcast<1>(0.0));
+    accumulateTriangleSums<1>(q.data(), triangles, sums.data(), nullptr);
     const auto& offsets = rings.offsets();
     const auto& flat = rings.flatNeighbours();
     Positions columns(n, 3);
@@ -175,7 +332,9 @@ Positions oneRingNormalColumns(const Positions& positions, std::span<const Trian
         }
         const std::uint32_t ringSize = offsets[vi + 1] - offsets[vi];
         const double edge = ringSize == 0 ? 0.0 : edgeSum / static_cast<double>(ringSize);
-        normalColumn(sums.data() + kSums * vi, edge, rings.isBoundary(vi), options, columns.data() + 3 * vi);
+        V column[3];
+        normalColumn<1>(sums.data() + kSums * vi, broadcast<1>(edge), rings.isBoundary(vi), options, column);
+        for (int k = 0; k < 3; ++k) columns(i, k) = column[k][0];
     }
     return columns;
 }
@@ -217,72 +376,18 @@ void OneRingBasis::transformsInto(const Positions& deformed, std::span<double> t
         throw InvalidInput("OneRingBasis::transformsInto: the table has " + std::to_string(table.size()) +
                            " entries, expected " + std::to_string(9 * inverses_.size()));
     }
-    // The table is the triangle pass's accumulator first (kSums of each row's 9 numbers) and receives T_i in place:
-    // row i of the sums is read only for vertex i, before T_i overwrites it. No workspace is allocated per AU.
-    // T_i depends on the closed 1-ring of i alone. Where none of it moved (an AU leaves most of a face exactly where
-    // it was), T_i is I by definition and not fitted: it would only be I up to rounding, at the full cost. The two
-    // spare numbers of each row mark the moved vertices and those to fit.
-    constexpr std::size_t kMoved = 8;
-    constexpr std::size_t kFit = 7;
-    static_assert(kSums <= kFit);
-    std::fill(table.begin(), table.end(), 0.0);
-    const auto& offsets = rings_.offsets();
-    const auto& flat = rings_.flatNeighbours();
-    const double* p = neutral_.data();
-    const double* q = deformed.data();
+    // The lane fit with one lane: the same numbers an AU gets in a group of four.
+    const FitBasis basis{rings_, triangles_, options_, neutral_.data(), normalColumns_.data(), inverses_.data(),
+                         eps_.data()};
     const std::size_t n = inverses_.size();
-    for (std::size_t i = 0; i < n; ++i) {
-        if (p[3 * i] != q[3 * i] || p[3 * i + 1] != q[3 * i + 1] || p[3 * i + 2] != q[3 * i + 2]) {
-            table[9 * i + kMoved] = 1.0;
-        }
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-        bool fit = table[9 * i + kMoved] != 0.0;
-        for (std::uint32_t e = offsets[i]; e < offsets[i + 1] && !fit; ++e) {
-            fit = table[9 * static_cast<std::size_t>(flat[e]) + kMoved] != 0.0;
-        }
-        table[9 * i + kFit] = fit ? 1.0 : 0.0;
-    }
-    accumulateTriangleSums(deformed.data(), triangles_, table.data(), 9, kFit);
-    // Per AU frame and vertex: cross = V~ V^T accumulated in scalars (Eigen's fixed-size temporaries cost twice as
-    // much here), then T = (cross + eps I) (V V^T + eps I)^-1.
-    for (std::size_t i = 0; i < n; ++i) {
-        double* out = table.data() + 9 * i;
-        if (out[kFit] == 0.0) {
-            std::fill(out, out + 9, 0.0);
-            out[0] = out[4] = out[8] = 1.0;
-            continue;
-        }
-        double c[9] = {}; // column-major
-        double edgeSum = 0.0;
-        const double* pi = p + 3 * i;
-        const double* qi = q + 3 * i;
-        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-            const double* pj = p + 3 * static_cast<std::size_t>(flat[e]);
-            const double* qj = q + 3 * static_cast<std::size_t>(flat[e]);
-            const double en[3] = {pi[0] - pj[0], pi[1] - pj[1], pi[2] - pj[2]};
-            const double d[3] = {qi[0] - qj[0], qi[1] - qj[1], qi[2] - qj[2]};
-            edgeSum += std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-            for (int col = 0; col < 3; ++col) {
-                for (int r = 0; r < 3; ++r) c[3 * col + r] += d[r] * en[col];
-            }
-        }
-        const std::uint32_t ringSize = offsets[i + 1] - offsets[i];
-        double dn[3];
-        normalColumn(out, ringSize == 0 ? 0.0 : edgeSum / static_cast<double>(ringSize), rings_.isBoundary(i), options_,
-                     dn);
-        const double* nn = normalColumns_.data() + 3 * i;
-        for (int col = 0; col < 3; ++col) {
-            for (int r = 0; r < 3; ++r) c[3 * col + r] += dn[r] * nn[col];
-        }
-        for (int k = 0; k < 3; ++k) c[4 * k] += eps_[i];
-        const Eigen::Matrix3d& inverse = inverses_[i];
-        for (int col = 0; col < 3; ++col) {
-            for (int r = 0; r < 3; ++r) {
-                out[3 * col + r] = c[r] * inverse(0, col) + c[3 + r] * inverse(1, col) + c[6 + r] * inverse(2, col);
-            }
-        }
-    }
+    std::vector<Lanes<1>::V> q(3 * n);
+    std::vector<Lanes<1>::V> sums(kSums * n);
+    std::vector<std::uint8_t> fit(n);
+    const Positions* shapes[1] = {&deformed};
+    layOut<1>(basis, shapes, q.data(), fit.data());
+    fitTransforms<1>(basis, q.data(), sums.data(), fit.data(), [&](std::size_t i, const Lanes<1>::V* t) {
+        for (int c = 0; c < 9; ++c) table[9 * i + static_cast<std::size_t>(c)] = t[c][0];
+    });
 }
 
 std::vector<Eigen::Matrix3d> OneRingBasis::transforms(const Positions& deformed) const {
@@ -293,4 +398,24 @@ std::vector<Eigen::Matrix3d> OneRingBasis::transforms(const Positions& deformed)
     return result;
 }
 
+namespace detail {
+
+void fitDeviations(const OneRingBasis& basis, std::span<const Positions* const> shapes, float* out,
+                   std::size_t rowStride, std::size_t componentStride, FitWorkspace& workspace) {
+    if (shapes.size() > kFitLanes) {
+        throw InvalidInput("fitDeviations: " + std::to_string(shapes.size()) + " shapes, at most " +
+                           std::to_string(kFitLanes));
+    }
+    for (const Positions* shape : shapes) checkShape(*shape, basis.rings_, "OneRingBasis::transforms");
+    const FitBasis fitBasis{basis.rings_,           basis.triangles_,        basis.options_, basis.neutral_.data(),
+                            basis.normalColumns_.data(), basis.inverses_.data(), basis.eps_.data()};
+    const std::size_t n = basis.vertexCount();
+    Lanes<4>::V* q = lanesIn<4>(workspace.positions, 3 * n);
+    Lanes<4>::V* sums = lanesIn<4>(workspace.sums, kSums * n);
+    workspace.fit.resize(n);
+    layOut<4>(fitBasis, shapes, q, workspace.fit.data());
+    fitDeviations4(fitBasis, q, sums, workspace.fit.data(), shapes.size(), out, rowStride, componentStride);
+}
+
+} // namespace detail
 } // namespace facsmap

@@ -23,6 +23,13 @@
 
 namespace facsmap {
 
+class OneRingBasis;
+namespace detail {
+struct FitWorkspace;
+void fitDeviations(const OneRingBasis& basis, std::span<const Positions* const> shapes, float* out,
+                   std::size_t rowStride, std::size_t componentStride, FitWorkspace& workspace);
+} // namespace detail
+
 struct OneRingOptions {
     double flatTolerance = 1.0e-3;  ///< |H| * mean edge length below this counts as flat
     double regularisation = 1.0e-4; ///< eps = regularisation * trace(V V^T) / 3
@@ -58,6 +65,10 @@ public:
     void transformsInto(const Positions& deformed, std::span<double> table) const;
 
 private:
+    // The per-AU path of deviation transfer: several AUs' fits at once, one per vector lane (solver/src).
+    friend void detail::fitDeviations(const OneRingBasis&, std::span<const Positions* const>, float*, std::size_t,
+                                      std::size_t, detail::FitWorkspace&);
+
     OneRings rings_;
     std::vector<Triangle> triangles_;
     OneRingOptions options_;
