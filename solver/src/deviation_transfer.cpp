@@ -5,6 +5,7 @@
 #include "delta_smoothing.hpp"
 #include "one_ring_lanes.hpp"
 #include "parallel_for.hpp"
+#include "vector_lanes.hpp"
 
 #include <Eigen/LU>
 
@@ -112,7 +113,7 @@ struct EdgeGather {
     Positions reverseLever; // w_ji l_ij per directed edge (i, j)
 };
 
-// Where one AU's Delta_i is: entry c of vertex i at table[i * stride + c * component].
+// Where one AU's Delta_i is in a batch table: entry c of vertex i at table[i * stride + c * component].
 struct DeltaView {
     const float* table = nullptr;
     std::size_t stride = 9;
@@ -120,36 +121,77 @@ struct DeltaView {
     float at(std::size_t i, int c) const { return table[i * stride + static_cast<std::size_t>(c) * component]; }
 };
 
-// b (n x 3, row-major) of one AU from its Delta table and, in residual mode, its displacement u (n x 3,
-// row-major; nullptr in plain mode).
-void gatherRightHandSide(const OneRings& rings, const EdgeGather& gather, std::span<const double> pairWeight,
-                         std::span<const double> pairWeightSum, const DeltaView& delta, const double* u, double* b) {
-    const auto& offsets = rings.offsets();
-    const auto& flat = rings.flatNeighbours();
-    const double* vertexLever = gather.vertexLever.data();
-    const double* reverseLever = gather.reverseLever.data();
-    for (std::size_t i = 0; i < rings.vertexCount(); ++i) {
-        const double* l = vertexLever + 3 * i;
-        double sum[3];
-        for (int c = 0; c < 3; ++c) {
-            sum[c] = static_cast<double>(delta.at(i, c)) * l[0] + static_cast<double>(delta.at(i, 3 + c)) * l[1] +
-                     static_cast<double>(delta.at(i, 6 + c)) * l[2];
+// What the gather reads besides the Delta table; see EdgeGather.
+struct GatherInputs {
+    std::size_t n = 0;
+    const std::uint32_t* offsets = nullptr;
+    const std::uint32_t* flat = nullptr;
+    const double* vertexLever = nullptr;  // 3 per vertex
+    const double* reverseLever = nullptr; // 3 per directed edge
+    const double* pairWeight = nullptr;
+    const double* pairWeightSum = nullptr;
+};
+
+// The edge term's b (before the factor M) of a batch's `count` AUs, one AU per lane: lanes 4h..4h+3 of entry c of
+// vertex i are the table's floats at i * width + c * count + 4h (the rows' padding keeps the last read inside the
+// row; lanes past `count` compute on neighbouring entries and are not stored). In residual mode u holds the AUs'
+// displacements, lane l of coordinate r of vertex i at u[(3 i + r) * 4 Halves + l] (nullptr in plain mode). AU a's b goes
+// to columns 3a..3a+2 of `out` (n rows per column). Each lane's sums are taken in one fixed order whatever shares
+// the batch.
+template <int Halves>
+FACSMAP_AVX2_CLONES void gatherRightHandSides(const GatherInputs& in, const float* table, std::size_t width,
+                                              std::size_t count, const double* u, double* out) {
+    using detail::Doubles4;
+    using detail::Floats4;
+    // Entry c of a row as doubles, 4 lanes per half.
+    const auto load = [count](const float* row, Doubles4 (&d)[9][Halves]) __attribute__((always_inline)) {
+        for (std::size_t c = 0; c < 9; ++c) {
+            for (int h = 0; h < Halves; ++h) {
+                Floats4 f;
+                detail::loadLanes(f, row + c * count + 4 * static_cast<std::size_t>(h));
+                d[c][h] = __builtin_convertvector(f, Doubles4);
+            }
+        }
+    };
+    for (std::size_t i = 0; i < in.n; ++i) {
+        Doubles4 d[9][Halves];
+        load(table + i * width, d);
+        const double* l = in.vertexLever + 3 * i;
+        Doubles4 sum[3][Halves];
+        for (int r = 0; r < 3; ++r) {
+            for (int h = 0; h < Halves; ++h) sum[r][h] = d[r][h] * l[0] + d[3 + r][h] * l[1] + d[6 + r][h] * l[2];
         }
         if (u != nullptr) {
-            for (int c = 0; c < 3; ++c) sum[c] += pairWeightSum[i] * u[3 * i + c];
+            for (int r = 0; r < 3; ++r) {
+                for (int h = 0; h < Halves; ++h) {
+                    Doubles4 ui;
+                    detail::loadLanes(ui, u + (3 * i + static_cast<std::size_t>(r)) * 4 * Halves + 4 * h);
+                    sum[r][h] += in.pairWeightSum[i] * ui;
+                }
+            }
         }
-        for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-            const std::size_t j = flat[e];
-            const double* r = reverseLever + 3 * static_cast<std::size_t>(e);
-            for (int c = 0; c < 3; ++c) {
-                sum[c] += static_cast<double>(delta.at(j, c)) * r[0] + static_cast<double>(delta.at(j, 3 + c)) * r[1] +
-                          static_cast<double>(delta.at(j, 6 + c)) * r[2];
+        for (std::uint32_t e = in.offsets[i]; e < in.offsets[i + 1]; ++e) {
+            const std::size_t j = in.flat[e];
+            load(table + j * width, d);
+            const double* lever = in.reverseLever + 3 * static_cast<std::size_t>(e);
+            for (int r = 0; r < 3; ++r) {
+                for (int h = 0; h < Halves; ++h) {
+                    sum[r][h] += d[r][h] * lever[0] + d[3 + r][h] * lever[1] + d[6 + r][h] * lever[2];
+                }
             }
             if (u != nullptr) {
-                for (int c = 0; c < 3; ++c) sum[c] -= pairWeight[e] * u[3 * j + c];
+                for (int r = 0; r < 3; ++r) {
+                    for (int h = 0; h < Halves; ++h) {
+                        Doubles4 uj;
+                        detail::loadLanes(uj, u + (3 * j + static_cast<std::size_t>(r)) * 4 * Halves + 4 * h);
+                        sum[r][h] -= in.pairWeight[e] * uj;
+                    }
+                }
             }
         }
-        for (int c = 0; c < 3; ++c) b[3 * i + c] = sum[c];
+        for (std::size_t a = 0; a < count; ++a) {
+            for (std::size_t r = 0; r < 3; ++r) out[(3 * a + r) * in.n + i] = sum[r][a / 4][a % 4];
+        }
     }
 }
 
@@ -183,7 +225,7 @@ TransferSource::TransferSource(const Positions& sourceNeutral, std::span<const T
 SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const Positions> sourceShapes,
                                    int smoothingPasses, unsigned threads)
     : vertexCount_(static_cast<std::size_t>(source.neutral().rows())), smoothingPasses_(smoothingPasses),
-      deviations_(sourceShapes.size()) {
+      shapeCount_(sourceShapes.size()) {
     if (smoothingPasses < 0) {
         throw InvalidInput("SourceTransforms: negative smoothing passes");
     }
@@ -192,24 +234,33 @@ SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const
     }
     const unsigned workers = workerCount(threads, sourceShapes.size());
     const Batches batches = batchesOf(sourceShapes.size(), workers);
+    batchFirst_.resize(batches.count + 1, sourceShapes.size());
+    for (std::size_t b = 0; b < batches.count; ++b) batchFirst_[b] = batches.first(b);
+    tables_.resize(batches.count);
     std::vector<DeltaScratch> scratch(std::min<std::size_t>(workers, batches.count),
                                       DeltaScratch(vertexCount_, smoothingPasses, batches.size(0)));
-    std::vector<std::vector<float>> tables(scratch.size());
     detail::parallelForStrided(batches.count, scratch.size(), [&](unsigned worker, std::size_t b) {
-        const std::size_t first = batches.first(b);
         const std::size_t count = batches.size(b);
-        std::vector<float>& table = tables[worker];
-        const std::size_t width = detail::deltaRowWidth(count);
-        table.resize(width * vertexCount_);
-        smoothedDeltas(source, smoothingPasses, sourceShapes.subspan(first, count), table.data(), scratch[worker]);
-        for (std::size_t a = 0; a < count; ++a) {
-            std::vector<float>& own = deviations_[first + a];
-            own.resize(9 * vertexCount_);
-            for (std::size_t i = 0; i < vertexCount_; ++i) {
-                for (std::size_t c = 0; c < 9; ++c) own[9 * i + c] = table[i * width + c * count + a];
-            }
-        }
+        tables_[b].resize(detail::deltaRowWidth(count) * vertexCount_);
+        smoothedDeltas(source, smoothingPasses, sourceShapes.subspan(batches.first(b), count), tables_[b].data(),
+                       scratch[worker]);
     });
+}
+
+std::vector<float> SourceTransforms::deviations(std::size_t k) const {
+    if (k >= shapeCount_) {
+        throw InvalidInput("SourceTransforms::deviations: shape " + std::to_string(k) + " of " +
+                           std::to_string(shapeCount_));
+    }
+    const std::size_t b = static_cast<std::size_t>(std::upper_bound(batchFirst_.begin(), batchFirst_.end(), k) -
+                                                   batchFirst_.begin()) - 1;
+    const std::size_t count = batchFirst_[b + 1] - batchFirst_[b];
+    const DeltaView view{tables_[b].data() + (k - batchFirst_[b]), detail::deltaRowWidth(count), count};
+    std::vector<float> own(9 * vertexCount_);
+    for (std::size_t i = 0; i < vertexCount_; ++i) {
+        for (int c = 0; c < 9; ++c) own[9 * i + static_cast<std::size_t>(c)] = view.at(i, c);
+    }
+    return own;
 }
 
 struct DeviationTransfer::System {
@@ -421,42 +472,76 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
     // The curvature-normal term's part of A^T b, kept apart: the edge-length refinement changes the edge targets only.
     Eigen::MatrixXd normalPart(normalTerm ? size : 0, static_cast<Eigen::Index>(3 * shapes));
     const unsigned threads = workerCount(s.options.threads, shapes);
-    // Per worker: a batch of AUs' smoothed Delta table and its scratch, reused from batch to batch so they stay in
-    // cache and are not faulted in again.
+    const GatherInputs gatherInputs{s.n,
+                                    offsets.data(),
+                                    flat.data(),
+                                    gather.vertexLever.data(),
+                                    gather.reverseLever.data(),
+                                    s.pairWeight.data(),
+                                    s.pairWeightSum.data()};
+    // The batches of AUs: the prepared ones as SourceTransforms made them, else batchesOf's for these workers.
+    // Batch b holds AUs firsts[b] .. firsts[b + 1].
     const bool prepared = transforms != nullptr;
-    const Batches batches = batchesOf(shapes, threads);
-    const std::size_t workers = std::min<std::size_t>(threads, batches.count);
-    // batches.size(0) is the largest batch.
-    std::vector<DeltaScratch> scratch(prepared ? 0 : workers,
-                                      DeltaScratch(s.n, s.options.transformSmoothing, batches.size(0)));
+    std::vector<std::size_t> firsts;
+    if (prepared) {
+        firsts = transforms->batchFirst_;
+    } else {
+        const Batches batches = batchesOf(shapes, threads);
+        for (std::size_t b = 0; b <= batches.count; ++b) firsts.push_back(b < batches.count ? batches.first(b) : shapes);
+    }
+    const std::size_t batchCount = firsts.size() - 1;
+    std::size_t largest = 0;
+    for (std::size_t b = 0; b < batchCount; ++b) largest = std::max(largest, firsts[b + 1] - firsts[b]);
+    const std::size_t workers = std::min<std::size_t>(threads, batchCount);
+    // Per worker: a batch's smoothed Delta table, its scratch and its AUs' displacements, reused from batch to batch
+    // so they stay in cache and are not faulted in again.
+    std::vector<DeltaScratch> scratch(prepared ? 0 : workers, DeltaScratch(s.n, s.options.transformSmoothing, largest));
     std::vector<std::vector<float>> tables(prepared ? 0 : workers,
-                                           std::vector<float>(detail::deltaRowWidth(batches.size(0)) * s.n));
-    std::vector<Positions> sums(workers, Positions(size, 3));
-    std::vector<Positions> displacements(workers, Positions(residual ? size : 0, 3));
-    detail::parallelForStrided(batches.count, workers, [&](unsigned worker, std::size_t batch) {
-        const std::size_t first = batches.first(batch);
-        const std::size_t count = batches.size(batch);
+                                           std::vector<float>(detail::deltaRowWidth(largest) * s.n));
+    std::vector<std::vector<double>> displacements(workers, std::vector<double>(residual ? 3 * 8 * s.n : 0));
+    detail::parallelForStrided(batchCount, workers, [&](unsigned worker, std::size_t batch) {
+        const std::size_t first = firsts[batch];
+        const std::size_t count = firsts[batch + 1] - first;
+        const std::size_t width = detail::deltaRowWidth(count);
         if (!prepared) {
             smoothedDeltas(source, s.options.transformSmoothing, sourceShapes.subspan(first, count),
                            tables[worker].data(), scratch[worker]);
         }
-        for (std::size_t k = first; k < first + count; ++k) {
-            const DeltaView delta = prepared ? DeltaView{transforms->deviations(k).data(), 9, 1}
-                                             : DeltaView{tables[worker].data() + (k - first),
-                                                         detail::deltaRowWidth(count), count};
-            const Positions& deformed = sourceShapes[k];
-            Positions& b = sums[worker];
-            // Every edge target carries the factor M, so the sums are taken without it and M is applied once per
-            // vertex at the end.
-            Positions& u = displacements[worker]; // u = source shape - source neutral
-            if (residual) {
-                u = deformed - v;
+        const float* table = prepared ? transforms->tables_[batch].data() : tables[worker].data();
+        // u = source shape - source neutral, the batch's AUs side by side in whole 4-lane vectors (lanes past
+        // `count` zero).
+        const std::size_t lanes = count > 4 ? 8 : 4;
+        double* u = displacements[worker].data();
+        if (residual) {
+            for (std::size_t i = 0; i < s.n; ++i) {
+                for (std::size_t r = 0; r < 3; ++r) {
+                    for (std::size_t a = 0; a < lanes; ++a) {
+                        const auto row = static_cast<Eigen::Index>(i);
+                        const auto col = static_cast<Eigen::Index>(r);
+                        u[(3 * i + r) * lanes + a] = a < count ? sourceShapes[first + a](row, col) - v(row, col) : 0.0;
+                    }
+                }
             }
-            gatherRightHandSide(s.rings, gather, s.pairWeight, s.pairWeightSum, delta, residual ? u.data() : nullptr,
-                                b.data());
-            Positions normalTargets(normalTerm ? size : 0, 3);
+        }
+        // Every edge target carries the factor M, so the sums are taken without it and M is applied once per vertex
+        // at the end.
+        double* out = rhs.data() + static_cast<std::ptrdiff_t>(3 * first * s.n);
+        static_assert(detail::kMaxSmoothedTogether <= 8, "the gather has at most two 4-lane halves");
+        if (count > 4) {
+            gatherRightHandSides<2>(gatherInputs, table, width, count, residual ? u : nullptr, out);
+        } else {
+            gatherRightHandSides<1>(gatherInputs, table, width, count, residual ? u : nullptr, out);
+        }
+        for (std::size_t k = first; k < first + count; ++k) {
+            const auto columns = static_cast<Eigen::Index>(3 * k);
+            if (!M.isIdentity(0.0)) {
+                rhs.middleCols(columns, 3) = rhs.middleCols(columns, 3) * M.transpose();
+            }
             if (normalTerm) {
-                const Positions deformedDelta = residual ? Positions(source.laplacian() * u) : Positions();
+                const DeltaView delta{table + (k - first), width, count};
+                Positions normalTargets(size, 3);
+                const Positions deformedDelta =
+                    residual ? Positions(source.laplacian() * (sourceShapes[k] - v)) : Positions();
                 for (std::size_t i = 0; i < s.n; ++i) {
                     const auto row = static_cast<Eigen::Index>(i);
                     double entries[9];
@@ -465,15 +550,8 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
                     if (residual) local += deformedDelta.row(row).transpose();
                     normalTargets.row(row) = (M * local).transpose();
                 }
+                normalPart.middleCols(columns, 3) = s.options.normalWeight * (s.laplacian.transpose() * normalTargets);
             }
-            if (!M.isIdentity(0.0)) {
-                b = b * M.transpose();
-            }
-            if (normalTerm) {
-                normalPart.middleCols(static_cast<Eigen::Index>(3 * k), 3) =
-                    s.options.normalWeight * (s.laplacian.transpose() * normalTargets);
-            }
-            rhs.middleCols(static_cast<Eigen::Index>(3 * k), 3) = b;
         }
     });
     if (normalTerm) {

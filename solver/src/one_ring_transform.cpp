@@ -290,19 +290,44 @@ void layOut(const FitBasis& basis, std::span<const Positions* const> shapes, typ
     }
 }
 
-// The 4-lane fit as one function, so its AVX2 clone holds all of it.
-FACSMAP_AVX2_CLONES void fitDeviations4(const FitBasis& basis, const Lanes<4>::V* q, Lanes<4>::V* sums,
-                                        const std::uint8_t* fit, std::size_t count, float* out, std::size_t rowStride,
-                                        std::size_t componentStride) {
-    fitTransforms<4>(basis, q, sums, fit, [&](std::size_t i, const Lanes<4>::V* t) {
+// Delta = T - I of lanes 0..count-1 into rows of `out` (see fitDeviations).
+template <int L> struct DeviationStore {
+    float* out;
+    std::size_t rowStride;
+    std::size_t componentStride;
+    std::size_t count;
+    FACSMAP_LANE_INLINE void operator()(std::size_t i, const typename Lanes<L>::V* t) const {
         float* row = out + i * rowStride;
         for (int c = 0; c < 9; ++c) {
-            const Lanes<4>::V delta = t[c] - (c % 4 == 0 ? 1.0 : 0.0);
+            const typename Lanes<L>::V delta = t[c] - (c % 4 == 0 ? 1.0 : 0.0);
             for (std::size_t l = 0; l < count; ++l) {
                 row[static_cast<std::size_t>(c) * componentStride + l] = static_cast<float>(delta[l]);
             }
         }
-    });
+    }
+};
+
+// The 4-lane fit as one function, so its AVX2 clone holds all of it.
+FACSMAP_AVX2_CLONES void fitDeviations4(const FitBasis& basis, const Lanes<4>::V* q, Lanes<4>::V* sums,
+                                        const std::uint8_t* fit, const DeviationStore<4>& store) {
+    fitTransforms<4>(basis, q, sums, fit, store);
+}
+
+// A group of one shape: one lane, not four of which three would be idle.
+template <int L>
+void fitGroup(const FitBasis& basis, std::span<const Positions* const> shapes, float* out, std::size_t rowStride,
+              std::size_t componentStride, detail::FitWorkspace& workspace) {
+    const std::size_t n = basis.rings.vertexCount();
+    typename Lanes<L>::V* q = lanesIn<L>(workspace.positions, 3 * n);
+    typename Lanes<L>::V* sums = lanesIn<L>(workspace.sums, kSums * n);
+    workspace.fit.resize(n);
+    layOut<L>(basis, shapes, q, workspace.fit.data());
+    const DeviationStore<L> store{out, rowStride, componentStride, shapes.size()};
+    if constexpr (L == 4) {
+        fitDeviations4(basis, q, sums, workspace.fit.data(), store);
+    } else {
+        fitTransforms<L>(basis, q, sums, workspace.fit.data(), store);
+    }
 }
 
 } // namespace
@@ -409,12 +434,11 @@ void fitDeviations(const OneRingBasis& basis, std::span<const Positions* const> 
     for (const Positions* shape : shapes) checkShape(*shape, basis.rings_, "OneRingBasis::transforms");
     const FitBasis fitBasis{basis.rings_,           basis.triangles_,        basis.options_, basis.neutral_.data(),
                             basis.normalColumns_.data(), basis.inverses_.data(), basis.eps_.data()};
-    const std::size_t n = basis.vertexCount();
-    Lanes<4>::V* q = lanesIn<4>(workspace.positions, 3 * n);
-    Lanes<4>::V* sums = lanesIn<4>(workspace.sums, kSums * n);
-    workspace.fit.resize(n);
-    layOut<4>(fitBasis, shapes, q, workspace.fit.data());
-    fitDeviations4(fitBasis, q, sums, workspace.fit.data(), shapes.size(), out, rowStride, componentStride);
+    if (shapes.size() == 1) {
+        fitGroup<1>(fitBasis, shapes, out, rowStride, componentStride, workspace);
+    } else {
+        fitGroup<4>(fitBasis, shapes, out, rowStride, componentStride, workspace);
+    }
 }
 
 } // namespace detail

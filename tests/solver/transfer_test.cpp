@@ -5,6 +5,8 @@
 #include "facsmap/solver/error.hpp"
 #include "facsmap/solver/mesh_io.hpp"
 
+#include <Eigen/Geometry>
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -96,6 +98,22 @@ TEST(DeviationTransfer, PreparedSourceTransformsGiveTheSameResult) {
             for (std::size_t k = 0; k < shapes.size(); ++k) {
                 EXPECT_EQ(reused.displacements[k], plain.displacements[k]) << "passes " << passes << " shape " << k;
             }
+            if (passes == 0) {
+                // Unsmoothed, each shape's deviations are its transforms minus I, in single precision.
+                for (std::size_t k = 0; k < shapes.size(); ++k) {
+                    const std::vector<float> deviations = prepared.deviations(k);
+                    const std::vector<Eigen::Matrix3d> transforms = source.basis().transforms(shapes[k]);
+                    ASSERT_EQ(deviations.size(), 9 * transforms.size());
+                    for (std::size_t i = 0; i < transforms.size(); ++i) {
+                        const Eigen::Matrix3d delta = transforms[i] - Eigen::Matrix3d::Identity();
+                        for (int c = 0; c < 9; ++c) {
+                            ASSERT_EQ(deviations[9 * i + static_cast<std::size_t>(c)], static_cast<float>(delta(c % 3, c / 3)))
+                                << "shape " << k << " vertex " << i << " entry " << c;
+                        }
+                    }
+                }
+                EXPECT_THROW(prepared.deviations(shapes.size()), InvalidInput);
+            }
         }
     }
     DeviationTransferOptions options;
@@ -121,20 +139,31 @@ TEST(DeviationTransfer, ResultDoesNotDependOnThreadsOrBatching) {
     Positions target = grid.positions;
     target.col(2) *= 1.3;
     const TransferSource source(grid.positions, triangles);
-    DeviationTransferOptions one;
-    one.threads = 1;
-    const TransferResult reference = DeviationTransfer(target, triangles, anchors, one).transfer(source, shapes);
-    for (const unsigned threads : {2U, 3U, 5U}) {
-        DeviationTransferOptions options;
-        options.threads = threads;
-        const DeviationTransfer transfer(target, triangles, anchors, options);
-        const TransferResult all = transfer.transfer(source, shapes);
-        for (std::size_t k = 0; k < shapes.size(); ++k) {
-            EXPECT_EQ(all.displacements[k], reference.displacements[k]) << threads << " threads, shape " << k;
+    // The default system, the plain one with the curvature-normal term, and one onto a rotated, scaled target.
+    std::vector<DeviationTransferOptions> variants(3);
+    variants[1].mode = TransferMode::Plain;
+    variants[1].normalWeight = 1.0;
+    variants[1].transformSmoothing = 0;
+    variants[2].sourceToTarget = 1.7 * Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+    for (std::size_t variant = 0; variant < variants.size(); ++variant) {
+        DeviationTransferOptions one = variants[variant];
+        one.threads = 1;
+        const Positions variantTarget = target * one.sourceToTarget.transpose();
+        const TransferResult reference =
+            DeviationTransfer(variantTarget, triangles, anchors, one).transfer(source, shapes);
+        for (const unsigned threads : {2U, 3U, 5U}) {
+            DeviationTransferOptions options = variants[variant];
+            options.threads = threads;
+            const DeviationTransfer transfer(variantTarget, triangles, anchors, options);
+            const TransferResult all = transfer.transfer(source, shapes);
+            for (std::size_t k = 0; k < shapes.size(); ++k) {
+                EXPECT_EQ(all.displacements[k], reference.displacements[k])
+                    << "variant " << variant << ", " << threads << " threads, shape " << k;
+            }
+            // Alone, in a batch of its own.
+            const TransferResult alone = transfer.transfer(source, std::span<const Positions>(shapes.data() + 7, 1));
+            EXPECT_EQ(alone.displacements[0], reference.displacements[7]) << "variant " << variant << ", " << threads;
         }
-        // Alone, in a batch of its own.
-        const TransferResult alone = transfer.transfer(source, std::span<const Positions>(shapes.data() + 7, 1));
-        EXPECT_EQ(alone.displacements[0], reference.displacements[7]) << threads << " threads";
     }
 }
 

@@ -111,17 +111,25 @@ public:
     SourceTransforms(const TransferSource& source, std::span<const Positions> sourceShapes, int smoothingPasses,
                      unsigned threads = 0);
 
-    std::size_t shapeCount() const noexcept { return deviations_.size(); }
+    std::size_t shapeCount() const noexcept { return shapeCount_; }
     std::size_t vertexCount() const noexcept { return vertexCount_; }
     int smoothingPasses() const noexcept { return smoothingPasses_; }
     /// Shape k's smoothed deviations T_i - I: vertexCount() rows of 9 floats, column-major (single precision, as the
-    /// transfer smooths them; see DeviationTransferOptions::transformSmoothing).
-    std::span<const float> deviations(std::size_t k) const { return deviations_.at(k); }
+    /// transfer smooths them; see DeviationTransferOptions::transformSmoothing). A copy: they are kept the way the
+    /// transfer reads them, several shapes side by side.
+    /// @throws InvalidInput when k >= shapeCount().
+    std::vector<float> deviations(std::size_t k) const;
 
 private:
+    friend class DeviationTransfer;
+
     std::size_t vertexCount_ = 0;
     int smoothingPasses_ = 0;
-    std::vector<std::vector<float>> deviations_;
+    std::size_t shapeCount_ = 0;
+    /// Batch b holds shapes batchFirst_[b] .. batchFirst_[b + 1], smoothed together in tables_[b] (rows of
+    /// deltaRowWidth(count) floats: solver/src/delta_smoothing.hpp).
+    std::vector<std::size_t> batchFirst_;
+    std::vector<std::vector<float>> tables_;
 };
 
 struct TransferResult {
