@@ -19,7 +19,13 @@ FACSMAP_AVX2_CLONES void smoothOnce(Eigen::Index rows, const int* outer, const i
         Floats8 sum[vectors];
         const int first = outer[i];
         const float* own = in + static_cast<std::ptrdiff_t>(inner[first]) * width;
-        for (int c = 0; c < vectors; ++c) loadLanes(sum[c], own + 8 * c);
+        // Through a temporary, as the neighbours' rows: loaded into sum[] itself, GCC copies the row through the
+        // stack in 16-byte pieces and reloads it whole (a store-forwarding stall per vector; 1.4x the pass time).
+        for (int c = 0; c < vectors; ++c) {
+            Floats8 lanes;
+            loadLanes(lanes, own + 8 * c);
+            sum[c] = lanes;
+        }
         for (int k = first + 1; k < outer[i + 1]; ++k) {
             const float* row = in + static_cast<std::ptrdiff_t>(inner[k]) * width;
             for (int c = 0; c < vectors; ++c) {

@@ -54,7 +54,12 @@ inline void subtractGathered(double* y, Eigen::Index i, const int* inner, const 
                              Eigen::Index after) {
     double* yi = y + i * (4 * Vectors);
     Doubles4 sum[Vectors];
-    for (int c = 0; c < Vectors; ++c) detail::loadLanes(sum[c], yi + 4 * c);
+    // Through a temporary: loaded into sum[] itself, GCC copies the row through the stack (see delta_smoothing.cpp).
+    for (int c = 0; c < Vectors; ++c) {
+        Doubles4 lanes;
+        detail::loadLanes(lanes, yi + 4 * c);
+        sum[c] = lanes;
+    }
     gatherRow<Vectors, -1>(sum, y, inner, value, begin, end, after);
     for (int c = 0; c < Vectors; ++c) detail::storeLanes(yi + 4 * c, sum[c]);
 }
