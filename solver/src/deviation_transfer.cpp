@@ -142,14 +142,13 @@ template <int Halves>
 FACSMAP_AVX2_CLONES void gatherRightHandSides(const GatherInputs& in, const float* table, std::size_t width,
                                               std::size_t count, const double* u, double* out) {
     using detail::Doubles4;
-    using detail::Floats4;
-    // Entry c of a row as doubles, 4 lanes per half.
+    // Entry c of a row as doubles, 4 lanes per half. Element by element: GCC 12 makes that one vcvtps2pd from
+    // memory per half, while __builtin_convertvector went through the stack two lanes at a time.
     const auto load = [count](const float* row, Doubles4 (&d)[9][Halves]) __attribute__((always_inline)) {
         for (std::size_t c = 0; c < 9; ++c) {
             for (int h = 0; h < Halves; ++h) {
-                Floats4 f;
-                detail::loadLanes(f, row + c * count + 4 * static_cast<std::size_t>(h));
-                d[c][h] = __builtin_convertvector(f, Doubles4);
+                const float* f = row + c * count + 4 * static_cast<std::size_t>(h);
+                d[c][h] = Doubles4{f[0], f[1], f[2], f[3]};
             }
         }
     };

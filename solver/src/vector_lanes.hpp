@@ -17,7 +17,6 @@ namespace facsmap::detail {
 
 typedef double Doubles4 __attribute__((vector_size(32), aligned(8)));
 typedef float Floats8 __attribute__((vector_size(32), aligned(4)));
-typedef float Floats4 __attribute__((vector_size(16), aligned(4)));
 
 // The vector at `from` (any alignment).
 template <typename Lanes, typename Scalar> inline void loadLanes(Lanes& lanes, const Scalar* from) {
