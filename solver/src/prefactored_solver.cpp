@@ -197,6 +197,34 @@ void forColumnBlocks(Eigen::Index columns, Eigen::Index maxBlock, Eigen::Index m
     }, 1, static_cast<std::size_t>(cores));
 }
 
+// The strictly lower triangle of a column-major factor, by rows (columns ascending in each row): a counting
+// transpose, several times faster than Eigen's generic assignment through a triangular view.
+RowMajorL rowsOfStrictlyLower(const Eigen::SparseMatrix<double>& l) {
+    const Eigen::Index n = l.cols();
+    std::vector<int> outer(static_cast<std::size_t>(n) + 1, 0);
+    for (Eigen::Index c = 0; c < n; ++c) {
+        for (Eigen::SparseMatrix<double>::InnerIterator it(l, c); it; ++it) {
+            if (it.row() > c) ++outer[static_cast<std::size_t>(it.row()) + 1];
+        }
+    }
+    for (std::size_t r = 0; r < static_cast<std::size_t>(n); ++r) outer[r + 1] += outer[r];
+    // Written straight into the result's arrays (a copy from an Eigen::Map goes entry by entry).
+    RowMajorL rows(n, n);
+    rows.resizeNonZeros(outer.back());
+    std::copy(outer.begin(), outer.end(), rows.outerIndexPtr());
+    std::vector<int> next(outer.begin(), outer.end() - 1);
+    for (Eigen::Index c = 0; c < n; ++c) {
+        for (Eigen::SparseMatrix<double>::InnerIterator it(l, c); it; ++it) {
+            if (it.row() > c) {
+                const int at = next[static_cast<std::size_t>(it.row())]++;
+                rows.innerIndexPtr()[at] = static_cast<int>(c);
+                rows.valuePtr()[at] = it.value();
+            }
+        }
+    }
+    return rows;
+}
+
 } // namespace
 
 struct PrefactoredSolver::Impl {
@@ -264,8 +292,7 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, 
                               " is " + std::to_string(d[i]) + ")");
         }
     }
-    impl_->rows = impl_->ldlt.matrixL().nestedExpression().triangularView<Eigen::StrictlyLower>();
-    impl_->rows.makeCompressed();
+    impl_->rows = rowsOfStrictlyLower(impl_->ldlt.matrixL().nestedExpression());
     impl_->inverseD = d.cwiseInverse();
 }
 
