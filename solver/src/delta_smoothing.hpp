@@ -1,8 +1,10 @@
 #pragma once
 // Private: the smoothing of the per-vertex transform deviations Delta = T - I, the largest per-AU cost of a transfer.
 //
-// Several AUs are smoothed together: row i of the table holds every AU's 9 numbers of vertex i side by side, so each
-// neighbour's row is one contiguous read that serves all of them, and the sums stay in vector registers. In single
+// Several AUs are smoothed together: row i of the table holds every AU's 9 numbers of vertex i (the transfer lays
+// them entry by entry, the AUs of an entry side by side, as its lane-wise right-hand side reads them; the smoothing
+// does not care), so each neighbour's row is one contiguous read that serves all of them, and the sums stay in
+// vector registers. In single
 // precision: Delta is smoothed, not T, so a still region stays exactly zero and the rounding is relative to the
 // deviation itself (~1e-7 of it, far below the method's error); it halves the bytes each pass moves. Measured on the
 // ICT template (11k vertices, 20 passes, one core): 0.50-0.53 ms per AU with 6-8 together against 1.8 ms for the
