@@ -135,9 +135,9 @@ struct GatherInputs {
 // The edge term's b (before the factor M) of a batch's `count` AUs, one AU per lane: lanes 4h..4h+3 of entry c of
 // vertex i are the table's floats at i * width + c * count + 4h (the rows' padding keeps the last read inside the
 // row; lanes past `count` compute on neighbouring entries and are not stored). In residual mode u holds the AUs'
-// displacements, lane l of coordinate r of vertex i at u[(3 i + r) * 4 Halves + l] (nullptr in plain mode). AU a's b goes
-// to columns 3a..3a+2 of `out` (n rows per column). Each lane's sums are taken in one fixed order whatever shares
-// the batch.
+// displacements, lane l of coordinate r of vertex i at u[(3 i + r) * 4 Halves + l] (nullptr in plain mode). AU a's
+// b goes to columns 3a..3a+2 of `out` (n rows per column). Each lane's sums are taken in one fixed order whatever
+// shares the batch.
 template <int Halves>
 FACSMAP_AVX2_CLONES void gatherRightHandSides(const GatherInputs& in, const float* table, std::size_t width,
                                               std::size_t count, const double* u, double* out) {
@@ -495,7 +495,8 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
         firsts = transforms->batchFirst_;
     } else {
         const Batches batches = batchesOf(shapes, threads);
-        for (std::size_t b = 0; b <= batches.count; ++b) firsts.push_back(b < batches.count ? batches.first(b) : shapes);
+        for (std::size_t b = 0; b < batches.count; ++b) firsts.push_back(batches.first(b));
+        firsts.push_back(shapes);
     }
     const std::size_t batchCount = firsts.size() - 1;
     std::size_t largest = 0;
@@ -554,7 +555,8 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
                     const auto row = static_cast<Eigen::Index>(i);
                     double entries[9];
                     for (int c = 0; c < 9; ++c) entries[c] = delta.at(i, c);
-                    Eigen::Vector3d local = Eigen::Map<const Eigen::Matrix3d>(entries) * normalLever.row(row).transpose();
+                    Eigen::Vector3d local =
+                        Eigen::Map<const Eigen::Matrix3d>(entries) * normalLever.row(row).transpose();
                     if (residual) local += deformedDelta.row(row).transpose();
                     normalTargets.row(row) = (M * local).transpose();
                 }

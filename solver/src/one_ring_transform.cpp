@@ -66,7 +66,9 @@ template <int L> FACSMAP_LANE_INLINE typename Lanes<L>::M maskOf(std::uint8_t bi
     return m;
 }
 
-template <class V> FACSMAP_LANE_INLINE V dot3(const V* x, const V* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; }
+template <class V> FACSMAP_LANE_INLINE V dot3(const V* x, const V* y) {
+    return x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
+}
 
 // What one pass over the triangles sums per vertex, kSums lanes-vectors apart: the mixed Voronoi area, the cotangent
 // sum of the edges (2 A H) and the area-weighted normal (unnormalised).

@@ -80,7 +80,8 @@ TEST(OneRingLanes, EveryLaneIsTheScalarFitBitForBit) {
                     for (std::size_t c = 0; c < 9; ++c) {
                         const float got = out[offset + i * stride + c * component + a];
                         ASSERT_EQ(got, expected[first + a][9 * i + c])
-                            << "shape " << first + a << " in a group of " << count << ", vertex " << i << " entry " << c;
+                            << "shape " << first + a << " in a group of " << count << ", vertex " << i
+                            << " entry " << c;
                         nonZero += got != 0.0f ? 1 : 0;
                     }
                 }

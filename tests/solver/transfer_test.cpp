@@ -107,7 +107,8 @@ TEST(DeviationTransfer, PreparedSourceTransformsGiveTheSameResult) {
                     for (std::size_t i = 0; i < transforms.size(); ++i) {
                         const Eigen::Matrix3d delta = transforms[i] - Eigen::Matrix3d::Identity();
                         for (int c = 0; c < 9; ++c) {
-                            ASSERT_EQ(deviations[9 * i + static_cast<std::size_t>(c)], static_cast<float>(delta(c % 3, c / 3)))
+                            ASSERT_EQ(deviations[9 * i + static_cast<std::size_t>(c)],
+                                      static_cast<float>(delta(c % 3, c / 3)))
                                 << "shape " << k << " vertex " << i << " entry " << c;
                         }
                     }
