@@ -420,6 +420,10 @@ Binding bindPoints(const TemplateSurface& surface, const Positions& densePoints,
     forChunks(binding.points.size(), options.threads, [&](std::size_t begin, std::size_t end) {
         std::vector<std::uint32_t> nearest(k);
         std::vector<double> distances(k);
+        // Which point last considered each triangle: the k nearest vertices share most of their incident triangles
+        // (8 vertices, ~48 incidences, ~20 triangles), and each is tested once. The winner does not change: ties go
+        // to the lowest triangle index whatever the order.
+        std::vector<std::size_t> consideredFor(surface.triangles().size(), std::numeric_limits<std::size_t>::max());
         for (std::size_t i = begin; i < end; ++i) {
             const Eigen::Vector3d p = densePoints.row(static_cast<Eigen::Index>(i)).transpose();
             const std::size_t found = surface.tree().knn(p, k, nearest.data(), distances.data());
@@ -427,8 +431,11 @@ Binding bindPoints(const TemplateSurface& surface, const Positions& densePoints,
             std::uint32_t bestTriangle = 0;
             Eigen::Vector2d bestBary(0, 0);
             for (std::size_t q = 0; q < found; ++q) {
-                for (std::uint32_t t : surface.incident(nearest[q]))
+                for (std::uint32_t t : surface.incident(nearest[q])) {
+                    if (consideredFor[t] == i) continue;
+                    consideredFor[t] = i;
                     surface.consider(p, t, best, bestTriangle, bestBary);
+                }
             }
             binding.points[i] = surface.bind(p, bestTriangle, bestBary, best);
         }
