@@ -20,7 +20,7 @@ FACSMAP_AVX2_CLONES void smoothOnce(Eigen::Index rows, const int* outer, const i
         const int first = outer[i];
         const float* own = in + static_cast<std::ptrdiff_t>(inner[first]) * width;
         // Through a temporary, as the neighbours' rows: loaded into sum[] itself, GCC copies the row through the
-        // stack in 16-byte pieces and reloads it whole (a store-forwarding stall per vector; 1.4x the pass time).
+        // stack in 16-byte pieces and reloads it whole (a store-forwarding stall per vector; 1.27x the pass time).
         for (int c = 0; c < vectors; ++c) {
             Floats8 lanes;
             loadLanes(lanes, own + 8 * c);

@@ -70,6 +70,13 @@ Batches batchesOf(std::size_t jobs, unsigned workers) {
     return batches;
 }
 
+// Batch b holds AUs firsts[b] .. firsts[b + 1] of the `jobs`.
+std::vector<std::size_t> firstsOf(const Batches& batches, std::size_t jobs) {
+    std::vector<std::size_t> firsts(batches.count + 1, jobs);
+    for (std::size_t b = 0; b < batches.count; ++b) firsts[b] = batches.first(b);
+    return firsts;
+}
+
 // Per-worker scratch of the transform fit and smoothing for one batch.
 struct DeltaScratch {
     detail::FitWorkspace fit;
@@ -233,8 +240,7 @@ SourceTransforms::SourceTransforms(const TransferSource& source, std::span<const
     }
     const unsigned workers = workerCount(threads, sourceShapes.size());
     const Batches batches = batchesOf(sourceShapes.size(), workers);
-    batchFirst_.resize(batches.count + 1, sourceShapes.size());
-    for (std::size_t b = 0; b < batches.count; ++b) batchFirst_[b] = batches.first(b);
+    batchFirst_ = firstsOf(batches, sourceShapes.size());
     tables_.resize(batches.count);
     std::vector<DeltaScratch> scratch(std::min<std::size_t>(workers, batches.count),
                                       DeltaScratch(vertexCount_, smoothingPasses, batches.size(0)));
@@ -488,16 +494,9 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
                                     s.pairWeight.data(),
                                     s.pairWeightSum.data()};
     // The batches of AUs: the prepared ones as SourceTransforms made them, else batchesOf's for these workers.
-    // Batch b holds AUs firsts[b] .. firsts[b + 1].
     const bool prepared = transforms != nullptr;
-    std::vector<std::size_t> firsts;
-    if (prepared) {
-        firsts = transforms->batchFirst_;
-    } else {
-        const Batches batches = batchesOf(shapes, threads);
-        for (std::size_t b = 0; b < batches.count; ++b) firsts.push_back(batches.first(b));
-        firsts.push_back(shapes);
-    }
+    const std::vector<std::size_t> firsts =
+        prepared ? transforms->batchFirst_ : firstsOf(batchesOf(shapes, threads), shapes);
     const std::size_t batchCount = firsts.size() - 1;
     std::size_t largest = 0;
     for (std::size_t b = 0; b < batchCount; ++b) largest = std::max(largest, firsts[b + 1] - firsts[b]);
@@ -517,9 +516,11 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
                            tables[worker].data(), scratch[worker]);
         }
         const float* table = prepared ? transforms->tables_[batch].data() : tables[worker].data();
-        // u = source shape - source neutral, the batch's AUs side by side in whole 4-lane vectors (lanes past
-        // `count` zero).
-        const std::size_t lanes = count > 4 ? 8 : 4;
+        // The gather's 4-lane halves, and u = source shape - source neutral for them, the batch's AUs side by side
+        // (lanes past `count` zero).
+        static_assert(detail::kMaxSmoothedTogether <= 8, "the gather has at most two 4-lane halves");
+        const int halves = count > 4 ? 2 : 1;
+        const std::size_t lanes = 4 * static_cast<std::size_t>(halves);
         double* u = displacements[worker].data();
         if (residual) {
             for (std::size_t i = 0; i < s.n; ++i) {
@@ -535,8 +536,7 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
         // Every edge target carries the factor M, so the sums are taken without it and M is applied once per vertex
         // at the end.
         double* out = rhs.data() + static_cast<std::ptrdiff_t>(3 * first * s.n);
-        static_assert(detail::kMaxSmoothedTogether <= 8, "the gather has at most two 4-lane halves");
-        if (count > 4) {
+        if (halves == 2) {
             gatherRightHandSides<2>(gatherInputs, table, width, count, residual ? u : nullptr, out);
         } else {
             gatherRightHandSides<1>(gatherInputs, table, width, count, residual ? u : nullptr, out);

@@ -315,16 +315,16 @@ FACSMAP_AVX2_CLONES void fitDeviations4(const FitBasis& basis, const Lanes<4>::V
     fitTransforms<4>(basis, q, sums, fit, store);
 }
 
-// A group of one shape: one lane, not four of which three would be idle.
-template <int L>
-void fitGroup(const FitBasis& basis, std::span<const Positions* const> shapes, float* out, std::size_t rowStride,
-              std::size_t componentStride, detail::FitWorkspace& workspace) {
+// The fit of up to L shapes in `workspace`; store(i, t) receives vertex i's T_i (see fitTransforms). Four lanes
+// run in the AVX2 clone (and store Delta through a DeviationStore<4>).
+template <int L, class Store>
+void fitGroup(const FitBasis& basis, std::span<const Positions* const> shapes, detail::FitWorkspace& workspace,
+              const Store& store) {
     const std::size_t n = basis.rings.vertexCount();
     typename Lanes<L>::V* q = lanesIn<L>(workspace.positions, 3 * n);
     typename Lanes<L>::V* sums = lanesIn<L>(workspace.sums, kSums * n);
     workspace.fit.resize(n);
     layOut<L>(basis, shapes, q, workspace.fit.data());
-    const DeviationStore<L> store{out, rowStride, componentStride, shapes.size()};
     if constexpr (L == 4) {
         fitDeviations4(basis, q, sums, workspace.fit.data(), store);
     } else {
@@ -406,13 +406,9 @@ void OneRingBasis::transformsInto(const Positions& deformed, std::span<double> t
     // The lane fit with one lane: the same numbers an AU gets in a group of four.
     const FitBasis basis{rings_, triangles_, options_, neutral_.data(), normalColumns_.data(), inverses_.data(),
                          eps_.data()};
-    const std::size_t n = inverses_.size();
-    std::vector<Lanes<1>::V> q(3 * n);
-    std::vector<Lanes<1>::V> sums(kSums * n);
-    std::vector<std::uint8_t> fit(n);
+    detail::FitWorkspace workspace;
     const Positions* shapes[1] = {&deformed};
-    layOut<1>(basis, shapes, q.data(), fit.data());
-    fitTransforms<1>(basis, q.data(), sums.data(), fit.data(), [&](std::size_t i, const Lanes<1>::V* t) {
+    fitGroup<1>(basis, shapes, workspace, [&](std::size_t i, const Lanes<1>::V* t) {
         for (int c = 0; c < 9; ++c) table[9 * i + static_cast<std::size_t>(c)] = t[c][0];
     });
 }
@@ -436,10 +432,11 @@ void fitDeviations(const OneRingBasis& basis, std::span<const Positions* const> 
     for (const Positions* shape : shapes) checkShape(*shape, basis.rings_, "OneRingBasis::transforms");
     const FitBasis fitBasis{basis.rings_,           basis.triangles_,        basis.options_, basis.neutral_.data(),
                             basis.normalColumns_.data(), basis.inverses_.data(), basis.eps_.data()};
+    // A group of one shape gets one lane, not four of which three would be idle.
     if (shapes.size() == 1) {
-        fitGroup<1>(fitBasis, shapes, out, rowStride, componentStride, workspace);
+        fitGroup<1>(fitBasis, shapes, workspace, DeviationStore<1>{out, rowStride, componentStride, 1});
     } else {
-        fitGroup<4>(fitBasis, shapes, out, rowStride, componentStride, workspace);
+        fitGroup<4>(fitBasis, shapes, workspace, DeviationStore<4>{out, rowStride, componentStride, shapes.size()});
     }
 }
 
