@@ -15,12 +15,16 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(FacsmapWarnings)
+include(GNUInstallDirs)
+include(FacsmapModule)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(Threads REQUIRED)
 include(FindCholmod)
+# glTF export: Debian's libtinygltf-dev is a shared library (the implementation is compiled there, not here).
+find_package(TinyGLTF CONFIG REQUIRED)
 
 add_subdirectory(solver)
 if(FACSMAP_BUILD_ENGINE)
@@ -41,8 +45,4 @@ if(FACSMAP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-include(GNUInstallDirs)
-install(DIRECTORY solver/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-if(FACSMAP_BUILD_ENGINE)
-  install(DIRECTORY engine/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-endif()
+include(FacsmapPackage)

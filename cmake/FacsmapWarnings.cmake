@@ -1,8 +1,10 @@
-# INTERFACE targets carrying warnings and sanitizer flags; linked privately by every facsmap target.
+# INTERFACE targets carrying warnings and sanitizer flags; linked privately by every facsmap target. CI builds with
+# FACSMAP_WERROR=ON. -Wnull-dereference is not in the set: with GCC 12 at -O2 it reported five null dereferences that
+# cannot happen, all inside Eigen and libstdc++ after inlining (Eigen's maxCoeff, std::vector construction).
 add_library(facsmap_warnings INTERFACE)
 target_compile_options(facsmap_warnings INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
-    -Woverloaded-virtual -Wnull-dereference -Wformat=2>
+    -Woverloaded-virtual -Wformat=2>
   $<$<AND:$<CXX_COMPILER_ID:GNU,Clang>,$<BOOL:${FACSMAP_WERROR}>>:-Werror>)
 
 add_library(facsmap_sanitizers INTERFACE)
@@ -15,6 +17,8 @@ if(FACSMAP_SANITIZE_UNDEFINED)
 endif()
 if(_san)
   list(JOIN _san "," _san_list)
-  target_compile_options(facsmap_sanitizers INTERFACE -fsanitize=${_san_list} -fno-omit-frame-pointer)
+  # Every report fails: UBSan would otherwise print and carry on.
+  target_compile_options(facsmap_sanitizers INTERFACE -fsanitize=${_san_list} -fno-sanitize-recover=all
+                         -fno-omit-frame-pointer)
   target_link_options(facsmap_sanitizers INTERFACE -fsanitize=${_san_list})
 endif()

@@ -25,10 +25,10 @@ add_executable(facsmap
   facsmap/cmd_render.cpp
   facsmap/cmd_ict_identity.cpp
 )
-target_link_libraries(facsmap PRIVATE facsmap_solver CLI11::CLI11 benchmark::benchmark nlohmann_json::nlohmann_json
+target_link_libraries(facsmap PRIVATE facsmap::solver facsmap::fixtures CLI11::CLI11 benchmark::benchmark nlohmann_json::nlohmann_json
                       facsmap_warnings facsmap_sanitizers)
 if(FACSMAP_BUILD_ENGINE)
-  target_link_libraries(facsmap PRIVATE facsmap_engine)
+  target_link_libraries(facsmap PRIVATE facsmap::engine facsmap::baselines)
 endif()
 install(TARGETS facsmap RUNTIME DESTINATION bin)
 # The demo finds the committed landmark files of the shared faces (data/landmarks) in the source tree.

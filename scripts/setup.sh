@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian packages facsmap needs (idempotent, quiet when all are present) and builds Release into build/.
-# Usage: scripts/setup.sh [BUILD_DIR]
+# Usage: scripts/setup.sh [BUILD_DIR]; FACSMAP_CMAKE_ARGS adds CMake options (scripts/test.sh: -DFACSMAP_WERROR=ON).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$here/build}"
@@ -14,6 +14,8 @@ packages=(
   libnanoflann-dev libsuitesparse-dev libopenblas0-pthread libstb-dev nlohmann-json3-dev libcli11-dev
   # glTF export.
   libtinygltf-dev
+  # The format check of scripts/test.sh.
+  clang-format
 )
 missing=()
 # Node.js + npm run the Khronos glTF Validator in the tests; a machine may already have them from elsewhere.
@@ -28,7 +30,8 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
-cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+# shellcheck disable=SC2086 # FACSMAP_CMAKE_ARGS is a list of options
+cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release ${FACSMAP_CMAKE_ARGS:-} >/dev/null
 cmake --build "$build" --parallel "$(nproc)"
 # The Khronos glTF Validator for the glTF export tests (they fail without it). Every npm release of it is a 2.0.0-dev
 # prerelease, which a plain "@2" range does not match, so the version is pinned.

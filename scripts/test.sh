@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
-# Sets up (packages + Release build), then runs the whole test suite on lavapipe with Vulkan validation on.
+# The whole test suite (what CI runs): sets up (packages + a Release build with warnings as errors), checks the C++
+# formatting, runs every test on lavapipe with Vulkan validation on, then builds the CPU modules and their unit tests
+# with AddressSanitizer + UndefinedBehaviorSanitizer and runs those (scripts/sanitize.sh).
+# Usage: scripts/test.sh [BUILD_DIR]
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$here/build}"
-"$here/scripts/setup.sh" "$build"
+FACSMAP_CMAKE_ARGS="-DFACSMAP_WERROR=ON ${FACSMAP_CMAKE_ARGS:-}" "$here/scripts/setup.sh" "$build"
+"$here/scripts/check_format.sh"
 # Validation layers are on for every engine test; any message they print fails the test that caused it.
 export FACSMAP_VALIDATION=1
-cd "$build"
-ctest --output-on-failure --parallel "$(nproc)" --timeout 900
+(cd "$build" && ctest --output-on-failure --parallel "$(nproc)" --timeout 900)
+"$here/scripts/sanitize.sh" "$build-sanitize" "$build"

@@ -1,4 +1,4 @@
-// Shared by the offscreen renderer's shaders (engine/src/offscreen_renderer.cpp pushes this block, 112 bytes).
+// Shared by the offscreen renderer's shaders (engine/render/src/offscreen_renderer.cpp pushes this block, 112 bytes).
 layout(push_constant) uniform RenderPush {
     mat4 viewProjection; // world -> Vulkan clip space
     vec4 eye;            // xyz: camera position; w: splat radius in world units

@@ -1,61 +1,79 @@
-# facsmap_solver: everything on the CPU side. No Vulkan here, by design.
-add_library(facsmap_solver
-  src/error.cpp
-  src/data_dir.cpp
-  src/mesh.cpp
-  src/surface_query.cpp
-  src/point_normals.cpp
-  src/rigid_registration.cpp
-  src/nonrigid_registration.cpp
-  src/vertex_region.cpp
-  src/registration_report.cpp
-  src/conform.cpp
-  src/atomic_file.cpp
-  src/text_file.cpp
-  src/obj_io.cpp
-  src/ply_io.cpp
-  src/mesh_io.cpp
-  src/landmarks.cpp
-  src/mesh_topology.cpp
-  src/curve.cpp
-  src/recipe.cpp
-  src/facs_table.cpp
-  src/synthetic_face.cpp
-  src/discrete_geometry.cpp
-  src/one_ring_transform.cpp
-  src/prefactored_solver.cpp
-  src/delta_smoothing.cpp
-  src/deviation_transfer.cpp
-  src/surface_binding.cpp
-  src/rig_file.cpp
-  src/playback_rig.cpp
-  src/transfer_pipeline.cpp
-  src/frame_reference.cpp
-  src/sampled_rig.cpp
-  src/gltf_export.cpp
-  src/image_io.cpp
-  src/colour_map.cpp
-  src/image_draw.cpp
-  src/async_png_writer.cpp
-  src/software_raster.cpp
-  src/error_image.cpp
-)
-add_library(facsmap::solver ALIAS facsmap_solver)
+# The CPU side, no Vulkan, as modules by kind of code (docs/ARCHITECTURE.md holds the table of modules and the edges
+# between them that tests/layering_test.cpp checks). Each module is a static library facsmap_<name> (alias
+# facsmap::<name>) with its own include root <facsmap/<name>/...>; headers under detail/ are shared between modules
+# but are not installed. facsmap_solver is the umbrella of them all; fixtures is for tests, benches and the demo only.
+
+facsmap_module(core
+  SOURCES core/src/error.cpp core/src/mesh.cpp core/src/mesh_topology.cpp core/src/vertex_region.cpp
+          core/src/landmarks.cpp core/src/atomic_file.cpp
+  PUBLIC Eigen3::Eigen
+  PRIVATE Threads::Threads)
+facsmap_module(geometry
+  SOURCES geometry/src/discrete_geometry.cpp geometry/src/point_normals.cpp geometry/src/surface_query.cpp
+          geometry/src/mesh_quality.cpp
+  PUBLIC facsmap::core
+  PRIVATE $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
+facsmap_module(numerics
+  SOURCES numerics/src/prefactored_solver.cpp
+  PUBLIC facsmap::core
+  PRIVATE Threads::Threads)
+facsmap_module(io
+  SOURCES io/src/text_file.cpp io/src/obj_io.cpp io/src/ply_io.cpp io/src/mesh_io.cpp io/src/landmarks_json.cpp
+  PUBLIC facsmap::core
+  PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> Threads::Threads)
+facsmap_module(registration
+  SOURCES registration/src/rigid_registration.cpp registration/src/nonrigid_registration.cpp
+          registration/src/conform.cpp registration/src/registration_report.cpp
+  PUBLIC facsmap::geometry facsmap::numerics
+  PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
+facsmap_module(transfer
+  SOURCES transfer/src/one_ring_transform.cpp transfer/src/delta_smoothing.cpp transfer/src/deviation_transfer.cpp
+  PUBLIC facsmap::geometry facsmap::numerics
+  PRIVATE Threads::Threads)
+facsmap_module(binding
+  SOURCES binding/src/surface_binding.cpp
+  PUBLIC facsmap::geometry
+  PRIVATE $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
+facsmap_module(animation
+  SOURCES animation/src/curve.cpp animation/src/recipe.cpp
+  PUBLIC facsmap::core
+  PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+facsmap_module(rig
+  SOURCES rig/src/rig_file.cpp rig/src/facs_table.cpp rig/src/playback_rig.cpp rig/src/frame_reference.cpp
+  PUBLIC facsmap::binding facsmap::animation
+  PRIVATE Threads::Threads)
+facsmap_module(pipeline
+  SOURCES pipeline/src/transfer_pipeline.cpp
+  PUBLIC facsmap::registration facsmap::transfer facsmap::rig
+  PRIVATE Threads::Threads)
+facsmap_module(imaging
+  SOURCES imaging/src/image_io.cpp imaging/src/async_png_writer.cpp imaging/src/colour_map.cpp
+          imaging/src/image_draw.cpp imaging/src/software_raster.cpp imaging/src/error_image.cpp
+  PUBLIC facsmap::core
+  PRIVATE Threads::Threads)
+facsmap_module(export
+  SOURCES export/src/gltf_export.cpp
+  PUBLIC facsmap::rig
+  PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> TinyGLTF::TinyGLTF)
+facsmap_module(fixtures NOT_INSTALLED
+  SOURCES fixtures/src/synthetic_face.cpp fixtures/src/sampled_rig.cpp fixtures/src/data_dir.cpp
+  PUBLIC facsmap::rig)
+
 # The transform fit's square roots (of sums of squares, never negative) need no errno; without it GCC vectorises
 # them. Its lane helpers return AVX vectors but are always inlined, so no call crosses the ABI -Wpsabi warns about.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(src/one_ring_transform.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi")
+  set_source_files_properties(transfer/src/one_ring_transform.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi")
 endif()
-target_compile_features(facsmap_solver PUBLIC cxx_std_20)
-target_include_directories(facsmap_solver PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(facsmap_solver
-  PUBLIC Eigen3::Eigen
-  PRIVATE facsmap_warnings facsmap_sanitizers nlohmann_json::nlohmann_json nanoflann::nanoflann Threads::Threads)
 if(FACSMAP_HAVE_CHOLMOD)
-  target_link_libraries(facsmap_solver PRIVATE facsmap::cholmod)
+  target_link_libraries(facsmap_numerics PRIVATE facsmap::cholmod)
+  target_link_libraries(facsmap_registration PRIVATE facsmap::cholmod)
 endif()
-# glTF export: Debian's libtinygltf-dev is a shared library (the implementation is compiled there, not here).
-find_package(TinyGLTF CONFIG REQUIRED)
-target_link_libraries(facsmap_solver PRIVATE TinyGLTF::TinyGLTF)
+
+# The umbrella: every installed module of the CPU side.
+add_library(facsmap_solver INTERFACE)
+add_library(facsmap::solver ALIAS facsmap_solver)
+set_target_properties(facsmap_solver PROPERTIES EXPORT_NAME solver)
+target_link_libraries(facsmap_solver INTERFACE facsmap::core facsmap::geometry facsmap::numerics facsmap::io
+  facsmap::registration facsmap::transfer facsmap::binding facsmap::animation facsmap::rig facsmap::pipeline
+  facsmap::imaging facsmap::export)
+install(TARGETS facsmap_solver EXPORT facsmapTargets)

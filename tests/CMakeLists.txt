@@ -3,7 +3,7 @@ include(GoogleTest)
 
 add_library(facsmap_test_common STATIC common/test_data.cpp)
 target_include_directories(facsmap_test_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
-target_link_libraries(facsmap_test_common PUBLIC facsmap_solver GTest::gtest PRIVATE facsmap_warnings)
+target_link_libraries(facsmap_test_common PUBLIC facsmap::solver facsmap::fixtures GTest::gtest PRIVATE facsmap_warnings)
 # Lets a test find ../shared/data beside the source tree however ctest was started.
 target_compile_definitions(facsmap_test_common PRIVATE FACSMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -11,10 +11,10 @@ target_compile_definitions(facsmap_test_common PRIVATE FACSMAP_SOURCE_DIR="${PRO
 function(facsmap_add_test name)
   cmake_parse_arguments(ARG "ENGINE" "" "" ${ARGN})
   add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
-  target_link_libraries(${name} PRIVATE facsmap_solver facsmap_test_common GTest::gtest GTest::gtest_main
+  target_link_libraries(${name} PRIVATE facsmap::solver facsmap_test_common GTest::gtest GTest::gtest_main
                         facsmap_warnings facsmap_sanitizers)
   if(ARG_ENGINE)
-    target_link_libraries(${name} PRIVATE facsmap_engine)
+    target_link_libraries(${name} PRIVATE facsmap::engine facsmap::baselines)
   endif()
   # Generous timeout: real-data tests on a 2-core machine; discovery must not time out while lavapipe starts.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
@@ -26,8 +26,8 @@ facsmap_add_test(solver_io_tests solver/obj_io_test.cpp solver/ply_io_test.cpp s
                  solver/mesh_topology_test.cpp solver/atomic_file_test.cpp solver/mesh_data_test.cpp)
 facsmap_add_test(solver_parallel_tests solver/parallel_for_test.cpp solver/delta_smoothing_test.cpp
                  solver/one_ring_lanes_test.cpp)
-# They test private headers of the solver.
-target_include_directories(solver_parallel_tests PRIVATE ${PROJECT_SOURCE_DIR}/solver/src)
+# They test private headers of the transfer module.
+target_include_directories(solver_parallel_tests PRIVATE ${PROJECT_SOURCE_DIR}/solver/transfer/src)
 facsmap_add_test(solver_animation_tests solver/curve_test.cpp solver/recipe_test.cpp
                  solver/synthetic_face_test.cpp)
 facsmap_add_test(solver_registration_tests solver/registration_test.cpp solver/registration_data_test.cpp)
@@ -89,4 +89,23 @@ if(TARGET facsmap)
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_transfer_bad_target
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/transfer_bad_target.cmake)
   set_tests_properties(cli_transfer_bad_target PROPERTIES TIMEOUT 120)
+endif()
+# Not a test: prints hashes of the transfer's and the binding's outputs on the benchmark's inputs, to compare before
+# and after a change that must not change results (docs/ARCHITECTURE.md, "Changing code without changing results").
+add_executable(facsmap_output_hashes tools/output_hashes.cpp)
+target_link_libraries(facsmap_output_hashes PRIVATE facsmap::io facsmap::transfer facsmap::binding facsmap_warnings)
+# The module table of docs/ARCHITECTURE.md checked against every #include of the tree (no library linked: it reads
+# the sources).
+add_executable(layering_tests layering/layering_test.cpp layering/layering_check.cpp)
+target_link_libraries(layering_tests PRIVATE GTest::gtest GTest::gtest_main facsmap_warnings)
+target_compile_features(layering_tests PRIVATE cxx_std_20)
+target_compile_definitions(layering_tests PRIVATE FACSMAP_LAYERING_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(layering_tests DISCOVERY_TIMEOUT 60)
+# The installed package: install, move the prefix, build tests/consumer with find_package(facsmap) against it, run it.
+if(FACSMAP_BUILD_ENGINE)
+  add_test(NAME consumer_package
+           COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_package -DGENERATOR=${CMAKE_GENERATOR}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/consumer_check.cmake)
+  set_tests_properties(consumer_package PROPERTIES TIMEOUT 900)
 endif()

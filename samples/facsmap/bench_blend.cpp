@@ -4,10 +4,10 @@
 
 #include "bench_registry.hpp"
 
-#include "facsmap/engine/blend.hpp"
-#include "facsmap/engine/buffer.hpp"
-#include "facsmap/engine/context.hpp"
-#include "facsmap/engine/stream_copy.hpp"
+#include "facsmap/baselines/blend.hpp"
+#include "facsmap/gpu/buffer.hpp"
+#include "facsmap/gpu/context.hpp"
+#include "facsmap/baselines/stream_copy.hpp"
 
 #include <cstdint>
 #include <string>

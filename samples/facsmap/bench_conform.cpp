@@ -5,10 +5,10 @@
 
 #include "bench_registry.hpp"
 
-#include "facsmap/solver/conform.hpp"
-#include "facsmap/solver/landmarks.hpp"
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/vertex_region.hpp"
+#include "facsmap/registration/conform.hpp"
+#include "facsmap/io/landmarks_json.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/core/vertex_region.hpp"
 
 #include <Eigen/Geometry>
 
@@ -26,7 +26,9 @@ Mesh sampleSurface(const Mesh& mesh, std::size_t count, std::uint64_t seed) {
     double total = 0.0;
     for (const Triangle& t : tris) {
         const Eigen::Vector3d a = mesh.positions.row(t[0]);
-        total += 0.5 * (Eigen::Vector3d(mesh.positions.row(t[1])) - a).cross(Eigen::Vector3d(mesh.positions.row(t[2])) - a).norm();
+        total +=
+            0.5 *
+            (Eigen::Vector3d(mesh.positions.row(t[1])) - a).cross(Eigen::Vector3d(mesh.positions.row(t[2])) - a).norm();
         cumulative.push_back(total);
     }
     std::mt19937_64 rng(seed);
@@ -146,7 +148,8 @@ void benchConform(BenchEnv& env) {
         env.report.add({"conform", c.name, "factorisations", static_cast<double>(factorisations), "1", device});
         env.report.add({"conform", c.name, "extrapolations_rejected", static_cast<double>(rejected), "1", device});
         env.report.add({"conform", c.name, "iteration_query_ms", 1e3 * query / its, "ms", device});
-        env.report.add({"conform", c.name, "factorisation_ms", 1e3 * factor / std::max(1, factorisations), "ms", device});
+        env.report.add(
+            {"conform", c.name, "factorisation_ms", 1e3 * factor / std::max(1, factorisations), "ms", device});
         env.report.add({"conform", c.name, "iteration_solve_ms", 1e3 * solve / its, "ms", device});
         env.report.add({"conform", c.name, "surface_rms", r.distance.rms, "cm", device});
     }

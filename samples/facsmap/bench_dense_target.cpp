@@ -1,9 +1,9 @@
 #include "bench_dense_target.hpp"
 
-#include "facsmap/solver/curve.hpp"
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/sampled_rig.hpp"
-#include "facsmap/solver/synthetic_face.hpp"
+#include "facsmap/animation/curve.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/fixtures/sampled_rig.hpp"
+#include "facsmap/fixtures/synthetic_face.hpp"
 
 #include <algorithm>
 #include <filesystem>
@@ -26,8 +26,7 @@ BenchTemplate loadBenchTemplate(const BenchEnv& env) {
         }
         std::vector<std::filesystem::path> files;
         for (const auto& entry : std::filesystem::directory_iterator(ict / "expressions")) {
-            if (isMeshFile(entry.path()))
-                files.push_back(entry.path());
+            if (isMeshFile(entry.path())) files.push_back(entry.path());
         }
         std::sort(files.begin(), files.end());
         for (const auto& file : files) {
@@ -39,8 +38,7 @@ BenchTemplate loadBenchTemplate(const BenchEnv& env) {
         set.name = "synthetic";
         set.mesh = face.neutral;
         set.shapeNames = face.shapeNames;
-        for (const Positions& s : face.shapes)
-            set.deltas.push_back(s - face.neutral.positions);
+        for (const Positions& s : face.shapes) set.deltas.push_back(s - face.neutral.positions);
     }
     return set;
 }

@@ -4,9 +4,9 @@
 
 #include "bench_harness.hpp"
 
-#include "facsmap/solver/mesh.hpp"
-#include "facsmap/solver/recipe.hpp"
-#include "facsmap/solver/rig.hpp"
+#include "facsmap/core/mesh.hpp"
+#include "facsmap/animation/recipe.hpp"
+#include "facsmap/rig/rig.hpp"
 
 #include <string>
 #include <vector>

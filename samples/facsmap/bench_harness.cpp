@@ -13,7 +13,7 @@ namespace {
 
 // Keeps the per-repetition runs; prints nothing (the figures are the output).
 class CollectingReporter final : public benchmark::BenchmarkReporter {
-public:
+  public:
     bool ReportContext(const Context&) override { return true; }
     void ReportRuns(const std::vector<Run>& runs) override {
         for (const Run& run : runs) {

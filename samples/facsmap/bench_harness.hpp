@@ -1,6 +1,6 @@
 #pragma once
 // The machinery behind `facsmap bench`: timings come from Google Benchmark (real or manual time, the
-// latter for GPU timestamps), figures are printed as the JSON lines of ARCHITECTURE.md or as a table.
+// latter for GPU timestamps), figures are printed as the JSON lines of docs/ARCHITECTURE.md or as a table.
 
 #include <benchmark/benchmark.h>
 
@@ -24,13 +24,13 @@ struct Figure {
 
 /// Collects figures; prints each at once as a JSON line, or all as a table at the end.
 class FigureReport {
-public:
+  public:
     explicit FigureReport(bool json) : json_(json) {}
     void add(Figure figure);
     void printTable() const;
     const std::vector<Figure>& figures() const { return figures_; }
 
-private:
+  private:
     bool json_;
     std::vector<Figure> figures_;
 };
@@ -46,7 +46,7 @@ struct Timing {
 struct MeasureOptions {
     int repetitions = 5;
     double minTimeSeconds = 0.2;
-    bool manualTime = false; ///< the body calls state.SetIterationTime() (GPU timestamps)
+    bool manualTime = false;       ///< the body calls state.SetIterationTime() (GPU timestamps)
     long long fixedIterations = 0; ///< >0: exactly this many iterations per repetition (slow bodies)
 };
 

@@ -2,7 +2,7 @@
 
 #include "bench_registry.hpp"
 
-#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/io/mesh_io.hpp"
 
 #include <algorithm>
 #include <iostream>
@@ -21,8 +21,7 @@ void benchIo(BenchEnv& env) {
     std::vector<fs::path> expressions;
     if (fs::is_directory(ict / "expressions")) {
         for (const auto& entry : fs::directory_iterator(ict / "expressions")) {
-            if (isMeshFile(entry.path()))
-                expressions.push_back(entry.path());
+            if (isMeshFile(entry.path())) expressions.push_back(entry.path());
         }
     }
     std::sort(expressions.begin(), expressions.end());
@@ -49,8 +48,7 @@ void benchIo(BenchEnv& env) {
     env.report.add({"io", "ict-neutral", "read_MBps", neutralBytes / one.median / 1e6, "MB/s", device});
 
     double allBytes = 0.0;
-    for (const fs::path& file : expressions)
-        allBytes += static_cast<double>(fs::file_size(file));
+    for (const fs::path& file : expressions) allBytes += static_cast<double>(fs::file_size(file));
     MeasureOptions allOptions = options;
     allOptions.minTimeSeconds = 0.01; // one pass is already ~1 s of work: one iteration per repetition
     const Timing all = measure(

@@ -10,14 +10,14 @@
 #include "bench_dense_target.hpp"
 #include "bench_registry.hpp"
 
-#include "facsmap/engine/buffer.hpp"
-#include "facsmap/engine/context.hpp"
-#include "facsmap/engine/dense_morph.hpp"
-#include "facsmap/engine/player.hpp"
-#include "facsmap/engine/stream_copy.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/frame_reference.hpp"
-#include "facsmap/solver/playback_rig.hpp"
+#include "facsmap/gpu/buffer.hpp"
+#include "facsmap/gpu/context.hpp"
+#include "facsmap/baselines/dense_morph.hpp"
+#include "facsmap/playback/player.hpp"
+#include "facsmap/baselines/stream_copy.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/rig/frame_reference.hpp"
+#include "facsmap/rig/playback_rig.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -67,10 +67,9 @@ void benchPlayback(BenchEnv& env) {
         std::string name;
         std::size_t vertices;
     };
-    std::vector<Spec> specs = env.quick ? std::vector<Spec>{{"dense-100k", 100'000}}
-                                        : std::vector<Spec>{{"dense-100k", 100'000},
-                                                            {"dense-1M", 1'000'000},
-                                                            {"dense-4M", 4'000'000}};
+    std::vector<Spec> specs =
+        env.quick ? std::vector<Spec>{{"dense-100k", 100'000}}
+                  : std::vector<Spec>{{"dense-100k", 100'000}, {"dense-1M", 1'000'000}, {"dense-4M", 4'000'000}};
     // FACSMAP_PLAYBACK_CASES=dense-1M,dense-4M runs only the cases named (for A/B runs of one size).
     if (const char* only = std::getenv("FACSMAP_PLAYBACK_CASES"); only != nullptr && *only != '\0') {
         const std::string list = "," + std::string(only) + ",";
@@ -113,7 +112,8 @@ void benchPlayback(BenchEnv& env) {
         source.fill(0x3f800000u);
         StreamCopyKernel copy(context, source, destination, copyBytes);
         (void)copy.run();
-        const Timing copyGpu = gpuTiming("stream-copy/" + spec.name, [&] { return copy.run(); }, gpuOptions);
+        const Timing copyGpu = gpuTiming(
+            "stream-copy/" + spec.name, [&] { return copy.run(); }, gpuOptions);
 
         // CPU reference frame (all cores).
         const PlaybackCurves sorted = sortCurvesByAu(curves, rig.auCount());
@@ -151,26 +151,27 @@ void benchPlayback(BenchEnv& env) {
             DenseMorphBlend dense(context, static_cast<std::uint32_t>(spec.vertices), denseAus);
             // Values do not change the peer's time; they are the linearised mapping: each AU's template delta
             // interpolated at the point, its normal delta a tenth of it.
-            dense.setData([&](std::uint32_t first, std::uint32_t count, std::vector<float>& base,
-                              std::vector<float>& deltas) {
-                for (std::uint32_t i = 0; i < count; ++i) {
-                    const std::uint32_t* r = rig.records.data() + std::size_t{kPlaybackRecordWords} * (first + i);
-                    std::memcpy(&base[3 * i], r + 3, 12);
-                    base[3 * (count + i) + 2] = 1.0f;
-                    const std::uint32_t* t = rig.triangles.data() + 3 * (r[0] & 0xFFFFFu);
-                    for (std::uint32_t k = 0; k < denseAus; ++k) {
-                        const float* d = rig.displacements.data() + std::size_t{k} * 3 * rig.templateVertices;
-                        for (int c = 0; c < 3; ++c) {
-                            const float v = (d[3 * t[0] + c] + d[3 * t[1] + c] + d[3 * t[2] + c]) / 3.0f;
-                            deltas[std::size_t{6} * count * k + 3 * i + c] = v;
-                            deltas[std::size_t{6} * count * k + 3 * (count + i) + c] = 0.1f * v;
+            dense.setData(
+                [&](std::uint32_t first, std::uint32_t count, std::vector<float>& base, std::vector<float>& deltas) {
+                    for (std::uint32_t i = 0; i < count; ++i) {
+                        const std::uint32_t* r = rig.records.data() + std::size_t{kPlaybackRecordWords} * (first + i);
+                        std::memcpy(&base[3 * i], r + 3, 12);
+                        base[3 * (count + i) + 2] = 1.0f;
+                        const std::uint32_t* t = rig.triangles.data() + 3 * (r[0] & 0xFFFFFu);
+                        for (std::uint32_t k = 0; k < denseAus; ++k) {
+                            const float* d = rig.displacements.data() + std::size_t{k} * 3 * rig.templateVertices;
+                            for (int c = 0; c < 3; ++c) {
+                                const float v = (d[3 * t[0] + c] + d[3 * t[1] + c] + d[3 * t[2] + c]) / 3.0f;
+                                deltas[std::size_t{6} * count * k + 3 * i + c] = v;
+                                deltas[std::size_t{6} * count * k + 3 * (count + i) + c] = 0.1f * v;
+                            }
                         }
                     }
-                }
-            });
+                });
             const std::vector<float> weights(denseAus, 0.5f);
             (void)dense.run(weights);
-            const Timing denseGpu = gpuTiming("dense-morph/" + spec.name, [&] { return dense.run(weights); }, gpuOptions);
+            const Timing denseGpu = gpuTiming(
+                "dense-morph/" + spec.name, [&] { return dense.run(weights); }, gpuOptions);
             add(spec.name, "dense_morph_gpu_ms", denseGpu.median * 1e3, "ms");
             add(spec.name, "speedup_vs_dense_morph", denseGpu.median / gpu.median, "1");
         } catch (const Error& e) {

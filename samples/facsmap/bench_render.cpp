@@ -8,10 +8,10 @@
 #include "bench_dense_target.hpp"
 #include "bench_registry.hpp"
 
-#include "facsmap/engine/context.hpp"
-#include "facsmap/engine/offscreen_renderer.hpp"
-#include "facsmap/engine/player.hpp"
-#include "facsmap/solver/playback_rig.hpp"
+#include "facsmap/gpu/context.hpp"
+#include "facsmap/render/offscreen_renderer.hpp"
+#include "facsmap/playback/player.hpp"
+#include "facsmap/rig/playback_rig.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -25,8 +25,7 @@ namespace facsmap::cli {
 namespace {
 
 double median(std::vector<double> v) {
-    if (v.empty())
-        return 0.0;
+    if (v.empty()) return 0.0;
     std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
     return v[v.size() / 2];
 }
@@ -50,8 +49,7 @@ void benchRender(BenchEnv& env) {
         std::uint32_t size;
     };
     std::vector<Spec> specs = {{"dense-1M-1024", 1'000'000, 1024}};
-    if (!env.quick)
-        specs.insert(specs.begin(), Spec{"dense-100k-1024", 100'000, 1024});
+    if (!env.quick) specs.insert(specs.begin(), Spec{"dense-100k-1024", 100'000, 1024});
     for (const Spec& spec : specs) {
         const Rig rig = denseBenchRig(templ, spec.vertices);
         const PlaybackRig playback = buildPlaybackRig(rig);
@@ -85,20 +83,17 @@ void benchRender(BenchEnv& env) {
             previous = std::make_pair(frame, ticket);
         };
         auto drain = [&] {
-            if (!previous)
-                return;
+            if (!previous) return;
             const std::span<const std::uint8_t> pixels = renderer.pixels(previous->second);
             std::memcpy(image.data(), pixels.data(), pixels.size());
             previous.reset();
         };
         // Warm-up: lavapipe compiles shaders at first use.
-        for (int k = 0; k < 3; ++k)
-            step(0.6, false);
+        for (int k = 0; k < 3; ++k) step(0.6, false);
         drain();
         const int frames = env.quick ? 8 : 40;
         const auto start = std::chrono::steady_clock::now();
-        for (int k = 0; k < frames; ++k)
-            step(0.3 + 0.6 * k / frames, true);
+        for (int k = 0; k < frames; ++k) step(0.3 + 0.6 * k / frames, true);
         drain();
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 

@@ -10,10 +10,10 @@
 #include "play_to_files.hpp"
 #include "terminal_progress.hpp"
 
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/gltf_export.hpp"
-#include "facsmap/solver/recipe.hpp"
-#include "facsmap/solver/rig_file.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/export/gltf_export.hpp"
+#include "facsmap/animation/recipe.hpp"
+#include "facsmap/rig/rig_file.hpp"
 
 #include <filesystem>
 #include <iostream>

@@ -3,8 +3,8 @@
 #include "bench_registry.hpp"
 #include "commands.hpp"
 
-#include "facsmap/solver/data_dir.hpp"
-#include "facsmap/solver/error.hpp"
+#include "facsmap/fixtures/data_dir.hpp"
+#include "facsmap/core/error.hpp"
 
 #include <map>
 #include <memory>
@@ -17,12 +17,8 @@ using BenchFn = void (*)(BenchEnv&);
 // The order here is the order `facsmap bench` (no name) runs them in.
 const std::vector<std::pair<std::string, BenchFn>>& benches() {
     static const std::vector<std::pair<std::string, BenchFn>> table = {
-        {"io", benchIo},
-        {"transfer", benchTransfer},
-        {"conform", benchConform},
-        {"blend", benchBlend},
-        {"playback", benchPlayback},
-        {"render", benchRender},
+        {"io", benchIo},       {"transfer", benchTransfer}, {"conform", benchConform},
+        {"blend", benchBlend}, {"playback", benchPlayback}, {"render", benchRender},
     };
     return table;
 }

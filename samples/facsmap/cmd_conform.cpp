@@ -10,14 +10,14 @@
 #include "fit_messages.hpp"
 #include "terminal_progress.hpp"
 
-#include "facsmap/solver/conform.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/error_image.hpp"
-#include "facsmap/solver/image_io.hpp"
-#include "facsmap/solver/landmarks.hpp"
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/registration_report.hpp"
-#include "facsmap/solver/vertex_region.hpp"
+#include "facsmap/registration/conform.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/imaging/error_image.hpp"
+#include "facsmap/imaging/image_io.hpp"
+#include "facsmap/io/landmarks_json.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/registration/registration_report.hpp"
+#include "facsmap/core/vertex_region.hpp"
 
 #include <cstdio>
 #include <filesystem>
@@ -134,8 +134,8 @@ void runConform(const ConformArgs& args) {
               << " over " << result.report.covered.count << " vertices)"
               << "; degenerate triangles " << result.report.triangles.degenerate << ", flipped "
               << result.report.triangles.flipped << "\n"
-              << "wrote " << (written / "conformed.obj").string() << ", " << (written / "report.json").string()
-              << ", " << (written / "error.ply").string() << ", " << (written / "error.png").string() << "\n";
+              << "wrote " << (written / "conformed.obj").string() << ", " << (written / "report.json").string() << ", "
+              << (written / "error.ply").string() << ", " << (written / "error.png").string() << "\n";
 }
 
 } // namespace
@@ -152,8 +152,9 @@ void addConformCommand(CLI::App& app) {
                     "Target vertex ranges to fit to (e.g. 0-13379, MakeHuman's skin); the rest is ignored");
     sub->add_option("--target-landmarks", args->targetLandmarks, "Target landmarks JSON (same names)")->required();
     sub->add_option("--out", args->out, "Output directory")->required();
-    sub->add_option("--threads", args->threads, "Threads of every stage (default 0: the cores); results do not "
-                                                "depend on it")
+    sub->add_option("--threads", args->threads,
+                    "Threads of every stage (default 0: the cores); results do not "
+                    "depend on it")
         ->check(CLI::Range(0U, 256U));
     sub->add_option("--report-region", args->reportRegions,
                     "NAME=RANGES: also report distances over these template vertices (repeatable)");

@@ -10,13 +10,14 @@
 #include "source_loading.hpp"
 #include "terminal_progress.hpp"
 
-#include "facsmap/solver/atomic_file.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/rig_file.hpp"
-#include "facsmap/solver/rigid_registration.hpp"
-#include "facsmap/solver/synthetic_face.hpp"
-#include "facsmap/solver/vertex_region.hpp"
+#include "facsmap/core/atomic_file.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/io/landmarks_json.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/rig/rig_file.hpp"
+#include "facsmap/registration/rigid_registration.hpp"
+#include "facsmap/fixtures/synthetic_face.hpp"
+#include "facsmap/core/vertex_region.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -128,7 +129,8 @@ void runDemo(const DemoArgs& args) {
     }
     std::printf("facsmap demo: %s\n", in.description.c_str());
     std::printf("  source: %zu vertices, %zu AU shapes; target: %zu vertices, %zu faces\n",
-                in.source.neutral.vertexCount(), in.source.shapes.size(), in.target.vertexCount(), in.target.faces.size());
+                in.source.neutral.vertexCount(), in.source.shapes.size(), in.target.vertexCount(),
+                in.target.faces.size());
     std::fflush(stdout);
 
     const TransferPipelineResult result =
@@ -154,23 +156,23 @@ void runDemo(const DemoArgs& args) {
     playOptions.fps = args.fps;
     const PlayToFilesResult played = playToFiles(result.rig, recipe, out / "frames", playOptions, &progress);
 
-    nlohmann::json summary = {
-        {"description", in.description},
-        {"fit_rms", fit.distance.rms},
-        {"fit_p95", fit.distance.p95},
-        {"flipped_triangles", fit.triangles.flipped},
-        {"anchors", result.anchorCount},
-        {"seconds",
-         {{"conform", result.seconds.conformTarget},
-          {"factor", result.seconds.factor},
-          {"transfer", result.seconds.transfer},
-          {"bind", result.seconds.bind}}},
-        {"recipe", recipe.name},
-        {"frames", played.frames},
-        {"gpu_ms_per_frame", played.gpuMillisecondsMedian},
-        {"device", played.device}};
+    nlohmann::json summary = {{"description", in.description},
+                              {"fit_rms", fit.distance.rms},
+                              {"fit_p95", fit.distance.p95},
+                              {"flipped_triangles", fit.triangles.flipped},
+                              {"anchors", result.anchorCount},
+                              {"seconds",
+                               {{"conform", result.seconds.conformTarget},
+                                {"factor", result.seconds.factor},
+                                {"transfer", result.seconds.transfer},
+                                {"bind", result.seconds.bind}}},
+                              {"recipe", recipe.name},
+                              {"frames", played.frames},
+                              {"gpu_ms_per_frame", played.gpuMillisecondsMedian},
+                              {"device", played.device}};
     const std::string text = summary.dump(2) + "\n";
-    writeFileAtomically(out / "demo.json", [&](std::ostream& os) { os << text; }, false);
+    writeFileAtomically(
+        out / "demo.json", [&](std::ostream& os) { os << text; }, false);
     staged.commit({"demo.json"});
 
     std::printf("  fit: RMS %.4g, p95 %.4g %s (flipped triangles: %zu)\n", fit.distance.rms, fit.distance.p95,
@@ -186,8 +188,8 @@ void runDemo(const DemoArgs& args) {
 
 void addDemoCommand(CLI::App& app) {
     auto args = std::make_shared<DemoArgs>();
-    CLI::App* sub = app.add_subcommand(
-        "demo", "The whole pipeline end to end (built-in synthetic faces; real faces with --data)");
+    CLI::App* sub =
+        app.add_subcommand("demo", "The whole pipeline end to end (built-in synthetic faces; real faces with --data)");
     sub->add_option("--out", args->out, "Output directory")->capture_default_str();
     sub->add_option("--data", args->data, "Shared data directory (ICT-FaceKit source, Lee Perry-Smith target)");
     sub->add_option("--recipe", args->recipe, "Built-in expression name or recipe JSON (default: all six in turn)");

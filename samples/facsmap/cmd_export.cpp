@@ -6,10 +6,10 @@
 #include "gltf_summary.hpp"
 #include "terminal_progress.hpp"
 
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/gltf_export.hpp"
-#include "facsmap/solver/recipe.hpp"
-#include "facsmap/solver/rig_file.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/export/gltf_export.hpp"
+#include "facsmap/animation/recipe.hpp"
+#include "facsmap/rig/rig_file.hpp"
 
 #include <cstdio>
 #include <filesystem>
@@ -89,8 +89,9 @@ void addExportCommand(CLI::App& app) {
     cmd->add_option("--out", args->out, "output .glb file")->required();
     cmd->add_option("--recipe", args->recipe, "built-in recipe name or recipe JSON file: adds its animation");
     cmd->add_option("--fps", args->fps, "animation keyframes per second (default 30)");
-    cmd->add_option("--units", args->units, "units of the rig's coordinates (mm, cm, dm, m, km, in, ft); "
-                                            "default: the rig's own");
+    cmd->add_option("--units", args->units,
+                    "units of the rig's coordinates (mm, cm, dm, m, km, in, ft); "
+                    "default: the rig's own");
     cmd->add_option("--epsilon", args->epsilon,
                     "a vertex moves in an AU above this fraction of the face's bounding-box diagonal; smaller "
                     "deltas are written as zero (sparse morph targets)")

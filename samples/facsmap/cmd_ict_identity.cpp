@@ -7,8 +7,8 @@
 
 #include "commands.hpp"
 
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/io/mesh_io.hpp"
 
 #include <algorithm>
 #include <cstdio>

@@ -2,8 +2,8 @@
 
 #include "commands.hpp"
 
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/mesh_topology.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/core/mesh_topology.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -22,10 +22,8 @@ struct InfoOptions {
 };
 
 std::string arityName(std::size_t arity) {
-    if (arity == 3)
-        return "triangles";
-    if (arity == 4)
-        return "quads";
+    if (arity == 3) return "triangles";
+    if (arity == 4) return "quads";
     return std::to_string(arity) + "-gons";
 }
 
@@ -35,8 +33,7 @@ nlohmann::ordered_json toJson(const std::string& file, const Mesh& mesh, const M
     json["vertices"] = stats.vertices;
     json["faces"] = stats.faces;
     nlohmann::ordered_json arity = nlohmann::ordered_json::object();
-    for (const auto& [n, count] : stats.facesByArity)
-        arity[std::to_string(n)] = count;
+    for (const auto& [n, count] : stats.facesByArity) arity[std::to_string(n)] = count;
     json["faces_by_arity"] = arity;
     if (stats.bounds) {
         json["bounds"] = {{"min", {stats.bounds->min.x(), stats.bounds->min.y(), stats.bounds->min.z()}},

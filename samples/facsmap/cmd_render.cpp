@@ -16,18 +16,18 @@
 #include "output_directory.hpp"
 #include "terminal_progress.hpp"
 
-#include "facsmap/engine/camera.hpp"
-#include "facsmap/engine/context.hpp"
-#include "facsmap/engine/offscreen_renderer.hpp"
-#include "facsmap/engine/player.hpp"
-#include "facsmap/solver/async_png_writer.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/image_draw.hpp"
-#include "facsmap/solver/image_io.hpp"
-#include "facsmap/solver/landmarks.hpp"
-#include "facsmap/solver/playback_rig.hpp"
-#include "facsmap/solver/recipe.hpp"
-#include "facsmap/solver/rig_file.hpp"
+#include "facsmap/render/camera.hpp"
+#include "facsmap/gpu/context.hpp"
+#include "facsmap/render/offscreen_renderer.hpp"
+#include "facsmap/playback/player.hpp"
+#include "facsmap/imaging/async_png_writer.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/imaging/image_draw.hpp"
+#include "facsmap/imaging/image_io.hpp"
+#include "facsmap/io/landmarks_json.hpp"
+#include "facsmap/rig/playback_rig.hpp"
+#include "facsmap/animation/recipe.hpp"
+#include "facsmap/rig/rig_file.hpp"
 
 #include <spawn.h>
 #include <sys/wait.h>
@@ -107,8 +107,8 @@ std::array<float, 3> parseBackground(const std::string& text) {
         if ((c < 2) != (comma != std::string::npos)) {
             throw InvalidInput("--background " + text + ": expected R,G,B with values 0..255");
         }
-        const std::uint32_t v =
-            parseUnsigned(std::string_view(text).substr(start, c < 2 ? comma - start : std::string::npos), "--background");
+        const std::uint32_t v = parseUnsigned(
+            std::string_view(text).substr(start, c < 2 ? comma - start : std::string::npos), "--background");
         if (v > 255) {
             throw InvalidInput("--background " + text + ": values must be 0..255");
         }
@@ -118,9 +118,7 @@ std::array<float, 3> parseBackground(const std::string& text) {
     return rgb;
 }
 
-double luminanceOf(const std::array<float, 3>& rgb) {
-    return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2];
-}
+double luminanceOf(const std::array<float, 3>& rgb) { return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]; }
 
 CameraView parseView(const std::string& view) {
     if (view == "front") {
@@ -194,10 +192,10 @@ void encodeMp4(const fs::path& ffmpeg, const fs::path& dir, double fps, const fs
     char rate[32];
     std::snprintf(rate, sizeof rate, "%.6g", fps);
     // yuv420p with even sides (the scale filter rounds down) is what players and browsers accept.
-    const int status = runProgram(ffmpeg, {"-hide_banner", "-loglevel", "error", "-y", "-framerate", rate, "-i",
-                                           (dir / "frame_%05d.png").string(), "-vf",
-                                           "scale=trunc(iw/2)*2:trunc(ih/2)*2", "-c:v", "libx264", "-pix_fmt",
-                                           "yuv420p", temp.string()});
+    const int status =
+        runProgram(ffmpeg, {"-hide_banner", "-loglevel", "error", "-y", "-framerate", rate, "-i",
+                            (dir / "frame_%05d.png").string(), "-vf", "scale=trunc(iw/2)*2:trunc(ih/2)*2", "-c:v",
+                            "libx264", "-pix_fmt", "yuv420p", temp.string()});
     std::error_code ignored;
     if (status != 0) {
         fs::remove(temp, ignored);
@@ -343,8 +341,8 @@ void markLandmarks(Image& image, const Landmarks& landmarks, const Rig& rig, con
 }
 
 void renderAnimation(const RenderArgs& args) {
-    const auto [width, height] = args.size.empty() ? std::pair<std::uint32_t, std::uint32_t>{1024, 1024}
-                                                   : parseSize(args.size);
+    const auto [width, height] =
+        args.size.empty() ? std::pair<std::uint32_t, std::uint32_t>{1024, 1024} : parseSize(args.size);
     if (!(args.fps > 0.0 && args.fps <= 1000.0)) {
         throw InvalidInput("--fps " + std::to_string(args.fps) + ": expected a rate in (0, 1000]");
     }
@@ -443,8 +441,8 @@ void renderAnimation(const RenderArgs& args) {
 }
 
 void renderContactSheet(const RenderArgs& args) {
-    const auto [width, height] = args.size.empty() ? std::pair<std::uint32_t, std::uint32_t>{256, 256}
-                                                   : parseSize(args.size);
+    const auto [width, height] =
+        args.size.empty() ? std::pair<std::uint32_t, std::uint32_t>{256, 256} : parseSize(args.size);
     if (args.mp4 || args.peak) {
         throw InvalidInput("--contact-sheet takes neither --mp4 nor --peak");
     }
@@ -512,8 +510,8 @@ void renderContactSheet(const RenderArgs& args) {
                                     static_cast<std::uint8_t>(std::lround(bg[2] * 255.0f)), 255};
     sheetOptions.labelColour = luminanceOf(bg) > 0.5 ? Rgba8{20, 20, 20, 255} : Rgba8{235, 235, 235, 255};
     sheetOptions.labelScale = width >= 192 ? 2 : 1;
-    sheetOptions.columns = args.columns != 0 ? args.columns
-                                             : static_cast<std::uint32_t>(std::ceil(std::sqrt(images.size())));
+    sheetOptions.columns =
+        args.columns != 0 ? args.columns : static_cast<std::uint32_t>(std::ceil(std::sqrt(images.size())));
     const Image sheet = contactSheet(images, labels, sheetOptions);
     const fs::path out(args.out);
     fs::create_directories(out);
@@ -537,8 +535,7 @@ void addRenderCommand(CLI::App& app) {
     cmd->add_option("--turntable-degrees", args->turntableDegrees, "degrees turned over the clip (turntable view)")
         ->capture_default_str();
     cmd->add_option("--fps", args->fps, "frames per second")->capture_default_str();
-    cmd->add_option("--background", args->background, "background colour R,G,B (0..255, sRGB)")
-        ->capture_default_str();
+    cmd->add_option("--background", args->background, "background colour R,G,B (0..255, sRGB)")->capture_default_str();
     cmd->add_option("--samples", args->samples, "MSAA samples (lowered to what the device supports)")
         ->capture_default_str();
     cmd->add_flag("--mp4", args->mp4, "also encode DIR/<recipe>.mp4 with ffmpeg (must be on PATH)");

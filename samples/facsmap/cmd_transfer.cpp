@@ -12,13 +12,13 @@
 #include "source_loading.hpp"
 #include "terminal_progress.hpp"
 
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/atomic_file.hpp"
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/landmarks.hpp"
-#include "facsmap/solver/registration_report.hpp"
-#include "facsmap/solver/rig_file.hpp"
-#include "facsmap/solver/vertex_region.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/core/atomic_file.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/io/landmarks_json.hpp"
+#include "facsmap/registration/registration_report.hpp"
+#include "facsmap/rig/rig_file.hpp"
+#include "facsmap/core/vertex_region.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -45,8 +45,12 @@ struct TransferArgs {
 };
 
 nlohmann::json timingsJson(const TransferTimings& t, double readSeconds, double writeSeconds) {
-    return {{"read_s", readSeconds},     {"conform_source_s", t.conformSource}, {"conform_target_s", t.conformTarget},
-            {"factor_s", t.factor},      {"transfer_s", t.transfer},            {"bind_s", t.bind},
+    return {{"read_s", readSeconds},
+            {"conform_source_s", t.conformSource},
+            {"conform_target_s", t.conformTarget},
+            {"factor_s", t.factor},
+            {"transfer_s", t.transfer},
+            {"bind_s", t.bind},
             {"write_s", writeSeconds}};
 }
 
@@ -145,7 +149,8 @@ void runTransfer(const TransferArgs& args) {
         report["conform_source"] = nlohmann::json::parse(reportToJson(result.sourceConform->report));
     }
     const std::string text = report.dump(2) + "\n";
-    writeFileAtomically(out / "report.json", [&](std::ostream& os) { os << text; }, false);
+    writeFileAtomically(
+        out / "report.json", [&](std::ostream& os) { os << text; }, false);
     staged.commit({"report.json"});
 }
 
@@ -171,8 +176,9 @@ void addTransferCommand(CLI::App& app) {
                     "still");
     sub->add_option("--target-landmarks", args->targetLandmarks, "Landmarks JSON of the target")->required();
     sub->add_option("--out", args->out, "Output directory")->required();
-    sub->add_option("--threads", args->threads, "Threads of every stage (default 0: the cores); results do not "
-                                                "depend on it")
+    sub->add_option("--threads", args->threads,
+                    "Threads of every stage (default 0: the cores); results do not "
+                    "depend on it")
         ->check(CLI::Range(0U, 256U));
     sub->callback([args] { runTransfer(*args); });
 }

@@ -1,7 +1,7 @@
 #pragma once
 // What the conform and transfer commands say about a template fit beyond its progress: the landmarks left out.
 
-#include "facsmap/solver/registration_report.hpp"
+#include "facsmap/registration/registration_report.hpp"
 
 #include <string>
 

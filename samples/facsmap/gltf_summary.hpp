@@ -1,7 +1,7 @@
 #pragma once
 // One-line summary of a glTF export, shared by `facsmap export` and `facsmap animate --format glb`.
 
-#include "facsmap/solver/gltf_export.hpp"
+#include "facsmap/export/gltf_export.hpp"
 
 #include <filesystem>
 #include <string>

@@ -4,7 +4,7 @@
 #include "commands.hpp"
 #include "process_tuning.hpp"
 
-#include "facsmap/solver/error.hpp"
+#include "facsmap/core/error.hpp"
 
 #include <filesystem>
 #include <iostream>

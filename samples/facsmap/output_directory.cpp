@@ -1,6 +1,6 @@
 #include "output_directory.hpp"
 
-#include "facsmap/solver/error.hpp"
+#include "facsmap/core/error.hpp"
 
 #include <unistd.h>
 
@@ -20,8 +20,8 @@ void checkOutputDirectory(const std::filesystem::path& directory) {
         if (fs::exists(status)) {
             if (!fs::is_directory(status)) {
                 throw IoError(p, p == absolute ? "the output directory is a file"
-                                               : "is not a directory, so the output directory " +
-                                                     directory.string() + " cannot be made in it");
+                                               : "is not a directory, so the output directory " + directory.string() +
+                                                     " cannot be made in it");
             }
             return;
         }

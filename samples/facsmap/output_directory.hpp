@@ -17,7 +17,7 @@ void checkOutputDirectory(const std::filesystem::path& directory);
 /// is a hidden sibling of --out (same file system: the moves are renames). Files already in --out that this run does
 /// not write are kept; the ones it writes are replaced.
 class StagedOutput {
-public:
+  public:
     /// Creates the staging directory. @throws IoError when it cannot be made.
     explicit StagedOutput(const std::filesystem::path& out);
     ~StagedOutput(); ///< removes the staging directory (and what a failed run left in it)
@@ -32,7 +32,7 @@ public:
     /// @throws IoError naming what is in the way, or the file that could not be moved.
     void commit(const std::vector<std::string>& last = {});
 
-private:
+  private:
     std::filesystem::path out_;
     std::filesystem::path staging_;
 };

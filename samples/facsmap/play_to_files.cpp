@@ -1,9 +1,9 @@
 #include "play_to_files.hpp"
 
-#include "facsmap/engine/context.hpp"
-#include "facsmap/engine/player.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/playback_rig.hpp"
+#include "facsmap/gpu/context.hpp"
+#include "facsmap/playback/player.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/rig/playback_rig.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -2,10 +2,10 @@
 // Plays a recipe on a rig with the GPU Player and writes every frame as a mesh of the target (its own faces and
 // vertex order). Shared by `facsmap animate` and `facsmap demo`.
 
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/progress.hpp"
-#include "facsmap/solver/recipe.hpp"
-#include "facsmap/solver/rig.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/core/progress.hpp"
+#include "facsmap/animation/recipe.hpp"
+#include "facsmap/rig/rig.hpp"
 
 #include <filesystem>
 #include <string>

@@ -1,7 +1,8 @@
 #include "source_loading.hpp"
 
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/io/landmarks_json.hpp"
+#include "facsmap/io/mesh_io.hpp"
 
 #include <algorithm>
 #include <set>

@@ -2,7 +2,7 @@
 // Reading a source face from files: the neutral, its AU shapes (a directory of meshes or a list of files; a shape's
 // name is its file's stem) and its landmarks. Shared by `facsmap transfer` and `facsmap demo --data`.
 
-#include "facsmap/solver/transfer_pipeline.hpp"
+#include "facsmap/pipeline/transfer_pipeline.hpp"
 
 #include <filesystem>
 #include <string>

@@ -1,6 +1,6 @@
 #include "test_data.hpp"
 
-#include "facsmap/solver/data_dir.hpp"
+#include "facsmap/fixtures/data_dir.hpp"
 
 #include <atomic>
 #include <random>

@@ -12,16 +12,16 @@ namespace facsmap::test {
 std::optional<std::filesystem::path> sharedDataDir();
 
 /// In a test body: binds `var` to the shared data directory, or skips the test saying it is absent.
-#define FACSMAP_REQUIRE_DATA(var)                                                                 \
-    const auto var##_opt = ::facsmap::test::sharedDataDir();                                      \
-    if (!var##_opt) {                                                                             \
-        GTEST_SKIP() << "shared data not found: set FACSMAP_DATA or put it at ../shared/data";    \
-    }                                                                                             \
+#define FACSMAP_REQUIRE_DATA(var)                                                                                      \
+    const auto var##_opt = ::facsmap::test::sharedDataDir();                                                           \
+    if (!var##_opt) {                                                                                                  \
+        GTEST_SKIP() << "shared data not found: set FACSMAP_DATA or put it at ../shared/data";                         \
+    }                                                                                                                  \
     const std::filesystem::path var = *var##_opt
 
 /// A fresh, empty directory under the system temp dir, removed when the object dies.
 class ScratchDir {
-public:
+  public:
     explicit ScratchDir(const std::string& tag);
     ~ScratchDir();
     ScratchDir(const ScratchDir&) = delete;
@@ -29,7 +29,7 @@ public:
     const std::filesystem::path& path() const { return path_; }
     std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
 
-private:
+  private:
     std::filesystem::path path_;
 };
 

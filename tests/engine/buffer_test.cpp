@@ -1,8 +1,8 @@
 #include "vulkan_fixture.hpp"
 
-#include "facsmap/engine/buffer.hpp"
-#include "facsmap/engine/command.hpp"
-#include "facsmap/solver/error.hpp"
+#include "facsmap/gpu/buffer.hpp"
+#include "facsmap/gpu/command.hpp"
+#include "facsmap/core/error.hpp"
 
 #include <gtest/gtest.h>
 

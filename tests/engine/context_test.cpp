@@ -1,8 +1,8 @@
 #include "vulkan_fixture.hpp"
 
-#include "facsmap/engine/buffer.hpp"
-#include "facsmap/engine/context.hpp"
-#include "facsmap/engine/vulkan_error.hpp"
+#include "facsmap/gpu/buffer.hpp"
+#include "facsmap/gpu/context.hpp"
+#include "facsmap/gpu/vulkan_error.hpp"
 
 #include <gtest/gtest.h>
 
@@ -156,9 +156,7 @@ TEST(ContextValidation, CountsValidationErrors) {
     EXPECT_NE(context.lastValidationMessage().find("usage"), std::string::npos) << context.lastValidationMessage();
 }
 
-TEST(ContextAdoption, RejectsNullHandles) {
-    EXPECT_THROW(Context(AdoptedDevice{}), InvalidInput);
-}
+TEST(ContextAdoption, RejectsNullHandles) { EXPECT_THROW(Context(AdoptedDevice{}), InvalidInput); }
 
 // A host creates its own instance and device with the plain C API; facsmap borrows them, works, and leaves them
 // alive and usable for the host to destroy.

@@ -1,12 +1,12 @@
 // ComputePipeline, GpuTimer, StreamCopyKernel and BlendKernel against CPU references.
 #include "vulkan_fixture.hpp"
 
-#include "facsmap/engine/blend.hpp"
-#include "facsmap/engine/buffer.hpp"
-#include "facsmap/engine/compute_pipeline.hpp"
-#include "facsmap/engine/gpu_timer.hpp"
-#include "facsmap/engine/stream_copy.hpp"
-#include "facsmap/engine/vulkan_error.hpp"
+#include "facsmap/baselines/blend.hpp"
+#include "facsmap/gpu/buffer.hpp"
+#include "facsmap/gpu/compute_pipeline.hpp"
+#include "facsmap/gpu/gpu_timer.hpp"
+#include "facsmap/baselines/stream_copy.hpp"
+#include "facsmap/gpu/vulkan_error.hpp"
 
 #include <facsmap/shaders/stream_copy_comp.h>
 

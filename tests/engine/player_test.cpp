@@ -5,20 +5,20 @@
 
 #include "vulkan_fixture.hpp"
 
-#include "facsmap/engine/buffer.hpp"
-#include "facsmap/engine/player.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/facs_table.hpp"
-#include "facsmap/solver/frame_reference.hpp"
-#include "facsmap/solver/landmarks.hpp"
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/playback_rig.hpp"
-#include "facsmap/solver/point_normals.hpp"
-#include "facsmap/solver/sampled_rig.hpp"
-#include "facsmap/solver/surface_binding.hpp"
-#include "facsmap/solver/synthetic_face.hpp"
-#include "facsmap/solver/transfer_pipeline.hpp"
-#include "facsmap/solver/vertex_region.hpp"
+#include "facsmap/gpu/buffer.hpp"
+#include "facsmap/playback/player.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/rig/facs_table.hpp"
+#include "facsmap/rig/frame_reference.hpp"
+#include "facsmap/io/landmarks_json.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/rig/playback_rig.hpp"
+#include "facsmap/geometry/point_normals.hpp"
+#include "facsmap/fixtures/sampled_rig.hpp"
+#include "facsmap/binding/surface_binding.hpp"
+#include "facsmap/fixtures/synthetic_face.hpp"
+#include "facsmap/pipeline/transfer_pipeline.hpp"
+#include "facsmap/core/vertex_region.hpp"
 
 #include "test_data.hpp"
 
@@ -273,13 +273,13 @@ TEST_F(VulkanTest, IctIdentityRigMatchesTheReferenceAndTheTemplate) {
             const std::uint32_t v = rig.binding.templateTriangles[t][k];
             if (!bound[v]) {
                 bound[v] = true;
-                rig.binding.points[v] = BoundPoint{static_cast<std::uint32_t>(t), k == 1 ? 1.0f : 0.0f,
-                                                   k == 2 ? 1.0f : 0.0f, 0.0f, 1.0f};
+                rig.binding.points[v] =
+                    BoundPoint{static_cast<std::uint32_t>(t), k == 1 ? 1.0f : 0.0f, k == 2 ? 1.0f : 0.0f, 0.0f, 1.0f};
             }
         }
     }
-    for (const char* name : {"mouthSmile_L", "mouthSmile_R", "jawOpen", "browInnerUp_L", "browInnerUp_R",
-                             "eyeBlink_L", "eyeBlink_R"}) {
+    for (const char* name :
+         {"mouthSmile_L", "mouthSmile_R", "jawOpen", "browInnerUp_L", "browInnerUp_R", "eyeBlink_L", "eyeBlink_R"}) {
         rig.shapeNames.emplace_back(name);
         rig.shapeDisplacements.push_back(readMesh(ict / "expressions" / (std::string(name) + ".obj")).positions -
                                          rig.templateNeutral);
@@ -343,7 +343,7 @@ TEST_F(PlayerTransferTest, TransferredIctIdentityRigMatchesTheReference) {
     }
     source.landmarks = readLandmarks(fs::path(FACSMAP_PLAYER_SOURCE_DIR) / "data" / "landmarks" / "ict_neutral.json");
     // The peer identity: numpy.random.default_rng(0).standard_normal(10) as PCA weights.
-    const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012, -0.53566937,
+    const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012,  -0.53566937,
                                 0.36159505, 1.30400005,  0.94708096, -0.70373524, -1.26542147};
     Mesh identity = source.neutral;
     for (int k = 0; k < 10; ++k) {
@@ -353,7 +353,7 @@ TEST_F(PlayerTransferTest, TransferredIctIdentityRigMatchesTheReference) {
     }
     const std::vector<std::uint32_t> skin = parseVertexRanges("0-11247", source.neutral.vertexCount());
     Mesh target = cutToVertices(identity, skin).mesh; // what a scan shows: the skin only
-    target.normals = Positions();                      // the neutral's normals do not fit the identity
+    target.normals = Positions();                     // the neutral's normals do not fit the identity
     TransferPipelineOptions options;
     options.templateRegion = skin;
     const TransferPipelineResult transferred = runTransferPipeline(source, nullptr, target, source.landmarks, options);

@@ -5,15 +5,15 @@
 
 #include "vulkan_fixture.hpp"
 
-#include "facsmap/engine/offscreen_renderer.hpp"
-#include "facsmap/engine/player.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/facs_table.hpp"
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/playback_rig.hpp"
-#include "facsmap/solver/recipe.hpp"
-#include "facsmap/solver/sampled_rig.hpp"
-#include "facsmap/solver/synthetic_face.hpp"
+#include "facsmap/render/offscreen_renderer.hpp"
+#include "facsmap/playback/player.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/rig/facs_table.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/rig/playback_rig.hpp"
+#include "facsmap/animation/recipe.hpp"
+#include "facsmap/fixtures/sampled_rig.hpp"
+#include "facsmap/fixtures/synthetic_face.hpp"
 
 #include "test_data.hpp"
 
@@ -142,8 +142,7 @@ class RenderTest : public VulkanTest {
         options.resolution = 48;
         face_ = std::make_unique<SyntheticFace>(makeSyntheticFace(options));
         std::vector<Positions> deltas;
-        for (const Positions& s : face_->shapes)
-            deltas.push_back(s - face_->neutral.positions);
+        for (const Positions& s : face_->shapes) deltas.push_back(s - face_->neutral.positions);
         rig_ = std::make_unique<Rig>(identityRig(face_->neutral, face_->shapeNames, deltas));
         playback_ = std::make_unique<PlaybackRig>(buildPlaybackRig(*rig_));
     }
@@ -340,8 +339,7 @@ TEST_F(RenderTest, EveryViewShowsTheFace) {
     for (const CameraView view : {CameraView::Front, CameraView::ThreeQuarter, CameraView::Profile}) {
         const std::vector<std::uint8_t> pixels = renderAt(player, renderer, renderer.camera(CameraOptions{view}), 0.0);
         const Coverage cover = coverageOf(pixels, kSize, kSize);
-        if (view == CameraView::Front)
-            front = cover.fraction;
+        if (view == CameraView::Front) front = cover.fraction;
         EXPECT_GT(cover.fraction, 0.04) << static_cast<int>(view);
         EXPECT_LT(cover.fraction, 0.85) << static_cast<int>(view);
         EXPECT_NEAR(cover.cy, 0.5, 0.15) << static_cast<int>(view);
@@ -355,8 +353,7 @@ TEST_F(RenderTest, EveryViewShowsTheFace) {
 
 TEST_F(RenderTest, PointCloudTargetsAreDrawnAsSplats) {
     std::vector<Positions> deltas;
-    for (const Positions& s : face().shapes)
-        deltas.push_back(s - face().neutral.positions);
+    for (const Positions& s : face().shapes) deltas.push_back(s - face().neutral.positions);
     SampledRigOptions sampled;
     sampled.densePoints = 60'000;
     sampled.seed = 3;
@@ -410,8 +407,7 @@ TEST_F(VulkanTest, IctIdentityRigIsFramedAndDrawn) {
     skin.positions = full.positions.topRows(kSkin);
     for (std::size_t f = 0; f < full.faces.size(); ++f) {
         const auto vs = full.faces[f];
-        if (std::all_of(vs.begin(), vs.end(), [](std::uint32_t v) { return v < kSkin; }))
-            skin.faces.add(vs);
+        if (std::all_of(vs.begin(), vs.end(), [](std::uint32_t v) { return v < kSkin; })) skin.faces.add(vs);
     }
     std::vector<std::string> names;
     std::vector<Positions> deltas;

@@ -2,7 +2,7 @@
 // VulkanTest: a GoogleTest fixture sharing one validated Context per test suite (creating a device costs
 // ~100 ms on lavapipe). Any validation warning or error reported during a test fails that test.
 
-#include "facsmap/engine/context.hpp"
+#include "facsmap/gpu/context.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
-#include "facsmap/solver/atomic_file.hpp"
+#include "facsmap/core/atomic_file.hpp"
 
-#include "facsmap/solver/error.hpp"
+#include "facsmap/core/error.hpp"
 #include "test_data.hpp"
 
 #include <gtest/gtest.h>

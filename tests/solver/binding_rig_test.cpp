@@ -1,10 +1,10 @@
 #include "procedural_meshes.hpp"
 #include "test_data.hpp"
 
-#include "facsmap/solver/discrete_geometry.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/rig_file.hpp"
-#include "facsmap/solver/surface_binding.hpp"
+#include "facsmap/geometry/discrete_geometry.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/rig/rig_file.hpp"
+#include "facsmap/binding/surface_binding.hpp"
 
 #include <gtest/gtest.h>
 
@@ -33,7 +33,8 @@ Eigen::Vector3d restSurfacePoint(const Binding& binding, std::size_t i, const Po
     const BoundPoint& b = binding.points[i];
     const Triangle& t = binding.templateTriangles[b.triangle];
     const double b0 = 1.0 - b.b1 - b.b2;
-    const Eigen::Vector3d m = (b0 * normals.row(t[0]) + b.b1 * normals.row(t[1]) + b.b2 * normals.row(t[2])).normalized();
+    const Eigen::Vector3d m =
+        (b0 * normals.row(t[0]) + b.b1 * normals.row(t[1]) + b.b2 * normals.row(t[2])).normalized();
     return (b0 * x.row(t[0]) + b.b1 * x.row(t[1]) + b.b2 * x.row(t[2])).transpose() + b.offset * m;
 }
 
@@ -46,7 +47,9 @@ TEST(Binding, TemplateVerticesBindWithZeroOffset) {
         EXPECT_NEAR(binding.points[i].offset, 0.0f, 1e-6f);
         EXPECT_FLOAT_EQ(binding.points[i].weight, 1.0f);
         EXPECT_LT((restSurfacePoint(binding, i, surface.positions, normals) -
-                   surface.positions.row(static_cast<Eigen::Index>(i)).transpose()).norm(), 1e-5);
+                   surface.positions.row(static_cast<Eigen::Index>(i)).transpose())
+                      .norm(),
+                  1e-5);
     }
     // A translated template carries its own vertices along exactly.
     const Positions moved = surface.positions.rowwise() + Eigen::RowVector3d(0.1, -0.2, 0.05);
@@ -69,7 +72,8 @@ TEST(Binding, OffsetPointsAreReproducedAndFollowTheSurface) {
     double worst = 0.0;
     for (std::size_t i = 0; i < binding.points.size(); ++i) {
         worst = std::max(worst, (restSurfacePoint(binding, i, sphere.positions, normals) -
-                                 dense.row(static_cast<Eigen::Index>(i)).transpose()).norm());
+                                 dense.row(static_cast<Eigen::Index>(i)).transpose())
+                                    .norm());
         // Offsets are measured from the flat triangles, which sag up to ~0.004 inside the unit sphere.
         EXPECT_NEAR(binding.points[i].offset, dense.row(static_cast<Eigen::Index>(i)).norm() - 1.0, 6e-3);
     }
@@ -88,11 +92,11 @@ TEST(Binding, WeightFadesWithDistanceAndBeyondTheBorder) {
     const double diagonal = std::sqrt(2.0);
     BindingOptions options; // fade 0.02 .. 0.08 of the diagonal, border 0.01
     Positions points(5, 3);
-    points << 0.5, 0.5, 0.01 * diagonal,  // close: weight 1
-        0.5, 0.5, 0.05 * diagonal,        // in the fade
-        0.5, 0.5, 0.2 * diagonal,         // far: 0
-        1.0 + 0.02 * diagonal, 0.5, 0.0,  // beyond the border: 0
-        0.5, 0.5, -0.005 * diagonal;      // just below: 1
+    points << 0.5, 0.5, 0.01 * diagonal, // close: weight 1
+        0.5, 0.5, 0.05 * diagonal,       // in the fade
+        0.5, 0.5, 0.2 * diagonal,        // far: 0
+        1.0 + 0.02 * diagonal, 0.5, 0.0, // beyond the border: 0
+        0.5, 0.5, -0.005 * diagonal;     // just below: 1
     const Binding binding = bindToSurface(grid, points, options);
     EXPECT_FLOAT_EQ(binding.points[0].weight, 1.0f);
     EXPECT_GT(binding.points[1].weight, 0.05f);
@@ -117,8 +121,8 @@ TEST(Binding, BorderFadeIsContinuousForPointsOffTheSurface) {
     const double diagonal = std::sqrt(2.0);
     const double height = 0.01 * diagonal;
     Positions points(4, 3);
-    points << 1.0 - 1e-4, 0.5, height, // inside: 1
-        1.0 + 1e-4, 0.5, height,        // just beyond: still ~1
+    points << 1.0 - 1e-4, 0.5, height,       // inside: 1
+        1.0 + 1e-4, 0.5, height,             // just beyond: still ~1
         1.0 + 0.005 * diagonal, 0.5, height, // half way through the border fade (0.01 of the diagonal)
         1.0 + 0.012 * diagonal, 0.5, height; // beyond it: 0
     const Binding binding = bindToSurface(grid, points);
@@ -139,7 +143,7 @@ struct SlitTemplate {
 };
 
 SlitTemplate closedMouthTemplate() {
-    constexpr int kN = 21;          // vertices per side
+    constexpr int kN = 21; // vertices per side
     constexpr double kHalfSlit = 0.5;
     constexpr double kOverlap = 0.06;
     constexpr double kDepth = 0.02; // lip edges this far behind (upper) and in front (lower)
@@ -165,7 +169,9 @@ SlitTemplate closedMouthTemplate() {
     for (int y = 0; y + 1 < kN; ++y) {
         const bool upper = y >= kN / 2;
         // The row below the slit uses the slit's lower copies.
-        auto at = [&](int yy, int xx) { return yy == kN / 2 && !upper ? lowerCopy[yy * kN + xx] : index[yy * kN + xx]; };
+        auto at = [&](int yy, int xx) {
+            return yy == kN / 2 && !upper ? lowerCopy[yy * kN + xx] : index[yy * kN + xx];
+        };
         for (int x = 0; x + 1 < kN; ++x) {
             out.mesh.faces.add({at(y, x), at(y, x + 1), at(y + 1, x + 1)});
             out.mesh.faces.add({at(y, x), at(y + 1, x + 1), at(y + 1, x)});
@@ -268,7 +274,8 @@ void expectEqual(const Rig& a, const Rig& b) {
     EXPECT_EQ(a.binding, b.binding);
     EXPECT_EQ(a.shapeNames, b.shapeNames);
     ASSERT_EQ(a.shapeDisplacements.size(), b.shapeDisplacements.size());
-    for (std::size_t k = 0; k < a.shapeDisplacements.size(); ++k) EXPECT_EQ(a.shapeDisplacements[k], b.shapeDisplacements[k]);
+    for (std::size_t k = 0; k < a.shapeDisplacements.size(); ++k)
+        EXPECT_EQ(a.shapeDisplacements[k], b.shapeDisplacements[k]);
     EXPECT_EQ(a.actionUnits, b.actionUnits);
 }
 

@@ -1,5 +1,5 @@
-#include "facsmap/solver/curve.hpp"
-#include "facsmap/solver/error.hpp"
+#include "facsmap/animation/curve.hpp"
+#include "facsmap/core/error.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,9 +11,7 @@
 namespace facsmap {
 namespace {
 
-CurveParams typical() {
-    return CurveParams{0.2, 1.0, 0.8, 0.7, 1.0, 1.8, 0.0};
-}
+CurveParams typical() { return CurveParams{0.2, 1.0, 0.8, 0.7, 1.0, 1.8, 0.0}; }
 
 // Control-point times of a curve (where pieces meet).
 std::vector<double> knots(const CurveParams& p) {

@@ -1,4 +1,4 @@
-// The smoothing of the transform deviations (solver/src/delta_smoothing.hpp): the passes of the 1-ring averaging
+// The smoothing of the transform deviations (solver/transfer/src/delta_smoothing.hpp): the passes of the 1-ring averaging
 // matrix, in single precision, with an AU's result independent of the AUs that share its table (and of the padding
 // of its rows).
 
@@ -6,8 +6,8 @@
 
 #include "procedural_meshes.hpp"
 
-#include "facsmap/solver/deviation_transfer.hpp"
-#include "facsmap/solver/error.hpp"
+#include "facsmap/transfer/deviation_transfer.hpp"
+#include "facsmap/core/error.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,9 +1,9 @@
 #include "procedural_meshes.hpp"
 
-#include "facsmap/solver/discrete_geometry.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/one_ring_transform.hpp"
-#include "facsmap/solver/prefactored_solver.hpp"
+#include "facsmap/geometry/discrete_geometry.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/transfer/one_ring_transform.hpp"
+#include "facsmap/numerics/prefactored_solver.hpp"
 
 #include <Eigen/SparseCholesky>
 #include <gtest/gtest.h>
@@ -86,7 +86,8 @@ TEST(DiscreteGeometry, OneRingsAreOrderedFans) {
     for (std::size_t k = 0; k < ring.size(); ++k) {
         const std::uint32_t a = ring[k], b = ring[(k + 1) % ring.size()];
         const bool shared = std::any_of(triangles.begin(), triangles.end(), [&](const Triangle& t) {
-            return std::count(t.begin(), t.end(), 12u) && std::count(t.begin(), t.end(), a) && std::count(t.begin(), t.end(), b);
+            return std::count(t.begin(), t.end(), 12u) && std::count(t.begin(), t.end(), a) &&
+                   std::count(t.begin(), t.end(), b);
         });
         EXPECT_TRUE(shared) << a << " " << b;
     }

@@ -4,13 +4,13 @@
 
 #include "test_data.hpp"
 
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/facs_table.hpp"
-#include "facsmap/solver/frame_reference.hpp"
-#include "facsmap/solver/gltf_export.hpp"
-#include "facsmap/solver/playback_rig.hpp"
-#include "facsmap/solver/surface_binding.hpp"
-#include "facsmap/solver/synthetic_face.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/rig/facs_table.hpp"
+#include "facsmap/rig/frame_reference.hpp"
+#include "facsmap/export/gltf_export.hpp"
+#include "facsmap/rig/playback_rig.hpp"
+#include "facsmap/binding/surface_binding.hpp"
+#include "facsmap/fixtures/synthetic_face.hpp"
 
 #include <tiny_gltf.h>
 
@@ -69,19 +69,33 @@ tinygltf::Model load(const std::filesystem::path& file) {
 
 std::size_t componentBytes(int type) {
     switch (type) {
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+        return 1;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+        return 2;
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    default: ADD_FAILURE() << "unexpected component type " << type; return 4;
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+        return 4;
+    default:
+        ADD_FAILURE() << "unexpected component type " << type;
+        return 4;
     }
 }
 
 std::uint32_t readIndex(const unsigned char* p, int type) {
     switch (type) {
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return p[0];
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
-    default: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+        return p[0];
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+        std::uint16_t v;
+        std::memcpy(&v, p, 2);
+        return v;
+    }
+    default: {
+        std::uint32_t v;
+        std::memcpy(&v, p, 4);
+        return v;
+    }
     }
 }
 
@@ -94,10 +108,12 @@ const unsigned char* viewData(const tinygltf::Model& model, int view, std::size_
 }
 
 // A float accessor decoded the way a glTF reader does: base view (or zeros), then the sparse substitutions.
-std::vector<float> decodeFloats(const tinygltf::Model& model, int index, std::vector<std::uint32_t>* sparseIndices = nullptr) {
+std::vector<float> decodeFloats(const tinygltf::Model& model, int index,
+                                std::vector<std::uint32_t>* sparseIndices = nullptr) {
     const tinygltf::Accessor& a = model.accessors.at(static_cast<std::size_t>(index));
     EXPECT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
-    const std::size_t width = static_cast<std::size_t>(tinygltf::GetNumComponentsInType(static_cast<std::uint32_t>(a.type)));
+    const std::size_t width =
+        static_cast<std::size_t>(tinygltf::GetNumComponentsInType(static_cast<std::uint32_t>(a.type)));
     std::vector<float> out(a.count * width, 0.0f);
     if (a.bufferView >= 0) {
         const tinygltf::BufferView& bv = model.bufferViews.at(static_cast<std::size_t>(a.bufferView));
@@ -107,8 +123,9 @@ std::vector<float> decodeFloats(const tinygltf::Model& model, int index, std::ve
     if (a.sparse.isSparse) {
         const auto count = static_cast<std::size_t>(a.sparse.count);
         const int type = a.sparse.indices.componentType;
-        const unsigned char* idx = viewData(model, a.sparse.indices.bufferView,
-                                            static_cast<std::size_t>(a.sparse.indices.byteOffset), count * componentBytes(type));
+        const unsigned char* idx =
+            viewData(model, a.sparse.indices.bufferView, static_cast<std::size_t>(a.sparse.indices.byteOffset),
+                     count * componentBytes(type));
         const unsigned char* val = viewData(model, a.sparse.values.bufferView,
                                             static_cast<std::size_t>(a.sparse.values.byteOffset), count * width * 4);
         for (std::size_t s = 0; s < count; ++s) {
@@ -194,7 +211,8 @@ TEST(GltfExport, MorphTargetsAndAnimationMatchPlayback) {
     ASSERT_EQ(model.accessors.at(static_cast<std::size_t>(positionAccessor)).count, n);
     const std::vector<float> positions = decodeFloats(model, positionAccessor);
     for (std::size_t i = 0; i < 3 * n; ++i) {
-        ASSERT_NEAR(positions[i], 1e-3 * rig.target.positions(static_cast<Eigen::Index>(i / 3), static_cast<Eigen::Index>(i % 3)),
+        ASSERT_NEAR(positions[i],
+                    1e-3 * rig.target.positions(static_cast<Eigen::Index>(i / 3), static_cast<Eigen::Index>(i % 3)),
                     1e-8);
     }
     expectBounds(model, positionAccessor, positions);
@@ -203,7 +221,8 @@ TEST(GltfExport, MorphTargetsAndAnimationMatchPlayback) {
     for (std::size_t i = 0; i < n; ++i) {
         EXPECT_NEAR(std::hypot(normals[3 * i], normals[3 * i + 1], normals[3 * i + 2]), 1.0, 1e-6);
     }
-    EXPECT_EQ(prim.attributes.count("TEXCOORD_0"), rig.target.texcoords.rows() == static_cast<Eigen::Index>(n) ? 1u : 0u);
+    EXPECT_EQ(prim.attributes.count("TEXCOORD_0"),
+              rig.target.texcoords.rows() == static_cast<Eigen::Index>(n) ? 1u : 0u);
 
     // One morph target per AU, named in extras.targetNames, default weights 0.
     const PlaybackRig playback = buildPlaybackRig(rig);
@@ -283,7 +302,8 @@ TEST(GltfExport, MorphTargetsAndAnimationMatchPlayback) {
     ASSERT_EQ(animation.channels.size(), 1u);
     EXPECT_EQ(animation.channels[0].target_path, "weights");
     EXPECT_EQ(animation.channels[0].target_node, 0);
-    const tinygltf::AnimationSampler& sampler = animation.samplers.at(static_cast<std::size_t>(animation.channels[0].sampler));
+    const tinygltf::AnimationSampler& sampler =
+        animation.samplers.at(static_cast<std::size_t>(animation.channels[0].sampler));
     EXPECT_EQ(sampler.interpolation, "LINEAR");
     const std::vector<float> times = decodeFloats(model, sampler.input);
     const std::vector<float> weights = decodeFloats(model, sampler.output);
@@ -324,7 +344,8 @@ TEST(GltfExport, PointCloudTargetExportsAsPoints) {
     const tinygltf::Primitive& prim = model.meshes[0].primitives.at(0);
     EXPECT_EQ(prim.mode, TINYGLTF_MODE_POINTS);
     EXPECT_EQ(prim.indices, -1);
-    EXPECT_EQ(model.accessors.at(static_cast<std::size_t>(prim.attributes.at("POSITION"))).count, rig.target.vertexCount());
+    EXPECT_EQ(model.accessors.at(static_cast<std::size_t>(prim.attributes.at("POSITION"))).count,
+              rig.target.vertexCount());
     EXPECT_EQ(prim.targets.size(), rig.actionUnits.size());
     EXPECT_TRUE(model.animations.empty());
     EXPECT_EQ(stats.triangles, 0u);

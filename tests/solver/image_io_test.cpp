@@ -1,12 +1,12 @@
 // Images: PNG round trip and atomic writes, the heat colour map, the bitmap font and contact sheets, the async
 // writer, and the software rasteriser of the report figures.
 
-#include "facsmap/solver/async_png_writer.hpp"
-#include "facsmap/solver/colour_map.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/image_draw.hpp"
-#include "facsmap/solver/image_io.hpp"
-#include "facsmap/solver/software_raster.hpp"
+#include "facsmap/imaging/async_png_writer.hpp"
+#include "facsmap/imaging/colour_map.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/imaging/image_draw.hpp"
+#include "facsmap/imaging/image_io.hpp"
+#include "facsmap/imaging/software_raster.hpp"
 
 #include <gtest/gtest.h>
 
@@ -84,9 +84,7 @@ TEST(ImageIo, FailedWriteLeavesTheOldFileAndNoTemporary) {
 
 TEST(ImageIo, ReadingRejectsNonPngAndTruncatedFiles) {
     const fs::path dir = scratchDir("bad");
-    {
-        std::ofstream(dir / "text.png") << "not a png at all";
-    }
+    { std::ofstream(dir / "text.png") << "not a png at all"; }
     EXPECT_THROW(readPng(dir / "text.png"), IoError);
     std::vector<std::uint8_t> png = encodePng(noiseImage(16, 16, 1));
     png.resize(png.size() / 2);
@@ -143,7 +141,7 @@ TEST(ColourMap, ClampsAndScales) {
     EXPECT_EQ(heatColour(std::nan("")), heatColour(0.0));
     EXPECT_EQ(heatColourOf(2.0, 4.0), heatColour(0.5));
     EXPECT_EQ(heatColourOf(2.0, 0.0), heatColour(1.0));
-    EXPECT_EQ(heatColour(0.0), (Rgba8{68, 1, 84, 255}));    // viridis ends
+    EXPECT_EQ(heatColour(0.0), (Rgba8{68, 1, 84, 255})); // viridis ends
     EXPECT_EQ(heatColour(1.0), (Rgba8{253, 231, 37, 255}));
 }
 
@@ -189,9 +187,9 @@ TEST(ImageDraw, ContactSheetLaysTilesOutRowByRow) {
     const Image sheet = contactSheet(tiles, labels, options);
     EXPECT_EQ(sheet.width(), 3U * 22U + 2U);
     EXPECT_EQ(sheet.height(), 2U * (10U + 7U + 2U + 2U) + 2U);
-    EXPECT_EQ(sheet.at(2 + 5, 2 + 5).r, 0);            // tile 0
-    EXPECT_EQ(sheet.at(2 + 22 + 5, 2 + 5).r, 40);      // tile 1
-    EXPECT_EQ(sheet.at(2 + 22 + 5, 2 + 21 + 5).r, 160); // tile 4: second row, second column
+    EXPECT_EQ(sheet.at(2 + 5, 2 + 5).r, 0);                          // tile 0
+    EXPECT_EQ(sheet.at(2 + 22 + 5, 2 + 5).r, 40);                    // tile 1
+    EXPECT_EQ(sheet.at(2 + 22 + 5, 2 + 21 + 5).r, 160);              // tile 4: second row, second column
     EXPECT_EQ(sheet.at(2 + 44 + 5, 2 + 21 + 5), options.background); // no sixth tile
     EXPECT_THROW(contactSheet(tiles, std::span<const std::string>(labels).first(2)), InvalidInput);
     EXPECT_THROW(contactSheet({}, {}), InvalidInput);

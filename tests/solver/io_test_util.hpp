@@ -1,7 +1,7 @@
 #pragma once
 // Small helpers shared by the I/O tests: write a file into a scratch dir, check an IoError's location.
 
-#include "facsmap/solver/error.hpp"
+#include "facsmap/core/error.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "facsmap/solver/landmarks.hpp"
+#include "facsmap/io/landmarks_json.hpp"
 
 #include "io_test_util.hpp"
 #include "test_data.hpp"

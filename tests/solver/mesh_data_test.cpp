@@ -1,7 +1,7 @@
 // Every mesh in ../shared/data loads with its documented counts (skipped with a message when the data is absent).
 
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/mesh_topology.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/core/mesh_topology.hpp"
 
 #include "test_data.hpp"
 
@@ -17,8 +17,7 @@ namespace fs = std::filesystem;
 std::vector<fs::path> meshFilesIn(const fs::path& dir) {
     std::vector<fs::path> files;
     for (const auto& entry : fs::directory_iterator(dir)) {
-        if (isMeshFile(entry.path()))
-            files.push_back(entry.path());
+        if (isMeshFile(entry.path())) files.push_back(entry.path());
     }
     std::sort(files.begin(), files.end());
     return files;

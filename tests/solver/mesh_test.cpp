@@ -1,5 +1,5 @@
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/mesh.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/core/mesh.hpp"
 
 #include <gtest/gtest.h>
 

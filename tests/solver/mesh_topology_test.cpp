@@ -1,6 +1,6 @@
-#include "facsmap/solver/mesh_topology.hpp"
+#include "facsmap/core/mesh_topology.hpp"
 
-#include "facsmap/solver/error.hpp"
+#include "facsmap/core/error.hpp"
 
 #include <gtest/gtest.h>
 
@@ -27,8 +27,7 @@ void addGrid(Mesh& mesh, int n, double x0) {
     const auto base = static_cast<std::uint32_t>(mesh.positions.rows());
     Positions grid((n + 1) * (n + 1), 3);
     for (int j = 0; j <= n; ++j) {
-        for (int i = 0; i <= n; ++i)
-            grid.row(j * (n + 1) + i) << x0 + i, j, 0;
+        for (int i = 0; i <= n; ++i) grid.row(j * (n + 1) + i) << x0 + i, j, 0;
     }
     Positions all(mesh.positions.rows() + grid.rows(), 3);
     all << mesh.positions, grid;

@@ -1,4 +1,4 @@
-#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/io/mesh_io.hpp"
 
 #include "io_test_util.hpp"
 #include "test_data.hpp"
@@ -181,8 +181,7 @@ Mesh randomMesh(std::uint32_t seed, bool withNormals) {
     const int n = 200;
     mesh.positions.resize(n, 3);
     for (int i = 0; i < n; ++i) {
-        for (int k = 0; k < 3; ++k)
-            mesh.positions(i, k) = unit(rng) * std::pow(10.0, exponent(rng));
+        for (int k = 0; k < 3; ++k) mesh.positions(i, k) = unit(rng) * std::pow(10.0, exponent(rng));
     }
     mesh.positions(0, 0) = 0.1;
     mesh.positions(0, 1) = -0.0;
@@ -196,8 +195,7 @@ Mesh randomMesh(std::uint32_t seed, bool withNormals) {
         std::vector<std::uint32_t> polygon;
         while (polygon.size() < arity) { // distinct corners: a repeated one is invalid (degenerate) input
             const std::uint32_t v = vertex(rng);
-            if (std::find(polygon.begin(), polygon.end(), v) == polygon.end())
-                polygon.push_back(v);
+            if (std::find(polygon.begin(), polygon.end(), v) == polygon.end()) polygon.push_back(v);
         }
         mesh.faces.add(polygon);
     }
@@ -229,8 +227,7 @@ TEST(MeshRoundTrip, ObjPlyObjIsBitExactInEveryPlyEncoding) {
     }
     // No temporary files are left behind.
     std::size_t files = 0;
-    for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(dir.path()))
-        ++files;
+    for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(dir.path())) ++files;
     EXPECT_EQ(files, 3u);
 }
 

@@ -1,4 +1,4 @@
-// The transform fit with one AU per vector lane (solver/src/one_ring_lanes.hpp): every AU's Delta = T - I is the
+// The transform fit with one AU per vector lane (solver/transfer/src/one_ring_lanes.hpp): every AU's Delta = T - I is the
 // scalar fit's (OneRingBasis::transformsInto) bit for bit, rounded to float, whichever AUs share its group and
 // wherever the group's lanes land in the table.
 
@@ -6,7 +6,7 @@
 
 #include "procedural_meshes.hpp"
 
-#include "facsmap/solver/error.hpp"
+#include "facsmap/core/error.hpp"
 
 #include <gtest/gtest.h>
 
@@ -36,7 +36,7 @@ std::vector<Positions> testShapes(const Mesh& grid, const std::vector<Triangle>&
     shapes.push_back(noisy);
     Positions collapsed = p;
     const Triangle t = triangles[triangles.size() / 2];
-    collapsed.row(t[0]) = collapsed.row(t[1]);                            // degenerate triangles around t[0]
+    collapsed.row(t[0]) = collapsed.row(t[1]); // degenerate triangles around t[0]
     const Triangle u = triangles[triangles.size() / 3];
     collapsed.row(u[0]) = 0.5 * (collapsed.row(u[1]) + collapsed.row(u[2])) + Eigen::RowVector3d(0, 0, 1e-4); // obtuse
     shapes.push_back(collapsed);
@@ -79,9 +79,8 @@ TEST(OneRingLanes, EveryLaneIsTheScalarFitBitForBit) {
                 for (std::size_t i = 0; i < n; ++i) {
                     for (std::size_t c = 0; c < 9; ++c) {
                         const float got = out[offset + i * stride + c * component + a];
-                        ASSERT_EQ(got, expected[first + a][9 * i + c])
-                            << "shape " << first + a << " in a group of " << count << ", vertex " << i
-                            << " entry " << c;
+                        ASSERT_EQ(got, expected[first + a][9 * i + c]) << "shape " << first + a << " in a group of "
+                                                                       << count << ", vertex " << i << " entry " << c;
                         nonZero += got != 0.0f ? 1 : 0;
                     }
                 }
@@ -111,8 +110,7 @@ TEST(OneRingLanes, RefusesTooManyShapesAndWrongSizes) {
     detail::FitWorkspace workspace;
     std::vector<const Positions*> many(detail::kFitLanes + 1, &grid.positions);
     std::vector<float> out(9 * many.size() * n);
-    EXPECT_THROW(detail::fitDeviations(basis, many, out.data(), 9 * many.size(), many.size(), workspace),
-                 InvalidInput);
+    EXPECT_THROW(detail::fitDeviations(basis, many, out.data(), 9 * many.size(), many.size(), workspace), InvalidInput);
     const Positions wrong = grid.positions.topRows(grid.positions.rows() - 1);
     const Positions* one[1] = {&wrong};
     EXPECT_THROW(detail::fitDeviations(basis, one, out.data(), 9, 1, workspace), InvalidInput);

@@ -1,4 +1,4 @@
-#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/io/mesh_io.hpp"
 
 #include "io_test_util.hpp"
 #include "test_data.hpp"
@@ -24,8 +24,7 @@ class Bytes {
         unsigned char raw[sizeof(T)];
         std::memcpy(raw, &value, sizeof(T));
         if (big_ == (std::endian::native == std::endian::little)) {
-            for (std::size_t i = 0; i < sizeof(T) / 2; ++i)
-                std::swap(raw[i], raw[sizeof(T) - 1 - i]);
+            for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(raw[i], raw[sizeof(T) - 1 - i]);
         }
         text.append(reinterpret_cast<const char*>(raw), sizeof(T));
         return *this;

@@ -1,7 +1,7 @@
 #pragma once
 // Small procedural meshes for the transfer, binding and rig tests.
 
-#include "facsmap/solver/mesh.hpp"
+#include "facsmap/core/mesh.hpp"
 
 #include <Eigen/Geometry>
 
@@ -21,7 +21,8 @@ inline Mesh planarGrid(int n, double jitter, unsigned seed) {
     for (int y = 0; y < n; ++y) {
         for (int x = 0; x < n; ++x) {
             const bool interior = x > 0 && y > 0 && x < n - 1 && y < n - 1;
-            mesh.positions.row(y * n + x) << x * h + (interior ? u(rng) * h : 0.0), y * h + (interior ? u(rng) * h : 0.0), 0.0;
+            mesh.positions.row(y * n + x) << x * h + (interior ? u(rng) * h : 0.0),
+                y * h + (interior ? u(rng) * h : 0.0), 0.0;
         }
     }
     for (int y = 0; y + 1 < n; ++y) {
@@ -40,11 +41,11 @@ inline Mesh planarGrid(int n, double jitter, unsigned seed) {
 /// Icosahedron subdivided `levels` times and projected on the sphere of the given radius.
 inline Mesh icosphere(int levels, double radius) {
     const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-    std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                                      {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-    std::vector<Triangle> f = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-                               {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
-                               {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+    std::vector<Eigen::Vector3d> v = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                                      {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
+    std::vector<Triangle> f = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+                               {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+                               {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
     for (auto& p : v) p.normalize();
     for (int level = 0; level < levels; ++level) {
         std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
@@ -59,7 +60,8 @@ inline Mesh icosphere(int levels, double radius) {
         };
         std::vector<Triangle> next;
         for (const Triangle& tri : f) {
-            const std::uint32_t ab = midpoint(tri[0], tri[1]), bc = midpoint(tri[1], tri[2]), ca = midpoint(tri[2], tri[0]);
+            const std::uint32_t ab = midpoint(tri[0], tri[1]), bc = midpoint(tri[1], tri[2]),
+                                ca = midpoint(tri[2], tri[0]);
             next.push_back({tri[0], ab, ca});
             next.push_back({tri[1], bc, ab});
             next.push_back({tri[2], ca, bc});
@@ -69,7 +71,8 @@ inline Mesh icosphere(int levels, double radius) {
     }
     Mesh mesh;
     mesh.positions.resize(static_cast<Eigen::Index>(v.size()), 3);
-    for (std::size_t i = 0; i < v.size(); ++i) mesh.positions.row(static_cast<Eigen::Index>(i)) = radius * v[i].transpose();
+    for (std::size_t i = 0; i < v.size(); ++i)
+        mesh.positions.row(static_cast<Eigen::Index>(i)) = radius * v[i].transpose();
     for (const Triangle& tri : f) mesh.faces.add({tri[0], tri[1], tri[2]});
     return mesh;
 }

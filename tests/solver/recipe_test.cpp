@@ -1,5 +1,5 @@
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/recipe.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/animation/recipe.hpp"
 
 #include "test_data.hpp"
 
@@ -34,9 +34,7 @@ std::string messageOf(const std::function<void()>& action) {
     return "(no error)";
 }
 
-bool contains(const std::string& text, const std::string& part) {
-    return text.find(part) != std::string::npos;
-}
+bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
 TEST(Recipe, ParsesASequenceWithABuiltIn) {
     const Recipe recipe = parseRecipe(kSequence, "test");

@@ -2,11 +2,11 @@
 // random ICT identity, whose vertex i is the true match of template vertex i. Figures are printed; the
 // thresholds asserted are the where they are reached, else the best reliably reached (see comments).
 
-#include "facsmap/solver/conform.hpp"
-#include "facsmap/solver/landmarks.hpp"
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/surface_query.hpp"
-#include "facsmap/solver/vertex_region.hpp"
+#include "facsmap/registration/conform.hpp"
+#include "facsmap/io/landmarks_json.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/geometry/surface_query.hpp"
+#include "facsmap/core/vertex_region.hpp"
 
 #include "test_data.hpp"
 
@@ -104,11 +104,13 @@ Quality measure(const ConformResult& r, const Mesh& trueTarget, const Similarity
                 "degenerate %zu, flipped %zu, fit %.2f s\n",
                 q.surfaceRms, q.correspondenceRms, q.nearLandmarkRms, nearCount, q.degenerate, q.flipped, total);
     for (const auto& s : r.report.nonrigid.stages) {
-        std::printf("[ stage    ] alpha %5.2f beta %5.2f iterations %2zu factorisations %d %.2f s rms %.5f\n", s.alpha, s.beta,
-                    s.iterations.size(), s.factorisations, s.seconds, s.iterations.empty() ? 0.0 : s.iterations.back().rmsDistance);
+        std::printf("[ stage    ] alpha %5.2f beta %5.2f iterations %2zu factorisations %d %.2f s rms %.5f\n", s.alpha,
+                    s.beta, s.iterations.size(), s.factorisations, s.seconds,
+                    s.iterations.empty() ? 0.0 : s.iterations.back().rmsDistance);
         if (!s.iterations.empty()) {
-            std::printf("[ timing   ] query %.3f s factor %.3f s solve %.3f s (last iteration)\n", s.iterations.back().querySeconds,
-                        s.iterations.back().factorSeconds, s.iterations.back().solveSeconds);
+            std::printf("[ timing   ] query %.3f s factor %.3f s solve %.3f s (last iteration)\n",
+                        s.iterations.back().querySeconds, s.iterations.back().factorSeconds,
+                        s.iterations.back().solveSeconds);
         }
     }
     return q;
@@ -171,7 +173,9 @@ TEST(ConformIct, PointCloudTarget) {
     double total = 0.0;
     for (const Triangle& t : tris) {
         const Eigen::Vector3d a = skin.positions.row(t[0]);
-        total += 0.5 * (Eigen::Vector3d(skin.positions.row(t[1])) - a).cross(Eigen::Vector3d(skin.positions.row(t[2])) - a).norm();
+        total +=
+            0.5 *
+            (Eigen::Vector3d(skin.positions.row(t[1])) - a).cross(Eigen::Vector3d(skin.positions.row(t[2])) - a).norm();
         cumulative.push_back(total);
     }
     std::mt19937_64 rng(99);
@@ -179,7 +183,8 @@ TEST(ConformIct, PointCloudTarget) {
     Mesh cloud;
     cloud.positions.resize(200000, 3);
     for (Eigen::Index k = 0; k < cloud.positions.rows(); ++k) {
-        const auto f = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), u(rng) * total) - cumulative.begin());
+        const auto f = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), u(rng) * total) -
+                                                cumulative.begin());
         const Triangle& t = tris[std::min(f, tris.size() - 1)];
         double r1 = std::sqrt(u(rng));
         double r2 = u(rng);
@@ -210,7 +215,8 @@ TEST(ConformIct, RotatedMillimetreTarget) {
     const IctData& d = ictData(data);
     const Mesh skin = skinOf(d.identity);
     Similarity pose;
-    pose.rotation = Eigen::AngleAxisd(30.0 * std::numbers::pi / 180.0, Eigen::Vector3d(0.3, 1.0, 0.2).normalized()).toRotationMatrix();
+    pose.rotation = Eigen::AngleAxisd(30.0 * std::numbers::pi / 180.0, Eigen::Vector3d(0.3, 1.0, 0.2).normalized())
+                        .toRotationMatrix();
     pose.scale = 10.0;                                // cm -> mm
     pose.translation = Eigen::Vector3d(1000.0, 0, 0); // a metre
     Mesh target = skin;

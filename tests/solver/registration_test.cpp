@@ -1,13 +1,13 @@
 // Correspondence on procedural meshes: closest points, normals, Umeyama, ICP, nonrigid ICP, regions, reports.
 
-#include "facsmap/solver/conform.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/nonrigid_registration.hpp"
-#include "facsmap/solver/point_normals.hpp"
-#include "facsmap/solver/registration_report.hpp"
-#include "facsmap/solver/rigid_registration.hpp"
-#include "facsmap/solver/surface_query.hpp"
-#include "facsmap/solver/vertex_region.hpp"
+#include "facsmap/registration/conform.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/registration/nonrigid_registration.hpp"
+#include "facsmap/geometry/point_normals.hpp"
+#include "facsmap/registration/registration_report.hpp"
+#include "facsmap/registration/rigid_registration.hpp"
+#include "facsmap/geometry/surface_query.hpp"
+#include "facsmap/core/vertex_region.hpp"
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -46,8 +46,9 @@ Mesh heightField(int n, double bump, double phase = 0.0) {
 
 Similarity exampleSimilarity() {
     Similarity t;
-    t.rotation = Eigen::AngleAxisd(30.0 * std::numbers::pi / 180.0, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix();
-    t.scale = 10.0;                        // cm -> mm
+    t.rotation =
+        Eigen::AngleAxisd(30.0 * std::numbers::pi / 180.0, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix();
+    t.scale = 10.0;                                       // cm -> mm
     t.translation = Eigen::Vector3d(1000.0, -20.0, 35.0); // one metre away
     return t;
 }
@@ -63,7 +64,8 @@ TEST(ClosestPoint, MatchesBruteForceOnTheSurface) {
         double best = std::numeric_limits<double>::infinity();
         for (const Triangle& t : tris) {
             Eigen::Vector3d b;
-            const Eigen::Vector3d p = closestPointOnTriangle(q, m.positions.row(t[0]), m.positions.row(t[1]), m.positions.row(t[2]), b);
+            const Eigen::Vector3d p =
+                closestPointOnTriangle(q, m.positions.row(t[0]), m.positions.row(t[1]), m.positions.row(t[2]), b);
             best = std::min(best, (p - q).norm());
         }
         const SurfaceSample s = query.closest(q);
@@ -129,7 +131,7 @@ TEST(PointNormals, PcaNormalsOfACloudAgreeWithTheMesh) {
     }
     EXPECT_GT(worst, 0.97);
     const std::vector<bool> edge = estimateCloudBoundary(m.positions, pca);
-    EXPECT_TRUE(edge[0]);            // a corner
+    EXPECT_TRUE(edge[0]);             // a corner
     EXPECT_FALSE(edge[30 * 60 + 30]); // the middle
 }
 
@@ -172,7 +174,8 @@ TEST(RigidIcp, RecoversRotationScaleAndTranslationFromRoughLandmarks) {
     Positions lmTo(lmFrom.rows(), 3);
     for (std::size_t k = 0; k < ids.size(); ++k) {
         lmFrom.row(static_cast<Eigen::Index>(k)) = surface.positions.row(ids[k]);
-        const Eigen::Vector3d noisy = surface.positions.row(ids[k]).transpose() + Eigen::Vector3d(g(rng), g(rng), g(rng));
+        const Eigen::Vector3d noisy =
+            surface.positions.row(ids[k]).transpose() + Eigen::Vector3d(g(rng), g(rng), g(rng));
         lmTo.row(static_cast<Eigen::Index>(k)) = truth.apply(noisy).transpose();
     }
     const Similarity initial = umeyama(lmFrom, lmTo);
@@ -183,7 +186,8 @@ TEST(RigidIcp, RecoversRotationScaleAndTranslationFromRoughLandmarks) {
                                       initial, lmFrom, lmTo, options);
     EXPECT_NEAR(r.transform.scale, truth.scale, 1e-3 * truth.scale);
     EXPECT_LT((r.transform.rotation - truth.rotation).norm(), 1e-3);
-    EXPECT_LT((r.transform.apply(surface.positions) - target.positions).rowwise().norm().maxCoeff(), 0.01 * truth.scale);
+    EXPECT_LT((r.transform.apply(surface.positions) - target.positions).rowwise().norm().maxCoeff(),
+              0.01 * truth.scale);
 }
 
 TEST(PointNormals, OnePassGivesWhatTheTwoCallsGive) {
@@ -275,7 +279,8 @@ TEST(NonrigidIcp, UnsignedNormalsFitACloudWhoseNormalSignsAreGuessedWrong) {
     const std::vector<std::uint32_t> lm{0, 29, 870, 899, 435};
     Positions lmTo(static_cast<Eigen::Index>(lm.size()), 3);
     for (std::size_t k = 0; k < lm.size(); ++k) {
-        lmTo.row(static_cast<Eigen::Index>(k)) = surface.closest(templ.positions.row(lm[k]).transpose()).point.transpose();
+        lmTo.row(static_cast<Eigen::Index>(k)) =
+            surface.closest(templ.positions.row(lm[k]).transpose()).point.transpose();
     }
     double patchRms[2] = {0.0, 0.0};
     for (const bool unsignedNormals : {false, true}) {
@@ -292,7 +297,8 @@ TEST(NonrigidIcp, UnsignedNormalsFitACloudWhoseNormalSignsAreGuessedWrong) {
         ASSERT_GT(count, 10);
         patchRms[unsignedNormals ? 1 : 0] = std::sqrt(sum2 / count);
     }
-    std::printf("[ cloud    ] flipped-normal patch surface RMS: signed %.5f, unsigned %.5f\n", patchRms[0], patchRms[1]);
+    std::printf("[ cloud    ] flipped-normal patch surface RMS: signed %.5f, unsigned %.5f\n", patchRms[0],
+                patchRms[1]);
     EXPECT_LT(patchRms[1], 5e-4);              // measured 0.00016
     EXPECT_GT(patchRms[0], 3.0 * patchRms[1]); // the signed test leaves the patch off the surface (measured 0.00071)
 }
@@ -328,8 +334,8 @@ TEST(NonrigidIcp, FoldRepairUnfoldsWhatALandmarkTurnedOver) {
             worst = std::max(worst, query.distanceTo(repaired.positions.row(i).transpose()));
         }
     }
-    std::printf("[ fold     ] before: %zu flipped, %zu degenerate; after: worst interior distance %.5f\n", before.flipped,
-                before.degenerate, worst);
+    std::printf("[ fold     ] before: %zu flipped, %zu degenerate; after: worst interior distance %.5f\n",
+                before.flipped, before.degenerate, worst);
     EXPECT_LT(worst, 1e-3);
 }
 
@@ -444,8 +450,9 @@ TEST(Conform, PointCloudTargetInAnotherPose) {
     Landmarks lmX;
     for (const auto& [name, lm] : lmT.byName) {
         const Eigen::Vector3d p = templ.positions.row(*lm.vertex).transpose();
-        const Eigen::Vector3d onDense(p.x(), p.y(), 0.25 * (std::sin(2.0 * p.x() + 0.15) * std::cos(1.5 * p.y()) +
-                                                            0.5 * p.x() * p.x() - 0.3 * p.y() * p.y()));
+        const Eigen::Vector3d onDense(
+            p.x(), p.y(),
+            0.25 * (std::sin(2.0 * p.x() + 0.15) * std::cos(1.5 * p.y()) + 0.5 * p.x() * p.x() - 0.3 * p.y() * p.y()));
         lmX.byName[name].position = pose.apply(onDense);
     }
     const ConformResult r = conformTemplate(templ, lmT, cloud, lmX);
@@ -477,8 +484,8 @@ TEST(Conform, ResultDoesNotDependOnThreads) {
     for (const auto& [name, lm] : lmT.byName) {
         const Eigen::Vector3d p = templ.positions.row(*lm.vertex).transpose();
         lmX.byName[name].position = Eigen::Vector3d(
-            p.x(), p.y(), 0.25 * (std::sin(2.0 * p.x() + 0.15) * std::cos(1.5 * p.y()) + 0.5 * p.x() * p.x() -
-                                  0.3 * p.y() * p.y()));
+            p.x(), p.y(),
+            0.25 * (std::sin(2.0 * p.x() + 0.15) * std::cos(1.5 * p.y()) + 0.5 * p.x() * p.x() - 0.3 * p.y() * p.y()));
     }
     ConformOptions one;
     one.threads = 1;

@@ -1,7 +1,7 @@
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/facs_table.hpp"
-#include "facsmap/solver/recipe.hpp"
-#include "facsmap/solver/synthetic_face.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/rig/facs_table.hpp"
+#include "facsmap/animation/recipe.hpp"
+#include "facsmap/fixtures/synthetic_face.hpp"
 
 #include <gtest/gtest.h>
 

@@ -9,12 +9,13 @@
 // target. The naive baseline copies s R (E - neutral), read on the template through the correspondence, onto the
 // conformed template and binds it like the transfer: no 1-ring transform.
 
-#include "facsmap/solver/discrete_geometry.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/mesh_io.hpp"
-#include "facsmap/solver/surface_binding.hpp"
-#include "facsmap/solver/transfer_pipeline.hpp"
-#include "facsmap/solver/vertex_region.hpp"
+#include "facsmap/geometry/discrete_geometry.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/io/landmarks_json.hpp"
+#include "facsmap/io/mesh_io.hpp"
+#include "facsmap/binding/surface_binding.hpp"
+#include "facsmap/pipeline/transfer_pipeline.hpp"
+#include "facsmap/core/vertex_region.hpp"
 
 #include "test_data.hpp"
 
@@ -54,8 +55,7 @@ const Ict& ict(const std::filesystem::path& data) {
         d.source.neutral = readMesh(dir / "generic_neutral_mesh.obj");
         d.source.landmarks = readLandmarks(repoLandmarks("ict_neutral.json"));
         std::vector<fs::path> files;
-        for (const auto& entry : fs::directory_iterator(dir / "expressions"))
-            files.push_back(entry.path());
+        for (const auto& entry : fs::directory_iterator(dir / "expressions")) files.push_back(entry.path());
         std::sort(files.begin(), files.end());
         for (const fs::path& f : files) {
             d.source.shapes.push_back(readMesh(f).positions);
@@ -76,8 +76,7 @@ Positions identity(const Ict& d, std::uint32_t seed, int modes, double sigma) {
     std::mt19937 rng(seed);
     std::normal_distribution<double> weight(0.0, sigma);
     Positions p = d.source.neutral.positions;
-    for (int k = 0; k < modes; ++k)
-        p += weight(rng) * d.modes[static_cast<std::size_t>(k)];
+    for (int k = 0; k < modes; ++k) p += weight(rng) * d.modes[static_cast<std::size_t>(k)];
     return p;
 }
 
@@ -86,8 +85,7 @@ Positions peerIdentity(const Ict& d) {
     const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012,  -0.53566937,
                                 0.36159505, 1.30400005,  0.94708096, -0.70373524, -1.26542147};
     Positions p = d.source.neutral.positions;
-    for (int k = 0; k < 10; ++k)
-        p += weights[k] * d.modes[static_cast<std::size_t>(k)];
+    for (int k = 0; k < 10; ++k) p += weights[k] * d.modes[static_cast<std::size_t>(k)];
     return p;
 }
 
@@ -118,23 +116,19 @@ Target meshTarget(const Ict& d, const Mesh& skin, const Similarity& pose, bool s
         std::shuffle(order.begin(), order.end(), rng);
     }
     std::vector<std::uint32_t> where(n);
-    for (std::uint32_t j = 0; j < n; ++j)
-        where[order[j]] = j;
+    for (std::uint32_t j = 0; j < n; ++j) where[order[j]] = j;
     Target t;
     t.pose = pose;
     const Positions posed = pose.apply(skin.positions);
     t.mesh.positions.resize(n, 3);
-    for (std::uint32_t j = 0; j < n; ++j)
-        t.mesh.positions.row(j) = posed.row(order[j]);
+    for (std::uint32_t j = 0; j < n; ++j) t.mesh.positions.row(j) = posed.row(order[j]);
     for (std::size_t f = 0; f < skin.faces.size(); ++f) {
         std::vector<std::uint32_t> face;
-        for (std::uint32_t v : skin.faces[f])
-            face.push_back(where[v]);
+        for (std::uint32_t v : skin.faces[f]) face.push_back(where[v]);
         t.mesh.faces.add(face);
     }
     t.landmarks.units = pose.scale > 5 ? "mm" : "cm";
-    for (const auto& [name, l] : d.source.landmarks.byName)
-        t.landmarks.byName[name].vertex = where[*l.vertex];
+    for (const auto& [name, l] : d.source.landmarks.byName) t.landmarks.byName[name].vertex = where[*l.vertex];
     for (std::uint32_t j = 0; j < n; ++j) {
         t.from.push_back({order[j], order[j], order[j]});
         t.weights.emplace_back(1.0, 0.0, 0.0);
@@ -190,8 +184,7 @@ struct Scores {
 // Rows of `rows` (per ICT vertex) at target point j: blended with the weights the point was made with.
 Eigen::Vector3d atTargetPoint(const Target& t, std::size_t j, const Positions& rows) {
     Eigen::Vector3d value = Eigen::Vector3d::Zero();
-    for (int c = 0; c < 3; ++c)
-        value += t.weights[j][c] * rows.row(t.from[j][static_cast<std::size_t>(c)]).transpose();
+    for (int c = 0; c < 3; ++c) value += t.weights[j][c] * rows.row(t.from[j][static_cast<std::size_t>(c)]).transpose();
     return value;
 }
 
@@ -205,8 +198,7 @@ Scores score(const Ict& d, const Target& t, const std::vector<Positions>& onTarg
         double num = 0.0;
         double den = 0.0;
         for (std::size_t j = 0; j < t.from.size(); ++j) {
-            if (!t.inFace[j])
-                continue;
+            if (!t.inFace[j]) continue;
             const Eigen::Vector3d motion = linear * atTargetPoint(t, j, delta);
             const auto row = static_cast<Eigen::Index>(j);
             const Eigen::Vector3d moved = onTarget[k].row(row).transpose() - t.mesh.positions.row(row).transpose();
@@ -226,8 +218,7 @@ Scores score(const Ict& d, const Target& t, const std::vector<Positions>& onTarg
 
 std::vector<Positions> everyShapeOnTarget(const Rig& rig) {
     std::vector<Positions> out;
-    for (std::size_t k = 0; k < rig.shapeDisplacements.size(); ++k)
-        out.push_back(shapeOnTarget(rig, k));
+    for (std::size_t k = 0; k < rig.shapeDisplacements.size(); ++k) out.push_back(shapeOnTarget(rig, k));
     return out;
 }
 
@@ -238,8 +229,7 @@ std::vector<Positions> naiveOnTarget(const Ict& d, const TransferPipelineResult&
                                      const std::vector<Positions>& sourceFrames) {
     const Similarity& s = r.targetConform.rigid;
     Eigen::Matrix3d linear = s.scale * s.rotation;
-    if (r.sourceConform)
-        linear = linear * (r.sourceConform->rigid.scale * r.sourceConform->rigid.rotation).inverse();
+    if (r.sourceConform) linear = linear * (r.sourceConform->rigid.scale * r.sourceConform->rigid.rotation).inverse();
     Rig naive = r.rig;
     for (std::size_t k = 0; k < naive.shapeDisplacements.size(); ++k) {
         Positions delta(static_cast<Eigen::Index>(r.regionVertices.size()), 3);
@@ -288,8 +278,7 @@ void printCorrespondence(const Ict& d, const Target& t, const TransferPipelineRe
     std::vector<double> err;
     double squares = 0.0;
     for (std::size_t j = 0; j < t.from.size(); ++j) {
-        if (!t.inFace[j])
-            continue;
+        if (!t.inFace[j]) continue;
         const Eigen::Vector3d truth = atTargetPoint(t, j, neutral);
         const BoundPoint& b = r.rig.binding.points[j];
         const Triangle& tr = r.rig.binding.templateTriangles[b.triangle];
@@ -299,8 +288,7 @@ void printCorrespondence(const Ict& d, const Target& t, const TransferPipelineRe
         err.push_back((bound - truth).norm());
         squares += err.back() * err.back();
     }
-    if (err.empty())
-        return;
+    if (err.empty()) return;
     std::sort(err.begin(), err.end());
     std::printf(
         "[correspondence] bound point vs true point on the source, cm: rms %.4f median %.4f p95 %.4f max %.4f\n",
@@ -375,7 +363,8 @@ TEST(TransferQualityIct, HardPointCloudTarget) {
 
 // Ours and the naive baseline when the template is not the source. The baseline reads the frames of `bound` (the
 // part of the source the pipeline conformed the template to) on the template through the pipeline's source fit.
-Measured scoreTemplateNotSource(const Ict& d, const Target& t, const TransferPipelineResult& r, const SourceFace& bound) {
+Measured scoreTemplateNotSource(const Ict& d, const Target& t, const TransferPipelineResult& r,
+                                const SourceFace& bound) {
     Positions onSource(static_cast<Eigen::Index>(r.regionVertices.size()), 3);
     for (std::size_t i = 0; i < r.regionVertices.size(); ++i) {
         onSource.row(static_cast<Eigen::Index>(i)) = r.sourceConform->positions.row(r.regionVertices[i]);
@@ -426,8 +415,7 @@ SourceFace threeQuadSource() {
     }
     for (int k = 0; k < 2; ++k) {
         Positions shape(12, 3);
-        for (int v = 0; v < 12; ++v)
-            shape.row(v).setConstant(100.0 * v + k);
+        for (int v = 0; v < 12; ++v) shape.row(v).setConstant(100.0 * v + k);
         s.shapes.push_back(shape);
         s.shapeNames.push_back("shape" + std::to_string(k));
     }
@@ -561,8 +549,7 @@ struct Behaviour {
 
     std::size_t shape(const std::string& name) const {
         const auto it = std::find(r.rig.shapeNames.begin(), r.rig.shapeNames.end(), name);
-        if (it == r.rig.shapeNames.end())
-            throw std::runtime_error("the rig has no shape " + name); // fails the test
+        if (it == r.rig.shapeNames.end()) throw std::runtime_error("the rig has no shape " + name); // fails the test
         return static_cast<std::size_t>(it - r.rig.shapeNames.begin());
     }
     std::vector<std::uint32_t> onTarget(const Group& g) const {
@@ -581,29 +568,25 @@ struct Behaviour {
     Eigen::Vector3d motion(const Group& g, std::size_t k) const {
         Eigen::Vector3d m = Eigen::Vector3d::Zero();
         const auto vertices = onTarget(g);
-        for (std::uint32_t v : vertices)
-            m += (shapes[k].row(v) - r.rig.target.positions.row(v)).transpose();
+        for (std::uint32_t v : vertices) m += (shapes[k].row(v) - r.rig.target.positions.row(v)).transpose();
         return m / static_cast<double>(vertices.size());
     }
     Eigen::Vector3d position(const Group& g, std::size_t k) const {
         Eigen::Vector3d m = Eigen::Vector3d::Zero();
         const auto vertices = onTarget(g);
-        for (std::uint32_t v : vertices)
-            m += shapes[k].row(v).transpose();
+        for (std::uint32_t v : vertices) m += shapes[k].row(v).transpose();
         return m / static_cast<double>(vertices.size());
     }
     Eigen::Vector3d rest(const Group& g) const {
         Eigen::Vector3d m = Eigen::Vector3d::Zero();
         const auto vertices = onTarget(g);
-        for (std::uint32_t v : vertices)
-            m += r.rig.target.positions.row(v).transpose();
+        for (std::uint32_t v : vertices) m += r.rig.target.positions.row(v).transpose();
         return m / static_cast<double>(vertices.size());
     }
     // The same on the source (ICT frame, cm).
     Eigen::Vector3d sourceMotion(const Group& g, std::size_t k) const {
         Eigen::Vector3d m = Eigen::Vector3d::Zero();
-        for (std::uint32_t v : g.ict)
-            m += (d.source.shapes[k].row(v) - d.source.neutral.positions.row(v)).transpose();
+        for (std::uint32_t v : g.ict) m += (d.source.shapes[k].row(v) - d.source.neutral.positions.row(v)).transpose();
         return m / static_cast<double>(g.ict.size());
     }
     Eigen::Vector3d up() const { return r.targetConform.rigid.rotation * Eigen::Vector3d::UnitY(); }
@@ -618,10 +601,8 @@ void behaviourFigures(const Ict& d, const TransferPipelineResult& r, const Behav
 
     // No NaN anywhere.
     bool finite = true;
-    for (const Positions& p : b.shapes)
-        finite = finite && p.allFinite();
-    for (const Positions& p : r.rig.shapeDisplacements)
-        finite = finite && p.allFinite();
+    for (const Positions& p : b.shapes) finite = finite && p.allFinite();
+    for (const Positions& p : r.rig.shapeDisplacements) finite = finite && p.allFinite();
     std::printf("[behaviour %s] every shape finite: %s\n", name.c_str(), finite ? "yes" : "NO");
     if (check) {
         EXPECT_TRUE(finite);
@@ -637,8 +618,7 @@ void behaviourFigures(const Ict& d, const TransferPipelineResult& r, const Behav
     std::vector<bool> stillSource(kSkin, true);
     for (std::size_t k = 0; k < d.source.shapes.size(); ++k) {
         const Eigen::VectorXd m = (d.source.shapes[k] - d.source.neutral.positions).topRows(kSkin).rowwise().norm();
-        for (std::uint32_t v = 0; v < kSkin; ++v)
-            stillSource[v] = stillSource[v] && m[v] <= 1e-3 * sourceLargest[k];
+        for (std::uint32_t v = 0; v < kSkin; ++v) stillSource[v] = stillSource[v] && m[v] <= 1e-3 * sourceLargest[k];
     }
     std::vector<std::uint32_t> outside;
     for (std::size_t j = 0; j < r.rig.binding.points.size(); ++j) {
@@ -648,16 +628,14 @@ void behaviourFigures(const Ict& d, const TransferPipelineResult& r, const Behav
             const std::uint32_t ictVertex = r.regionVertices[v];
             return ictVertex > kFaceLast && ictVertex < kSkin && stillSource[ictVertex];
         });
-        if (still || p.weight == 0.0f)
-            outside.push_back(static_cast<std::uint32_t>(j));
+        if (still || p.weight == 0.0f) outside.push_back(static_cast<std::uint32_t>(j));
     }
     double worstOutside = 0.0;
     std::string worstOutsideName;
     for (std::size_t k = 0; k < b.shapes.size(); ++k) {
         const Eigen::VectorXd motion = (b.shapes[k] - target.positions).rowwise().norm();
         double out = 0.0;
-        for (std::uint32_t j : outside)
-            out = std::max(out, motion[j]);
+        for (std::uint32_t j : outside) out = std::max(out, motion[j]);
         const double ratio = out / std::max(motion.maxCoeff(), 1e-300);
         if (ratio > worstOutside) {
             worstOutside = ratio;
@@ -774,7 +752,8 @@ void checkBehaviour(const Ict& d, const Mesh& target, const Landmarks& landmarks
     behaviourFigures(d, r, ours, target, name, true);
     {
         std::vector<Eigen::Vector3d> mouth;
-        for (const char* lm : {"mouth_corner_left", "mouth_corner_right", "upper_lip_top_center", "lower_lip_bottom_center"})
+        for (const char* lm :
+             {"mouth_corner_left", "mouth_corner_right", "upper_lip_top_center", "lower_lip_bottom_center"})
             mouth.push_back(landmarks.positionOf(lm, target));
         // Around the lips: a little over a quarter of the mouth's width from the corners and the lip centres.
         const double radius = 0.28 * (mouth[0] - mouth[1]).norm();
@@ -792,8 +771,8 @@ TEST(TransferBehaviour, LeePerrySmithHead) {
     FACSMAP_REQUIRE_DATA(data);
     const Ict& d = ict(data);
     const Mesh head = readMesh(data / "lee-perry-smith-head" / "head.OBJ");
-    checkBehaviour(d, head, readLandmarks(repoLandmarks("lee_perry_smith_head.json")), "lee-perry-smith",
-                   skinOptions(), 8.0);
+    checkBehaviour(d, head, readLandmarks(repoLandmarks("lee_perry_smith_head.json")), "lee-perry-smith", skinOptions(),
+                   8.0);
 }
 
 // The seam binding must not hang on one particular fit of the mouth corners: with one factorisation per NICP stage

@@ -1,9 +1,9 @@
 #include "procedural_meshes.hpp"
 #include "test_data.hpp"
 
-#include "facsmap/solver/deviation_transfer.hpp"
-#include "facsmap/solver/error.hpp"
-#include "facsmap/solver/mesh_io.hpp"
+#include "facsmap/transfer/deviation_transfer.hpp"
+#include "facsmap/core/error.hpp"
+#include "facsmap/io/mesh_io.hpp"
 
 #include <Eigen/Geometry>
 
@@ -40,7 +40,7 @@ TEST(DeviationTransfer, IdenticalTargetReproducesTheSource) {
     for (const TransferMode mode : {TransferMode::Residual, TransferMode::Plain}) {
         DeviationTransferOptions options;
         options.mode = mode;
-        options.normalWeight = mode == TransferMode::Plain ? 1.0 : 0.0; // exercise both system shapes
+        options.normalWeight = mode == TransferMode::Plain ? 1.0 : 0.0;    // exercise both system shapes
         options.transformSmoothing = mode == TransferMode::Plain ? 0 : 20; // smoothing needs the carried residual
         const DeviationTransfer transfer(grid.positions, triangles, anchors, options);
         const TransferResult result = transfer.transfer(grid.positions, shapes);
@@ -122,7 +122,8 @@ TEST(DeviationTransfer, PreparedSourceTransformsGiveTheSameResult) {
     const TransferSource source(grid.positions, triangles);
     const SourceTransforms otherSmoothing(source, shapes, options.transformSmoothing + 1);
     EXPECT_THROW(transfer.transfer(source, otherSmoothing, shapes), InvalidInput);
-    const SourceTransforms fewerShapes(source, std::span<const Positions>(shapes.data(), 2), options.transformSmoothing);
+    const SourceTransforms fewerShapes(source, std::span<const Positions>(shapes.data(), 2),
+                                       options.transformSmoothing);
     EXPECT_THROW(transfer.transfer(source, fewerShapes, shapes), InvalidInput);
     EXPECT_THROW(SourceTransforms(source, shapes, -1), InvalidInput);
 }
@@ -212,7 +213,7 @@ IctCase loadIct(const std::filesystem::path& data) {
         c.names.push_back(f.stem().string());
     }
     // numpy.random.default_rng(0).standard_normal(10): the weights of the peer figures.
-    const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012, -0.53566937,
+    const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012,  -0.53566937,
                                 0.36159505, 1.30400005,  0.94708096, -0.70373524, -1.26542147};
     c.target = c.neutral;
     for (int k = 0; k < 10; ++k) {
@@ -264,7 +265,8 @@ TEST(DeviationTransferIct, SameTopologyTargetQualityAndGauge) {
     plainOptions.transformSmoothing = 0;
     plainOptions.normalWeight = 1.0;
     plainOptions.edgeWeighting = EdgeWeighting::Cotangent;
-    const Scores plain = score(c, DeviationTransfer(c.target, c.triangles, anchors, plainOptions).transfer(c.neutral, c.shapes).displacements);
+    const Scores plain = score(
+        c, DeviationTransfer(c.target, c.triangles, anchors, plainOptions).transfer(c.neutral, c.shapes).displacements);
 
     std::vector<Positions> copied;
     for (const Positions& shape : c.shapes) copied.push_back(shape - c.neutral); // naive baseline

@@ -1,0 +1,53 @@
+#pragma once
+/// @file
+/// CommandRunner: record one command buffer, submit it to the Context's queue and wait on a fence; and the
+/// pipeline barriers the engine's kernels put between their steps.
+
+#include "facsmap/gpu/context.hpp"
+
+#include <vulkan/vulkan_raii.hpp>
+
+#include <utility>
+
+namespace facsmap {
+
+/// One reusable primary command buffer with its pool and fence. Each begin() .. submitAndWait() records anew.
+class CommandRunner {
+  public:
+    /// @throws VulkanError when the pool, buffer or fence cannot be created.
+    explicit CommandRunner(const Context& context);
+
+    /// Resets and begins the command buffer (one-time-submit).
+    /// @throws VulkanError on a failed Vulkan call.
+    vk::CommandBuffer begin();
+    /// Ends the command buffer, submits it and blocks until the device has finished it.
+    /// @throws VulkanError on a failed submit or wait (device lost...).
+    void submitAndWait();
+
+    /// begin(), `record(commandBuffer)`, submitAndWait().
+    template <class Record> void run(Record&& record) {
+        std::forward<Record>(record)(begin());
+        submitAndWait();
+    }
+
+    const Context& context() const { return *context_; }
+
+  private:
+    const Context* context_;
+    vk::raii::CommandPool pool_{nullptr};
+    vk::raii::CommandBuffer buffer_{nullptr};
+    vk::raii::Fence fence_{nullptr};
+};
+
+/// Global memory barrier: writes by stages `src` (accesses `srcAccess`) made visible to `dst` (`dstAccess`).
+void memoryBarrier(vk::CommandBuffer cmd, vk::PipelineStageFlags src, vk::AccessFlags srcAccess,
+                   vk::PipelineStageFlags dst, vk::AccessFlags dstAccess);
+
+/// Compute shader writes -> compute shader reads and writes (one kernel feeding the next).
+void computeToComputeBarrier(vk::CommandBuffer cmd);
+/// Transfer writes (copy, fill, update) -> compute shader reads and writes.
+void transferToComputeBarrier(vk::CommandBuffer cmd);
+/// Compute shader reads and writes -> transfer reads and writes (readback, or overwriting an input).
+void computeToTransferBarrier(vk::CommandBuffer cmd);
+
+} // namespace facsmap

@@ -1,0 +1,333 @@
+#include "facsmap/gpu/context.hpp"
+
+#include "facsmap/gpu/vulkan_error.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <iostream>
+#include <sstream>
+
+namespace facsmap {
+namespace {
+
+constexpr const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
+
+std::string lower(std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return s;
+}
+
+bool envFlag(const char* name) {
+    const char* value = std::getenv(name);
+    return value != nullptr && std::string(value) == "1";
+}
+
+std::string versionString(uint32_t v) {
+    return std::to_string(VK_API_VERSION_MAJOR(v)) + "." + std::to_string(VK_API_VERSION_MINOR(v)) + "." +
+           std::to_string(VK_API_VERSION_PATCH(v));
+}
+
+// Lower is better: the order in which device types are preferred.
+int typeRank(vk::PhysicalDeviceType type) {
+    switch (type) {
+    case vk::PhysicalDeviceType::eDiscreteGpu:
+        return 0;
+    case vk::PhysicalDeviceType::eIntegratedGpu:
+        return 1;
+    case vk::PhysicalDeviceType::eVirtualGpu:
+        return 2;
+    case vk::PhysicalDeviceType::eCpu:
+        return 3;
+    default:
+        return 4;
+    }
+}
+
+struct Candidate {
+    int index = -1;
+    uint32_t queueFamily = 0;
+    uint32_t timestampBits = 0;
+};
+
+// Why `device` cannot be used, or "" when it can; fills `candidate` when it can.
+std::string checkDevice(const vk::raii::PhysicalDevice& device, Candidate& candidate) {
+    const vk::PhysicalDeviceProperties props = device.getProperties();
+    if (props.apiVersion < VK_API_VERSION_1_1) {
+        return "Vulkan " + versionString(props.apiVersion) + " < 1.1";
+    }
+    const std::vector<vk::QueueFamilyProperties> families = device.getQueueFamilyProperties();
+    // Prefer a universal (graphics + compute) family: a host renderer sharing the device uses it anyway, and
+    // a result needs no queue-family ownership transfer before it is drawn.
+    std::optional<uint32_t> universal;
+    std::optional<uint32_t> computeOnly;
+    bool anyCompute = false;
+    for (uint32_t i = 0; i < families.size(); ++i) {
+        const vk::QueueFamilyProperties& f = families[i];
+        if (!(f.queueFlags & vk::QueueFlagBits::eCompute) || f.queueCount == 0) {
+            continue;
+        }
+        anyCompute = true;
+        if (f.timestampValidBits == 0) {
+            continue;
+        }
+        if (f.queueFlags & vk::QueueFlagBits::eGraphics) {
+            universal = universal.value_or(i);
+        } else {
+            computeOnly = computeOnly.value_or(i);
+        }
+    }
+    if (!anyCompute) {
+        return "no queue family with compute";
+    }
+    if (!universal && !computeOnly) {
+        return "no compute queue family with timestamps (timestampValidBits = 0)";
+    }
+    candidate.queueFamily = universal.value_or(computeOnly.value_or(0));
+    candidate.timestampBits = families[candidate.queueFamily].timestampValidBits;
+    return "";
+}
+
+bool isIndex(const std::string& s) {
+    return !s.empty() && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
+}
+
+} // namespace
+
+Context::Context(const ContextOptions& options) {
+    translateVkErrors("creating the Vulkan context", [&] {
+        loader_ = std::make_unique<vk::raii::Context>();
+        const uint32_t loaderVersion = loader_->enumerateInstanceVersion();
+        const uint32_t apiVersion = std::min(loaderVersion, static_cast<uint32_t>(VK_API_VERSION_1_3));
+        if (apiVersion < VK_API_VERSION_1_1) {
+            throw VulkanError("the Vulkan loader offers " + versionString(loaderVersion) + "; facsmap needs 1.1");
+        }
+
+        const bool validation = options.validation || envFlag("FACSMAP_VALIDATION");
+        std::vector<const char*> layers;
+        std::vector<const char*> extensions;
+        if (validation) {
+            const auto available = loader_->enumerateInstanceLayerProperties();
+            const bool found = std::any_of(available.begin(), available.end(), [](const vk::LayerProperties& l) {
+                return std::string(l.layerName.data()) == kValidationLayer;
+            });
+            if (!found) {
+                throw VulkanError(std::string("validation asked for but ") + kValidationLayer +
+                                  " is not installed (Debian: vulkan-validationlayers)");
+            }
+            layers.push_back(kValidationLayer);
+            extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+        }
+
+        const vk::ApplicationInfo appInfo(options.applicationName.c_str(), 1, "facsmap", 1, apiVersion);
+        const vk::DebugUtilsMessengerCreateInfoEXT messengerInfo(
+            {}, vk::DebugUtilsMessageSeverityFlagBitsEXT::eWarning | vk::DebugUtilsMessageSeverityFlagBitsEXT::eError,
+            vk::DebugUtilsMessageTypeFlagBitsEXT::eGeneral | vk::DebugUtilsMessageTypeFlagBitsEXT::eValidation |
+                vk::DebugUtilsMessageTypeFlagBitsEXT::ePerformance,
+            &Context::onDebugMessage, this);
+        vk::InstanceCreateInfo instanceInfo({}, &appInfo, layers, extensions);
+        // Chained so that messages about instance creation itself are caught too.
+        if (validation) {
+            instanceInfo.pNext = &messengerInfo;
+        }
+        instance_ = vk::raii::Instance(*loader_, instanceInfo);
+        if (validation) {
+            messenger_ = vk::raii::DebugUtilsMessengerEXT(instance_, messengerInfo);
+        }
+
+        vk::raii::PhysicalDevices devices(instance_);
+        if (devices.empty()) {
+            throw VulkanError("no Vulkan device found (is a driver such as mesa-vulkan-drivers installed?)");
+        }
+        std::vector<std::string> names;
+        std::vector<std::string> reasons(devices.size());
+        std::vector<Candidate> candidates(devices.size());
+        for (std::size_t i = 0; i < devices.size(); ++i) {
+            names.push_back(devices[i].getProperties().deviceName.data());
+            candidates[i].index = static_cast<int>(i);
+            reasons[i] = checkDevice(devices[i], candidates[i]);
+        }
+        auto listing = [&] {
+            std::ostringstream out;
+            for (std::size_t i = 0; i < devices.size(); ++i) {
+                out << (i ? "; " : "") << "[" << i << "] " << names[i] << " ("
+                    << vk::to_string(devices[i].getProperties().deviceType) << ")"
+                    << (reasons[i].empty() ? "" : ": rejected, " + reasons[i]);
+            }
+            return out.str();
+        };
+
+        std::string selector = options.device;
+        std::string selectorSource = "ContextOptions::device";
+        if (selector.empty()) {
+            if (const char* env = std::getenv("FACSMAP_DEVICE"); env != nullptr && *env != '\0') {
+                selector = env;
+                selectorSource = "FACSMAP_DEVICE";
+            }
+        }
+
+        int chosen = -1;
+        if (!selector.empty()) {
+            if (isIndex(selector)) {
+                const unsigned long index = std::stoul(selector);
+                if (index >= devices.size()) {
+                    throw VulkanError(selectorSource + "=" + selector +
+                                      ": no device with that index; devices: " + listing());
+                }
+                chosen = static_cast<int>(index);
+            } else {
+                for (std::size_t i = 0; i < devices.size() && chosen < 0; ++i) {
+                    if (lower(names[i]).find(lower(selector)) != std::string::npos) {
+                        chosen = static_cast<int>(i);
+                    }
+                }
+                if (chosen < 0) {
+                    throw VulkanError(selectorSource + "='" + selector +
+                                      "' matches no device name; devices: " + listing());
+                }
+            }
+            if (!reasons[chosen].empty()) {
+                throw VulkanError(selectorSource + "=" + selector + " selects " + names[chosen] +
+                                  ", which cannot be used: " + reasons[chosen]);
+            }
+            for (std::size_t i = 0; i < devices.size(); ++i) {
+                if (static_cast<int>(i) != chosen) {
+                    rejections_.push_back(names[i] + ": not selected by " + selectorSource + "=" + selector);
+                }
+            }
+        } else {
+            for (std::size_t i = 0; i < devices.size(); ++i) {
+                if (!reasons[i].empty()) {
+                    continue;
+                }
+                if (chosen < 0 || typeRank(devices[i].getProperties().deviceType) <
+                                      typeRank(devices[chosen].getProperties().deviceType)) {
+                    chosen = static_cast<int>(i);
+                }
+            }
+            if (chosen < 0) {
+                throw VulkanError("no usable Vulkan device: " + listing());
+            }
+            for (std::size_t i = 0; i < devices.size(); ++i) {
+                if (static_cast<int>(i) == chosen) {
+                    continue;
+                }
+                rejections_.push_back(names[i] + ": " +
+                                      (reasons[i].empty()
+                                           ? "a preferred device type was available (" +
+                                                 vk::to_string(devices[chosen].getProperties().deviceType) + ")"
+                                           : reasons[i]));
+            }
+        }
+
+        deviceIndex_ = chosen;
+        queueFamily_ = candidates[chosen].queueFamily;
+        timestampValidBits_ = candidates[chosen].timestampBits;
+        physicalDevice_ = std::move(devices[chosen]);
+
+        const float priority = 1.0f;
+        const vk::DeviceQueueCreateInfo queueInfo({}, queueFamily_, 1, &priority);
+        const vk::DeviceCreateInfo deviceInfo({}, queueInfo, {}, {}, nullptr);
+        device_ = vk::raii::Device(physicalDevice_, deviceInfo);
+        queue_ = vk::raii::Queue(device_, queueFamily_, 0);
+        finishSetup();
+    });
+}
+
+Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
+    if (adopted.instance == VK_NULL_HANDLE || adopted.physicalDevice == VK_NULL_HANDLE ||
+        adopted.device == VK_NULL_HANDLE || adopted.queue == VK_NULL_HANDLE) {
+        throw InvalidInput("Context: an adopted device needs non-null instance, physical device, device and queue");
+    }
+    translateVkErrors("adopting the host's Vulkan device", [&] {
+        loader_ = std::make_unique<vk::raii::Context>();
+        // The raii wrappers load their dispatch tables from the handles; ~Context() releases them unowned.
+        instance_ = vk::raii::Instance(*loader_, adopted.instance);
+        physicalDevice_ = vk::raii::PhysicalDevice(instance_, adopted.physicalDevice);
+        device_ = vk::raii::Device(physicalDevice_, adopted.device);
+        queue_ = vk::raii::Queue(device_, adopted.queue);
+        queueFamily_ = adopted.queueFamily;
+        const auto families = physicalDevice_.getQueueFamilyProperties();
+        if (queueFamily_ >= families.size()) {
+            throw VulkanError("adopted queue family " + std::to_string(queueFamily_) + " does not exist");
+        }
+        const vk::QueueFamilyProperties& family = families[queueFamily_];
+        if (!(family.queueFlags & vk::QueueFlagBits::eCompute)) {
+            throw VulkanError("adopted queue family " + std::to_string(queueFamily_) + " cannot do compute");
+        }
+        if (family.timestampValidBits == 0) {
+            throw VulkanError("adopted queue family " + std::to_string(queueFamily_) + " has no timestamps");
+        }
+        timestampValidBits_ = family.timestampValidBits;
+        finishSetup();
+        if (properties_.apiVersion < VK_API_VERSION_1_1) {
+            throw VulkanError("adopted device offers Vulkan " + versionString(properties_.apiVersion) +
+                              "; facsmap needs 1.1");
+        }
+    });
+}
+
+Context::~Context() {
+    if (adopted_) {
+        // Borrowed handles: drop them from the wrappers so that nothing of the host's is destroyed.
+        (void)queue_.release();
+        (void)device_.release();
+        (void)physicalDevice_.release();
+        (void)instance_.release();
+    } else if (*device_) {
+        // Children are gone by contract, but the queue may still be busy with their last submission.
+        (void)device_.getDispatcher()->vkDeviceWaitIdle(static_cast<VkDevice>(*device_));
+    }
+}
+
+void Context::finishSetup() {
+    properties_ = physicalDevice_.getProperties();
+    memoryProperties_ = physicalDevice_.getMemoryProperties();
+}
+
+std::string Context::lastValidationMessage() const {
+    std::lock_guard<std::mutex> lock(messageMutex_);
+    return lastMessage_;
+}
+
+void Context::recordValidationMessage(const char* text) {
+    {
+        std::lock_guard<std::mutex> lock(messageMutex_);
+        lastMessage_ = text != nullptr ? text : "";
+    }
+    ++validationMessages_;
+}
+
+VKAPI_ATTR VkBool32 VKAPI_CALL Context::onDebugMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                       VkDebugUtilsMessageTypeFlagsEXT /*types*/,
+                                                       const VkDebugUtilsMessengerCallbackDataEXT* data, void* self) {
+    const char* text = data != nullptr && data->pMessage != nullptr ? data->pMessage : "(no message)";
+    const char* level = (severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT) != 0 ? "error" : "warning";
+    std::cerr << "facsmap: Vulkan validation " << level << ": " << text << "\n";
+    static_cast<Context*>(self)->recordValidationMessage(text);
+    return VK_FALSE; // never abort the call: the message is the report
+}
+
+uint32_t Context::findMemoryType(uint32_t typeBits, vk::MemoryPropertyFlags required,
+                                 vk::MemoryPropertyFlags preferred) const {
+    std::optional<uint32_t> fallback;
+    for (uint32_t i = 0; i < memoryProperties_.memoryTypeCount; ++i) {
+        if ((typeBits & (1u << i)) == 0) {
+            continue;
+        }
+        const vk::MemoryPropertyFlags flags = memoryProperties_.memoryTypes[i].propertyFlags;
+        if ((flags & required) != required) {
+            continue;
+        }
+        if ((flags & preferred) == preferred) {
+            return i;
+        }
+        fallback = fallback.value_or(i);
+    }
+    if (!fallback) {
+        throw VulkanError("no memory type with " + vk::to_string(required) + " on " + deviceName());
+    }
+    return *fallback;
+}
+
+} // namespace facsmap

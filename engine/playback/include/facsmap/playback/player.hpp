@@ -1,0 +1,219 @@
+#pragma once
+/// @file
+/// Player: real-time playback of a rig on the GPU. Per frame, entirely on the device: every AU curve of the recipe
+/// is evaluated at time t, AU weights become shape weights, the template displacements are blended, the template
+/// normals recomputed, and every dense target vertex is mapped through its binding (solver/playback_rig.hpp has the
+/// formulas; solver/frame_reference.hpp is the CPU reference of the same frame).
+///
+/// The map step reads records, triangle corners and its block list through uniform texel buffers (lavapipe fetches
+/// texels for all lanes at once but loads storage buffers lane by lane; dense records are chunked to fit both
+/// maxStorageBufferRange and maxTexelBufferElements).
+/// Four dispatches a frame (blend+curves, normals, triangle corners, map) in one command buffer recorded ONCE per
+/// frame slot: the frame's time is the only thing that changes, and it goes through a small host-visible buffer.
+/// Frames in flight (framesInFlight slots, each with its own template buffer, output, fence and timestamps) let the
+/// CPU prepare frame i+1 while the GPU runs frame i; nothing is allocated per frame.
+///
+/// Output vertex formats (both in the target's vertex order, tightly packed):
+///  - PositionNormalPacked, 16 bytes: float x, y, z; normal as VK_FORMAT_A2B10G10R10_SNORM_PACK32 (x bits 0-9,
+///    y 10-19, z 20-29, w = 0). A vertex buffer binding of stride 16 with attributes R32G32B32_SFLOAT at offset 0 and
+///    A2B10G10R10_SNORM_PACK32 at offset 12 reads it directly.
+///  - PositionNormalFloat, 24 bytes: float x, y, z, nx, ny, nz (R32G32B32_SFLOAT at offsets 0 and 12).
+/// Dense vertices with falloff weight 0 are never touched by a frame: their rest values are written once when an
+/// output is attached (so a caller-provided buffer must not be overwritten by the caller between frames).
+
+#include "facsmap/gpu/buffer.hpp"
+#include "facsmap/gpu/compute_pipeline.hpp"
+#include "facsmap/gpu/context.hpp"
+#include "facsmap/gpu/gpu_timer.hpp"
+#include "facsmap/rig/playback_rig.hpp"
+#include "facsmap/animation/recipe.hpp"
+
+#include <vulkan/vulkan_raii.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace facsmap {
+
+enum class PlayerVertexFormat {
+    PositionNormalPacked, ///< 16 bytes a vertex (see the file comment)
+    PositionNormalFloat,  ///< 24 bytes a vertex
+};
+
+/// Bytes per dense vertex of a format.
+std::uint32_t vertexStride(PlayerVertexFormat format);
+
+/// A caller-owned buffer range the player writes frames into (for a host renderer's vertex buffer). The buffer must
+/// have been created on the player's device with STORAGE_BUFFER and TRANSFER_DST usage, hold
+/// denseVertices * vertexStride(format) bytes from `offset`, and `offset` must be a multiple of the device's
+/// minStorageBufferOffsetAlignment. It must outlive the player (or the next setOutputs).
+struct PlayerOutput {
+    vk::Buffer buffer;
+    vk::DeviceSize offset = 0;
+};
+
+struct PlayerOptions {
+    std::uint32_t framesInFlight = 2; ///< 1 to 4 frame slots
+    PlayerVertexFormat format = PlayerVertexFormat::PositionNormalPacked;
+    /// Copy every frame into a host-visible buffer of its slot (frame()), e.g. to write files.
+    bool readback = false;
+    std::uint32_t workgroupSize = 256;
+    /// Largest binding, 0: the device's maxStorageBufferRange. Smaller values force chunking (tests).
+    vk::DeviceSize maxBindingBytes = 0;
+};
+
+/// GPU milliseconds of each of a frame's three steps (timestamps between the dispatches).
+struct PlayerStepTimes {
+    double blend = 0.0;   ///< curves, AU table and template blend
+    double normals = 0.0; ///< template normals and the triangle-corner gather
+    double map = 0.0;     ///< dense map (and the readback copy when enabled)
+};
+
+/// A submitted frame.
+struct PlayerFrame {
+    std::uint32_t slot = 0;
+    double time = 0.0;
+};
+
+class Player {
+  public:
+    /// Uploads the rig, builds pipelines, descriptor sets and engine-owned outputs (initialised to the rest frame),
+    /// and records each slot's command buffer. The rig is not referenced afterwards.
+    /// @throws InvalidInput on bad options (framesInFlight outside 1..4, a rig with more than 256 AUs or 1024
+    ///         shapes); VulkanError when a buffer exceeds maxStorageBufferRange where it cannot be chunked, when the
+    ///         triangle corners (5 texels a binding triangle) exceed maxTexelBufferElements, or on a failed
+    ///         allocation or Vulkan call.
+    Player(const Context& context, const PlaybackRig& rig, const PlayerOptions& options = {});
+    ~Player();
+    Player(const Player&) = delete;
+    Player& operator=(const Player&) = delete;
+
+    /// Plays `recipe` from now on (waits for frames in flight first; may grow the curve buffers).
+    /// @throws InvalidInput when the recipe is invalid or uses an AU the rig lacks; VulkanError.
+    void setRecipe(const Recipe& recipe);
+    /// Plays these curves (recipe.hpp's PackedCurve, AU index into the rig's AUs).
+    /// @throws InvalidInput when a curve names an AU index out of range; VulkanError.
+    void setCurves(std::span<const PackedCurve> curves);
+
+    /// Writes frames into caller buffers from now on, one per slot (outputs.size() == framesInFlight); the rest
+    /// frame is copied into each at once. An empty span returns to engine-owned outputs.
+    /// @throws InvalidInput on a wrong count or a misaligned offset; VulkanError.
+    void setOutputs(std::span<const PlayerOutput> outputs);
+
+    /// Starts the frame at time t (seconds on the recipe's clock) in the next slot: waits for that slot's previous
+    /// frame, writes t, submits. `signal`, if given, is signalled when the frame is done (for a host renderer).
+    /// @throws VulkanError on a failed submit.
+    PlayerFrame submit(double t, vk::Semaphore signal = {});
+    /// Blocks until the frame has finished on the device.
+    /// @throws VulkanError on a failed wait (device lost).
+    void wait(const PlayerFrame& frame) const;
+    /// Waits for every frame in flight.
+    void waitIdle() const;
+
+    /// GPU milliseconds of a finished frame (timestamps around all its steps).
+    /// @throws VulkanError when the results are not available.
+    double gpuMilliseconds(const PlayerFrame& frame) const;
+    /// GPU milliseconds of each step of a finished frame.
+    /// @throws VulkanError when the results are not available.
+    PlayerStepTimes stepMilliseconds(const PlayerFrame& frame) const;
+    /// The bytes of a finished frame (readback option): denseVertices * vertexStride bytes.
+    /// @throws InvalidInput when the player was made without readback.
+    std::span<const std::byte> frameBytes(const PlayerFrame& frame) const;
+    /// Positions and normals of a finished frame, unpacked to 3 floats each (readback option, or a slow download
+    /// of the slot's output otherwise; not for caller-provided outputs).
+    /// @throws InvalidInput for caller-provided outputs without readback; VulkanError.
+    void download(const PlayerFrame& frame, std::vector<float>& positions, std::vector<float>& normals) const;
+
+    /// The engine-owned output of a slot (undefined while caller outputs are set).
+    const DeviceBuffer& output(std::uint32_t slot) const;
+
+    std::uint32_t denseVertices() const { return denseVertices_; }
+    std::uint32_t templateVertices() const { return templateVertices_; }
+    /// The rig's AUs; PackedCurve::au indexes them.
+    const std::vector<std::string>& auNames() const { return auNames_; }
+    std::uint32_t framesInFlight() const { return static_cast<std::uint32_t>(slots_.size()); }
+    PlayerVertexFormat format() const { return options_.format; }
+    std::uint32_t chunkCount() const { return static_cast<std::uint32_t>(chunks_.size()); }
+    /// Dense vertices in blocks the map step runs over (the rest are still and skipped).
+    std::uint64_t activeVertices() const { return activeVertices_; }
+    /// Bytes a frame reads and writes at least once (compulsory traffic): curves and tables, the template blend
+    /// (rest + displacements + frame), normals (CSR, triangles, frame), the triangle corners (triangles, frame, 80
+    /// bytes a triangle written), the map (32-byte device records and output of active blocks, triangle corners,
+    /// the active-block list).
+    /// Gathers that hit a cache again are not counted.
+    double bytesPerFrame() const;
+    /// Bytes of the rig as uploaded (what a player keeps resident besides its outputs).
+    std::size_t rigBytes() const { return rigBytes_; }
+
+  private:
+    struct Chunk {
+        std::uint32_t firstVertex = 0;
+        std::uint32_t vertices = 0;
+        std::uint32_t listOffset = 0;
+        std::uint32_t activeBlocks = 0;
+    };
+    struct Slot;
+
+    void writeCurves(const PlaybackCurves& curves);
+    void updateDescriptorSets();
+    void recordAll();
+    void record(std::uint32_t index);
+    void copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const;
+    BufferRange outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const;
+
+    const Context* context_;
+    PlayerOptions options_;
+    std::uint32_t denseVertices_;
+    std::uint32_t templateVertices_;
+    std::uint32_t auCount_;
+    std::vector<std::string> auNames_;
+    std::uint32_t shapeCount_;
+    std::uint32_t triangleCount_;
+    std::uint32_t tableEntries_;
+    std::uint32_t curveCount_ = 0;
+    std::uint64_t activeVertices_ = 0;
+    std::size_t rigBytes_ = 0;
+    std::vector<Chunk> chunks_;
+
+    DeviceBuffer restTemplate_;
+    DeviceBuffer displacements_;
+    DeviceBuffer triangles_;
+    DeviceBuffer vertexTriangleOffsets_;
+    DeviceBuffer vertexTriangles_;
+    DeviceBuffer shapeAuOffsets_;
+    DeviceBuffer shapeAus_;
+    DeviceBuffer shapeAuWeights_;
+    DeviceBuffer records_;
+    DeviceBuffer activeBlocks_;
+    DeviceBuffer restFrame_;
+    std::unique_ptr<DeviceBuffer> curves_;
+    DeviceBuffer curveOffsets_;
+
+    struct BlendPush {
+        std::uint32_t vertices, auCount, shapeCount;
+    };
+    struct NormalsPush {
+        std::uint32_t vertices;
+    };
+    struct CornersPush {
+        std::uint32_t triangles;
+    };
+    struct MapPush {
+        std::uint32_t vertices, listOffset, blockCount;
+    };
+    ComputePipeline<BlendPush> blend_;
+    ComputePipeline<NormalsPush> normals_;
+    ComputePipeline<CornersPush> corners_;
+    ComputePipeline<MapPush> map_;
+
+    vk::raii::CommandPool pool_{nullptr};
+    std::vector<std::unique_ptr<Slot>> slots_;
+    std::vector<PlayerOutput> callerOutputs_;
+    std::uint32_t next_ = 0;
+};
+
+} // namespace facsmap

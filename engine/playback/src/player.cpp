@@ -1,0 +1,546 @@
+#include "facsmap/playback/player.hpp"
+
+#include "facsmap/gpu/command.hpp"
+#include "facsmap/gpu/vulkan_error.hpp"
+
+#include <facsmap/shaders/player_blend_comp.h>
+#include <facsmap/shaders/player_corners_comp.h>
+#include <facsmap/shaders/player_map_float_comp.h>
+#include <facsmap/shaders/player_map_packed_comp.h>
+#include <facsmap/shaders/player_normals_comp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <string>
+
+namespace facsmap {
+namespace {
+
+constexpr std::uint32_t kMaxAus = 256; // shared-memory arrays of player_blend.comp
+constexpr std::uint32_t kMaxShapes = 1024;
+// On the device a record is padded to 8 words, two R32G32B32A32_UINT texels: the map step reads records, triangle
+// corners and the active-block list through uniform texel buffers, because lavapipe (Mesa 22.3) loads a storage
+// buffer lane by lane with a branch per load instruction while it fetches texels for all lanes at once
+// (bench playback map_ms); fewer, wider fetches win as well.
+constexpr std::uint32_t kDeviceRecordWords = 8;
+constexpr std::uint32_t kRecordTexels = kDeviceRecordWords / 4;
+constexpr std::uint32_t kCornerTexels = 5; // player_corners.comp: 5 vec4s a triangle
+constexpr vk::DeviceSize kRecordBytes = vk::DeviceSize{4} * kDeviceRecordWords;
+
+std::vector<std::uint32_t> paddedRecords(const PlaybackRig& rig) {
+    std::vector<std::uint32_t> padded(std::size_t{kDeviceRecordWords} * rig.denseVertices, 0u);
+    for (std::size_t i = 0; i < rig.denseVertices; ++i) {
+        std::copy_n(rig.records.data() + kPlaybackRecordWords * i, kPlaybackRecordWords,
+                    padded.data() + kDeviceRecordWords * i);
+    }
+    return padded;
+}
+
+// DeviceBuffer refuses 0 bytes; an empty table still gets one word so every binding is valid.
+vk::DeviceSize atLeastWord(std::size_t bytes) { return std::max<vk::DeviceSize>(bytes, 4); }
+
+template <class T> std::span<const std::byte> bytesOf(const std::vector<T>& v) {
+    return std::as_bytes(std::span<const T>(v));
+}
+
+void checkBinding(const Context& context, vk::DeviceSize bytes, const char* what) {
+    if (bytes > context.maxStorageBufferRange()) {
+        throw VulkanError(std::string("Player: ") + what + " needs " + std::to_string(bytes) +
+                          " bytes in one binding; " + context.deviceName() + " allows " +
+                          std::to_string(context.maxStorageBufferRange()));
+    }
+}
+
+std::span<const std::uint32_t> mapShader(PlayerVertexFormat format) {
+    return format == PlayerVertexFormat::PositionNormalFloat ? std::span<const std::uint32_t>(player_map_float_comp)
+                                                             : std::span<const std::uint32_t>(player_map_packed_comp);
+}
+
+const PlayerOptions& checkedOptions(const PlayerOptions& options, const PlaybackRig& rig) {
+    if (options.framesInFlight < 1 || options.framesInFlight > 4) {
+        throw InvalidInput("Player: framesInFlight " + std::to_string(options.framesInFlight) + "; 1 to 4 supported");
+    }
+    if (options.workgroupSize == 0 || (256 % options.workgroupSize != 0 && options.workgroupSize % 256 != 0)) {
+        throw InvalidInput("Player: workgroup size " + std::to_string(options.workgroupSize) +
+                           " must divide 256 or be a multiple of it");
+    }
+    if (rig.auCount() > kMaxAus || rig.shapeCount > kMaxShapes) {
+        throw InvalidInput("Player: " + std::to_string(rig.auCount()) + " AUs and " + std::to_string(rig.shapeCount) +
+                           " shapes; at most " + std::to_string(kMaxAus) + " and " + std::to_string(kMaxShapes));
+    }
+    if (rig.denseVertices == 0 || rig.templateVertices == 0) {
+        throw InvalidInput("Player: empty rig");
+    }
+    return options;
+}
+
+} // namespace
+
+std::uint32_t vertexStride(PlayerVertexFormat format) {
+    return format == PlayerVertexFormat::PositionNormalFloat ? 24u : 16u;
+}
+
+vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffer, vk::Format format,
+                               vk::DeviceSize offset, vk::DeviceSize bytes) {
+    return translateVkErrors("creating a texel buffer view", [&] {
+        return vk::raii::BufferView(context.device(),
+                                    vk::BufferViewCreateInfo({}, buffer.handle(), format, offset, bytes));
+    });
+}
+
+struct Player::Slot {
+    Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize cornerBytes, vk::DeviceSize outputBytes,
+         bool readback)
+        : params(context, 16, MemoryPlacement::HostStaging), frame(context, frameBytes),
+          corners(context, cornerBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
+          cornersView(texelView(context, corners, vk::Format::eR32G32B32A32Sfloat, 0, cornerBytes)),
+          // The output doubles as a vertex buffer so the offscreen renderer draws it without a copy.
+          output(context, outputBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eVertexBuffer),
+          timer(context, 4) {
+        if (readback) {
+            readbackBuffer = std::make_unique<DeviceBuffer>(context, outputBytes, MemoryPlacement::HostStaging);
+        }
+        fence = vk::raii::Fence(context.device(), vk::FenceCreateInfo(vk::FenceCreateFlagBits::eSignaled));
+    }
+    DeviceBuffer params;
+    DeviceBuffer frame;
+    DeviceBuffer corners; // 80 bytes per binding triangle (player_corners.comp)
+    vk::raii::BufferView cornersView;
+    // Texel views the map step reads (kept per slot, beside its descriptor sets): records of each chunk, block list.
+    std::vector<vk::raii::BufferView> recordViews;
+    vk::raii::BufferView activeBlocksView{nullptr};
+    DeviceBuffer output;
+    std::unique_ptr<DeviceBuffer> readbackBuffer;
+    GpuTimer timer; // interval 0: the whole frame; 1, 2, 3: blend, normals, map
+    vk::raii::Fence fence{nullptr};
+    vk::raii::CommandBuffer cmd{nullptr};
+    vk::raii::DescriptorSet blendSet{nullptr};
+    vk::raii::DescriptorSet normalsSet{nullptr};
+    vk::raii::DescriptorSet cornersSet{nullptr};
+    std::vector<vk::raii::DescriptorSet> mapSets;
+};
+
+Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptions& options)
+    : context_(&context), options_(checkedOptions(options, rig)), denseVertices_(rig.denseVertices),
+      templateVertices_(rig.templateVertices), auCount_(rig.auCount()), auNames_(rig.auNames),
+      shapeCount_(rig.shapeCount), triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
+      tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), rigBytes_(rig.bytes()),
+      restTemplate_(context, atLeastWord(sizeof(float) * rig.restTemplate.size())),
+      displacements_(context, atLeastWord(sizeof(float) * rig.displacements.size())),
+      triangles_(context, atLeastWord(sizeof(std::uint32_t) * rig.triangles.size())),
+      vertexTriangleOffsets_(context, atLeastWord(sizeof(std::uint32_t) * rig.vertexTriangleOffsets.size())),
+      vertexTriangles_(context, atLeastWord(sizeof(std::uint32_t) * rig.vertexTriangles.size())),
+      shapeAuOffsets_(context, atLeastWord(sizeof(std::uint32_t) * rig.shapeAuOffsets.size())),
+      shapeAus_(context, atLeastWord(sizeof(std::uint32_t) * rig.shapeAus.size())),
+      shapeAuWeights_(context, atLeastWord(sizeof(float) * rig.shapeAuWeights.size())),
+      records_(context, kRecordBytes * rig.denseVertices, MemoryPlacement::DeviceLocal,
+               vk::BufferUsageFlagBits::eUniformTexelBuffer),
+      activeBlocks_(context,
+                    atLeastWord(sizeof(std::uint32_t) *
+                                ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize)),
+                    MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
+      restFrame_(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices),
+      curves_(std::make_unique<DeviceBuffer>(context, 24 * sizeof(float))),
+      curveOffsets_(context, sizeof(std::uint32_t) * (std::size_t{rig.auCount()} + 1)),
+      blend_(context, player_blend_comp,
+             ComputePipelineDesc{.storageBuffers = 9,
+                                 .localSizeX = options.workgroupSize,
+                                 .maxDescriptorSets = options.framesInFlight}),
+      normals_(context, player_normals_comp,
+               ComputePipelineDesc{.storageBuffers = 4,
+                                   .localSizeX = options.workgroupSize,
+                                   .maxDescriptorSets = options.framesInFlight}),
+      corners_(context, player_corners_comp,
+               ComputePipelineDesc{.storageBuffers = 3,
+                                   .localSizeX = options.workgroupSize,
+                                   .maxDescriptorSets = options.framesInFlight}),
+      map_(context, mapShader(options.format),
+           ComputePipelineDesc{.storageBuffers = 1,
+                               .uniformTexelBuffers = 3,
+                               .localSizeX = options.workgroupSize,
+                               // Chunks are counted below; 4 M vertices need one, so 64 sets per slot is ample.
+                               .maxDescriptorSets = options.framesInFlight * 64}) {
+    const std::uint32_t stride = vertexStride(options.format);
+    const std::uint32_t wg = options.workgroupSize;
+    checkBinding(context, sizeof(float) * rig.displacements.size(), "the template displacements");
+    checkBinding(context, sizeof(std::uint32_t) * rig.vertexTriangles.size(), "the vertex-triangle lists");
+    checkBinding(context, vk::DeviceSize{32} * templateVertices_, "the template frame");
+    const std::uint32_t maxTexels = context.limits().maxTexelBufferElements;
+    if (std::uint64_t{kCornerTexels} * triangleCount_ > maxTexels) {
+        throw VulkanError("Player: " + std::to_string(triangleCount_) + " binding triangles need " +
+                          std::to_string(std::uint64_t{kCornerTexels} * triangleCount_) + " texels; " +
+                          context.deviceName() + " allows " + std::to_string(maxTexels) + " in a texel buffer");
+    }
+
+    // Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding
+    // and a texel buffer view.
+    vk::DeviceSize maxBinding = context.maxStorageBufferRange();
+    if (options.maxBindingBytes > 0) {
+        maxBinding = std::min(maxBinding, options.maxBindingBytes);
+    }
+    const std::uint32_t granule = std::max<std::uint32_t>(wg, 256);
+    const vk::DeviceSize perVertex = std::max<vk::DeviceSize>(kRecordBytes, stride);
+    const vk::DeviceSize fit =
+        std::min<vk::DeviceSize>(maxBinding / perVertex, maxTexels / kRecordTexels) / granule * granule;
+    if (fit == 0) {
+        throw VulkanError("Player: a binding of " + std::to_string(maxBinding) + " bytes cannot hold " +
+                          std::to_string(granule) + " dense vertices");
+    }
+    const auto chunkVertices = static_cast<std::uint32_t>(std::min<vk::DeviceSize>(fit, denseVertices_));
+    std::vector<std::uint32_t> activeList;
+    for (std::uint32_t first = 0; first < denseVertices_; first += chunkVertices) {
+        Chunk chunk;
+        chunk.firstVertex = first;
+        chunk.vertices = std::min(chunkVertices, denseVertices_ - first);
+        chunk.listOffset = static_cast<std::uint32_t>(activeList.size());
+        const std::uint32_t blocks = (chunk.vertices + wg - 1) / wg;
+        for (std::uint32_t b = 0; b < blocks; ++b) {
+            const std::uint32_t begin = first + b * wg;
+            const std::uint32_t end = std::min(begin + wg, first + chunk.vertices);
+            for (std::uint32_t i = begin; i < end; ++i) {
+                if (!rig.isStatic(i)) {
+                    activeList.push_back(b);
+                    activeVertices_ += end - begin;
+                    break;
+                }
+            }
+        }
+        chunk.activeBlocks = static_cast<std::uint32_t>(activeList.size()) - chunk.listOffset;
+        chunks_.push_back(chunk);
+    }
+    if (chunks_.size() > 64) {
+        throw VulkanError("Player: " + std::to_string(chunks_.size()) + " chunks of dense vertices; at most 64");
+    }
+
+    // The rest frame: what the map step would write for a still vertex (p = c, n = normalize(cn)), so a still vertex
+    // reads the same whether or not its block runs.
+    std::vector<std::uint32_t> rest(std::size_t{stride / 4} * denseVertices_);
+    for (std::uint32_t i = 0; i < denseVertices_; ++i) {
+        const std::uint32_t* r = rig.records.data() + std::size_t{kPlaybackRecordWords} * i;
+        float cn[3];
+        unpackSnorm10(r[6], cn[0], cn[1], cn[2]);
+        const float ls = 4.0f * (cn[0] * cn[0] + cn[1] * cn[1] + cn[2] * cn[2]);
+        float n[3] = {0.0f, 0.0f, 0.0f};
+        if (ls > 0.0f) {
+            const float l = std::sqrt(ls);
+            for (int c = 0; c < 3; ++c) {
+                n[c] = 2.0f * cn[c] / l;
+            }
+        }
+        std::uint32_t* o = rest.data() + std::size_t{stride / 4} * i;
+        o[0] = r[3];
+        o[1] = r[4];
+        o[2] = r[5];
+        if (options.format == PlayerVertexFormat::PositionNormalFloat) {
+            std::memcpy(o + 3, n, sizeof n);
+        } else {
+            o[3] = packSnorm10(n[0], n[1], n[2]);
+        }
+    }
+
+    StagingUploader uploader(context);
+    uploader.write(restTemplate_, 0, bytesOf(rig.restTemplate));
+    if (!rig.displacements.empty()) uploader.write(displacements_, 0, bytesOf(rig.displacements));
+    uploader.write(triangles_, 0, bytesOf(rig.triangles));
+    uploader.write(vertexTriangleOffsets_, 0, bytesOf(rig.vertexTriangleOffsets));
+    if (!rig.vertexTriangles.empty()) uploader.write(vertexTriangles_, 0, bytesOf(rig.vertexTriangles));
+    uploader.write(shapeAuOffsets_, 0, bytesOf(rig.shapeAuOffsets));
+    if (!rig.shapeAus.empty()) uploader.write(shapeAus_, 0, bytesOf(rig.shapeAus));
+    if (!rig.shapeAuWeights.empty()) uploader.write(shapeAuWeights_, 0, bytesOf(rig.shapeAuWeights));
+    uploader.write(records_, 0, bytesOf(paddedRecords(rig)));
+    if (!activeList.empty()) uploader.write(activeBlocks_, 0, bytesOf(activeList));
+    uploader.write(restFrame_, 0, bytesOf(rest));
+    uploader.flush();
+    curves_->fill(0);
+    curveOffsets_.fill(0);
+
+    translateVkErrors("creating the player's frame slots", [&] {
+        pool_ = vk::raii::CommandPool(
+            context.device(),
+            vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer, context.queueFamily()));
+        vk::raii::CommandBuffers buffers(
+            context.device(),
+            vk::CommandBufferAllocateInfo(*pool_, vk::CommandBufferLevel::ePrimary, options.framesInFlight));
+        for (std::uint32_t s = 0; s < options.framesInFlight; ++s) {
+            auto slot = std::make_unique<Slot>(context, vk::DeviceSize{32} * templateVertices_,
+                                               atLeastWord(std::size_t{80} * triangleCount_),
+                                               vk::DeviceSize{stride} * denseVertices_, options.readback);
+            slot->cmd = std::move(buffers[s]);
+            slot->blendSet = blend_.allocateSet();
+            slot->normalsSet = normals_.allocateSet();
+            slot->cornersSet = corners_.allocateSet();
+            for (const Chunk& chunk : chunks_) {
+                slot->mapSets.push_back(map_.allocateSet());
+                slot->recordViews.push_back(texelView(context, records_, vk::Format::eR32G32B32A32Uint,
+                                                      kRecordBytes * chunk.firstVertex, kRecordBytes * chunk.vertices));
+            }
+            slot->activeBlocksView = texelView(context, activeBlocks_, vk::Format::eR32Uint, 0, activeBlocks_.size());
+            slot->frame.fill(0);
+            slots_.push_back(std::move(slot));
+        }
+    });
+    for (std::uint32_t s = 0; s < options.framesInFlight; ++s) {
+        copyRestFrameInto(slots_[s]->output.handle(), 0);
+    }
+    updateDescriptorSets();
+    recordAll();
+}
+
+Player::~Player() {
+    // Destructors never throw: a lost device leaves nothing to wait for.
+    try {
+        waitIdle();
+    } catch (...) {
+    }
+}
+
+BufferRange Player::outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const {
+    if (callerOutputs_.empty()) {
+        return slots_[slot]->output.range(offset, bytes);
+    }
+    return BufferRange{callerOutputs_[slot].buffer, callerOutputs_[slot].offset + offset, bytes};
+}
+
+void Player::updateDescriptorSets() {
+    const std::uint32_t stride = vertexStride(options_.format);
+    const auto whole = [](const DeviceBuffer& b) { return b.range(0, b.size()); };
+    for (std::uint32_t s = 0; s < slots_.size(); ++s) {
+        Slot& slot = *slots_[s];
+        const BufferRange blendRanges[] = {
+            whole(slot.params),     whole(*curves_),       whole(curveOffsets_),
+            whole(shapeAuOffsets_), whole(shapeAus_),      whole(shapeAuWeights_),
+            whole(restTemplate_),   whole(displacements_), whole(slot.frame),
+        };
+        blend_.updateSet(*slot.blendSet, blendRanges);
+        const BufferRange normalRanges[] = {whole(triangles_), whole(vertexTriangleOffsets_), whole(vertexTriangles_),
+                                            whole(slot.frame)};
+        normals_.updateSet(*slot.normalsSet, normalRanges);
+        const BufferRange cornerRanges[] = {whole(triangles_), whole(slot.frame), whole(slot.corners)};
+        corners_.updateSet(*slot.cornersSet, cornerRanges);
+        for (std::size_t c = 0; c < chunks_.size(); ++c) {
+            const Chunk& chunk = chunks_[c];
+            const BufferRange mapRanges[] = {
+                outputRange(s, vk::DeviceSize{stride} * chunk.firstVertex, vk::DeviceSize{stride} * chunk.vertices),
+            };
+            map_.updateSet(*slot.mapSets[c], mapRanges);
+            const vk::BufferView mapViews[] = {*slot.recordViews[c], *slot.cornersView, *slot.activeBlocksView};
+            map_.updateTexelBuffers(*slot.mapSets[c], mapViews);
+        }
+    }
+}
+
+void Player::record(std::uint32_t index) {
+    Slot& slot = *slots_[index];
+    translateVkErrors("recording a player frame", [&] {
+        slot.cmd.reset();
+        slot.cmd.begin(vk::CommandBufferBeginInfo());
+        const vk::CommandBuffer cmd = *slot.cmd;
+        slot.timer.reset(cmd);
+        slot.timer.start(cmd);
+        slot.timer.start(cmd, 1);
+        blend_.bind(cmd);
+        blend_.bindSet(cmd, *slot.blendSet);
+        blend_.push(cmd, BlendPush{templateVertices_, auCount_, shapeCount_});
+        blend_.dispatchInvocations(cmd, templateVertices_);
+        computeToComputeBarrier(cmd);
+        slot.timer.stop(cmd, 1);
+        slot.timer.start(cmd, 2);
+        normals_.bind(cmd);
+        normals_.bindSet(cmd, *slot.normalsSet);
+        normals_.push(cmd, NormalsPush{templateVertices_});
+        normals_.dispatchInvocations(cmd, templateVertices_);
+        computeToComputeBarrier(cmd);
+        if (triangleCount_ > 0) {
+            corners_.bind(cmd);
+            corners_.bindSet(cmd, *slot.cornersSet);
+            corners_.push(cmd, CornersPush{triangleCount_});
+            corners_.dispatchInvocations(cmd, triangleCount_);
+            computeToComputeBarrier(cmd);
+        }
+        slot.timer.stop(cmd, 2);
+        slot.timer.start(cmd, 3);
+        map_.bind(cmd);
+        for (std::size_t c = 0; c < chunks_.size(); ++c) {
+            const Chunk& chunk = chunks_[c];
+            if (chunk.activeBlocks == 0) {
+                continue;
+            }
+            map_.bindSet(cmd, *slot.mapSets[c]);
+            map_.push(cmd, MapPush{chunk.vertices, chunk.listOffset, chunk.activeBlocks});
+            const GroupGrid grid = map_.gridFor(chunk.activeBlocks);
+            cmd.dispatch(grid.x, grid.y, 1);
+        }
+        if (slot.readbackBuffer) {
+            computeToTransferBarrier(cmd);
+            const vk::DeviceSize bytes = vk::DeviceSize{vertexStride(options_.format)} * denseVertices_;
+            const BufferRange out = outputRange(index, 0, bytes);
+            cmd.copyBuffer(out.buffer, slot.readbackBuffer->handle(), vk::BufferCopy(out.offset, 0, bytes));
+            memoryBarrier(cmd, vk::PipelineStageFlagBits::eTransfer, vk::AccessFlagBits::eTransferWrite,
+                          vk::PipelineStageFlagBits::eHost, vk::AccessFlagBits::eHostRead);
+        }
+        slot.timer.stop(cmd, 3);
+        slot.timer.stop(cmd);
+        slot.cmd.end();
+    });
+}
+
+void Player::recordAll() {
+    for (std::uint32_t s = 0; s < slots_.size(); ++s) {
+        record(s);
+    }
+}
+
+void Player::copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const {
+    CommandRunner runner(*context_);
+    translateVkErrors("initialising a player output", [&] {
+        const vk::CommandBuffer cmd = runner.begin();
+        cmd.copyBuffer(restFrame_.handle(), buffer, vk::BufferCopy(0, offset, restFrame_.size()));
+        runner.submitAndWait();
+    });
+}
+
+void Player::writeCurves(const PlaybackCurves& curves) {
+    waitIdle();
+    const std::size_t count = curves.curves.size() / 24;
+    bool grown = false;
+    if (count * 24 * sizeof(float) > curves_->size()) {
+        curves_ = std::make_unique<DeviceBuffer>(*context_, count * 24 * sizeof(float));
+        grown = true;
+    }
+    if (!curves.curves.empty()) {
+        curves_->write(0, bytesOf(curves.curves));
+    }
+    curveOffsets_.write(0, bytesOf(curves.offsets));
+    curveCount_ = static_cast<std::uint32_t>(count);
+    if (grown) {
+        updateDescriptorSets();
+        recordAll();
+    }
+}
+
+void Player::setRecipe(const Recipe& recipe) {
+    checkAgainst(recipe, auNames_);
+    const std::vector<PackedCurve> packed = packRecipe(recipe, auNames_);
+    setCurves(packed);
+}
+
+void Player::setCurves(std::span<const PackedCurve> curves) { writeCurves(sortCurvesByAu(curves, auCount_)); }
+
+void Player::setOutputs(std::span<const PlayerOutput> outputs) {
+    if (!outputs.empty() && outputs.size() != slots_.size()) {
+        throw InvalidInput("Player::setOutputs: " + std::to_string(outputs.size()) + " outputs for " +
+                           std::to_string(slots_.size()) + " frames in flight");
+    }
+    const auto alignment = context_->limits().minStorageBufferOffsetAlignment;
+    for (const PlayerOutput& o : outputs) {
+        if (!o.buffer || o.offset % alignment != 0) {
+            throw InvalidInput("Player::setOutputs: a null buffer or an offset not a multiple of " +
+                               std::to_string(alignment));
+        }
+    }
+    waitIdle();
+    callerOutputs_.assign(outputs.begin(), outputs.end());
+    for (const PlayerOutput& o : callerOutputs_) {
+        copyRestFrameInto(o.buffer, o.offset);
+    }
+    updateDescriptorSets();
+    recordAll();
+}
+
+PlayerFrame Player::submit(double t, vk::Semaphore signal) {
+    const std::uint32_t index = next_;
+    Slot& slot = *slots_[index];
+    translateVkErrors("submitting a player frame", [&] {
+        const vk::Result waited =
+            context_->device().waitForFences(*slot.fence, VK_TRUE, std::numeric_limits<std::uint64_t>::max());
+        checkVk(waited, "waiting for a player frame slot");
+        context_->device().resetFences(*slot.fence);
+        const float time = static_cast<float>(t);
+        std::memcpy(slot.params.mapped(), &time, sizeof time);
+        const vk::CommandBuffer cmd = *slot.cmd;
+        vk::SubmitInfo info({}, {}, cmd);
+        if (signal) {
+            info.setSignalSemaphores(signal);
+        }
+        context_->queue().submit(info, *slot.fence);
+    });
+    next_ = (next_ + 1) % static_cast<std::uint32_t>(slots_.size());
+    return PlayerFrame{index, t};
+}
+
+void Player::wait(const PlayerFrame& frame) const {
+    const Slot& slot = *slots_.at(frame.slot);
+    translateVkErrors("waiting for a player frame", [&] {
+        checkVk(context_->device().waitForFences(*slot.fence, VK_TRUE, std::numeric_limits<std::uint64_t>::max()),
+                "waiting for a player frame");
+    });
+}
+
+void Player::waitIdle() const {
+    for (std::uint32_t s = 0; s < slots_.size(); ++s) {
+        wait(PlayerFrame{s, 0.0});
+    }
+}
+
+double Player::gpuMilliseconds(const PlayerFrame& frame) const { return slots_.at(frame.slot)->timer.milliseconds(); }
+
+PlayerStepTimes Player::stepMilliseconds(const PlayerFrame& frame) const {
+    const GpuTimer& timer = slots_.at(frame.slot)->timer;
+    return PlayerStepTimes{timer.milliseconds(1), timer.milliseconds(2), timer.milliseconds(3)};
+}
+
+std::span<const std::byte> Player::frameBytes(const PlayerFrame& frame) const {
+    const Slot& slot = *slots_.at(frame.slot);
+    if (!slot.readbackBuffer) {
+        throw InvalidInput("Player::frameBytes: the player was created without readback");
+    }
+    return {slot.readbackBuffer->mapped(), static_cast<std::size_t>(slot.readbackBuffer->size())};
+}
+
+void Player::download(const PlayerFrame& frame, std::vector<float>& positions, std::vector<float>& normals) const {
+    const Slot& slot = *slots_.at(frame.slot);
+    const std::uint32_t stride = vertexStride(options_.format);
+    std::vector<std::byte> copy;
+    std::span<const std::byte> bytes;
+    if (slot.readbackBuffer) {
+        bytes = frameBytes(frame);
+    } else {
+        if (!callerOutputs_.empty()) {
+            throw InvalidInput("Player::download: outputs are the caller's and the player has no readback");
+        }
+        copy.resize(slot.output.size());
+        slot.output.read(0, copy);
+        bytes = copy;
+    }
+    positions.resize(std::size_t{3} * denseVertices_);
+    normals.resize(std::size_t{3} * denseVertices_);
+    for (std::size_t i = 0; i < denseVertices_; ++i) {
+        const std::byte* v = bytes.data() + std::size_t{stride} * i;
+        std::memcpy(&positions[3 * i], v, 12);
+        if (options_.format == PlayerVertexFormat::PositionNormalFloat) {
+            std::memcpy(&normals[3 * i], v + 12, 12);
+        } else {
+            std::uint32_t packed;
+            std::memcpy(&packed, v + 12, 4);
+            unpackSnorm10(packed, normals[3 * i], normals[3 * i + 1], normals[3 * i + 2]);
+        }
+    }
+}
+
+const DeviceBuffer& Player::output(std::uint32_t slot) const { return slots_.at(slot)->output; }
+
+double Player::bytesPerFrame() const {
+    const double n = templateVertices_;
+    const double curves = 96.0 * curveCount_ + 4.0 * (auCount_ + 1) + 4.0 * (shapeCount_ + 1) + 8.0 * tableEntries_;
+    const double blend = n * 12.0 + n * 12.0 * shapeCount_ + n * 16.0;
+    const double normals =
+        4.0 * (n + 1) + 12.0 * triangleCount_ /* CSR entries */ + 12.0 * triangleCount_ + 16.0 * n + 16.0 * n;
+    const double corners = 12.0 * triangleCount_ + 32.0 * n + 80.0 * triangleCount_;
+    const double map = static_cast<double>(activeVertices_) * (kRecordBytes + vertexStride(options_.format)) +
+                       80.0 * triangleCount_ + 4.0 * (static_cast<double>(activeVertices_) / options_.workgroupSize);
+    return curves + blend + normals + corners + map;
+}
+
+} // namespace facsmap

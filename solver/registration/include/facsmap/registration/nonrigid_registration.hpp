@@ -1,0 +1,136 @@
+#pragma once
+/// @file
+/// Nonrigid stage of correspondence: optimal-step nonrigid ICP (Amberg, Romdhani, Vetter 2007; the per-vertex
+/// affine of Allen, Curless, Popovic 2003). Unknown: one 3x4 affine X_i per template vertex, stacked as a 4n x 3
+/// matrix. For fixed correspondences
+///   E(X) = sum_i w_i^2 |v_i^T X_i - u_i|^2 + alpha^2 sum_(i,j) |G (X_i - X_j)|^2 + beta^2 sum_l |v_l^T X_l - t_l|^2,
+/// G = diag(1, 1, 1, gamma), is linear least squares whose normal matrix has a fixed sparsity pattern: it is
+/// analysed once and only refactored numerically per iteration.
+///
+/// Our choices where the paper leaves room (documented here because they decide quality):
+/// - correspondences are closest points on the face's surface (not vertices), in a frame normalised to the
+///   template's RMS radius so the stiffness schedule means the same in any unit;
+/// - a pair is rejected when the face point is on the face's boundary, farther than the distance limit, or its
+///   normal disagrees with the template's; template boundary vertices (eye and mouth openings, region cut) take no
+///   data term at all and vertices within a few rings of them accept only closely agreeing normals, so openings
+///   neither glue shut nor slide into the holes of the face;
+/// - landmarks keep a floor weight through every stage, which pins tangential sliding (drift).
+/// @see Amberg et al., "Optimal Step Nonrigid ICP Algorithms for Surface Registration", CVPR 2007.
+
+#include "facsmap/core/mesh.hpp"
+#include "facsmap/core/progress.hpp"
+#include "facsmap/geometry/surface_query.hpp"
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace facsmap {
+
+struct NonrigidOptions {
+    /// alpha per outer stage, stiff to soft (docs/METHOD.md section 1). Six stages rather than docs/METHOD.md's eight
+    /// (50, 20, 5, 2, 0.8, 0.5, 0.35, 0.2): every stage costs a factorisation, and with Anderson acceleration
+    /// the six reach the same fit. Measured on ICT skin -> ICT identity mesh (cm): eight stages, 15 plain
+    /// iterations: correspondence RMS 0.102, near landmarks 0.094, surface 0.0048 (94 iterations, 8
+    /// factorisations); these six, 8 accelerated iterations: 0.098, 0.093, 0.0048 (42, 6). Five stages
+    /// (50, 5, 0.8, 0.35, 0.2) lost accuracy near the landmarks (0.108).
+    std::vector<double> stiffness{50, 5, 2, 0.8, 0.5, 0.2};
+    double gamma = 1.0;           ///< weight of the translation part in the stiffness term
+    double landmarkWeight = 10.0; ///< beta in the first stage; scaled down with alpha afterwards ...
+    double landmarkFloor = 2.0;   ///< ... but never below this
+    /// Cap of inner iterations per stage. Was 15, where every stage but the last two stopped (plain steps shrink
+    /// by about 0.85 per iteration); with Anderson acceleration 8 gave the same fit as 15 (correspondence RMS
+    /// 0.0998 vs 0.0935 cm on ICT, both better than 15 plain steps' 0.102) for 52 instead of 74 iterations.
+    int maxInnerIterations = 8;
+    /// Refactor within a stage when more than this share of the pairs changed acceptance since the last
+    /// factorisation (the matrix depends only on which pairs are accepted). Each factorisation costs as much as
+    /// several iterations; on ICT -> Lee Perry-Smith 0.1 cut them from 20 to 8 and lowered the final RMS distance
+    /// (1.35 -> 1.01 mm): pairs gained since the factorisation join at the next stage instead of every iteration.
+    double refactorShare = 0.1;
+    /// A stage has converged when the mean vertex move of an iteration is below this (relative to the template's
+    /// RMS radius).
+    double convergence = 2e-5;
+    /// Steps of history for Anderson acceleration of the inner loop (0 = plain ICP steps). On ICT with the old
+    /// eight stages: 6 plain iterations a stage gave correspondence RMS 0.122 cm, 8 accelerated ones 0.100.
+    int andersonDepth = 5;
+    double maxNormalAngleDegrees = 60.0;  ///< pairs whose normals differ more are rejected
+    double holeNormalAngleDegrees = 30.0; ///< the same, for vertices within holeRings of a template boundary
+    /// Compare normals up to sign (|n.m|): for targets whose normals have no trustworthy sign, such as PCA
+    /// normals of a point cloud (conformTemplate sets it when it estimates them). Their sign comes from the
+    /// roughly aligned template's nearest point, which in folds (an ICT identity's ear) lies on the wrong side:
+    /// the signed test then rejected whole patches, which floated 0.3-0.4 cm off the surface on stiffness.
+    bool unsignedTargetNormals = false;
+    int holeRings = 2;
+    double holeStiffness = 4.0; ///< stiffness multiplier (squared weight) of edges within holeRings of a boundary
+    /// Fold repair, after the last stage: triangles the fit turned over (normal against the template's) get the
+    /// edges within foldRings of their vertices foldStiffness times stiffer, and the affines within foldRings + 2
+    /// are solved again with the others held (the last stage's alpha and inner iterations, a small system), up to
+    /// foldRepairRounds times (0 = never). Folds sit where the template's triangles are smaller than the fit's
+    /// sliding: the mouth corners. Measured flipped triangles without / with: ICT identity mesh 2 / 0, its 200k
+    /// cloud 4 / 0, Lee Perry-Smith 27 / 2, MediaPipe portrait 9 / 9 (with rejectFactor 10), at 0.03-0.05 s a round. Larger rings
+    /// (1) or milder stiffening (4) repaired more of Lee Perry-Smith but moved its mouth corners enough to tear
+    /// the lip seam under jawOpen (transfer_quality_test's spike score 11-32 against 0-4).
+    int foldRepairRounds = 5;
+    int foldRings = 0;
+    double foldStiffness = 8.0;
+    /// Pairs farther than this (relative to the template's RMS radius) are rejected, and farther than
+    /// rejectFactor times the median pair distance of the iteration. The median shrinks as the fit converges, so
+    /// a region that lags behind (a large chin or a long throat of an ICT identity, 0.6-1 cm off after the stiff
+    /// stages) falls outside the limit for good: at 10, eight seeded ICT identities (mt19937 seeds 1-8, 10 modes)
+    /// ended with face surface RMS up to 0.082 cm (five above the 0.01 goal); at 30 all are <= 0.008, Lee
+    /// Perry-Smith unchanged (p95 0.27% of eye-chin; flipped 2 -> 11), MakeHuman 4.37% -> 0.93% (its closed lips
+    /// now fitted). A larger maxDistance (0.2, 0.3) as well attached the scans to the wrong geometry (40-60 flips).
+    double maxDistance = 0.1;
+    double rejectFactor = 30.0;
+    double minRejectDistance = 0.02; ///< the median rule never rejects closer than this (relative)
+    unsigned threads = 0;            ///< for the closest-point queries; 0 = the cores; the result does not depend on it
+};
+
+/// One inner iteration.
+struct NonrigidIteration {
+    std::size_t acceptedPairs = 0;
+    double rmsDistance = 0.0;           ///< of accepted pairs, in the units of the face
+    double meanMove = 0.0;              ///< mean vertex move of this iteration's plain step, in the units of the face
+    double energy = 0.0;                ///< E at the start of the iteration (normalised frame)
+    bool extrapolationRejected = false; ///< the last Anderson extrapolation raised E and was replaced by a plain step
+    double querySeconds = 0.0;
+    double factorSeconds = 0.0;
+    double solveSeconds = 0.0;
+};
+
+struct NonrigidStage {
+    double alpha = 0.0;
+    double beta = 0.0;
+    bool converged = false;
+    bool foldRepair = false; ///< a fold-repair round (NonrigidOptions::foldRepairRounds)
+    int factorisations = 0;
+    double seconds = 0.0;
+    std::vector<NonrigidIteration> iterations;
+};
+
+struct NonrigidResult {
+    Positions positions; ///< the deformed template, in the face's frame and units
+    double analyseSeconds = 0.0;
+    double factorNonzeros = 0.0; ///< nonzeros of the Cholesky factor
+    double factorFlops = 0.0;    ///< floating-point operations of one factorisation (0 where the solver does not say)
+    std::vector<NonrigidStage> stages;
+    std::string solver; ///< "cholmod-supernodal" or "eigen-simplicial-ldlt"
+};
+
+/// Deforms `templatePositions` (already rigidly aligned to `target`) onto `target`.
+/// `landmarkVertices[l]` of the template should land on row l of `landmarkTargets`.
+/// @throws InvalidInput when there are no triangles, an index is out of range, a position is not finite, or the
+///         landmark lists differ in length; SolverError when the normal matrix cannot be factorised.
+NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<const Triangle> templateTriangles,
+                                const SurfaceQuery& target, std::span<const std::uint32_t> landmarkVertices,
+                                const Positions& landmarkTargets, const NonrigidOptions& options = {},
+                                Progress* progress = nullptr);
+
+/// Vertices on a boundary edge (an edge of exactly one triangle) of a triangle mesh with `vertexCount` vertices.
+std::vector<bool> boundaryVerticesOf(std::span<const Triangle> triangles, std::size_t vertexCount);
+
+/// The unique undirected edges of a triangle mesh, each (i, j) with i < j, sorted.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> edgesOf(std::span<const Triangle> triangles);
+
+} // namespace facsmap

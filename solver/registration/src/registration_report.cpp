@@ -1,0 +1,179 @@
+#include "facsmap/registration/registration_report.hpp"
+
+#include "facsmap/core/atomic_file.hpp"
+#include "facsmap/core/error.hpp"
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+
+namespace facsmap {
+
+DistanceStats distanceStats(std::span<const double> values) {
+    std::vector<double> v;
+    v.reserve(values.size());
+    for (double d : values) {
+        if (std::isfinite(d)) {
+            v.push_back(d);
+        }
+    }
+    DistanceStats s;
+    s.count = v.size();
+    if (v.empty()) {
+        return s;
+    }
+    double sum = 0.0;
+    double sum2 = 0.0;
+    for (double d : v) {
+        sum += d;
+        sum2 += d * d;
+        s.max = std::max(s.max, d);
+    }
+    s.mean = sum / static_cast<double>(v.size());
+    s.rms = std::sqrt(sum2 / static_cast<double>(v.size()));
+    const auto k = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size()))) - 1;
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+    s.p95 = v[k];
+    return s;
+}
+
+namespace {
+
+nlohmann::json toJson(const DistanceStats& s) {
+    return {{"count", s.count}, {"mean", s.mean}, {"rms", s.rms}, {"p95", s.p95}, {"max", s.max}};
+}
+
+nlohmann::json toJson(const Similarity& t) {
+    nlohmann::json r = nlohmann::json::array();
+    for (int i = 0; i < 3; ++i) {
+        r.push_back({t.rotation(i, 0), t.rotation(i, 1), t.rotation(i, 2)});
+    }
+    return {{"scale", t.scale},
+            {"rotation", r},
+            {"translation", {t.translation.x(), t.translation.y(), t.translation.z()}}};
+}
+
+} // namespace
+
+std::string reportToJson(const RegistrationReport& report) {
+    nlohmann::json j;
+    j["target"] = {{"kind", report.targetKind},
+                   {"units", report.targetUnits},
+                   {"points", report.targetPoints},
+                   {"normals_estimated", report.targetNormalsEstimated}};
+    j["template_vertices"] = report.templateVertices;
+    j["units"] = report.targetUnits.empty() ? "target units" : report.targetUnits;
+    j["rigid"] = {{"landmark_transform", toJson(report.landmarkTransform)},
+                  {"transform", toJson(report.rigidTransform)},
+                  {"icp_iterations", report.icpIterations},
+                  {"icp_pairs", report.icpPairs},
+                  {"icp_rms", report.icpRms}};
+    nlohmann::json stages = nlohmann::json::array();
+    for (const NonrigidStage& s : report.nonrigid.stages) {
+        nlohmann::json its = nlohmann::json::array();
+        for (const NonrigidIteration& it : s.iterations) {
+            its.push_back({{"pairs", it.acceptedPairs},
+                           {"rms", it.rmsDistance},
+                           {"mean_move", it.meanMove},
+                           {"query_s", it.querySeconds},
+                           {"factor_s", it.factorSeconds},
+                           {"solve_s", it.solveSeconds}});
+        }
+        stages.push_back({{"alpha", s.alpha},
+                          {"beta", s.beta},
+                          {"iterations", s.iterations.size()},
+                          {"converged", s.converged},
+                          {"fold_repair", s.foldRepair},
+                          {"factorisations", s.factorisations},
+                          {"seconds", s.seconds},
+                          {"per_iteration", its}});
+    }
+    j["nonrigid"] = {
+        {"solver", report.nonrigid.solver}, {"analyse_s", report.nonrigid.analyseSeconds}, {"stages", stages}};
+    j["timings_s"] = {
+        {"prepare", report.secondsPrepare},
+        {"rigid", report.secondsRigid},
+        {"nonrigid", report.secondsNonrigid},
+        {"report", report.secondsReport},
+        {"total", report.secondsPrepare + report.secondsRigid + report.secondsNonrigid + report.secondsReport}};
+    j["distance"] = toJson(report.distance);
+    j["covered_distance"] = toJson(report.covered);
+    j["target_to_template_distance"] = toJson(report.targetToTemplate);
+    nlohmann::json regions = nlohmann::json::array();
+    for (const RegionDistance& r : report.regions) {
+        regions.push_back({{"name", r.name},
+                           {"ranges", r.ranges},
+                           {"distance", toJson(r.distance)},
+                           {"covered_distance", toJson(r.covered)},
+                           {"target_to_template_distance", toJson(r.targetToTemplate)}});
+    }
+    j["regions"] = regions;
+    nlohmann::json lm = nlohmann::json::object();
+    for (const LandmarkResidual& l : report.landmarks) {
+        lm[l.name] = {{"after_rigid", l.afterRigid}, {"after_nonrigid", l.afterNonrigid}};
+    }
+    j["landmark_residuals"] = lm;
+    j["unmatched_template_landmarks"] = report.unmatchedLandmarks;
+    j["triangles"] = {{"count", report.triangles.triangles},
+                      {"degenerate", report.triangles.degenerate},
+                      {"flipped", report.triangles.flipped}};
+    return j.dump(2);
+}
+
+void writeReportJson(const std::filesystem::path& file, const RegistrationReport& report) {
+    const std::string text = reportToJson(report) + "\n";
+    writeFileAtomically(
+        file, [&](std::ostream& out) { out << text; }, false);
+}
+
+void writeErrorPly(const std::filesystem::path& file, const Mesh& mesh, std::span<const double> distance,
+                   double maxDistance) {
+    if (distance.size() != mesh.vertexCount()) {
+        throw InvalidInput("writeErrorPly: " + std::to_string(distance.size()) + " distances for " +
+                           std::to_string(mesh.vertexCount()) + " vertices");
+    }
+    static_assert(std::endian::native == std::endian::little, "the PLY writer assumes a little-endian host");
+    writeFileAtomically(file, [&](std::ostream& out) {
+        out << "ply\nformat binary_little_endian 1.0\ncomment facsmap conform: distance to the face, green 0 .. red "
+            << maxDistance << "\nelement vertex " << mesh.vertexCount()
+            << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+               "property uchar blue\nproperty float quality\nelement face "
+            << mesh.faces.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+        for (std::size_t i = 0; i < mesh.vertexCount(); ++i) {
+            const auto ii = static_cast<Eigen::Index>(i);
+            const float xyz[3] = {static_cast<float>(mesh.positions(ii, 0)), static_cast<float>(mesh.positions(ii, 1)),
+                                  static_cast<float>(mesh.positions(ii, 2))};
+            unsigned char rgb[3] = {128, 128, 128};
+            const double d = distance[i];
+            if (std::isfinite(d)) {
+                const double t = maxDistance > 0.0 ? std::clamp(d / maxDistance, 0.0, 1.0) : 1.0;
+                rgb[0] = static_cast<unsigned char>(std::lround(255.0 * std::min(1.0, 2.0 * t)));
+                rgb[1] = static_cast<unsigned char>(std::lround(255.0 * std::min(1.0, 2.0 * (1.0 - t))));
+                rgb[2] = 0;
+            }
+            const float quality = static_cast<float>(d);
+            out.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
+            out.write(reinterpret_cast<const char*>(rgb), sizeof rgb);
+            out.write(reinterpret_cast<const char*>(&quality), sizeof quality);
+        }
+        for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+            const auto face = mesh.faces[f];
+            if (face.size() > 255) {
+                throw InvalidInput("writeErrorPly: a face has more than 255 vertices");
+            }
+            const auto count = static_cast<unsigned char>(face.size());
+            out.write(reinterpret_cast<const char*>(&count), 1);
+            for (std::uint32_t v : face) {
+                const auto idx = static_cast<std::int32_t>(v);
+                out.write(reinterpret_cast<const char*>(&idx), sizeof idx);
+            }
+        }
+    });
+}
+
+} // namespace facsmap
