@@ -10,6 +10,7 @@
 #include "bench_dense_target.hpp"
 #include "bench_registry.hpp"
 
+#include "facsmap/core/stopwatch.hpp"
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/context.hpp"
 #include "facsmap/baselines/dense_morph.hpp"
@@ -20,7 +21,6 @@
 #include "facsmap/rig/playback_rig.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdlib>
 #include <cstdio>
 #include <cstring>
@@ -101,10 +101,10 @@ void benchPlayback(BenchEnv& env) {
         };
         // Throughput with frames in flight (wall clock, submit without waiting).
         const int wallFrames = env.quick ? 10 : 40;
-        const auto start = std::chrono::steady_clock::now();
+        const Stopwatch wall;
         for (int k = 0; k < wallFrames; ++k) (void)player.submit(frameTime + 1e-3 * k);
         player.waitIdle();
-        const double wallSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        const double wallSeconds = wall.seconds();
 
         // The copy shader moving the same bytes (half read, half written).
         const auto copyBytes = static_cast<vk::DeviceSize>(player.bytesPerFrame() / 2.0) / 16 * 16;

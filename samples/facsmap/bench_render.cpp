@@ -8,13 +8,13 @@
 #include "bench_dense_target.hpp"
 #include "bench_registry.hpp"
 
+#include "facsmap/core/stopwatch.hpp"
 #include "facsmap/gpu/context.hpp"
 #include "facsmap/render/offscreen_renderer.hpp"
 #include "facsmap/playback/player.hpp"
 #include "facsmap/rig/playback_rig.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <optional>
@@ -92,10 +92,10 @@ void benchRender(BenchEnv& env) {
         for (int k = 0; k < 3; ++k) step(0.6, false);
         drain();
         const int frames = env.quick ? 8 : 40;
-        const auto start = std::chrono::steady_clock::now();
+        const Stopwatch wall;
         for (int k = 0; k < frames; ++k) step(0.3 + 0.6 * k / frames, true);
         drain();
-        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        const double seconds = wall.seconds();
 
         add(spec.name, "fps", frames / seconds, "1/s");
         add(spec.name, "frame_ms", 1e3 * seconds / frames, "ms");

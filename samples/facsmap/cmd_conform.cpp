@@ -2,7 +2,7 @@
 //                 --out DIR
 // Writes DIR/conformed.obj (every template vertex, template order: region vertices conformed, the others moved by
 // the rigid transform so the file keeps the template's vertex count, order and faces), DIR/report.json and
-// DIR/error.ply (the region, coloured by distance to the face) and DIR/error.png (the same drawn on the CPU, front
+// DIR/error.ply (the region, coloured by distance to the face as error.png is) and DIR/error.png (the same drawn on the CPU, front
 // view in the template's frame, viridis 0 .. p95, with a colour bar).
 
 #include "commands.hpp"
@@ -16,6 +16,7 @@
 #include "facsmap/imaging/image_io.hpp"
 #include "facsmap/io/landmarks_json.hpp"
 #include "facsmap/io/mesh_io.hpp"
+#include "facsmap/io/ply_io.hpp"
 #include "facsmap/registration/registration_report.hpp"
 #include "facsmap/core/vertex_region.hpp"
 
@@ -108,7 +109,16 @@ void runConform(const ConformArgs& args) {
         distance.push_back(result.distance[v]);
     }
     const double scaleMax = std::max(result.report.distance.p95, 1e-12);
-    writeErrorPly(out / "error.ply", sub.mesh, distance, scaleMax);
+    {
+        // The same colours as error.png (one colour map for the error data), the distance itself as "quality".
+        PlyWriteOptions ply;
+        ply.doublePrecision = false;
+        ply.comment =
+            "facsmap conform: distance to the face, viridis 0 .. " + std::to_string(scaleMax) + ", grey: none";
+        for (const Rgba8 c : errorColours(distance, scaleMax)) ply.colours.push_back({c.r, c.g, c.b});
+        for (const double d : distance) ply.scalars.push_back(static_cast<float>(d));
+        writePly(out / "error.ply", sub.mesh, ply);
+    }
     {
         // Seen from the front of the template (its +Z), whatever the target's pose: undo the fitted rotation.
         ErrorImageOptions imageOptions;

@@ -13,6 +13,7 @@
 #include "terminal_progress.hpp"
 
 #include "facsmap/core/error.hpp"
+#include "facsmap/core/stopwatch.hpp"
 #include "facsmap/core/atomic_file.hpp"
 #include "facsmap/io/mesh_io.hpp"
 #include "facsmap/io/landmarks_json.hpp"
@@ -22,7 +23,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include <chrono>
 #include <filesystem>
 #include <memory>
 
@@ -56,9 +56,8 @@ nlohmann::json timingsJson(const TransferTimings& t, double readSeconds, double 
 
 void runTransfer(const TransferArgs& args) {
     namespace fs = std::filesystem;
-    using Clock = std::chrono::steady_clock;
     checkOutputDirectory(args.out);
-    const auto readStart = Clock::now();
+    const Stopwatch reading;
     const SourceFace source =
         readSourceFace(args.sourceNeutral, shapeFiles(args.sourceShapes), args.sourceLandmarks, args.threads);
     std::unique_ptr<TemplateFace> templ;
@@ -71,7 +70,7 @@ void runTransfer(const TransferArgs& args) {
     const Mesh target = readMesh(args.target);
     const Landmarks targetLandmarks = readLandmarks(args.targetLandmarks);
     checkLandmarks(targetLandmarks, target, args.targetLandmarks);
-    const double readSeconds = std::chrono::duration<double>(Clock::now() - readStart).count();
+    const double readSeconds = reading.seconds();
 
     TransferPipelineOptions options;
     options.conform.threads = args.threads;
@@ -104,7 +103,7 @@ void runTransfer(const TransferArgs& args) {
         noteUnmatchedLandmarks(result.sourceConform->report, args.sourceLandmarks);
     }
 
-    const auto writeStart = Clock::now();
+    const Stopwatch writing;
     // Written beside --out and moved in once complete: a failed write leaves no rig without its shapes.
     StagedOutput staged(args.out);
     const fs::path& out = staged.path();
@@ -125,7 +124,7 @@ void runTransfer(const TransferArgs& args) {
                         result.rig.shapeNames[k]);
     }
     progress.done();
-    const double writeSeconds = std::chrono::duration<double>(Clock::now() - writeStart).count();
+    const double writeSeconds = writing.seconds();
 
     nlohmann::json report;
     report["target"] = args.target;

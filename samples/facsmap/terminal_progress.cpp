@@ -10,8 +10,8 @@ TerminalProgress::TerminalProgress() : tty_(isatty(STDERR_FILENO) != 0) {}
 
 void TerminalProgress::stage(std::string_view name) {
     stage_ = name;
-    start_ = std::chrono::steady_clock::now();
-    lastDraw_ = {};
+    sinceStage_.restart();
+    lastDrawSeconds_ = -1.0;
     if (tty_) {
         std::fprintf(stderr, "\r\033[K%s ...", stage_.c_str());
     }
@@ -21,17 +21,17 @@ void TerminalProgress::update(double fraction, std::string_view detail) {
     if (!tty_) {
         return; // a log file gets the stage lines only, not hundreds of redraws
     }
-    const auto now = std::chrono::steady_clock::now();
-    if (now - lastDraw_ < std::chrono::milliseconds(100) && fraction < 1.0) {
-        return;
+    const double now = sinceStage_.seconds();
+    if (lastDrawSeconds_ >= 0.0 && now - lastDrawSeconds_ < 0.1 && fraction < 1.0) {
+        return; // at most ten redraws a second
     }
-    lastDraw_ = now;
+    lastDrawSeconds_ = now;
     std::fprintf(stderr, "\r\033[K%s %3.0f%% %.*s", stage_.c_str(), 100.0 * fraction, static_cast<int>(detail.size()),
                  detail.data());
 }
 
 void TerminalProgress::done() {
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double seconds = sinceStage_.seconds();
     if (tty_) {
         std::fprintf(stderr, "\r\033[K%s done (%.2f s)\n", stage_.c_str(), seconds);
     } else {

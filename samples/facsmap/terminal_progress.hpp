@@ -2,8 +2,8 @@
 // Progress drawn on stderr: a redrawn line on a terminal, one line per stage when redirected.
 
 #include "facsmap/core/progress.hpp"
+#include "facsmap/core/stopwatch.hpp"
 
-#include <chrono>
 #include <string>
 
 namespace facsmap::cli {
@@ -18,8 +18,8 @@ class TerminalProgress final : public Progress {
   private:
     bool tty_;
     std::string stage_;
-    std::chrono::steady_clock::time_point start_;
-    std::chrono::steady_clock::time_point lastDraw_;
+    Stopwatch sinceStage_;
+    double lastDrawSeconds_ = -1.0; ///< sinceStage_ at the last redraw; < 0: none yet in this stage
 };
 
 } // namespace facsmap::cli

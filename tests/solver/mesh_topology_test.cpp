@@ -140,3 +140,23 @@ TEST(MeshTopology, PointCloudAndUnitGuesses) {
 
 } // namespace
 } // namespace facsmap
+
+namespace facsmap {
+namespace {
+
+TEST(MeshTopology, TriangleBorderEdgesOfAQuadAndAFan) {
+    // Two triangles of a quad (0 1 2 3) share the diagonal 0-2; a third hangs off edge 2-3 alone.
+    const std::vector<Triangle> triangles = {{0, 1, 2}, {0, 2, 3}, {3, 2, 4}};
+    const auto border = triangleBorderEdges(triangles);
+    ASSERT_EQ(border.size(), 3U);
+    // Triangle 0: edge opposite 0 is 1-2 (border), opposite 1 is 2-0 (diagonal), opposite 2 is 0-1 (border).
+    EXPECT_EQ(border[0], (std::array<bool, 3>{true, false, true}));
+    // Triangle 1: 2-3 is shared with triangle 2, 3-0 border, 0-2 diagonal.
+    EXPECT_EQ(border[1], (std::array<bool, 3>{false, true, false}));
+    // Triangle 2: 2-4 and 4-3 border, 3-2 shared.
+    EXPECT_EQ(border[2], (std::array<bool, 3>{true, true, false}));
+    EXPECT_TRUE(triangleBorderEdges({}).empty());
+}
+
+} // namespace
+} // namespace facsmap

@@ -7,6 +7,9 @@
 
 #include <bit>
 #include <cstring>
+#include <fstream>
+#include <iterator>
+#include <limits>
 
 namespace facsmap {
 namespace {
@@ -179,6 +182,38 @@ TEST(PlyWrite, FloatPrecisionOptionAndLargePolygons) {
     for (int i = 0; i < n; ++i) {
         EXPECT_EQ(back.positions(i, 0), static_cast<double>(static_cast<float>(mesh.positions(i, 0))));
     }
+}
+
+TEST(PlyWrite, VertexColoursAndScalarsInEveryEncoding) {
+    ScratchDir dir("ply");
+    Mesh mesh;
+    mesh.positions.resize(4, 3);
+    mesh.positions << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0.5;
+    mesh.faces.add({0, 1, 2, 3});
+    PlyWriteOptions options;
+    options.colours = {{255, 0, 0}, {0, 255, 0}, {0, 0, 255}, {150, 150, 150}};
+    options.scalars = {0.0f, 0.25f, 0.5f, std::numeric_limits<float>::quiet_NaN()};
+    options.comment = "distance to the face";
+    for (const auto encoding : {PlyWriteOptions::Encoding::Ascii, PlyWriteOptions::Encoding::BinaryLittleEndian,
+                                PlyWriteOptions::Encoding::BinaryBigEndian}) {
+        options.encoding = encoding;
+        writePly(dir / "c.ply", mesh, options);
+        std::ifstream in(dir / "c.ply", std::ios::binary);
+        const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        EXPECT_NE(text.find("comment distance to the face\n"), std::string::npos);
+        EXPECT_NE(text.find("property uchar red\nproperty uchar green\nproperty uchar blue\nproperty float quality\n"),
+                  std::string::npos);
+        // The reader skips the extra properties: the geometry comes back whole.
+        const Mesh back = readPly(dir / "c.ply");
+        EXPECT_EQ(back.faces, mesh.faces);
+        EXPECT_EQ(back.positions, mesh.positions);
+        if (encoding == PlyWriteOptions::Encoding::Ascii) {
+            EXPECT_NE(text.find("1 1 0 0 0 255 0.5\n"), std::string::npos) << text;
+        }
+    }
+    options.colours.pop_back();
+    EXPECT_THROW(writePly(dir / "bad.ply", mesh, options), InvalidInput);
+    EXPECT_FALSE(std::filesystem::exists(dir / "bad.ply"));
 }
 
 } // namespace

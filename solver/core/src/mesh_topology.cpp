@@ -66,6 +66,27 @@ std::vector<Edge> edgesOf(const Faces& faces) {
     return edges;
 }
 
+std::vector<std::array<bool, 3>> triangleBorderEdges(std::span<const Triangle> triangles) {
+    std::vector<std::uint64_t> keys;
+    keys.reserve(3 * triangles.size());
+    auto key = [](std::uint32_t i, std::uint32_t j) {
+        return (static_cast<std::uint64_t>(std::min(i, j)) << 32U) | std::max(i, j);
+    };
+    for (const Triangle& t : triangles) {
+        for (int k = 0; k < 3; ++k) keys.push_back(key(t[(k + 1) % 3], t[(k + 2) % 3]));
+    }
+    std::vector<std::uint64_t> sorted = keys;
+    std::sort(sorted.begin(), sorted.end());
+    std::vector<std::array<bool, 3>> border(triangles.size());
+    for (std::size_t f = 0; f < triangles.size(); ++f) {
+        for (std::size_t k = 0; k < 3; ++k) {
+            const auto [first, last] = std::equal_range(sorted.begin(), sorted.end(), keys[3 * f + k]);
+            border[f][k] = last - first == 1;
+        }
+    }
+    return border;
+}
+
 std::vector<bool> boundaryVertices(const Faces& faces, std::size_t vertexCount) {
     checkRange(faces, vertexCount);
     std::vector<bool> boundary(vertexCount, false);

@@ -1,6 +1,7 @@
 #include "facsmap/geometry/surface_query.hpp"
 
 #include "facsmap/core/error.hpp"
+#include "facsmap/core/mesh_topology.hpp"
 #include "facsmap/geometry/point_normals.hpp"
 #include "facsmap/geometry/detail/kd_tree.hpp"
 #include "facsmap/geometry/detail/spatial_order.hpp"
@@ -11,7 +12,6 @@
 #include <cmath>
 #include <limits>
 #include <string>
-#include <unordered_map>
 
 namespace facsmap {
 
@@ -123,27 +123,13 @@ TriangleMeshQuery::TriangleMeshQuery(Positions positions, std::vector<Triangle> 
         m.centroids.row(static_cast<Eigen::Index>(f)) = g;
         m.radius[f] = std::max({(a - g).norm(), (b - g).norm(), (c - g).norm()});
     }
-    // Boundary edges: used by exactly one triangle (quad diagonals are used twice and so are interior).
-    std::unordered_map<std::uint64_t, int> edgeUse;
-    edgeUse.reserve(tc * 3);
-    auto key = [](std::uint32_t i, std::uint32_t j) {
-        return (static_cast<std::uint64_t>(std::min(i, j)) << 32) | std::max(i, j);
-    };
-    for (const Triangle& t : m.triangles) {
-        for (int k = 0; k < 3; ++k) {
-            ++edgeUse[key(t[(k + 1) % 3], t[(k + 2) % 3])];
-        }
-    }
+    m.boundaryEdge = triangleBorderEdges(m.triangles);
     m.boundaryVertex.assign(n, false);
-    m.boundaryEdge.resize(tc);
     for (std::size_t f = 0; f < tc; ++f) {
-        const Triangle& t = m.triangles[f];
         for (int k = 0; k < 3; ++k) {
-            const bool b = edgeUse[key(t[(k + 1) % 3], t[(k + 2) % 3])] == 1;
-            m.boundaryEdge[f][static_cast<std::size_t>(k)] = b;
-            if (b) {
-                m.boundaryVertex[t[(k + 1) % 3]] = true;
-                m.boundaryVertex[t[(k + 2) % 3]] = true;
+            if (m.boundaryEdge[f][static_cast<std::size_t>(k)]) {
+                m.boundaryVertex[m.triangles[f][(k + 1) % 3]] = true;
+                m.boundaryVertex[m.triangles[f][(k + 2) % 3]] = true;
             }
         }
     }

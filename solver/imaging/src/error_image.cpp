@@ -10,6 +10,14 @@
 
 namespace facsmap {
 
+std::vector<Rgba8> errorColours(std::span<const double> distance, double maxDistance) {
+    std::vector<Rgba8> colours(distance.size());
+    for (std::size_t i = 0; i < colours.size(); ++i) {
+        colours[i] = std::isfinite(distance[i]) ? heatColourOf(distance[i], maxDistance) : Rgba8{150, 150, 150, 255};
+    }
+    return colours;
+}
+
 Image renderErrorImage(const Mesh& mesh, std::span<const double> distance, double maxDistance,
                        const ErrorImageOptions& options) {
     if (distance.size() != mesh.vertexCount()) {
@@ -24,10 +32,7 @@ Image renderErrorImage(const Mesh& mesh, std::span<const double> distance, doubl
     }
     const Rgba8 background{255, 255, 255, 255};
     const Rgba8 ink{20, 20, 20, 255};
-    std::vector<Rgba8> colours(mesh.vertexCount());
-    for (std::size_t i = 0; i < colours.size(); ++i) {
-        colours[i] = std::isfinite(distance[i]) ? heatColourOf(distance[i], maxDistance) : Rgba8{150, 150, 150, 255};
-    }
+    const std::vector<Rgba8> colours = errorColours(distance, maxDistance);
     const std::vector<Triangle> triangles = mesh.triangles();
     const OrthographicCamera camera =
         frameOrthographic(mesh.positions, {}, options.view, options.size, options.size, 0.04);

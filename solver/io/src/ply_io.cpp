@@ -448,6 +448,14 @@ void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWrit
     using Encoding = PlyWriteOptions::Encoding;
     const bool hasNormals = mesh.normals.rows() != 0;
     const bool hasTex = mesh.texcoords.rows() != 0;
+    const bool hasColours = !options.colours.empty();
+    const bool hasScalars = !options.scalars.empty();
+    if ((hasColours && options.colours.size() != mesh.vertexCount()) ||
+        (hasScalars && options.scalars.size() != mesh.vertexCount())) {
+        throw InvalidInput(file.string() + ": " + std::to_string(options.colours.size()) + " colours and " +
+                           std::to_string(options.scalars.size()) + " scalars for " +
+                           std::to_string(mesh.vertexCount()) + " vertices (each must be 0 or one per vertex)");
+    }
     std::size_t maxArity = 0;
     for (std::size_t f = 0; f < mesh.faces.size(); ++f) maxArity = std::max(maxArity, mesh.faces.arity(f));
     const bool byteCount = maxArity <= 255;
@@ -457,7 +465,8 @@ void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWrit
     out += options.encoding == Encoding::Ascii                ? "ascii"
            : options.encoding == Encoding::BinaryLittleEndian ? "binary_little_endian"
                                                               : "binary_big_endian";
-    out += " 1.0\ncomment written by facsmap\nelement vertex " + std::to_string(mesh.vertexCount()) + "\n";
+    out += " 1.0\ncomment " + (options.comment.empty() ? std::string("written by facsmap") : options.comment) +
+           "\nelement vertex " + std::to_string(mesh.vertexCount()) + "\n";
     for (const char* name : {"x", "y", "z"}) out += std::string("property ") + real + " " + name + "\n";
     if (hasNormals) {
         for (const char* name : {"nx", "ny", "nz"}) out += std::string("property ") + real + " " + name + "\n";
@@ -465,6 +474,8 @@ void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWrit
     if (hasTex) {
         for (const char* name : {"u", "v"}) out += std::string("property ") + real + " " + name + "\n";
     }
+    if (hasColours) out += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+    if (hasScalars) out += "property float " + options.scalarName + "\n";
     if (!mesh.faces.empty()) {
         out += "element face " + std::to_string(mesh.faces.size()) + "\n";
         out += std::string("property list ") + (byteCount ? "uchar" : "uint") + " uint vertex_indices\n";
@@ -512,6 +523,26 @@ void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWrit
             for (int k = 0; k < 3; ++k) putReal(mesh.normals(v, k));
         if (hasTex)
             for (int k = 0; k < 2; ++k) putReal(mesh.texcoords(v, k));
+        const auto vi = static_cast<std::size_t>(v);
+        if (hasColours) {
+            for (const std::uint8_t channel : options.colours[vi]) {
+                if (options.encoding == Encoding::Ascii)
+                    out += std::to_string(channel) + ' ';
+                else
+                    putRaw(&channel, 1);
+            }
+        }
+        if (hasScalars) {
+            const float scalar = options.scalars[vi];
+            if (options.encoding == Encoding::Ascii) {
+                char buffer[32];
+                const auto [ptr, ec] = std::to_chars(buffer, buffer + 32, scalar);
+                out.append(buffer, ptr);
+                out += ' ';
+            } else {
+                putRaw(&scalar, sizeof scalar);
+            }
+        }
         if (options.encoding == Encoding::Ascii) out.back() = '\n';
     }
     for (std::size_t f = 0; f < mesh.faces.size(); ++f) {

@@ -131,49 +131,4 @@ void writeReportJson(const std::filesystem::path& file, const RegistrationReport
         file, [&](std::ostream& out) { out << text; }, false);
 }
 
-void writeErrorPly(const std::filesystem::path& file, const Mesh& mesh, std::span<const double> distance,
-                   double maxDistance) {
-    if (distance.size() != mesh.vertexCount()) {
-        throw InvalidInput("writeErrorPly: " + std::to_string(distance.size()) + " distances for " +
-                           std::to_string(mesh.vertexCount()) + " vertices");
-    }
-    static_assert(std::endian::native == std::endian::little, "the PLY writer assumes a little-endian host");
-    writeFileAtomically(file, [&](std::ostream& out) {
-        out << "ply\nformat binary_little_endian 1.0\ncomment facsmap conform: distance to the face, green 0 .. red "
-            << maxDistance << "\nelement vertex " << mesh.vertexCount()
-            << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
-               "property uchar blue\nproperty float quality\nelement face "
-            << mesh.faces.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
-        for (std::size_t i = 0; i < mesh.vertexCount(); ++i) {
-            const auto ii = static_cast<Eigen::Index>(i);
-            const float xyz[3] = {static_cast<float>(mesh.positions(ii, 0)), static_cast<float>(mesh.positions(ii, 1)),
-                                  static_cast<float>(mesh.positions(ii, 2))};
-            unsigned char rgb[3] = {128, 128, 128};
-            const double d = distance[i];
-            if (std::isfinite(d)) {
-                const double t = maxDistance > 0.0 ? std::clamp(d / maxDistance, 0.0, 1.0) : 1.0;
-                rgb[0] = static_cast<unsigned char>(std::lround(255.0 * std::min(1.0, 2.0 * t)));
-                rgb[1] = static_cast<unsigned char>(std::lround(255.0 * std::min(1.0, 2.0 * (1.0 - t))));
-                rgb[2] = 0;
-            }
-            const float quality = static_cast<float>(d);
-            out.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
-            out.write(reinterpret_cast<const char*>(rgb), sizeof rgb);
-            out.write(reinterpret_cast<const char*>(&quality), sizeof quality);
-        }
-        for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
-            const auto face = mesh.faces[f];
-            if (face.size() > 255) {
-                throw InvalidInput("writeErrorPly: a face has more than 255 vertices");
-            }
-            const auto count = static_cast<unsigned char>(face.size());
-            out.write(reinterpret_cast<const char*>(&count), 1);
-            for (std::uint32_t v : face) {
-                const auto idx = static_cast<std::int32_t>(v);
-                out.write(reinterpret_cast<const char*>(&idx), sizeof idx);
-            }
-        }
-    });
-}
-
 } // namespace facsmap

@@ -5,9 +5,11 @@
 
 #include "facsmap/core/mesh.hpp"
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -26,6 +28,10 @@ std::vector<Edge> edgesOf(const Faces& faces);
 /// Per vertex: true when it lies on a boundary edge (an edge used by exactly one face).
 /// @throws InvalidInput when a face uses a vertex >= vertexCount.
 std::vector<bool> boundaryVertices(const Faces& faces, std::size_t vertexCount);
+
+/// For each triangle, which of its edges lie on the border of the triangle set: used by exactly one triangle (edge
+/// k is the one opposite corner k, from corner k+1 to k+2). A quad's diagonal is used twice and so is interior.
+std::vector<std::array<bool, 3>> triangleBorderEdges(std::span<const Triangle> triangles);
 
 /// Vertex-to-vertex adjacency over face edges in compressed form: the neighbours of v are
 /// neighbours[offsets[v] .. offsets[v+1]), sorted ascending, without duplicates.

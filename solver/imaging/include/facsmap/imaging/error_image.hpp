@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include <span>
+#include <vector>
 #include <string>
 
 namespace facsmap {
@@ -22,6 +23,10 @@ struct ErrorImageOptions {
     std::string units;   ///< printed after the scale ("cm"); may be empty
     std::string caption; ///< printed above the bar (e.g. "RMS 0.12 P95 0.3"); may be empty
 };
+
+/// The colour of each distance as the figure and the error PLY show it: heatColourOf(d, maxDistance), grey where d
+/// is not finite.
+std::vector<Rgba8> errorColours(std::span<const double> distance, double maxDistance);
 
 /// Renders `mesh` (its faces triangulated) coloured by `distance` (one per vertex; NaN = none) scaled to maxDistance.
 /// @throws InvalidInput when distance.size() != mesh.vertexCount(), the mesh has no faces, or size < 64.

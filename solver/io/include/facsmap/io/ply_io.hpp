@@ -8,7 +8,11 @@
 
 #include "facsmap/core/mesh.hpp"
 
+#include <array>
+#include <cstdint>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 namespace facsmap {
 
@@ -17,6 +21,14 @@ struct PlyWriteOptions {
     Encoding encoding = Encoding::BinaryLittleEndian;
     /// double coordinates keep every bit; float halves the file for display-only output.
     bool doublePrecision = true;
+    /// Optional per-vertex colour (red, green, blue as uchar properties): empty, or one per vertex.
+    std::vector<std::array<std::uint8_t, 3>> colours;
+    /// Optional per-vertex scalar written as a float property named `scalarName` (MeshLab reads "quality"): empty,
+    /// or one per vertex.
+    std::vector<float> scalars;
+    std::string scalarName = "quality";
+    /// A comment line for the header (e.g. what the colours mean); "written by facsmap" when empty.
+    std::string comment;
 };
 
 /// Reads a PLY file.
@@ -25,8 +37,10 @@ struct PlyWriteOptions {
 ///         truncated data, NaN/inf coordinates, face indices out of range or negative, faces with < 3 vertices.
 Mesh readPly(const std::filesystem::path& file);
 
-/// Writes `mesh` as PLY ("vertex": x y z [nx ny nz]; "face": list uchar|uint vertex_indices).
-/// @throws InvalidInput when the mesh fails Mesh::validate; @throws IoError when the file cannot be written.
+/// Writes `mesh` as PLY ("vertex": x y z [nx ny nz] [u v] [red green blue] [scalar]; "face": list uchar|uint
+/// vertex_indices).
+/// @throws InvalidInput when the mesh fails Mesh::validate or colours / scalars are neither empty nor one per
+///         vertex; @throws IoError when the file cannot be written.
 void writePly(const std::filesystem::path& file, const Mesh& mesh, const PlyWriteOptions& options = {});
 
 } // namespace facsmap

@@ -81,10 +81,4 @@ std::string reportToJson(const RegistrationReport& report);
 /// Writes reportToJson atomically. @throws IoError naming the file.
 void writeReportJson(const std::filesystem::path& file, const RegistrationReport& report);
 
-/// Writes a binary PLY of `mesh` with per-vertex red/green/blue colours: green at distance 0 through yellow
-/// to red at `maxDistance` and beyond; vertices with a non-finite distance are grey. Also stores the distance
-/// as a float property "quality". @throws IoError naming the file; InvalidInput when sizes differ.
-void writeErrorPly(const std::filesystem::path& file, const Mesh& mesh, std::span<const double> distance,
-                   double maxDistance);
-
 } // namespace facsmap
