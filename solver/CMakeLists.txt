@@ -1,5 +1,5 @@
 # The CPU side, no Vulkan, as modules by kind of code (docs/ARCHITECTURE.md holds the table of modules and the edges
-# between them that tests/layering_test.cpp checks). Each module is a static library facsmap_<name> (alias
+# between them that tests/layering/layering_test.cpp checks). Each module is a static library facsmap_<name> (alias
 # facsmap::<name>) with its own include root <facsmap/<name>/...>; headers under detail/ are shared between modules
 # but are not installed. facsmap_solver is the umbrella of them all; fixtures is for tests, benches and the demo only.
 

@@ -1,6 +1,7 @@
 #pragma once
-// Dense benchmark targets shared by the GPU benches (bench_playback.cpp, bench_render.cpp): the ICT-FaceKit skin region (vertices 0..11247) with its 35 expression shapes when the shared data is
-// there, else the synthetic face and its shapes; one AU per shape, all driven by curves that peak at t = 0.6 s.
+// Dense benchmark targets shared by the GPU benches (bench_playback.cpp, bench_render.cpp): the ICT-FaceKit skin region
+// (vertices 0..11247) with its 35 expression shapes when the shared data is there, else the synthetic face and its
+// shapes; one AU per shape, all driven by curves that peak at t = 0.6 s.
 
 #include "bench_harness.hpp"
 
@@ -29,7 +30,7 @@ std::vector<ActionUnit> onePerShapeAus(const BenchTemplate& templ);
 /// A curve for each of `aus` AUs, all active at t = 0.6 s.
 std::vector<PackedCurve> allActiveBenchCurves(std::size_t aus);
 
-/// A point-cloud rig of `points` samples bound to the template (solver/sampled_rig.hpp, seed 11).
+/// A point-cloud rig of `points` samples bound to the template (facsmap/fixtures/sampled_rig.hpp, seed 11).
 Rig denseBenchRig(const BenchTemplate& templ, std::size_t points);
 
 } // namespace facsmap::cli

@@ -1,6 +1,7 @@
 #pragma once
 // The machinery behind `facsmap bench`: timings come from Google Benchmark (real or manual time, the
-// latter for GPU timestamps), figures are printed as the JSON lines of docs/ARCHITECTURE.md or as a table.
+// latter for GPU timestamps), figures are printed as JSON lines (bench, case, metric, value, unit, device: the rows
+// of the README's performance table) or as a table.
 
 #include <benchmark/benchmark.h>
 

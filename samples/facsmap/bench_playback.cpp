@@ -1,7 +1,7 @@
-// facsmap bench playback: the Player (engine/player.hpp) on dense targets of 100k, 1M and 4M vertices bound to a
-// template with 35 AUs all active. Per case: GPU time per frame (timestamps, median), fps, bytes moved per frame,
-// bandwidth against memcpy and against a plain vec4 copy shader moving the same bytes (same run), the speedup over
-// a naive dense morph-target blend (every AU on every dense vertex, normals too) and over the CPU reference frame
+// facsmap bench playback: the Player (facsmap/playback/player.hpp) on dense targets of 100k, 1M and 4M vertices bound
+// to a template with 35 AUs all active. Per case: GPU time per frame (timestamps, median), fps, bytes moved per frame,
+// bandwidth against memcpy and against a plain vec4 copy shader moving the same bytes (same run), the speedup over a
+// naive dense morph-target blend (every AU on every dense vertex, normals too) and over the CPU reference frame
 // (frame_reference.hpp, all cores), and the rig's size against the dense morph targets.
 // Template and dense targets: bench_dense_target.hpp (ICT-FaceKit skin with its 35 shapes, one AU per shape, all
 // active; the synthetic face without the shared data).

@@ -1,9 +1,9 @@
-// facsmap bench render: the OffscreenRenderer (engine/offscreen_renderer.hpp) drawing Player frames of a dense
-// target straight from the player's output buffer, 1024 x 1024, 4x MSAA, readback included (PNG writing is not).
-// The target is a sampled point cloud (bench_dense_target.hpp: ICT skin template with 35 AUs when the data is there,
-// else the synthetic face), drawn as splats. Frames are pipelined as an application would run them: frame i+1 is
-// played and drawn while the CPU copies frame i's pixels out. Reported: wall-clock fps of that loop and the GPU
-// milliseconds (timestamps, medians) of playback, draw (render pass with the MSAA resolve) and readback (the copy).
+// facsmap bench render: the OffscreenRenderer (facsmap/render/offscreen_renderer.hpp) drawing Player frames of a dense
+// target straight from the player's output buffer, 1024 x 1024, 4x MSAA, readback included (PNG writing is not). The
+// target is a sampled point cloud (bench_dense_target.hpp: ICT skin template with 35 AUs when the data is there, else
+// the synthetic face), drawn as splats. Frames are pipelined as an application would run them: frame i+1 is played and
+// drawn while the CPU copies frame i's pixels out. Reported: wall-clock fps of that loop and the GPU milliseconds
+// (timestamps, medians) of playback, draw (render pass with the MSAA resolve) and readback (the copy).
 
 #include "bench_dense_target.hpp"
 #include "bench_registry.hpp"

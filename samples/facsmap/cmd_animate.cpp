@@ -1,8 +1,8 @@
 // facsmap animate RIG --recipe NAME|FILE [--fps 30] --out DIR [--format obj|ply|glb]
-// Plays the recipe on the GPU (engine/player.hpp) and writes DIR/frame_0000.obj ... : the dense target with its own
-// faces and vertex order, positions and normals of each frame (play_to_files.cpp). Each file is written atomically.
-// --format glb writes one binary glTF instead (no GPU: solver/gltf_export.hpp): the rig's morph targets and the recipe
-// as their weights animation, to --out itself when it ends in .glb, else to DIR/<recipe>.glb.
+// Plays the recipe on the GPU (facsmap/playback/player.hpp) and writes DIR/frame_0000.obj ... : the dense target with
+// its own faces and vertex order, positions and normals of each frame (play_to_files.cpp). Each file is written
+// atomically. --format glb writes one binary glTF instead (no GPU: facsmap/export/gltf_export.hpp): the rig's morph
+// targets and the recipe as their weights animation, to --out itself when it ends in .glb, else to DIR/<recipe>.glb.
 
 #include "commands.hpp"
 #include "gltf_summary.hpp"

@@ -1,6 +1,7 @@
 // facsmap export RIG --out FILE.glb [--recipe NAME|FILE.json] [--fps 30] [--units U] [--epsilon E]
-// Writes the rig as binary glTF 2.0 (solver/gltf_export.hpp): the dense target in metres, one morph target per AU
-// (the AU at weight 1, exactly as playback gives it) and, with a recipe, its animation of the morph weights. CPU only.
+// Writes the rig as binary glTF 2.0 (facsmap/export/gltf_export.hpp), on the CPU only: the dense target in metres, one
+// morph target per AU (the AU at weight 1, exactly as playback gives it) and, with a recipe, its animation of the
+// morph weights.
 
 #include "commands.hpp"
 #include "gltf_summary.hpp"

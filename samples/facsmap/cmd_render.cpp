@@ -2,8 +2,8 @@
 //                [--fps 30] [--background R,G,B] [--mp4] [--peak | --at SECONDS] [--landmarks FILE]
 // facsmap render RIG --contact-sheet [--recipe A,B,...] --out DIR [--size 256x256] [--columns N]
 //
-// Headless rendering: the Player (engine/player.hpp) writes each frame into its own device buffer and the
-// OffscreenRenderer (engine/offscreen_renderer.hpp) draws straight from that buffer, waiting on a semaphore the
+// Headless rendering: the Player (facsmap/playback/player.hpp) writes each frame into its own device buffer and the
+// OffscreenRenderer (facsmap/render/offscreen_renderer.hpp) draws straight from that buffer, waiting on a semaphore the
 // player's submit signals, so no vertex ever crosses to the CPU. Only the pixels come back; they go to an
 // AsyncPngWriter, whose worker threads run zlib while the next frame renders. Frames are DIR/frame_00000.png ...
 // Renders are pipelined: frame k is drawn while the pixels of frame k-1 are copied out.

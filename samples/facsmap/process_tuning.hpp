@@ -8,8 +8,7 @@ namespace facsmap::cli {
 /// Why: on the virtual machines facsmap is built and benchmarked on, the first touch of a fresh 4 KiB page costs about
 /// 20 us (100 MB of fresh memory: ~500 ms to touch, ~9 ms to touch again). glibc serves every block over its mmap
 /// threshold (128 KiB at first, at most 32 MiB) with fresh pages and unmaps it on free, so a loop that allocates a
-/// 10 MB workspace per call pays the faults on every call. Back-to-back A/B runs of `facsmap bench transfer --quick`
-/// on a loaded 2-core VM: all 35 AUs 547 -> 110 ms and 425 -> 220 ms, build + factor 88 -> 34 ms.
+/// 10 MB workspace per call pays the faults on every call: all 35 AUs of a transfer took 2-5x longer (docs/tuning.md).
 /// The cost is resident memory the process keeps until it exits, bounded by its own peak.
 void keepFreedMemory();
 
@@ -17,9 +16,8 @@ void keepFreedMemory();
 /// OPENBLAS_NUM_THREADS. Does nothing with another BLAS.
 ///
 /// Why: the sparse factorisations here are of ~45k unknowns with small supernodes; OpenBLAS's threads then spend
-/// their time spinning in sched_yield between calls and take a core from facsmap's own parallel loops. Quiet 2-core
-/// machine, back to back: `facsmap bench conform` ICT mesh 3.65 -> 3.33 s, 1M cloud 6.52 -> 6.01 s; the whole
-/// `facsmap transfer` onto the Lee Perry-Smith head 6.05 / 5.62 -> 5.30 / 5.31 s (system time 3.1 -> 1.0 s).
+/// their time spinning in sched_yield between calls and take a core from facsmap's own parallel loops (conform and
+/// the whole transfer 6-14% slower on 2 cores, docs/tuning.md).
 /// It also keeps results independent of the core count: OpenBLAS splits its work by thread, and a rig made with two
 /// BLAS threads differs (md5) from one made with one. (OpenBLAS also picks its kernels by CPU model, so bit-identical
 /// results across CPU models are not promised by this alone.)

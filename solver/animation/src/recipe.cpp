@@ -34,9 +34,10 @@ std::string joined(std::span<const std::string> names) {
 int auNumber(std::string_view name) { return std::stoi(std::string(name.substr(2))); }
 
 // ---- Built-in recipes ----------------------------------------------------------------------------------------------
-// EMFACS prototypes (docs/METHOD.md). Hand-set timings for a ~2 s performance: onsets staggered by 0.05-0.15 s in the order
-// the muscles usually recruit (e.g. AU6 follows AU12 in a Duchenne smile; the eyes open before the jaw drops in
-// surprise), sad expressions slower (acceleration < 1), surprise and fear fast (acceleration > 1).
+// EMFACS prototypes (docs/METHOD.md section 4). Hand-set timings for a ~2 s performance: onsets staggered by
+// 0.05-0.15 s in the order the muscles usually recruit (e.g. AU6 follows AU12 in a Duchenne smile; the eyes open
+// before the jaw drops in surprise), sad expressions slower (acceleration < 1), surprise and fear fast
+// (acceleration > 1).
 
 AuEvent ev(const char* au, double onset, double acceleration, double amplitude, double peak, double deceleration,
            double offset, double sustain) {

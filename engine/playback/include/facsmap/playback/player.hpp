@@ -1,9 +1,9 @@
 #pragma once
 /// @file
-/// Player: real-time playback of a rig on the GPU. Per frame, entirely on the device: every AU curve of the recipe
-/// is evaluated at time t, AU weights become shape weights, the template displacements are blended, the template
-/// normals recomputed, and every dense target vertex is mapped through its binding (solver/playback_rig.hpp has the
-/// formulas; solver/frame_reference.hpp is the CPU reference of the same frame).
+/// Player: real-time playback of a rig on the GPU. Per frame, entirely on the device: every AU curve of the recipe is
+/// evaluated at time t, AU weights become shape weights, the template displacements are blended, the template normals
+/// recomputed, and every dense target vertex is mapped through its binding (facsmap/rig/playback_rig.hpp has the
+/// formulas; facsmap/rig/frame_reference.hpp is the CPU reference of the same frame).
 ///
 /// The map step reads records, triangle corners and its block list through uniform texel buffers (lavapipe fetches
 /// texels for all lanes at once but loads storage buffers lane by lane; dense records are chunked to fit both

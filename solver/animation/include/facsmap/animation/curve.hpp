@@ -4,7 +4,8 @@
 /// Jack et al. (2012) (onset latency, acceleration, peak amplitude, peak latency, deceleration, offset latency),
 /// plus the later seventh, sustainment.
 ///
-/// THE READING OF THE PARAMETERS BELOW IS OURS (facsmap's); the papers do not publish the exact construction.
+/// THE READING OF THE PARAMETERS BELOW IS OURS (facsmap's); the papers do not publish the exact construction
+/// (docs/METHOD.md section 4).
 ///
 /// Control points, times in seconds relative to the curve's start:
 ///   (0, 0), (onset, 0), (peak, A), (peak + sustainment, A), (offset, 0), (T, 0).

@@ -58,7 +58,7 @@ void validateRecipe(const Recipe& recipe);
 /// The names of the built-in recipes: anger, disgust, fear, happiness, sadness, surprise.
 std::vector<std::string> builtinRecipeNames();
 
-/// A built-in recipe: the EMFACS prototypes of docs/METHOD.md, each a ~2 s performance with staggered onsets.
+/// A built-in recipe: the EMFACS prototypes of docs/METHOD.md section 4, each a ~2 s performance with staggered onsets.
 /// @throws InvalidInput for an unknown name (the message lists the built-ins).
 Recipe builtinRecipe(std::string_view name);
 

@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// Discrete differential geometry on a triangle mesh (Meyer, Desbrun, Schroeder and Barr 2003):
-/// ordered 1-ring neighbourhoods, the cotangent Laplacian, mixed Voronoi areas and the mean curvature normal. Used by deviation transfer (docs/METHOD.md section 2) and binding (section 3).
+/// ordered 1-ring neighbourhoods, the cotangent Laplacian, mixed Voronoi areas and the mean curvature normal. Used by
+/// deviation transfer (docs/METHOD.md section 2) and binding (section 3).
 
 #include "facsmap/core/mesh.hpp"
 #include "facsmap/geometry/point_normals.hpp"
@@ -55,8 +56,9 @@ Eigen::SparseMatrix<double> cotangentLaplacian(const Positions& positions, std::
 /// quarter of the area for obtuse ones; degenerate triangles give a third of their (tiny) area to each corner.
 Eigen::VectorXd mixedVoronoiAreas(const Positions& positions, std::span<const Triangle> triangles);
 
-/// Mean curvature normal H n per vertex, (L x)_i / (2 A_i) (Meyer 2003, eq. 8). For a sphere of radius r it has length 1/r
-/// and points outward. Zero for a vertex with zero area. Uses options.maxCotangent only (never clamps edge weights). Meaningless on boundary vertices (an open fan).
+/// Mean curvature normal H n per vertex, (L x)_i / (2 A_i) (Meyer 2003, eq. 8). For a sphere of radius r it has length
+/// 1/r and points outward. Zero for a vertex with zero area. Uses options.maxCotangent only (never clamps edge
+/// weights). Meaningless on boundary vertices (an open fan).
 Positions meanCurvatureNormals(const Positions& positions, std::span<const Triangle> triangles,
                                const CotangentOptions& options = {});
 

@@ -5,7 +5,8 @@
 ///
 /// The reader is our own (std::from_chars, correctly rounded) rather than tinyobjloader: tinyobjloader 2.0rc10
 /// parses numbers with its own, not correctly rounded routine, which would break the bit-exact round trip of the
-/// shortest-digit numbers our writer prints, and it reports no line numbers for the malformed input we must reject.
+/// shortest-digit numbers our writer prints, and it reports no line numbers for the malformed input we must reject
+/// (the measurements: docs/METHOD.md, "Reading the inputs").
 
 #include "facsmap/core/mesh.hpp"
 

@@ -3,7 +3,7 @@
 /// The whole transfer of one source onto one target (docs/ARCHITECTURE.md data flow), shared by `facsmap transfer` and
 /// `facsmap demo`: conform the template to the target (and to the source when the template is not the source),
 /// read every source AU frame in template space, transfer them with one prefactored solve, bind the dense target
-/// to the conformed template, and assemble the Rig.
+/// to the conformed template, and assemble the Rig (docs/METHOD.md sections 1-3).
 
 #include "facsmap/registration/conform.hpp"
 #include "facsmap/transfer/deviation_transfer.hpp"

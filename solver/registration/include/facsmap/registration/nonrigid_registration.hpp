@@ -29,37 +29,30 @@
 namespace facsmap {
 
 struct NonrigidOptions {
-    /// alpha per outer stage, stiff to soft (docs/METHOD.md section 1). Six stages rather than docs/METHOD.md's eight
-    /// (50, 20, 5, 2, 0.8, 0.5, 0.35, 0.2): every stage costs a factorisation, and with Anderson acceleration
-    /// the six reach the same fit. Measured on ICT skin -> ICT identity mesh (cm): eight stages, 15 plain
-    /// iterations: correspondence RMS 0.102, near landmarks 0.094, surface 0.0048 (94 iterations, 8
-    /// factorisations); these six, 8 accelerated iterations: 0.098, 0.093, 0.0048 (42, 6). Five stages
-    /// (50, 5, 0.8, 0.35, 0.2) lost accuracy near the landmarks (0.108).
+    /// alpha per outer stage, stiff to soft, in the frame normalised to the template's RMS radius (docs/METHOD.md
+    /// section 1). Every stage costs a factorisation; with Anderson acceleration these six reach the fit of the eight
+    /// first used (docs/tuning.md).
     std::vector<double> stiffness{50, 5, 2, 0.8, 0.5, 0.2};
     double gamma = 1.0;           ///< weight of the translation part in the stiffness term
     double landmarkWeight = 10.0; ///< beta in the first stage; scaled down with alpha afterwards ...
     double landmarkFloor = 2.0;   ///< ... but never below this
-    /// Cap of inner iterations per stage. Was 15, where every stage but the last two stopped (plain steps shrink
-    /// by about 0.85 per iteration); with Anderson acceleration 8 gave the same fit as 15 (correspondence RMS
-    /// 0.0998 vs 0.0935 cm on ICT, both better than 15 plain steps' 0.102) for 52 instead of 74 iterations.
+    /// Cap of inner iterations per stage; with Anderson acceleration 8 fit as well as 15 (docs/tuning.md).
     int maxInnerIterations = 8;
     /// Refactor within a stage when more than this share of the pairs changed acceptance since the last
-    /// factorisation (the matrix depends only on which pairs are accepted). Each factorisation costs as much as
-    /// several iterations; on ICT -> Lee Perry-Smith 0.1 cut them from 20 to 8 and lowered the final RMS distance
-    /// (1.35 -> 1.01 mm): pairs gained since the factorisation join at the next stage instead of every iteration.
+    /// factorisation (the matrix depends only on which pairs are accepted); pairs gained in between join at the next
+    /// stage. A factorisation costs as much as several iterations (docs/tuning.md).
     double refactorShare = 0.1;
     /// A stage has converged when the mean vertex move of an iteration is below this (relative to the template's
     /// RMS radius).
     double convergence = 2e-5;
-    /// Steps of history for Anderson acceleration of the inner loop (0 = plain ICP steps). On ICT with the old
-    /// eight stages: 6 plain iterations a stage gave correspondence RMS 0.122 cm, 8 accelerated ones 0.100.
+    /// Steps of history for Anderson acceleration of the inner loop (0 = plain ICP steps; docs/tuning.md).
     int andersonDepth = 5;
     double maxNormalAngleDegrees = 60.0;  ///< pairs whose normals differ more are rejected
     double holeNormalAngleDegrees = 30.0; ///< the same, for vertices within holeRings of a template boundary
     /// Compare normals up to sign (|n.m|): for targets whose normals have no trustworthy sign, such as PCA
     /// normals of a point cloud (conformTemplate sets it when it estimates them). Their sign comes from the
-    /// roughly aligned template's nearest point, which in folds (an ICT identity's ear) lies on the wrong side:
-    /// the signed test then rejected whole patches, which floated 0.3-0.4 cm off the surface on stiffness.
+    /// roughly aligned template's nearest point, which in folds (an ear) lies on the wrong side, and the signed test
+    /// would reject whole patches there (docs/tuning.md).
     bool unsignedTargetNormals = false;
     int holeRings = 2;
     double holeStiffness = 4.0; ///< stiffness multiplier (squared weight) of edges within holeRings of a boundary
@@ -67,20 +60,15 @@ struct NonrigidOptions {
     /// edges within foldRings of their vertices foldStiffness times stiffer, and the affines within foldRings + 2
     /// are solved again with the others held (the last stage's alpha and inner iterations, a small system), up to
     /// foldRepairRounds times (0 = never). Folds sit where the template's triangles are smaller than the fit's
-    /// sliding: the mouth corners. Measured flipped triangles without / with: ICT identity mesh 2 / 0, its 200k
-    /// cloud 4 / 0, Lee Perry-Smith 27 / 2, MediaPipe portrait 9 / 9 (with rejectFactor 10), at 0.03-0.05 s a round. Larger rings
-    /// (1) or milder stiffening (4) repaired more of Lee Perry-Smith but moved its mouth corners enough to tear
-    /// the lip seam under jawOpen (transfer_quality_test's spike score 11-32 against 0-4).
+    /// sliding: the mouth corners. Wider rings or milder stiffening repair more folds but tear the lip seam of a
+    /// closed-mouth scan (docs/tuning.md).
     int foldRepairRounds = 5;
     int foldRings = 0;
     double foldStiffness = 8.0;
     /// Pairs farther than this (relative to the template's RMS radius) are rejected, and farther than
     /// rejectFactor times the median pair distance of the iteration. The median shrinks as the fit converges, so
-    /// a region that lags behind (a large chin or a long throat of an ICT identity, 0.6-1 cm off after the stiff
-    /// stages) falls outside the limit for good: at 10, eight seeded ICT identities (mt19937 seeds 1-8, 10 modes)
-    /// ended with face surface RMS up to 0.082 cm (five above the 0.01 goal); at 30 all are <= 0.008, Lee
-    /// Perry-Smith unchanged (p95 0.27% of eye-chin; flipped 2 -> 11), MakeHuman 4.37% -> 0.93% (its closed lips
-    /// now fitted). A larger maxDistance (0.2, 0.3) as well attached the scans to the wrong geometry (40-60 flips).
+    /// with a small factor a region that lags behind (a large chin, a long throat) falls outside the limit for good;
+    /// a larger maxDistance attaches scans to the wrong geometry (docs/tuning.md).
     double maxDistance = 0.1;
     double rejectFactor = 30.0;
     double minRejectDistance = 0.02; ///< the median rule never rejects closer than this (relative)

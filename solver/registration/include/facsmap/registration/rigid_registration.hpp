@@ -2,7 +2,7 @@
 /// @file
 /// Rigid stage of correspondence: a similarity (scale, rotation, translation) from landmark pairs (Umeyama 1991),
 /// refined by ICP on closest points with rejection of pairs that are too far, on the face's boundary, or whose
-/// normals disagree. Scale is always estimated: faces arrive in any unit and pose.
+/// normals disagree. Scale is always estimated: faces arrive in any unit and pose (docs/METHOD.md section 1).
 
 #include "facsmap/core/mesh.hpp"
 #include "facsmap/geometry/surface_query.hpp"

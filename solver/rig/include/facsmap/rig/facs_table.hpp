@@ -1,6 +1,7 @@
 #pragma once
 /// @file
-/// The AU -> source shapes table of ICT-FaceKit (its README), with our completions for the AUs it leaves unmapped.
+/// The AU -> source shapes table of ICT-FaceKit (its README), with our completions for the AUs it leaves unmapped
+/// (docs/METHOD.md section 4).
 
 #include "facsmap/rig/rig.hpp"
 

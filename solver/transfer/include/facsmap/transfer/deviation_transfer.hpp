@@ -4,16 +4,16 @@
 /// conformed target, solved as one sparse least-squares system that is factored once per target.
 ///
 /// Unknowns are the template-space displacements D = x - v^t (n x 3; x, y, z share one matrix). Energy:
-///   sum_i sum_{j in ring(i)} w_ij ||(D_i - D_j) - r_ij||^2       edge term, w_ij uniform or the TARGET's cotangent weights
-///   + lambda_n sum_i ||(L_t D)_i - c_i||^2                         curvature-normal term, L_t the target's cotangent Laplacian
-///   + mu sum_{a in anchors} ||D_a||^2                               gauge: one anchor set per target, valid for every AU
+///   sum_i sum_{j in ring(i)} w_ij ||(D_i - D_j) - r_ij||^2   edge term, w_ij uniform or the TARGET's cotangent weights
+///   + lambda_n sum_i ||(L_t D)_i - c_i||^2                     curvature normals, L_t the target's cotangent Laplacian
+///   + mu sum_{a in anchors} ||D_a||^2                          gauge: one anchor set per target, valid for every AU
 /// With M the linear part of the source-to-target similarity (identity when both are in one frame) and
 /// T' = M T M^-1, the targets are the transformed target 1-ring: r_ij = T'_i e^t_ij - e^t_ij (e^t = v^t_i - v^t_j) and
 /// c_i = T'_i delta^t_i - delta^t_i, where delta^t = L_t v^t is the target's mean curvature normal in the units of L x
 /// (2 A H n). That is the plain method ("Plain").
 ///
-/// Our addition (documented choice, on by default): the part of the source 1-ring deformation that a 3x3 transform cannot
-/// express, e~_ij - T_i e_ij (and delta~_i - T_i delta_i), is carried over as well ("Residual"):
+/// Our addition (documented choice, on by default): the part of the source 1-ring deformation that a 3x3 transform
+/// cannot express, e~_ij - T_i e_ij (and delta~_i - T_i delta_i), is carried over as well ("Residual"):
 ///   r_ij = M (e~_ij - T_i e_ij) + T'_i e^t_ij - e^t_ij.
 /// A 1-ring of 6 edges plus a normal has 21 numbers but T only 9, so the plain fit discards local detail (lid margins,
 /// lip creases, the fold of a blink); carrying the residual keeps it, and a target identical to the source then
@@ -43,12 +43,12 @@ enum class TransferMode { Residual, Plain };
 
 struct DeviationTransferOptions {
     TransferMode mode = TransferMode::Residual;
-    /// Uniform by default: measured on ICT identity targets it is as accurate as the target's cotangent weights
-    /// (0.0289 vs 0.0304 median) and never degenerates on slivers.
+    /// Uniform by default: as accurate as the target's cotangent weights on ICT identity targets, and it never
+    /// degenerates on slivers (docs/tuning.md).
     EdgeWeighting edgeWeighting = EdgeWeighting::Uniform;
-    /// lambda_n. Off by default (documented choice): with the residual carried, the curvature-normal term changed the
-    /// ICT median error by < 0.001 for lambda_n in [0.3, 3], while its L^T L block triples the factor's fill
-    /// and the solve time. Set it > 0 to use docs/METHOD.md's full energy.
+    /// lambda_n. Off by default (documented choice): with the residual carried the curvature-normal term hardly
+    /// changes the error, while its L^T L block triples the factor's fill and the solve time (docs/tuning.md).
+    /// Set it > 0 for the full energy of docs/METHOD.md section 2.
     double normalWeight = 0.0;
     /// Passes of 1-ring averaging of the per-vertex transforms before they are applied (0 = raw 1-ring fits).
     /// A 3x3 fitted to 6-7 vectors is noisy, and that noise multiplies the target-vs-source shape difference;
@@ -64,8 +64,8 @@ struct DeviationTransferOptions {
     /// Linear part (s R) of the similarity taking the source frame to the target frame.
     Eigen::Matrix3d sourceToTarget = Eigen::Matrix3d::Identity();
     OneRingOptions oneRing;
-    /// Eigen's SimplicialLDLT by default: measured with Debian's reference BLAS on the 11k-vertex ICT template it
-    /// factors in 38 ms and solves 105 columns in 97 ms, CHOLMOD (supernodal) 158 ms and 224 ms.
+    /// Eigen's SimplicialLDLT by default: with Debian's reference BLAS it factors and solves templates of this size
+    /// faster than CHOLMOD does (docs/tuning.md).
     SolverBackend solverBackend = SolverBackend::EigenLdlt;
     /// Threads of a transfer: the per-AU transforms and right-hand sides, the solve and the residual (0: the cores,
     /// at most 16). Results do not depend on it (tested).

@@ -1,6 +1,7 @@
 #pragma once
 /// @file
-/// Per-vertex 3x3 transforms between a neutral shape and a deformed one, from 1-ring vectors (docs/METHOD.md section 2):
+/// Per-vertex 3x3 transforms between a neutral shape and a deformed one, from 1-ring vectors (docs/METHOD.md
+/// section 2):
 ///   V_i = [v_i - v_j1, ..., v_i - v_jm, n_i],   T_i = V~_i V_i^T (V_i V_i^T)^-1.
 ///
 /// Our reading (documented choice): the extra column n_i has the mean curvature normal's DIRECTION (sign aligned with
@@ -65,7 +66,7 @@ class OneRingBasis {
     void transformsInto(const Positions& deformed, std::span<double> table) const;
 
   private:
-    // The per-AU path of deviation transfer: several AUs' fits at once, one per vector lane (solver/src).
+    // The per-AU path of deviation transfer: several AUs' fits at once, one per vector lane (one_ring_lanes.hpp).
     friend void detail::fitDeviations(const OneRingBasis&, std::span<const Positions* const>, float*, std::size_t,
                                       std::size_t, detail::FitWorkspace&);
 
