@@ -5,6 +5,8 @@ add_library(facsmap_warnings INTERFACE)
 target_compile_options(facsmap_warnings INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
     -Woverloaded-virtual -Wformat=2>
+  # GCC 12 reports overlapping copies inside std::string's operator+ that cannot happen (its PR 105329, fixed in 13).
+  $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-restrict>
   $<$<AND:$<CXX_COMPILER_ID:GNU,Clang>,$<BOOL:${FACSMAP_WERROR}>>:-Werror>)
 
 add_library(facsmap_sanitizers INTERFACE)

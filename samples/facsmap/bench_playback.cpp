@@ -72,8 +72,11 @@ void benchPlayback(BenchEnv& env) {
                   : std::vector<Spec>{{"dense-100k", 100'000}, {"dense-1M", 1'000'000}, {"dense-4M", 4'000'000}};
     // FACSMAP_PLAYBACK_CASES=dense-1M,dense-4M runs only the cases named (for A/B runs of one size).
     if (const char* only = std::getenv("FACSMAP_PLAYBACK_CASES"); only != nullptr && *only != '\0') {
-        const std::string list = "," + std::string(only) + ",";
-        std::erase_if(specs, [&](const Spec& s) { return list.find("," + s.name + ",") == std::string::npos; });
+        // Built by appending: GCC 12 reports a false -Wrestrict inside `"," + std::string&&` (its PR 105329).
+        std::string list = ",";
+        list += only;
+        list += ',';
+        std::erase_if(specs, [&](const Spec& s) { return list.find(',' + s.name + ',') == std::string::npos; });
     }
     for (const Spec& spec : specs) {
         const PlaybackRig rig = buildPlaybackRig(denseBenchRig(templ, spec.vertices));

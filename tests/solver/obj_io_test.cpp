@@ -216,7 +216,9 @@ TEST(MeshRoundTrip, ObjPlyObjIsBitExactInEveryPlyEncoding) {
     using Encoding = PlyWriteOptions::Encoding;
     for (const Encoding encoding : {Encoding::BinaryLittleEndian, Encoding::BinaryBigEndian, Encoding::Ascii}) {
         SCOPED_TRACE(static_cast<int>(encoding));
-        writeMesh(dir / "b.ply", fromObj, PlyWriteOptions{encoding, true});
+        PlyWriteOptions options;
+        options.encoding = encoding;
+        writeMesh(dir / "b.ply", fromObj, options);
         const Mesh fromPly = readMesh(dir / "b.ply");
         EXPECT_TRUE(bitEqual(fromObj.positions, fromPly.positions));
         EXPECT_EQ(fromObj.faces, fromPly.faces);

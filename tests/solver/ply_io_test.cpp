@@ -176,7 +176,10 @@ TEST(PlyWrite, FloatPrecisionOptionAndLargePolygons) {
         polygon.push_back(static_cast<std::uint32_t>(i));
     }
     mesh.faces.add(polygon);
-    writePly(dir / "f.ply", mesh, {PlyWriteOptions::Encoding::BinaryBigEndian, false});
+    PlyWriteOptions options;
+    options.encoding = PlyWriteOptions::Encoding::BinaryBigEndian;
+    options.doublePrecision = false;
+    writePly(dir / "f.ply", mesh, options);
     const Mesh back = readPly(dir / "f.ply");
     EXPECT_EQ(back.faces, mesh.faces);
     for (int i = 0; i < n; ++i) {
