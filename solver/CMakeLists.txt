@@ -31,7 +31,8 @@ facsmap_module(transfer
   PUBLIC facsmap::geometry facsmap::numerics
   PRIVATE Threads::Threads)
 facsmap_module(binding
-  SOURCES binding/src/surface_binding.cpp
+  SOURCES binding/src/surface_binding.cpp binding/src/template_surface.cpp binding/src/opening_sides.cpp
+          binding/src/seam_consistency.cpp
   PUBLIC facsmap::geometry
   PRIVATE $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
 facsmap_module(animation
