@@ -268,6 +268,47 @@ std::vector<float> SourceTransforms::deviations(std::size_t k) const {
     return own;
 }
 
+namespace {
+
+// What run() computes once for every AU: the edge term's levers as the gather reads them (see EdgeGather) and the
+// normal term's lever (empty without that term).
+struct Levers {
+    EdgeGather gather;
+    Positions normal;
+};
+
+// The batches of AUs of one run: batch b holds AUs firsts[b] .. firsts[b + 1]; with `tables`, their smoothed Delta
+// tables as SourceTransforms prepared them (else run() smooths them itself).
+struct PreparedBatches {
+    std::vector<std::size_t> firsts;
+    const std::vector<std::vector<float>>* tables = nullptr;
+};
+
+// The right-hand sides of every AU, three columns each: the edge term's (with the factor M) and the curvature-normal
+// term's, kept apart because the edge-length refinement changes the edge targets only (no columns without it).
+struct RightHandSides {
+    Eigen::MatrixXd edge;
+    Eigen::MatrixXd normal;
+};
+
+// u = source shape - source neutral of the `count` AUs from `first`, lane a of coordinate r of vertex i at
+// u[(3 i + r) * lanes + a] (lanes past `count` zero).
+void fillDisplacements(const Positions& v, std::span<const Positions> sourceShapes, std::size_t first,
+                       std::size_t count, std::size_t lanes, double* u) {
+    const auto n = static_cast<std::size_t>(v.rows());
+    for (std::size_t i = 0; i < n; ++i) {
+        for (std::size_t r = 0; r < 3; ++r) {
+            for (std::size_t a = 0; a < lanes; ++a) {
+                const auto row = static_cast<Eigen::Index>(i);
+                const auto col = static_cast<Eigen::Index>(r);
+                u[(3 * i + r) * lanes + a] = a < count ? sourceShapes[first + a](row, col) - v(row, col) : 0.0;
+            }
+        }
+    }
+}
+
+} // namespace
+
 struct DeviationTransfer::System {
     std::size_t n = 0;
     std::vector<Triangle> triangles;
@@ -288,6 +329,17 @@ struct DeviationTransfer::System {
     std::vector<double> reverseWeight;
     std::vector<double> pairWeight;
     std::vector<double> pairWeightSum;
+
+    // The steps of DeviationTransfer::run, in order.
+    void checkSource(const TransferSource& source, std::span<const Positions> sourceShapes) const;
+    Levers leversFor(const TransferSource& source) const;
+    RightHandSides rightHandSides(const TransferSource& source, const Levers& levers,
+                                  std::span<const Positions> sourceShapes, const PreparedBatches& batches) const;
+    void batchRightHandSides(const TransferSource& source, const Levers& levers,
+                             std::span<const Positions> sourceShapes, std::size_t first, std::size_t count,
+                             const float* table, double* u, RightHandSides& out) const;
+    Eigen::MatrixXd edgeLengthRightHandSides(const TransferSource& source, std::span<const Positions> sourceShapes,
+                                             const Eigen::MatrixXd& solution, unsigned threads) const;
 
     // The edge term's part of A^T b for one shape's per-edge targets r.
     Positions edgeRightHandSide(const Positions& edgeTargets) const {
@@ -433,169 +485,202 @@ TransferResult DeviationTransfer::transfer(const TransferSource& source, const S
     return run(source, &transforms, sourceShapes);
 }
 
-TransferResult DeviationTransfer::run(const TransferSource& source, const SourceTransforms* transforms,
-                                      std::span<const Positions> sourceShapes) const {
-    const System& s = *system_;
-    checkPositions(source.neutral(), s.n, "DeviationTransfer::transfer: source neutral");
-    if (source.rings().offsets() != s.rings.offsets() || source.rings().flatNeighbours() != s.rings.flatNeighbours()) {
+void DeviationTransfer::System::checkSource(const TransferSource& source,
+                                            std::span<const Positions> sourceShapes) const {
+    checkPositions(source.neutral(), n, "DeviationTransfer::transfer: source neutral");
+    if (source.rings().offsets() != rings.offsets() || source.rings().flatNeighbours() != rings.flatNeighbours()) {
         throw InvalidInput("DeviationTransfer::transfer: source and target template topologies differ");
     }
-    const std::size_t shapes = sourceShapes.size();
-    for (std::size_t k = 0; k < shapes; ++k) {
-        checkPositions(sourceShapes[k], s.n, "DeviationTransfer::transfer: source shape " + std::to_string(k));
+    for (std::size_t k = 0; k < sourceShapes.size(); ++k) {
+        checkPositions(sourceShapes[k], n, "DeviationTransfer::transfer: source shape " + std::to_string(k));
     }
-    TransferResult result;
-    if (shapes == 0) {
-        return result;
-    }
-    const bool residual = s.options.mode == TransferMode::Residual;
-    const auto& offsets = s.rings.offsets();
-    const auto& flat = s.rings.flatNeighbours();
-    const Positions& v = source.neutral();
-    const Eigen::Matrix3d& M = s.toTarget;
-    const auto size = static_cast<Eigen::Index>(s.n);
-    const bool normalTerm = s.options.normalWeight != 0.0;
+}
 
-    // Written with T = I + Delta, the edge target M (T local + carried) - e^t is exactly
-    //   r_ij = M (Delta_i lever_ij + (u_i - u_j)),   u = source shape - source neutral,
-    // where lever_ij = M^-1 e^t_ij - e_ij (Plain: M^-1 e^t_ij and no u term) does not depend on the AU. The
-    // expanded form only cancels terms that are equal in exact arithmetic, and it is zero wherever the source ring
-    // did not move, without a cancellation of nearly equal vectors. The normal term is the same with delta for e.
+// Written with T = I + Delta, the edge target M (T local + carried) - e^t is exactly
+//   r_ij = M (Delta_i lever_ij + (u_i - u_j)),   u = source shape - source neutral,
+// where lever_ij = M^-1 e^t_ij - e_ij (Plain: M^-1 e^t_ij and no u term) does not depend on the AU. The
+// expanded form only cancels terms that are equal in exact arithmetic, and it is zero wherever the source ring
+// did not move, without a cancellation of nearly equal vectors. The normal term is the same with delta for e.
+Levers DeviationTransfer::System::leversFor(const TransferSource& source) const {
+    const bool residual = options.mode == TransferMode::Residual;
+    const auto& offsets = rings.offsets();
+    const auto& flat = rings.flatNeighbours();
+    const Positions& v = source.neutral();
     Positions lever(static_cast<Eigen::Index>(flat.size()), 3);
-    for (std::size_t i = 0; i < s.n; ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
         const auto row = static_cast<Eigen::Index>(i);
         for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-            lever.row(e) = s.targetEdgesInSource.row(e);
+            lever.row(e) = targetEdgesInSource.row(e);
             if (residual) lever.row(e) -= v.row(row) - v.row(flat[e]);
         }
     }
-    EdgeGather gather;
-    gather.vertexLever = Positions::Zero(size, 3);
+    Levers levers;
+    EdgeGather& gather = levers.gather;
+    gather.vertexLever = Positions::Zero(static_cast<Eigen::Index>(n), 3);
     gather.reverseLever.resize(static_cast<Eigen::Index>(flat.size()), 3);
-    for (std::size_t i = 0; i < s.n; ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
         for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-            gather.vertexLever.row(static_cast<Eigen::Index>(i)) += s.weights[e] * lever.row(e);
-            gather.reverseLever.row(e) = s.reverseWeight[e] * lever.row(e);
+            gather.vertexLever.row(static_cast<Eigen::Index>(i)) += weights[e] * lever.row(e);
+            gather.reverseLever.row(e) = reverseWeight[e] * lever.row(e);
         }
     }
-    Positions normalLever;
-    if (normalTerm) {
-        normalLever = s.targetDeltaInSource;
-        if (residual) normalLever -= source.laplacian() * v;
+    if (options.normalWeight != 0.0) {
+        levers.normal = targetDeltaInSource;
+        if (residual) levers.normal -= source.laplacian() * v;
     }
+    return levers;
+}
 
-    Eigen::MatrixXd rhs(size, static_cast<Eigen::Index>(3 * shapes));
-    // The curvature-normal term's part of A^T b, kept apart: the edge-length refinement changes the edge targets only.
-    Eigen::MatrixXd normalPart(normalTerm ? size : 0, static_cast<Eigen::Index>(3 * shapes));
-    const unsigned threads = workerCount(s.options.threads, shapes);
-    const GatherInputs gatherInputs{s.n,
-                                    offsets.data(),
-                                    flat.data(),
-                                    gather.vertexLever.data(),
-                                    gather.reverseLever.data(),
-                                    s.pairWeight.data(),
-                                    s.pairWeightSum.data()};
-    // The batches of AUs: the prepared ones as SourceTransforms made them, else batchesOf's for these workers.
-    const bool prepared = transforms != nullptr;
-    const std::vector<std::size_t> firsts =
-        prepared ? transforms->batchFirst_ : firstsOf(batchesOf(shapes, threads), shapes);
+RightHandSides DeviationTransfer::System::rightHandSides(const TransferSource& source, const Levers& levers,
+                                                         std::span<const Positions> sourceShapes,
+                                                         const PreparedBatches& batches) const {
+    const std::size_t shapes = sourceShapes.size();
+    const auto size = static_cast<Eigen::Index>(n);
+    const bool residual = options.mode == TransferMode::Residual;
+    RightHandSides out;
+    out.edge.resize(size, static_cast<Eigen::Index>(3 * shapes));
+    out.normal.resize(options.normalWeight != 0.0 ? size : 0, static_cast<Eigen::Index>(3 * shapes));
+    const unsigned threads = workerCount(options.threads, shapes);
+    const bool prepared = batches.tables != nullptr;
+    const std::vector<std::size_t>& firsts = batches.firsts;
     const std::size_t batchCount = firsts.size() - 1;
     std::size_t largest = 0;
     for (std::size_t b = 0; b < batchCount; ++b) largest = std::max(largest, firsts[b + 1] - firsts[b]);
     const std::size_t workers = std::min<std::size_t>(threads, batchCount);
     // Per worker: a batch's smoothed Delta table, its scratch and its AUs' displacements, reused from batch to batch
     // so they stay in cache and are not faulted in again.
-    std::vector<DeltaScratch> scratch(prepared ? 0 : workers, DeltaScratch(s.n, s.options.transformSmoothing, largest));
+    std::vector<DeltaScratch> scratch(prepared ? 0 : workers, DeltaScratch(n, options.transformSmoothing, largest));
     std::vector<std::vector<float>> tables(prepared ? 0 : workers,
-                                           std::vector<float>(detail::deltaRowWidth(largest) * s.n));
-    std::vector<std::vector<double>> displacements(workers, std::vector<double>(residual ? 3 * 8 * s.n : 0));
+                                           std::vector<float>(detail::deltaRowWidth(largest) * n));
+    std::vector<std::vector<double>> displacements(workers, std::vector<double>(residual ? 3 * 8 * n : 0));
     detail::parallelForStrided(batchCount, workers, [&](unsigned worker, std::size_t batch) {
         const std::size_t first = firsts[batch];
         const std::size_t count = firsts[batch + 1] - first;
-        const std::size_t width = detail::deltaRowWidth(count);
         if (!prepared) {
-            smoothedDeltas(source, s.options.transformSmoothing, sourceShapes.subspan(first, count),
+            smoothedDeltas(source, options.transformSmoothing, sourceShapes.subspan(first, count),
                            tables[worker].data(), scratch[worker]);
         }
-        const float* table = prepared ? transforms->tables_[batch].data() : tables[worker].data();
-        // The gather's 4-lane halves, and u = source shape - source neutral for them, the batch's AUs side by side
-        // (lanes past `count` zero).
-        static_assert(detail::kMaxSmoothedTogether <= 8, "the gather has at most two 4-lane halves");
-        const int halves = count > 4 ? 2 : 1;
-        const std::size_t lanes = 4 * static_cast<std::size_t>(halves);
-        double* u = displacements[worker].data();
-        if (residual) {
-            for (std::size_t i = 0; i < s.n; ++i) {
-                for (std::size_t r = 0; r < 3; ++r) {
-                    for (std::size_t a = 0; a < lanes; ++a) {
-                        const auto row = static_cast<Eigen::Index>(i);
-                        const auto col = static_cast<Eigen::Index>(r);
-                        u[(3 * i + r) * lanes + a] = a < count ? sourceShapes[first + a](row, col) - v(row, col) : 0.0;
-                    }
-                }
-            }
-        }
-        // Every edge target carries the factor M, so the sums are taken without it and M is applied once per vertex
-        // at the end.
-        double* out = rhs.data() + static_cast<std::ptrdiff_t>(3 * first * s.n);
-        if (halves == 2) {
-            gatherRightHandSides<2>(gatherInputs, table, width, count, residual ? u : nullptr, out);
-        } else {
-            gatherRightHandSides<1>(gatherInputs, table, width, count, residual ? u : nullptr, out);
-        }
-        for (std::size_t k = first; k < first + count; ++k) {
-            const auto columns = static_cast<Eigen::Index>(3 * k);
-            if (!M.isIdentity(0.0)) {
-                rhs.middleCols(columns, 3) = rhs.middleCols(columns, 3) * M.transpose();
-            }
-            if (normalTerm) {
-                const DeltaView delta{table + (k - first), width, count};
-                Positions normalTargets(size, 3);
-                const Positions deformedDelta =
-                    residual ? Positions(source.laplacian() * (sourceShapes[k] - v)) : Positions();
-                for (std::size_t i = 0; i < s.n; ++i) {
-                    const auto row = static_cast<Eigen::Index>(i);
-                    double entries[9];
-                    for (int c = 0; c < 9; ++c) entries[c] = delta.at(i, c);
-                    Eigen::Vector3d local =
-                        Eigen::Map<const Eigen::Matrix3d>(entries) * normalLever.row(row).transpose();
-                    if (residual) local += deformedDelta.row(row).transpose();
-                    normalTargets.row(row) = (M * local).transpose();
-                }
-                normalPart.middleCols(columns, 3) = s.options.normalWeight * (s.laplacian.transpose() * normalTargets);
-            }
-        }
+        const float* table = prepared ? (*batches.tables)[batch].data() : tables[worker].data();
+        batchRightHandSides(source, levers, sourceShapes, first, count, table, displacements[worker].data(), out);
     });
+    return out;
+}
+
+// The columns of the `count` AUs from `first` in `out`, from their smoothed Delta `table`; `u` is scratch for their
+// displacements (residual mode).
+void DeviationTransfer::System::batchRightHandSides(const TransferSource& source, const Levers& levers,
+                                                    std::span<const Positions> sourceShapes, std::size_t first,
+                                                    std::size_t count, const float* table, double* u,
+                                                    RightHandSides& out) const {
+    const bool residual = options.mode == TransferMode::Residual;
+    const bool normalTerm = options.normalWeight != 0.0;
+    const Positions& v = source.neutral();
+    const Eigen::Matrix3d& M = toTarget;
+    const auto size = static_cast<Eigen::Index>(n);
+    const std::size_t width = detail::deltaRowWidth(count);
+    const GatherInputs gatherInputs{n,
+                                    rings.offsets().data(),
+                                    rings.flatNeighbours().data(),
+                                    levers.gather.vertexLever.data(),
+                                    levers.gather.reverseLever.data(),
+                                    pairWeight.data(),
+                                    pairWeightSum.data()};
+    // The gather's 4-lane halves, and u = source shape - source neutral for them, the batch's AUs side by side
+    // (lanes past `count` zero).
+    static_assert(detail::kMaxSmoothedTogether <= 8, "the gather has at most two 4-lane halves");
+    const int halves = count > 4 ? 2 : 1;
+    const std::size_t lanes = 4 * static_cast<std::size_t>(halves);
+    if (residual) fillDisplacements(v, sourceShapes, first, count, lanes, u);
+    // Every edge target carries the factor M, so the sums are taken without it and M is applied once per vertex
+    // at the end.
+    double* rhs = out.edge.data() + static_cast<std::ptrdiff_t>(3 * first * n);
+    if (halves == 2) {
+        gatherRightHandSides<2>(gatherInputs, table, width, count, residual ? u : nullptr, rhs);
+    } else {
+        gatherRightHandSides<1>(gatherInputs, table, width, count, residual ? u : nullptr, rhs);
+    }
+    for (std::size_t k = first; k < first + count; ++k) {
+        const auto columns = static_cast<Eigen::Index>(3 * k);
+        if (!M.isIdentity(0.0)) {
+            out.edge.middleCols(columns, 3) = out.edge.middleCols(columns, 3) * M.transpose();
+        }
+        if (normalTerm) {
+            const DeltaView delta{table + (k - first), width, count};
+            Positions normalTargets(size, 3);
+            const Positions deformedDelta =
+                residual ? Positions(source.laplacian() * (sourceShapes[k] - v)) : Positions();
+            for (std::size_t i = 0; i < n; ++i) {
+                const auto row = static_cast<Eigen::Index>(i);
+                double entries[9];
+                for (int c = 0; c < 9; ++c) entries[c] = delta.at(i, c);
+                Eigen::Vector3d local = Eigen::Map<const Eigen::Matrix3d>(entries) * levers.normal.row(row).transpose();
+                if (residual) local += deformedDelta.row(row).transpose();
+                normalTargets.row(row) = (M * local).transpose();
+            }
+            out.normal.middleCols(columns, 3) = options.normalWeight * (laplacian.transpose() * normalTargets);
+        }
+    }
+}
+
+// Local step of the edge-length refinement: every ring edge keeps the direction the current solution gives it and
+// takes the length the source strain asks for, |e^t| |e~| / |e|; the edge term's right-hand sides of those targets.
+Eigen::MatrixXd DeviationTransfer::System::edgeLengthRightHandSides(const TransferSource& source,
+                                                                    std::span<const Positions> sourceShapes,
+                                                                    const Eigen::MatrixXd& solution,
+                                                                    unsigned threads) const {
+    const auto& offsets = rings.offsets();
+    const auto& flat = rings.flatNeighbours();
+    const Positions& v = source.neutral();
+    Eigen::MatrixXd refined(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(3 * sourceShapes.size()));
+    detail::parallelForStrided(sourceShapes.size(), threads, [&](unsigned, std::size_t k) {
+        const Positions& deformed = sourceShapes[k];
+        const Positions displacement = solution.middleCols(static_cast<Eigen::Index>(3 * k), 3);
+        const Positions x = neutral + displacement;
+        Positions edgeTargets(static_cast<Eigen::Index>(flat.size()), 3);
+        for (std::size_t i = 0; i < n; ++i) {
+            const auto row = static_cast<Eigen::Index>(i);
+            for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+                const std::uint32_t j = flat[e];
+                const double before = (v.row(row) - v.row(j)).norm();
+                const double after = (deformed.row(row) - deformed.row(j)).norm();
+                const double length = targetEdges.row(e).norm() * (before > 0.0 ? after / before : 1.0);
+                Eigen::RowVector3d direction = x.row(row) - x.row(j);
+                const double current = direction.norm();
+                direction = current > 0.0 ? Eigen::RowVector3d(direction / current) : Eigen::RowVector3d::Zero();
+                edgeTargets.row(e) = length * direction - targetEdges.row(e);
+            }
+        }
+        refined.middleCols(static_cast<Eigen::Index>(3 * k), 3) = edgeRightHandSide(edgeTargets);
+    });
+    return refined;
+}
+
+TransferResult DeviationTransfer::run(const TransferSource& source, const SourceTransforms* transforms,
+                                      std::span<const Positions> sourceShapes) const {
+    const System& s = *system_;
+    s.checkSource(source, sourceShapes);
+    TransferResult result;
+    const std::size_t shapes = sourceShapes.size();
+    if (shapes == 0) {
+        return result;
+    }
+    const bool normalTerm = s.options.normalWeight != 0.0;
+    const Levers levers = s.leversFor(source);
+    // The batches of AUs: the prepared ones as SourceTransforms made them, else batchesOf's for these workers.
+    const unsigned threads = workerCount(s.options.threads, shapes);
+    const PreparedBatches batches = transforms != nullptr
+                                        ? PreparedBatches{transforms->batchFirst_, &transforms->tables_}
+                                        : PreparedBatches{firstsOf(batchesOf(shapes, threads), shapes), nullptr};
+    RightHandSides parts = s.rightHandSides(source, levers, sourceShapes, batches);
+    Eigen::MatrixXd rhs = std::move(parts.edge);
     if (normalTerm) {
-        rhs += normalPart;
+        rhs += parts.normal;
     }
     Eigen::MatrixXd solution = s.solver->solve(rhs, s.options.threads);
-
     for (int iteration = 0; iteration < s.options.edgeLengthIterations; ++iteration) {
-        // Local step: every ring edge keeps the direction the current solution gives it and takes the length the
-        // source strain asks for, |e^t| |e~| / |e|; global step: the same factorised system.
-        Eigen::MatrixXd refined(size, rhs.cols());
-        detail::parallelForStrided(shapes, threads, [&](unsigned, std::size_t k) {
-            const Positions& deformed = sourceShapes[k];
-            const Positions displacement = solution.middleCols(static_cast<Eigen::Index>(3 * k), 3);
-            const Positions x = s.neutral + displacement;
-            Positions edgeTargets(static_cast<Eigen::Index>(flat.size()), 3);
-            for (std::size_t i = 0; i < s.n; ++i) {
-                const auto row = static_cast<Eigen::Index>(i);
-                for (std::uint32_t e = offsets[i]; e < offsets[i + 1]; ++e) {
-                    const std::uint32_t j = flat[e];
-                    const double before = (v.row(row) - v.row(j)).norm();
-                    const double after = (deformed.row(row) - deformed.row(j)).norm();
-                    const double length = s.targetEdges.row(e).norm() * (before > 0.0 ? after / before : 1.0);
-                    Eigen::RowVector3d direction = x.row(row) - x.row(j);
-                    const double current = direction.norm();
-                    direction = current > 0.0 ? Eigen::RowVector3d(direction / current) : Eigen::RowVector3d::Zero();
-                    edgeTargets.row(e) = length * direction - s.targetEdges.row(e);
-                }
-            }
-            refined.middleCols(static_cast<Eigen::Index>(3 * k), 3) = s.edgeRightHandSide(edgeTargets);
-        });
-        rhs = normalTerm ? Eigen::MatrixXd(refined + normalPart) : refined;
+        // Global step of the refinement: the same factorised system.
+        const Eigen::MatrixXd refined = s.edgeLengthRightHandSides(source, sourceShapes, solution, threads);
+        rhs = normalTerm ? Eigen::MatrixXd(refined + parts.normal) : refined;
         solution = s.solver->solve(rhs, s.options.threads);
     }
     result.solveResidual = s.solver->residual(solution, rhs, s.options.threads);
