@@ -258,28 +258,8 @@ void addAnimation(tinygltf::Model& model, BinaryBuffer& bin, const PlaybackRig& 
     stats.animationFrames = frames;
 }
 
-} // namespace
-
-double metresPerUnit(std::string_view units) {
-    for (const Unit& unit : kUnits) {
-        if (unit.name == units) {
-            return unit.metres;
-        }
-    }
-    std::string known;
-    for (const Unit& unit : kUnits) {
-        known += (known.empty() ? "" : ", ") + std::string(unit.name);
-    }
-    throw InvalidInput(
-        "glTF export: " +
-        (units.empty() ? std::string("the rig has no units") : "unknown units '" + std::string(units) + "'") +
-        "; glTF is in metres, so the units must be one of " + known + " (facsmap export --units)");
-}
-
-GltfExportStats exportGltf(const std::filesystem::path& file, const Rig& rig, const Recipe* recipe,
-                           const GltfExportOptions& options) {
-    const std::size_t n = rig.target.vertexCount();
-    if (n == 0) {
+void checkExportInputs(const Rig& rig, const GltfExportOptions& options) {
+    if (rig.target.vertexCount() == 0) {
         throw InvalidInput("glTF export: the rig's target has no vertices");
     }
     rig.target.validate("glTF export: the rig's target");
@@ -292,100 +272,100 @@ GltfExportStats exportGltf(const std::filesystem::path& file, const Rig& rig, co
     if (!(options.positionEpsilon >= 0.0) || !(options.normalEpsilon >= 0.0)) {
         throw InvalidInput("glTF export: the motion epsilons must be >= 0");
     }
-    GltfExportStats stats;
-    stats.vertices = n;
-    stats.metresPerUnit = metresPerUnit(options.units.empty() ? rig.units : options.units);
-    const double scale = stats.metresPerUnit;
-    const PlaybackRig playback = buildPlaybackRig(rig, options.threads);
-    stats.targetNames = playback.auNames;
-    if (recipe != nullptr) {
-        validateRecipe(*recipe);
-        checkAgainst(*recipe, playback.auNames);
-    }
+}
 
-    tinygltf::Model model;
+// The asset header, with facsmap's extras: the file is in metres, converted from `sourceUnits`.
+void describeAsset(tinygltf::Model& model, const std::string& sourceUnits, double scale) {
     model.asset.version = "2.0";
     model.asset.generator = "facsmap glTF export";
-    {
-        tinygltf::Value::Object facsmap;
-        facsmap["units"] = tinygltf::Value(std::string("m"));
-        facsmap["sourceUnits"] = tinygltf::Value(options.units.empty() ? rig.units : options.units);
-        facsmap["metresPerSourceUnit"] = tinygltf::Value(scale);
-        facsmap["morphTargets"] = tinygltf::Value(std::string("one per Action Unit, delta at weight 1"));
-        tinygltf::Value::Object extras;
-        extras["facsmap"] = tinygltf::Value(std::move(facsmap));
-        model.asset.extras = tinygltf::Value(std::move(extras));
-    }
-    BinaryBuffer bin(model);
+    tinygltf::Value::Object facsmap;
+    facsmap["units"] = tinygltf::Value(std::string("m"));
+    facsmap["sourceUnits"] = tinygltf::Value(sourceUnits);
+    facsmap["metresPerSourceUnit"] = tinygltf::Value(scale);
+    facsmap["morphTargets"] = tinygltf::Value(std::string("one per Action Unit, delta at weight 1"));
+    tinygltf::Value::Object extras;
+    extras["facsmap"] = tinygltf::Value(std::move(facsmap));
+    model.asset.extras = tinygltf::Value(std::move(extras));
+}
 
-    // Rest geometry in metres.
-    const std::vector<Triangle> triangles =
-        rig.target.isPointCloud() ? std::vector<Triangle>{} : rig.target.triangles();
-    stats.triangles = triangles.size();
-    const std::vector<float> noShapes(playback.shapeCount, 0.0f);
-    const DenseFrame rest = referenceFrame(playback, noShapes, options.threads);
-    checkFinite(rest.positions, "the rest frame");
+// The target's rest positions in metres, as floats.
+std::vector<float> restPositions(const Rig& rig, double scale) {
+    const std::size_t n = rig.target.vertexCount();
     std::vector<float> positions(3 * n);
     for (std::size_t i = 0; i < 3 * n; ++i) {
         positions[i] = static_cast<float>(
             scale * rig.target.positions(static_cast<Eigen::Index>(i / 3), static_cast<Eigen::Index>(i % 3)));
     }
-    const std::vector<float> normals = restNormals(rig, triangles, rest.normals, stats.restNormalFallbacks);
+    return positions;
+}
 
-    tinygltf::Primitive primitive;
-    primitive.attributes["POSITION"] = denseVec3(model, bin, positions, true, "position");
-    primitive.attributes["NORMAL"] = denseVec3(model, bin, normals, false, "normal");
-    if (rig.target.texcoords.rows() == static_cast<Eigen::Index>(n)) {
-        std::vector<float> uv(2 * n);
-        for (std::size_t i = 0; i < n; ++i) {
-            uv[2 * i] = static_cast<float>(rig.target.texcoords(static_cast<Eigen::Index>(i), 0));
-            uv[2 * i + 1] = static_cast<float>(1.0 - rig.target.texcoords(static_cast<Eigen::Index>(i), 1));
-        }
-        tinygltf::Accessor accessor;
-        accessor.bufferView = bin.addView(uv.data(), uv.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
-        accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-        accessor.type = TINYGLTF_TYPE_VEC2;
-        accessor.count = n;
-        accessor.name = "texcoord";
-        primitive.attributes["TEXCOORD_0"] = addAccessor(model, std::move(accessor));
+// TEXCOORD_0 of the target's texture coordinates (glTF's v runs downwards).
+int texcoordAccessor(tinygltf::Model& model, BinaryBuffer& bin, const Mesh& target) {
+    const std::size_t n = target.vertexCount();
+    std::vector<float> uv(2 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+        uv[2 * i] = static_cast<float>(target.texcoords(static_cast<Eigen::Index>(i), 0));
+        uv[2 * i + 1] = static_cast<float>(1.0 - target.texcoords(static_cast<Eigen::Index>(i), 1));
     }
+    tinygltf::Accessor accessor;
+    accessor.bufferView = bin.addView(uv.data(), uv.size() * sizeof(float), TINYGLTF_TARGET_ARRAY_BUFFER);
+    accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    accessor.type = TINYGLTF_TYPE_VEC2;
+    accessor.count = n;
+    accessor.name = "texcoord";
+    return addAccessor(model, std::move(accessor));
+}
+
+// The primitive's triangles and its one material; a point cloud is drawn as points, without either.
+void addSurface(tinygltf::Model& model, BinaryBuffer& bin, const std::vector<Triangle>& triangles, std::size_t vertices,
+                tinygltf::Primitive& primitive) {
     if (triangles.empty()) {
         primitive.mode = TINYGLTF_MODE_POINTS;
         primitive.indices = -1;
         primitive.material = -1;
-    } else {
-        primitive.mode = TINYGLTF_MODE_TRIANGLES;
-        tinygltf::Accessor accessor;
-        accessor.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-        accessor.type = TINYGLTF_TYPE_SCALAR;
-        accessor.count = 3 * triangles.size();
-        accessor.name = "indices";
-        // 65535 is the primitive-restart value of u16 indices and may not appear as an index.
-        if (n <= 65535) {
-            std::vector<std::uint16_t> idx;
-            idx.reserve(3 * triangles.size());
-            for (const Triangle& t : triangles) {
-                idx.insert(idx.end(), {static_cast<std::uint16_t>(t[0]), static_cast<std::uint16_t>(t[1]),
-                                       static_cast<std::uint16_t>(t[2])});
-            }
-            accessor.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
-            accessor.bufferView = bin.addView(idx.data(), idx.size() * 2, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-        } else {
-            accessor.bufferView = bin.addView(triangles.data(), triangles.size() * sizeof(Triangle),
-                                              TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-        }
-        primitive.indices = addAccessor(model, std::move(accessor));
-        tinygltf::Material material;
-        material.name = "facsmap-skin";
-        material.pbrMetallicRoughness.baseColorFactor = {0.8, 0.74, 0.7, 1.0};
-        material.pbrMetallicRoughness.metallicFactor = 0.0;
-        material.pbrMetallicRoughness.roughnessFactor = 0.6;
-        material.doubleSided = true; // scans and masks are open surfaces, seen from behind through the holes
-        model.materials.push_back(material);
-        primitive.material = 0;
+        return;
     }
+    primitive.mode = TINYGLTF_MODE_TRIANGLES;
+    tinygltf::Accessor accessor;
+    accessor.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    accessor.type = TINYGLTF_TYPE_SCALAR;
+    accessor.count = 3 * triangles.size();
+    accessor.name = "indices";
+    // 65535 is the primitive-restart value of u16 indices and may not appear as an index.
+    if (vertices <= 65535) {
+        std::vector<std::uint16_t> idx;
+        idx.reserve(3 * triangles.size());
+        for (const Triangle& t : triangles) {
+            idx.insert(idx.end(), {static_cast<std::uint16_t>(t[0]), static_cast<std::uint16_t>(t[1]),
+                                   static_cast<std::uint16_t>(t[2])});
+        }
+        accessor.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
+        accessor.bufferView = bin.addView(idx.data(), idx.size() * 2, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    } else {
+        accessor.bufferView =
+            bin.addView(triangles.data(), triangles.size() * sizeof(Triangle), TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    }
+    primitive.indices = addAccessor(model, std::move(accessor));
+    tinygltf::Material material;
+    material.name = "facsmap-skin";
+    material.pbrMetallicRoughness.baseColorFactor = {0.8, 0.74, 0.7, 1.0};
+    material.pbrMetallicRoughness.metallicFactor = 0.0;
+    material.pbrMetallicRoughness.roughnessFactor = 0.6;
+    material.doubleSided = true; // scans and masks are open surfaces, seen from behind through the holes
+    model.materials.push_back(material);
+    primitive.material = 0;
+}
 
-    // One morph target per AU: the playback frame with that AU at 1, minus the rest frame.
+// The GLB header counts bytes in 32 bits; 64 MiB are kept for the JSON chunk.
+bool exceedsGlbLimit(std::size_t binaryBytes) {
+    return binaryBytes > std::size_t{0xFFFFFFFFu} - (std::size_t{64} << 20);
+}
+
+// One morph target per AU: the playback frame with that AU at 1, minus the rest frame (positions in metres).
+void addMorphTargets(tinygltf::Model& model, BinaryBuffer& bin, const Rig& rig, const PlaybackRig& playback,
+                     const DenseFrame& rest, double scale, const GltfExportOptions& options,
+                     tinygltf::Primitive& primitive, GltfExportStats& stats) {
+    const std::size_t n = rig.target.vertexCount();
     const double positionEpsilon = options.positionEpsilon * boundsOf(rig.target.positions).diagonal() * scale;
     std::vector<float> auWeights(playback.auCount(), 0.0f);
     for (std::uint32_t a = 0; a < playback.auCount(); ++a) {
@@ -410,14 +390,17 @@ GltfExportStats exportGltf(const std::filesystem::path& file, const Rig& rig, co
         primitive.targets.push_back(std::move(target));
         stats.positionDeltas.push_back(ps);
         stats.normalDeltas.push_back(ns);
-        // The GLB header counts bytes in 32 bits.
-        if (bin.size() > std::size_t{0xFFFFFFFFu} - (std::size_t{64} << 20)) {
+        if (exceedsGlbLimit(bin.size())) {
             throw InvalidInput("glTF export: the rig's morph targets exceed glTF's 4 GiB binary limit");
         }
     }
+}
 
+// The one mesh (its morph target names and zero weights), its node and the default scene.
+void addScene(tinygltf::Model& model, tinygltf::Primitive primitive, const PlaybackRig& playback,
+              const std::string& name) {
     tinygltf::Mesh mesh;
-    mesh.name = options.name;
+    mesh.name = name;
     mesh.primitives.push_back(std::move(primitive));
     if (playback.auCount() > 0) {
         mesh.weights.assign(playback.auCount(), 0.0);
@@ -427,36 +410,97 @@ GltfExportStats exportGltf(const std::filesystem::path& file, const Rig& rig, co
     }
     model.meshes.push_back(std::move(mesh));
     tinygltf::Node node;
-    node.name = options.name;
+    node.name = name;
     node.mesh = 0;
     model.nodes.push_back(std::move(node));
     tinygltf::Scene scene;
-    scene.name = options.name;
+    scene.name = name;
     scene.nodes = {0};
     model.scenes.push_back(std::move(scene));
     model.defaultScene = 0;
+}
 
-    if (recipe != nullptr) {
-        if (playback.auCount() == 0) {
-            throw InvalidInput("glTF export: the rig has no AUs to animate");
-        }
-        addAnimation(model, bin, playback, *recipe, options.fps, stats);
-    }
-    stats.binaryBytes = bin.size();
-    if (stats.binaryBytes > std::size_t{0xFFFFFFFFu} - (std::size_t{64} << 20)) {
-        throw InvalidInput("glTF export: the file would exceed glTF's 4 GiB binary limit");
-    }
-    tinygltf::Buffer buffer;
-    buffer.data = bin.take();
-    model.buffers.push_back(std::move(buffer));
-
-    // tinygltf serialises into a stream that writeFileAtomically owns: the .glb appears whole or not at all.
+// tinygltf serialises into a stream that writeFileAtomically owns: the .glb appears whole or not at all.
+void writeGlb(const std::filesystem::path& file, tinygltf::Model& model) {
     writeFileAtomically(file, [&](std::ostream& os) {
         tinygltf::TinyGLTF writer;
         if (!writer.WriteGltfSceneToStream(&model, os, false, true)) {
             throw IoError(file, "tinygltf could not serialise the glTF model");
         }
     });
+}
+
+} // namespace
+
+double metresPerUnit(std::string_view units) {
+    for (const Unit& unit : kUnits) {
+        if (unit.name == units) {
+            return unit.metres;
+        }
+    }
+    std::string known;
+    for (const Unit& unit : kUnits) {
+        known += (known.empty() ? "" : ", ") + std::string(unit.name);
+    }
+    throw InvalidInput(
+        "glTF export: " +
+        (units.empty() ? std::string("the rig has no units") : "unknown units '" + std::string(units) + "'") +
+        "; glTF is in metres, so the units must be one of " + known + " (facsmap export --units)");
+}
+
+GltfExportStats exportGltf(const std::filesystem::path& file, const Rig& rig, const Recipe* recipe,
+                           const GltfExportOptions& options) {
+    checkExportInputs(rig, options);
+    const std::size_t n = rig.target.vertexCount();
+    GltfExportStats stats;
+    stats.vertices = n;
+    const std::string sourceUnits = options.units.empty() ? rig.units : options.units;
+    stats.metresPerUnit = metresPerUnit(sourceUnits);
+    const double scale = stats.metresPerUnit;
+    const PlaybackRig playback = buildPlaybackRig(rig, options.threads);
+    stats.targetNames = playback.auNames;
+    if (recipe != nullptr) {
+        validateRecipe(*recipe);
+        checkAgainst(*recipe, playback.auNames);
+    }
+
+    tinygltf::Model model;
+    describeAsset(model, sourceUnits, scale);
+    BinaryBuffer bin(model);
+
+    // Rest geometry in metres.
+    const std::vector<Triangle> triangles =
+        rig.target.isPointCloud() ? std::vector<Triangle>{} : rig.target.triangles();
+    stats.triangles = triangles.size();
+    const std::vector<float> noShapes(playback.shapeCount, 0.0f);
+    const DenseFrame rest = referenceFrame(playback, noShapes, options.threads);
+    checkFinite(rest.positions, "the rest frame");
+    const std::vector<float> positions = restPositions(rig, scale);
+    const std::vector<float> normals = restNormals(rig, triangles, rest.normals, stats.restNormalFallbacks);
+    tinygltf::Primitive primitive;
+    primitive.attributes["POSITION"] = denseVec3(model, bin, positions, true, "position");
+    primitive.attributes["NORMAL"] = denseVec3(model, bin, normals, false, "normal");
+    if (rig.target.texcoords.rows() == static_cast<Eigen::Index>(n)) {
+        primitive.attributes["TEXCOORD_0"] = texcoordAccessor(model, bin, rig.target);
+    }
+    addSurface(model, bin, triangles, n, primitive);
+    addMorphTargets(model, bin, rig, playback, rest, scale, options, primitive, stats);
+    addScene(model, std::move(primitive), playback, options.name);
+    if (recipe != nullptr) {
+        if (playback.auCount() == 0) {
+            throw InvalidInput("glTF export: the rig has no AUs to animate");
+        }
+        addAnimation(model, bin, playback, *recipe, options.fps, stats);
+    }
+
+    stats.binaryBytes = bin.size();
+    if (exceedsGlbLimit(stats.binaryBytes)) {
+        throw InvalidInput("glTF export: the file would exceed glTF's 4 GiB binary limit");
+    }
+    tinygltf::Buffer buffer;
+    buffer.data = bin.take();
+    model.buffers.push_back(std::move(buffer));
+    writeGlb(file, model);
     std::error_code ec;
     stats.fileBytes = static_cast<std::size_t>(std::filesystem::file_size(file, ec));
     return stats;
