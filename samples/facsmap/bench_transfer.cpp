@@ -12,67 +12,85 @@
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <random>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace facsmap::cli {
 
-void benchTransfer(BenchEnv& env) {
-    namespace fs = std::filesystem;
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kDevice = "cpu";
+
+// The bench's inputs: the ICT skin (its first 11,248 vertices) with its triangles, the expression shapes on it, the
+// identity target and the still vertices the transfer anchors.
+struct TransferInputs {
+    Positions neutral;
+    std::vector<Triangle> triangles;
+    std::vector<fs::path> files; // the expression files, sorted
+    std::vector<Positions> shapes;
+    Positions target;
+    std::vector<std::uint32_t> anchors;
+    std::string caseName;
+};
+
+// The inputs from the data directory; none (with a message) when it lacks them.
+std::optional<TransferInputs> loadInputs(const BenchEnv& env) {
     if (!env.dataDir) {
         std::cerr << "bench transfer: no data directory (set FACSMAP_DATA or pass --data); skipped\n";
-        return;
+        return std::nullopt;
     }
     const fs::path ict = *env.dataDir / "ict-facekit";
     if (!fs::is_regular_file(ict / "generic_neutral_mesh.obj") || !fs::is_directory(ict / "expressions") ||
         !fs::is_directory(ict / "identities")) {
         std::cerr << "bench transfer: " << ict.string()
                   << " lacks the ICT neutral, expressions or identities; skipped\n";
-        return;
+        return std::nullopt;
     }
     constexpr Eigen::Index skin = 11248;
+    TransferInputs in;
     const Mesh neutralMesh = readMesh(ict / "generic_neutral_mesh.obj");
-    const Positions neutral = neutralMesh.positions.topRows(skin);
+    in.neutral = neutralMesh.positions.topRows(skin);
     Faces faces;
     for (std::size_t f = 0; f < neutralMesh.faces.size(); ++f) {
         const auto v = neutralMesh.faces[f];
         if (std::all_of(v.begin(), v.end(), [](std::uint32_t i) { return i < skin; })) faces.add(v);
     }
-    const std::vector<Triangle> triangles = faces.triangulate(neutral);
-    std::vector<fs::path> files;
+    in.triangles = faces.triangulate(in.neutral);
     for (const auto& entry : fs::directory_iterator(ict / "expressions")) {
-        if (isMeshFile(entry.path())) files.push_back(entry.path());
+        if (isMeshFile(entry.path())) in.files.push_back(entry.path());
     }
-    std::sort(files.begin(), files.end());
-    std::vector<Positions> shapes;
-    for (const fs::path& f : files) shapes.push_back(readMesh(f).positions.topRows(skin));
+    std::sort(in.files.begin(), in.files.end());
+    for (const fs::path& f : in.files) in.shapes.push_back(readMesh(f).positions.topRows(skin));
     // The peer target: 10 identity modes, w = numpy default_rng(0).standard_normal(10).
     const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012,  -0.53566937,
                                 0.36159505, 1.30400005,  0.94708096, -0.70373524, -1.26542147};
-    Positions target = neutral;
+    in.target = in.neutral;
     for (int k = 0; k < 10; ++k) {
         char name[32];
         std::snprintf(name, sizeof(name), "identity%03d.obj", k);
         if (fs::is_regular_file(ict / "identities" / name)) {
-            target += weights[k] * (readMesh(ict / "identities" / name).positions.topRows(skin) - neutral);
+            in.target += weights[k] * (readMesh(ict / "identities" / name).positions.topRows(skin) - in.neutral);
         }
     }
-    const auto anchors = stillVertices(neutral, shapes, 1e-3);
-    const std::string device = "cpu";
-    const std::string caseName = "ict-" + std::to_string(skin) + "v-" + std::to_string(shapes.size()) + "au";
-    MeasureOptions options;
-    options.repetitions = env.quick ? 2 : 5;
-    options.minTimeSeconds = env.quick ? 0.05 : 0.3;
-    MeasureOptions slow = options;
-    slow.fixedIterations = 1;
+    in.anchors = stillVertices(in.neutral, in.shapes, 1e-3);
+    in.caseName = "ict-" + std::to_string(skin) + "v-" + std::to_string(in.shapes.size()) + "au";
+    return in;
+}
 
+// Building and factoring the transfer system, with and without the curvature-normal term (the latter reported
+// here; the default's line needs the backend's name, so the caller reports it). Returns the default's timing.
+Timing benchFactor(BenchEnv& env, const TransferInputs& in, const MeasureOptions& slow) {
     const DeviationTransferOptions defaults;
     const Timing factor = measure(
         "transfer/factor",
         [&](benchmark::State& state) {
             for (auto _ : state) {
-                DeviationTransfer transfer(target, triangles, anchors, defaults);
+                DeviationTransfer transfer(in.target, in.triangles, in.anchors, defaults);
                 benchmark::DoNotOptimize(&transfer);
             }
         },
@@ -83,72 +101,85 @@ void benchTransfer(BenchEnv& env) {
         "transfer/factor-normal-term",
         [&](benchmark::State& state) {
             for (auto _ : state) {
-                DeviationTransfer transfer(target, triangles, anchors, withNormals);
+                DeviationTransfer transfer(in.target, in.triangles, in.anchors, withNormals);
                 benchmark::DoNotOptimize(&transfer);
             }
         },
         slow);
     env.report.add(
-        {"transfer", caseName + "-normal-term", "build_and_factor_ms", factorNormals.median * 1e3, "ms", device});
+        {"transfer", in.caseName + "-normal-term", "build_and_factor_ms", factorNormals.median * 1e3, "ms", kDevice});
+    return factor;
+}
 
-    const DeviationTransfer transfer(target, triangles, anchors, defaults);
-    env.report.add({"transfer", caseName + "-" + transfer.solver().backend(), "build_and_factor_ms",
-                    factor.median * 1e3, "ms", device});
-    {
-        // The other backend, same system: CHOLMOD (Automatic) against the default Eigen SimplicialLDLT where both exist.
-        DeviationTransferOptions eigenOptions = defaults;
-        eigenOptions.solverBackend = SolverBackend::Automatic;
-        const Timing eigenFactor = measure(
-            "transfer/factor-eigen",
+// The other backend, same system: CHOLMOD (Automatic) against the default Eigen SimplicialLDLT where both exist;
+// factor, all AUs and a 105-column solve of each.
+void benchBackends(BenchEnv& env, const TransferInputs& in, const DeviationTransfer& transfer,
+                   const MeasureOptions& slow) {
+    const DeviationTransferOptions defaults;
+    DeviationTransferOptions eigenOptions = defaults;
+    eigenOptions.solverBackend = SolverBackend::Automatic;
+    const Timing eigenFactor = measure(
+        "transfer/factor-eigen",
+        [&](benchmark::State& state) {
+            for (auto _ : state) {
+                DeviationTransfer t(in.target, in.triangles, in.anchors, eigenOptions);
+                benchmark::DoNotOptimize(&t);
+            }
+        },
+        slow);
+    const DeviationTransfer eigenTransfer(in.target, in.triangles, in.anchors, eigenOptions);
+    env.report.add({"transfer", in.caseName + "-" + eigenTransfer.solver().backend(), "build_and_factor_ms",
+                    eigenFactor.median * 1e3, "ms", kDevice});
+    const TransferSource eigenSource(in.neutral, in.triangles, defaults.oneRing);
+    const Timing eigenAll = measure(
+        "transfer/all-aus-eigen",
+        [&](benchmark::State& state) {
+            for (auto _ : state) {
+                TransferResult result = eigenTransfer.transfer(eigenSource, in.shapes);
+                benchmark::DoNotOptimize(result.displacements.data());
+            }
+        },
+        slow);
+    env.report.add({"transfer", in.caseName + "-" + eigenTransfer.solver().backend(), "all_aus_ms",
+                    eigenAll.median * 1e3, "ms", kDevice});
+    const Eigen::MatrixXd rhs = Eigen::MatrixXd::Ones(static_cast<Eigen::Index>(in.neutral.rows()),
+                                                      3 * static_cast<Eigen::Index>(in.shapes.size()));
+    for (const DeviationTransfer* t : {&transfer, &eigenTransfer}) {
+        const Timing solve = measure(
+            "transfer/solve-" + t->solver().backend(),
             [&](benchmark::State& state) {
                 for (auto _ : state) {
-                    DeviationTransfer t(target, triangles, anchors, eigenOptions);
-                    benchmark::DoNotOptimize(&t);
+                    Eigen::MatrixXd x = t->solver().solve(rhs);
+                    benchmark::DoNotOptimize(x.data());
                 }
             },
             slow);
-        const DeviationTransfer eigenTransfer(target, triangles, anchors, eigenOptions);
-        env.report.add({"transfer", caseName + "-" + eigenTransfer.solver().backend(), "build_and_factor_ms",
-                        eigenFactor.median * 1e3, "ms", device});
-        const TransferSource eigenSource(neutral, triangles, defaults.oneRing);
-        const Timing eigenAll = measure(
-            "transfer/all-aus-eigen",
-            [&](benchmark::State& state) {
-                for (auto _ : state) {
-                    TransferResult result = eigenTransfer.transfer(eigenSource, shapes);
-                    benchmark::DoNotOptimize(result.displacements.data());
-                }
-            },
-            slow);
-        env.report.add({"transfer", caseName + "-" + eigenTransfer.solver().backend(), "all_aus_ms",
-                        eigenAll.median * 1e3, "ms", device});
-        const Eigen::MatrixXd rhs = Eigen::MatrixXd::Ones(static_cast<Eigen::Index>(neutral.rows()),
-                                                          3 * static_cast<Eigen::Index>(shapes.size()));
-        for (const DeviationTransfer* t : {&transfer, &eigenTransfer}) {
-            const Timing solve = measure(
-                "transfer/solve-" + t->solver().backend(),
-                [&](benchmark::State& state) {
-                    for (auto _ : state) {
-                        Eigen::MatrixXd x = t->solver().solve(rhs);
-                        benchmark::DoNotOptimize(x.data());
-                    }
-                },
-                slow);
-            env.report.add({"transfer", caseName + "-" + t->solver().backend(), "solve_105_columns_ms",
-                            solve.median * 1e3, "ms", device});
-        }
+        env.report.add({"transfer", in.caseName + "-" + t->solver().backend(), "solve_105_columns_ms",
+                        solve.median * 1e3, "ms", kDevice});
     }
+}
+
+void benchPrepareSource(BenchEnv& env, const TransferInputs& in, const MeasureOptions& slow) {
+    const DeviationTransferOptions defaults;
     const Timing prepare = measure(
         "transfer/prepare-source",
         [&](benchmark::State& state) {
             for (auto _ : state) {
-                TransferSource source(neutral, triangles, defaults.oneRing);
+                TransferSource source(in.neutral, in.triangles, defaults.oneRing);
                 benchmark::DoNotOptimize(&source);
             }
         },
         slow);
-    env.report.add({"transfer", caseName, "prepare_source_ms", prepare.median * 1e3, "ms", device});
-    const TransferSource source(neutral, triangles, defaults.oneRing);
+    env.report.add({"transfer", in.caseName, "prepare_source_ms", prepare.median * 1e3, "ms", kDevice});
+}
+
+// All AUs and one AU, from the source alone and from its prepared transforms, and what each further AU adds.
+// Returns the all-AU timing.
+Timing benchPerAu(BenchEnv& env, const TransferInputs& in, const DeviationTransfer& transfer,
+                  const TransferSource& source, const MeasureOptions& options, const MeasureOptions& slow) {
+    const DeviationTransferOptions defaults;
+    const std::vector<Positions>& shapes = in.shapes;
+    const std::string& caseName = in.caseName;
     // Several iterations per repetition (0.1 s each): "each further AU" is a difference of two timings, and one
     // iteration per repetition left it at the mercy of this VM's noise.
     const Timing all = measure(
@@ -160,7 +191,7 @@ void benchTransfer(BenchEnv& env) {
             }
         },
         options);
-    env.report.add({"transfer", caseName, "all_aus_ms", all.median * 1e3, "ms", device});
+    env.report.add({"transfer", caseName, "all_aus_ms", all.median * 1e3, "ms", kDevice});
     // A batch over many targets prepares the source's transforms once (SourceTransforms); a further target then
     // costs its right-hand sides and the back-substitution only.
     const Timing prepareTransforms = measure(
@@ -173,7 +204,7 @@ void benchTransfer(BenchEnv& env) {
         },
         slow);
     env.report.add(
-        {"transfer", caseName, "prepare_source_transforms_ms", prepareTransforms.median * 1e3, "ms", device});
+        {"transfer", caseName, "prepare_source_transforms_ms", prepareTransforms.median * 1e3, "ms", kDevice});
     const SourceTransforms prepared(source, shapes, defaults.transformSmoothing, defaults.threads);
     const Timing perTarget = measure(
         "transfer/all-aus-prepared-source",
@@ -184,15 +215,14 @@ void benchTransfer(BenchEnv& env) {
             }
         },
         options);
-    env.report.add({"transfer", caseName, "all_aus_prepared_source_ms", perTarget.median * 1e3, "ms", device});
-    const SourceTransforms preparedOne(source, std::span<const Positions>(shapes.data(), 1),
-                                       defaults.transformSmoothing, defaults.threads);
+    env.report.add({"transfer", caseName, "all_aus_prepared_source_ms", perTarget.median * 1e3, "ms", kDevice});
+    const std::span<const Positions> one(shapes.data(), 1);
+    const SourceTransforms preparedOne(source, one, defaults.transformSmoothing, defaults.threads);
     const Timing perTargetOne = measure(
         "transfer/one-au-prepared-source",
         [&](benchmark::State& state) {
             for (auto _ : state) {
-                TransferResult result =
-                    transfer.transfer(source, preparedOne, std::span<const Positions>(shapes.data(), 1));
+                TransferResult result = transfer.transfer(source, preparedOne, one);
                 benchmark::DoNotOptimize(result.displacements.data());
             }
         },
@@ -201,9 +231,8 @@ void benchTransfer(BenchEnv& env) {
     if (shapes.size() > 1) {
         env.report.add({"transfer", caseName, "further_au_prepared_source_ms",
                         (perTarget.median - perTargetOne.median) * 1e3 / static_cast<double>(shapes.size() - 1), "ms",
-                        device});
+                        kDevice});
     }
-    const std::span<const Positions> one(shapes.data(), 1);
     const Timing perAu = measure(
         "transfer/one-au",
         [&](benchmark::State& state) {
@@ -213,38 +242,44 @@ void benchTransfer(BenchEnv& env) {
             }
         },
         options);
-    env.report.add({"transfer", caseName, "per_au_ms", perAu.median * 1e3, "ms", device});
+    env.report.add({"transfer", caseName, "per_au_ms", perAu.median * 1e3, "ms", kDevice});
     // What each further AU adds to a call that transfers all of them (the "each further AU").
     if (shapes.size() > 1) {
         env.report.add({"transfer", caseName, "further_au_ms",
-                        (all.median - perAu.median) * 1e3 / static_cast<double>(shapes.size() - 1), "ms", device});
+                        (all.median - perAu.median) * 1e3 / static_cast<double>(shapes.size() - 1), "ms", kDevice});
     }
+    return all;
+}
 
-    // The peer's way: build and factor the system again for every AU.
-    const std::size_t refactorCount = env.quick ? 5 : shapes.size();
+// The peer's way: build and factor the system again for every AU; against one factorisation and all AUs.
+void benchRefactorPerAu(BenchEnv& env, const TransferInputs& in, const TransferSource& source, const Timing& factor,
+                        const Timing& all, const MeasureOptions& slow) {
+    const DeviationTransferOptions defaults;
+    const std::size_t refactorCount = env.quick ? 5 : in.shapes.size();
     const Timing refactor = measure(
         "transfer/refactor-per-au",
         [&](benchmark::State& state) {
             for (auto _ : state) {
                 for (std::size_t k = 0; k < refactorCount; ++k) {
-                    DeviationTransfer again(target, triangles, anchors, defaults);
-                    TransferResult result = again.transfer(source, std::span<const Positions>(shapes.data() + k, 1));
+                    DeviationTransfer again(in.target, in.triangles, in.anchors, defaults);
+                    TransferResult result = again.transfer(source, std::span<const Positions>(in.shapes.data() + k, 1));
                     benchmark::DoNotOptimize(result.displacements.data());
                 }
             }
         },
         slow);
     const double refactorAll =
-        refactor.median * static_cast<double>(shapes.size()) / static_cast<double>(refactorCount);
-    env.report.add({"transfer", caseName, "refactor_per_au_all_ms", refactorAll * 1e3, "ms", device});
-    env.report.add(
-        {"transfer", caseName, "speedup_vs_refactor_per_au", refactorAll / (factor.median + all.median), "x", device});
+        refactor.median * static_cast<double>(in.shapes.size()) / static_cast<double>(refactorCount);
+    env.report.add({"transfer", in.caseName, "refactor_per_au_all_ms", refactorAll * 1e3, "ms", kDevice});
+    env.report.add({"transfer", in.caseName, "speedup_vs_refactor_per_au", refactorAll / (factor.median + all.median),
+                    "x", kDevice});
+}
 
-    // Binding a dense target: 1M points scattered on and near the template surface (seeded).
-    const std::size_t count = env.quick ? 200000 : 1000000;
-    Mesh templateMesh;
-    templateMesh.positions = target;
-    for (const Triangle& t : triangles) templateMesh.faces.add({t[0], t[1], t[2]});
+// `count` points scattered on and near the target surface (seeded): uniform on a random triangle, offset along
+// its mean normal.
+Positions scatterPoints(const TransferInputs& in, std::size_t count) {
+    const Positions& target = in.target;
+    const std::vector<Triangle>& triangles = in.triangles;
     const Positions templateNormals = vertexNormals(target, triangles);
     Positions dense(static_cast<Eigen::Index>(count), 3);
     std::mt19937 rng(11);
@@ -262,7 +297,17 @@ void benchTransfer(BenchEnv& env) {
             (templateNormals.row(t[0]) + templateNormals.row(t[1]) + templateNormals.row(t[2])).normalized();
         dense.row(i) = (1 - u - v) * target.row(t[0]) + u * target.row(t[1]) + v * target.row(t[2]) + offset(rng) * n;
     }
-    const std::string denseCase = "dense-" + std::to_string(count / 1000) + "k";
+    return dense;
+}
+
+// Binding the dense points to the target as template, and applying that binding for one AU. Returns the binding.
+Binding benchBinding(BenchEnv& env, const TransferInputs& in, const DeviationTransfer& transfer,
+                     const TransferSource& source, const Positions& dense, const std::string& denseCase,
+                     const MeasureOptions& options, const MeasureOptions& slow) {
+    const Positions& target = in.target;
+    Mesh templateMesh;
+    templateMesh.positions = target;
+    for (const Triangle& t : in.triangles) templateMesh.faces.add({t[0], t[1], t[2]});
     Binding binding;
     const Timing bind = measure(
         "transfer/bind",
@@ -273,8 +318,8 @@ void benchTransfer(BenchEnv& env) {
             }
         },
         slow);
-    env.report.add({"transfer", denseCase, "bind_ms", bind.median * 1e3, "ms", device});
-    const TransferResult result = transfer.transfer(source, one);
+    env.report.add({"transfer", denseCase, "bind_ms", bind.median * 1e3, "ms", kDevice});
+    const TransferResult result = transfer.transfer(source, std::span<const Positions>(in.shapes.data(), 1));
     const Positions deformed = target + result.displacements[0];
     const Positions deformedNormals = vertexNormals(deformed, binding.templateTriangles);
     const Positions restNormals = vertexNormals(target, binding.templateTriangles);
@@ -289,16 +334,22 @@ void benchTransfer(BenchEnv& env) {
             }
         },
         options);
-    env.report.add({"transfer", denseCase, "apply_binding_cpu_ms", apply.median * 1e3, "ms", device});
+    env.report.add({"transfer", denseCase, "apply_binding_cpu_ms", apply.median * 1e3, "ms", kDevice});
+    return binding;
+}
 
-    // The rig of that dense target (point cloud, 35 template-space displacement sets): how fast it loads.
+// The rig of the dense target (point cloud, the template-space displacements of every AU): its size and how fast
+// it loads.
+void benchRigRead(BenchEnv& env, const TransferInputs& in, const DeviationTransfer& transfer,
+                  const TransferSource& source, const Positions& dense, const Binding& binding,
+                  const std::string& denseCase, const MeasureOptions& options) {
     Rig rig;
     rig.target.positions = dense;
-    rig.templateNeutral = target;
+    rig.templateNeutral = in.target;
     rig.binding = binding;
-    const TransferResult everything = transfer.transfer(source, shapes);
+    const TransferResult everything = transfer.transfer(source, in.shapes);
     rig.shapeDisplacements = everything.displacements;
-    for (const fs::path& f : files) rig.shapeNames.push_back(f.stem().string());
+    for (const fs::path& f : in.files) rig.shapeNames.push_back(f.stem().string());
     const fs::path rigFile =
         fs::temp_directory_path() / ("facsmap-bench-" + std::to_string(std::random_device{}()) + ".facsrig");
     writeRig(rigFile, rig);
@@ -313,8 +364,39 @@ void benchTransfer(BenchEnv& env) {
         },
         options);
     fs::remove(rigFile);
-    env.report.add({"transfer", denseCase, "rig_MB", rigBytes / 1e6, "MB", device});
-    env.report.add({"transfer", denseCase, "read_rig_ms", load.median * 1e3, "ms", device});
+    env.report.add({"transfer", denseCase, "rig_MB", rigBytes / 1e6, "MB", kDevice});
+    env.report.add({"transfer", denseCase, "read_rig_ms", load.median * 1e3, "ms", kDevice});
+}
+
+} // namespace
+
+void benchTransfer(BenchEnv& env) {
+    const std::optional<TransferInputs> inputs = loadInputs(env);
+    if (!inputs) return;
+    const TransferInputs& in = *inputs;
+    MeasureOptions options;
+    options.repetitions = env.quick ? 2 : 5;
+    options.minTimeSeconds = env.quick ? 0.05 : 0.3;
+    MeasureOptions slow = options;
+    slow.fixedIterations = 1;
+
+    const DeviationTransferOptions defaults;
+    const Timing factor = benchFactor(env, in, slow);
+    const DeviationTransfer transfer(in.target, in.triangles, in.anchors, defaults);
+    env.report.add({"transfer", in.caseName + "-" + transfer.solver().backend(), "build_and_factor_ms",
+                    factor.median * 1e3, "ms", kDevice});
+    benchBackends(env, in, transfer, slow);
+    benchPrepareSource(env, in, slow);
+    const TransferSource source(in.neutral, in.triangles, defaults.oneRing);
+    const Timing all = benchPerAu(env, in, transfer, source, options, slow);
+    benchRefactorPerAu(env, in, source, factor, all, slow);
+
+    // Binding a dense target: 1M points scattered on and near the template surface.
+    const std::size_t count = env.quick ? 200000 : 1000000;
+    const Positions dense = scatterPoints(in, count);
+    const std::string denseCase = "dense-" + std::to_string(count / 1000) + "k";
+    const Binding binding = benchBinding(env, in, transfer, source, dense, denseCase, options, slow);
+    benchRigRead(env, in, transfer, source, dense, binding, denseCase, options);
 }
 
 } // namespace facsmap::cli

@@ -1,6 +1,7 @@
 #include "facsmap/pipeline/transfer_pipeline.hpp"
 
 #include "facsmap/core/error.hpp"
+#include "facsmap/core/stopwatch.hpp"
 #include "facsmap/rig/facs_table.hpp"
 #include "facsmap/core/mesh_topology.hpp"
 #include "facsmap/geometry/point_normals.hpp"
@@ -8,15 +9,10 @@
 
 #include <Eigen/LU>
 
-#include <chrono>
 #include <numeric>
 
 namespace facsmap {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
 Positions selectRows(const Positions& all, std::span<const std::uint32_t> rows) {
     Positions out(static_cast<Eigen::Index>(rows.size()), 3);
@@ -87,6 +83,92 @@ const SourceFace& sourceForTemplate(const SourceFace& source, const TransferPipe
     storage = cutSourceFace(source, region);
     used = std::move(region);
     return storage;
+}
+
+// The template vertices taking part (original indices): the template region, which is the source region when the
+// template is the source; all when neither is given.
+std::vector<std::uint32_t> templateRegionOf(const TemplateFace* templateFace, const Mesh& templateMesh,
+                                            const TransferPipelineOptions& options) {
+    std::vector<std::uint32_t> templateRegion = options.templateRegion;
+    if (templateFace == nullptr && !options.sourceRegion.empty()) {
+        // The template is the source: its region is the source region.
+        if (templateRegion.empty()) {
+            templateRegion = options.sourceRegion;
+        } else if (templateRegion != options.sourceRegion) {
+            throw InvalidInput("the template is the source, but the source region and the template region differ");
+        }
+    }
+    return templateRegion.empty() ? allVertices(templateMesh.vertexCount()) : templateRegion;
+}
+
+// The template on the target (or on its region), named after the target's file in messages. conformTemplate reports
+// its own stages (rigid, nonrigid alpha=...).
+ConformResult conformToTarget(const Mesh& templateMesh, const Landmarks& templateLandmarks, const Mesh& target,
+                              const Landmarks& targetLandmarks, const ConformOptions& conformOptions,
+                              const TransferPipelineOptions& options, Progress* progress) {
+    return namingInvalidInput(options.targetName, [&] {
+        if (options.targetRegion.empty()) {
+            return conformTemplate(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions, progress);
+        }
+        const SubMesh fitted = cutToVertices(target, options.targetRegion);
+        return conformTemplate(templateMesh, templateLandmarks, fitted.mesh,
+                               landmarksInCut(targetLandmarks, fitted.fromOriginal, "target"), conformOptions,
+                               progress);
+    });
+}
+
+// The linear part of source -> target: the target's rigid transform after the inverse of the source's (when the
+// template was conformed to the source).
+Eigen::Matrix3d sourceToTargetLinear(const TransferPipelineResult& result) {
+    const Similarity& toTarget = result.targetConform.rigid;
+    Eigen::Matrix3d linear = toTarget.scale * toTarget.rotation;
+    if (result.sourceConform) {
+        const Similarity& toSource = result.sourceConform->rigid;
+        linear = linear * (toSource.scale * toSource.rotation).inverse();
+    }
+    return linear;
+}
+
+// Deviation transfer: one factorisation, every AU in one multi-column back-substitution; the displacements go to
+// the rig.
+void transferShapes(const Mesh& conformed, const Positions& sourceTemplateNeutral,
+                    const std::vector<Positions>& sourceFrames, const TransferPipelineOptions& options,
+                    TransferPipelineResult& result, Progress* progress) {
+    DeviationTransferOptions transferOptions = options.transfer;
+    transferOptions.sourceToTarget = sourceToTargetLinear(result);
+    const std::vector<std::uint32_t> anchors =
+        stillVertices(sourceTemplateNeutral, sourceFrames, options.anchorTolerance);
+    result.anchorCount = anchors.size();
+    const std::vector<Triangle> triangles = conformed.triangles();
+    Stopwatch stage;
+    reportStage(progress, "factor transfer system");
+    const DeviationTransfer transfer(conformed.positions, triangles, anchors, transferOptions);
+    reportDone(progress);
+    result.seconds.factor = stage.seconds();
+    stage.restart();
+    reportStage(progress, "transfer " + std::to_string(sourceFrames.size()) + " shapes");
+    TransferResult transferred = transfer.transfer(sourceTemplateNeutral, sourceFrames);
+    reportDone(progress);
+    result.seconds.transfer = stage.seconds();
+    result.solveResidual = transferred.solveResidual;
+    result.rig.shapeDisplacements = std::move(transferred.displacements);
+}
+
+// Movement mapping: the dense target bound to the conformed template; outside the target region nothing moves.
+Binding bindTarget(const Mesh& conformed, const Mesh& target, const TransferPipelineOptions& options) {
+    Binding binding = bindToSurface(conformed, target, options.binding);
+    if (!options.targetRegion.empty()) {
+        std::vector<char> inside(target.vertexCount(), 0);
+        for (std::uint32_t v : options.targetRegion) {
+            inside[v] = 1;
+        }
+        for (std::size_t v = 0; v < inside.size(); ++v) {
+            if (inside[v] == 0) {
+                binding.points[v].weight = 0.0f; // not fitted: stays still
+            }
+        }
+    }
+    return binding;
 }
 
 } // namespace
@@ -170,17 +252,7 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     target.validate("target");
     const Mesh& templateMesh = templateFace != nullptr ? templateFace->mesh : source.neutral;
     const Landmarks& templateLandmarks = templateFace != nullptr ? templateFace->landmarks : source.landmarks;
-    std::vector<std::uint32_t> templateRegion = options.templateRegion;
-    if (templateFace == nullptr && !options.sourceRegion.empty()) {
-        // The template is the source: its region is the source region.
-        if (templateRegion.empty()) {
-            templateRegion = options.sourceRegion;
-        } else if (templateRegion != options.sourceRegion) {
-            throw InvalidInput("the template is the source, but the source region and the template region differ");
-        }
-    }
-    const std::vector<std::uint32_t> region =
-        templateRegion.empty() ? allVertices(templateMesh.vertexCount()) : templateRegion;
+    const std::vector<std::uint32_t> region = templateRegionOf(templateFace, templateMesh, options);
     const SubMesh cut = cutToVertices(templateMesh, region);
     if (cut.mesh.faces.empty()) {
         throw InvalidInput("template region has no face: it must cover a surface, not only points");
@@ -196,7 +268,7 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     const SourceFace& bound =
         templateFace != nullptr ? sourceForTemplate(source, options, sourceCut, result.sourceRegionVertices) : source;
     if (templateFace != nullptr) {
-        const auto start = Clock::now();
+        const Stopwatch stage;
         reportStage(progress, "conform template to source");
         // conformTemplate's own messages say what is wrong ("target landmarks: ...") but not which of the files.
         result.sourceConform = namingInvalidInput(options.sourceName, [&] {
@@ -205,79 +277,30 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
         });
         templateOnSource = selectRows(result.sourceConform->positions, region);
         reportDone(progress);
-        result.seconds.conformSource = secondsSince(start);
+        result.seconds.conformSource = stage.seconds();
     }
     Positions sourceTemplateNeutral;
     const std::vector<Positions> sourceFrames = sourceFramesInTemplateSpace(
         bound, templateFace != nullptr ? &cut : nullptr, templateOnSource, region, sourceTemplateNeutral);
 
     // 2. The template on the target.
-    {
-        const auto start = Clock::now();
-        // conformTemplate reports its own stages (rigid, nonrigid alpha=...).
-        result.targetConform = namingInvalidInput(options.targetName, [&] {
-            if (options.targetRegion.empty()) {
-                return conformTemplate(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions,
-                                       progress);
-            }
-            const SubMesh fitted = cutToVertices(target, options.targetRegion);
-            return conformTemplate(templateMesh, templateLandmarks, fitted.mesh,
-                                   landmarksInCut(targetLandmarks, fitted.fromOriginal, "target"), conformOptions,
-                                   progress);
-        });
-        result.seconds.conformTarget = secondsSince(start);
-    }
+    const Stopwatch targetStage;
+    result.targetConform =
+        conformToTarget(templateMesh, templateLandmarks, target, targetLandmarks, conformOptions, options, progress);
+    result.seconds.conformTarget = targetStage.seconds();
     Mesh conformed = cut.mesh;
     conformed.positions = selectRows(result.targetConform.positions, region);
     conformed.normals.resize(0, 3);
-    const std::vector<Triangle> triangles = conformed.triangles();
 
-    // 3. Deviation transfer: one factorisation, every AU in one multi-column back-substitution.
-    DeviationTransferOptions transferOptions = options.transfer;
-    const Similarity& toTarget = result.targetConform.rigid;
-    Eigen::Matrix3d linear = toTarget.scale * toTarget.rotation;
-    if (result.sourceConform) {
-        const Similarity& toSource = result.sourceConform->rigid;
-        linear = linear * (toSource.scale * toSource.rotation).inverse();
-    }
-    transferOptions.sourceToTarget = linear;
-    const std::vector<std::uint32_t> anchors =
-        stillVertices(sourceTemplateNeutral, sourceFrames, options.anchorTolerance);
-    result.anchorCount = anchors.size();
-    {
-        auto start = Clock::now();
-        reportStage(progress, "factor transfer system");
-        const DeviationTransfer transfer(conformed.positions, triangles, anchors, transferOptions);
-        reportDone(progress);
-        result.seconds.factor = secondsSince(start);
-        start = Clock::now();
-        reportStage(progress, "transfer " + std::to_string(sourceFrames.size()) + " shapes");
-        TransferResult transferred = transfer.transfer(sourceTemplateNeutral, sourceFrames);
-        reportDone(progress);
-        result.seconds.transfer = secondsSince(start);
-        result.solveResidual = transferred.solveResidual;
-        result.rig.shapeDisplacements = std::move(transferred.displacements);
-    }
+    // 3. Deviation transfer.
+    transferShapes(conformed, sourceTemplateNeutral, sourceFrames, options, result, progress);
 
-    // 4. Movement mapping: bind the dense target to the conformed template.
-    {
-        const auto start = Clock::now();
-        reportStage(progress, "bind " + std::to_string(target.vertexCount()) + " target vertices");
-        result.rig.binding = bindToSurface(conformed, target, options.binding);
-        if (!options.targetRegion.empty()) {
-            std::vector<char> inside(target.vertexCount(), 0);
-            for (std::uint32_t v : options.targetRegion) {
-                inside[v] = 1;
-            }
-            for (std::size_t v = 0; v < inside.size(); ++v) {
-                if (inside[v] == 0) {
-                    result.rig.binding.points[v].weight = 0.0f; // not fitted: stays still
-                }
-            }
-        }
-        reportDone(progress);
-        result.seconds.bind = secondsSince(start);
-    }
+    // 4. Movement mapping.
+    const Stopwatch bindStage;
+    reportStage(progress, "bind " + std::to_string(target.vertexCount()) + " target vertices");
+    result.rig.binding = bindTarget(conformed, target, options);
+    reportDone(progress);
+    result.seconds.bind = bindStage.seconds();
 
     result.rig.units = targetLandmarks.units;
     result.rig.target = target;
