@@ -2,7 +2,7 @@
 # (the Player), render (camera, offscreen renderer), and baselines (the blend, dense-morph and stream-copy kernels the
 # benchmarks measure the Player against). Each uses core, rig and animation of the CPU side, nothing else of it.
 facsmap_module(gpu
-  SOURCES gpu/src/vulkan_error.cpp gpu/src/context.cpp gpu/src/command.cpp gpu/src/buffer.cpp
+  SOURCES gpu/src/vulkan_error.cpp gpu/src/context.cpp gpu/src/command.cpp gpu/src/frame_ring.cpp gpu/src/buffer.cpp
           gpu/src/compute_pipeline.cpp gpu/src/gpu_timer.cpp
   PUBLIC facsmap::core Vulkan::Vulkan
   PRIVATE Threads::Threads)
@@ -10,10 +10,11 @@ facsmap_module(playback
   SOURCES playback/src/player.cpp
   PUBLIC facsmap::gpu facsmap::rig facsmap::animation
   PRIVATE $<BUILD_INTERFACE:facsmap_shaders> Threads::Threads)
+# GLM (header-only) spells the renderer's push-constant block as GLSL does; no public header includes it.
 facsmap_module(render
   SOURCES render/src/camera.cpp render/src/offscreen_renderer.cpp
   PUBLIC facsmap::playback
-  PRIVATE $<BUILD_INTERFACE:facsmap_shaders>)
+  PRIVATE $<BUILD_INTERFACE:facsmap_shaders> $<BUILD_INTERFACE:glm::glm>)
 facsmap_module(baselines NOT_INSTALLED
   SOURCES baselines/src/blend.cpp baselines/src/dense_morph.cpp baselines/src/stream_copy.cpp
   PUBLIC facsmap::gpu

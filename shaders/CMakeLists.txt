@@ -1,6 +1,8 @@
 # GLSL shaders compiled at build time by glslangValidator into SPIR-V C headers in the build tree
 # (never committed, never read from disk at run time). Each `name.comp` becomes
-# <facsmap/shaders/name_comp.h> declaring `const uint32_t name_comp[]`. Includes are tracked through depfiles.
+# <facsmap/shaders/name_comp.h> declaring `const uint32_t name_comp[]`. Includes are tracked through depfiles; the
+# shader interface header that the C++ shares (facsmap/rig/gpu_interface.h, in the rig module's include root) is also
+# a plain dependency of every shader, for generators without depfile support.
 
 set(FACSMAP_SHADERS
   blend.comp
@@ -17,6 +19,8 @@ set(FACSMAP_SHADERS
 )
 
 set(_gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")
+set(_interface_include "${PROJECT_SOURCE_DIR}/solver/rig/include")
+set(_interface_header "${_interface_include}/facsmap/rig/gpu_interface.h")
 set(_headers "")
 foreach(_shader IN LISTS FACSMAP_SHADERS)
   get_filename_component(_name "${_shader}" NAME_WE)
@@ -28,8 +32,9 @@ foreach(_shader IN LISTS FACSMAP_SHADERS)
     OUTPUT "${_out}"
     COMMAND ${CMAKE_COMMAND} -E make_directory "${_gen_dir}/facsmap/shaders"
     COMMAND ${GLSLANG_VALIDATOR} --quiet --target-env vulkan1.1 -I${CMAKE_CURRENT_SOURCE_DIR}
+            -I${_interface_include}
             --depfile "${_out}.d" --vn ${_var} -o "${_out}" "${CMAKE_CURRENT_SOURCE_DIR}/${_shader}"
-    DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${_shader}"
+    DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${_shader}" "${_interface_header}"
     DEPFILE "${_out}.d"
     COMMENT "glslang: ${_shader}"
     VERBATIM)

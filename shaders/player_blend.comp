@@ -3,26 +3,37 @@
 // frame's time into shared memory, turns AU weights into shape weights through the AU table, then each invocation
 // blends one template vertex: x(t) = x + sum_j s_j D_j. Mirrors frame_reference.cpp (same operation order).
 
-layout(local_size_x_id = 0) in;
+#extension GL_GOOGLE_include_directive : require
+#include "facsmap/rig/gpu_interface.h"
 
-const uint kMaxAus = 256;
-const uint kMaxShapes = 1024;
+layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 
-layout(std430, set = 0, binding = 0) readonly buffer Params { float time; } params;
-layout(std430, set = 0, binding = 1) readonly buffer Curves { float curves[]; };      // 24 floats per curve
-layout(std430, set = 0, binding = 2) readonly buffer CurveOffsets { uint curveOffsets[]; }; // auCount + 1
-layout(std430, set = 0, binding = 3) readonly buffer ShapeAuOffsets { uint shapeAuOffsets[]; };
-layout(std430, set = 0, binding = 4) readonly buffer ShapeAus { uint shapeAus[]; };
-layout(std430, set = 0, binding = 5) readonly buffer ShapeAuWeights { float shapeAuWeights[]; };
-layout(std430, set = 0, binding = 6) readonly buffer Rest { float rest[]; };          // 3 per vertex
-layout(std430, set = 0, binding = 7) readonly buffer Displacements { float displacements[]; }; // shape-major
-layout(std430, set = 0, binding = 8) writeonly buffer Frame { vec4 frame[]; };        // (x, 0), (n, 0) per vertex
+const uint kMaxAus = FACSMAP_PLAYER_MAX_AUS;
+const uint kMaxShapes = FACSMAP_PLAYER_MAX_SHAPES;
 
-layout(push_constant) uniform Push {
-    uint vertices;
-    uint auCount;
-    uint shapeCount;
-} pc;
+layout(std430, set = 0, binding = FACSMAP_BLEND_PARAMS) readonly buffer Params { float time; } params;
+layout(std430, set = 0, binding = FACSMAP_BLEND_CURVES) readonly buffer Curves {
+    float curves[]; // FACSMAP_CURVE_FLOATS per curve
+};
+layout(std430, set = 0, binding = FACSMAP_BLEND_CURVE_OFFSETS) readonly buffer CurveOffsets {
+    uint curveOffsets[]; // auCount + 1
+};
+layout(std430, set = 0, binding = FACSMAP_BLEND_SHAPE_AU_OFFSETS) readonly buffer ShapeAuOffsets {
+    uint shapeAuOffsets[];
+};
+layout(std430, set = 0, binding = FACSMAP_BLEND_SHAPE_AUS) readonly buffer ShapeAus { uint shapeAus[]; };
+layout(std430, set = 0, binding = FACSMAP_BLEND_SHAPE_AU_WEIGHTS) readonly buffer ShapeAuWeights {
+    float shapeAuWeights[];
+};
+layout(std430, set = 0, binding = FACSMAP_BLEND_REST) readonly buffer Rest { float rest[]; }; // 3 per vertex
+layout(std430, set = 0, binding = FACSMAP_BLEND_DISPLACEMENTS) readonly buffer Displacements {
+    float displacements[]; // shape-major
+};
+layout(std430, set = 0, binding = FACSMAP_BLEND_FRAME) writeonly buffer Frame {
+    vec4 frame[]; // FACSMAP_PLAYER_FRAME_VEC4S per vertex: (x, 0), (n, 0)
+};
+
+layout(push_constant) uniform Push { FACSMAP_BLEND_PUSH_MEMBERS } pc;
 
 shared float auWeight[kMaxAus];
 shared float shapeWeight[kMaxShapes];
@@ -30,8 +41,8 @@ shared float shapeWeight[kMaxShapes];
 // curve.hpp's evaluateSegments: a fixed loop, the last piece with t0 <= t wins, s clamped to [0, 1].
 float evaluateCurve(uint base, float t) {
     float v = 0.0;
-    for (uint k = 0; k < 4; ++k) {
-        const uint o = base + 6 * k;
+    for (uint k = 0; k < FACSMAP_CURVE_SEGMENTS; ++k) {
+        const uint o = base + FACSMAP_CURVE_SEGMENT_FLOATS * k;
         const float t0 = curves[o];
         if (t >= t0) {
             const float h = curves[o + 1] - t0;
@@ -50,7 +61,7 @@ void main() {
     for (uint a = gl_LocalInvocationID.x; a < pc.auCount; a += gl_WorkGroupSize.x) {
         float sum = 0.0;
         for (uint c = curveOffsets[a]; c < curveOffsets[a + 1]; ++c) {
-            sum += evaluateCurve(24 * c, t);
+            sum += evaluateCurve(FACSMAP_CURVE_FLOATS * c, t);
         }
         auWeight[a] = clamp(sum, 0.0, 1.0);
     }
@@ -77,5 +88,5 @@ void main() {
             x += s * vec3(displacements[o], displacements[o + 1], displacements[o + 2]);
         }
     }
-    frame[2 * v] = vec4(x, 0.0);
+    frame[FACSMAP_PLAYER_FRAME_VEC4S * v] = vec4(x, 0.0);
 }

@@ -4,15 +4,18 @@
 // by lane with a branch per load instruction: the number of loads, not the bytes, bounds the map step there).
 // Layout per triangle: (xa, xb.x), (xb.yz, xc.xy), (xc.z, na), (nb, nc.x), (nc.yz, 0, 0).
 
-layout(local_size_x_id = 0) in;
+#extension GL_GOOGLE_include_directive : require
+#include "facsmap/rig/gpu_interface.h"
 
-layout(std430, set = 0, binding = 0) readonly buffer Triangles { uint triangles[]; };
-layout(std430, set = 0, binding = 1) readonly buffer Frame { vec4 frame[]; };          // (x, 0), (n, 0)
-layout(std430, set = 0, binding = 2) writeonly buffer Corners { vec4 corners[]; };     // 5 per triangle
+layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 
-layout(push_constant) uniform Push {
-    uint triangles;
-} pc;
+layout(std430, set = 0, binding = FACSMAP_CORNERS_TRIANGLES) readonly buffer Triangles { uint triangles[]; };
+layout(std430, set = 0, binding = FACSMAP_CORNERS_FRAME) readonly buffer Frame { vec4 frame[]; }; // (x, 0), (n, 0)
+layout(std430, set = 0, binding = FACSMAP_CORNERS_CORNERS) writeonly buffer Corners {
+    vec4 corners[]; // FACSMAP_PLAYER_CORNER_TEXELS per triangle
+};
+
+layout(push_constant) uniform Push { FACSMAP_CORNERS_PUSH_MEMBERS } pc;
 
 void main() {
     const uint group = gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x;
@@ -20,14 +23,14 @@ void main() {
     if (t >= pc.triangles) {
         return;
     }
-    const uint ia = 2 * triangles[3 * t];
-    const uint ib = 2 * triangles[3 * t + 1];
-    const uint ic = 2 * triangles[3 * t + 2];
+    const uint ia = FACSMAP_PLAYER_FRAME_VEC4S * triangles[3 * t];
+    const uint ib = FACSMAP_PLAYER_FRAME_VEC4S * triangles[3 * t + 1];
+    const uint ic = FACSMAP_PLAYER_FRAME_VEC4S * triangles[3 * t + 2];
     const vec3 xa = frame[ia].xyz, xb = frame[ib].xyz, xc = frame[ic].xyz;
     const vec3 na = frame[ia + 1].xyz, nb = frame[ib + 1].xyz, nc = frame[ic + 1].xyz;
-    corners[5 * t] = vec4(xa, xb.x);
-    corners[5 * t + 1] = vec4(xb.yz, xc.xy);
-    corners[5 * t + 2] = vec4(xc.z, na);
-    corners[5 * t + 3] = vec4(nb, nc.x);
-    corners[5 * t + 4] = vec4(nc.yz, 0.0, 0.0);
+    corners[FACSMAP_PLAYER_CORNER_TEXELS * t] = vec4(xa, xb.x);
+    corners[FACSMAP_PLAYER_CORNER_TEXELS * t + 1] = vec4(xb.yz, xc.xy);
+    corners[FACSMAP_PLAYER_CORNER_TEXELS * t + 2] = vec4(xc.z, na);
+    corners[FACSMAP_PLAYER_CORNER_TEXELS * t + 3] = vec4(nb, nc.x);
+    corners[FACSMAP_PLAYER_CORNER_TEXELS * t + 4] = vec4(nc.yz, 0.0, 0.0);
 }

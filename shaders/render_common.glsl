@@ -1,7 +1,6 @@
-// Shared by the offscreen renderer's shaders (engine/render/src/offscreen_renderer.cpp pushes this block, 112 bytes).
-layout(push_constant) uniform RenderPush {
-    mat4 viewProjection; // world -> Vulkan clip space
-    vec4 eye;            // xyz: camera position; w: splat radius in world units
-    vec4 cameraRight;    // xyz: unit camera right
-    vec4 cameraUp;       // xyz: unit camera up
-} pc;
+// Shared by the offscreen renderer's shaders (engine/render/src/offscreen_renderer.cpp pushes this block,
+// FACSMAP_RENDER_PUSH_BYTES bytes; gpu_interface.h documents its members).
+#extension GL_GOOGLE_include_directive : require
+#include "facsmap/rig/gpu_interface.h"
+
+layout(push_constant) uniform RenderPush { FACSMAP_RENDER_PUSH_MEMBERS } pc;

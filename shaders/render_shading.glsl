@@ -1,11 +1,11 @@
 // Skin-like shading in linear light with two camera-fixed lights (offscreen_renderer.hpp documents the choices).
 // Needs render_common.glsl first.
 
-layout(constant_id = 0) const float kAlbedoR = 0.62;
-layout(constant_id = 1) const float kAlbedoG = 0.42;
-layout(constant_id = 2) const float kAlbedoB = 0.33;
+layout(constant_id = FACSMAP_SPEC_ALBEDO_R) const float kAlbedoR = 0.62;
+layout(constant_id = FACSMAP_SPEC_ALBEDO_G) const float kAlbedoG = 0.42;
+layout(constant_id = FACSMAP_SPEC_ALBEDO_B) const float kAlbedoB = 0.33;
 // 1: the attachment is UNORM and the shader encodes sRGB; 0: the attachment's sRGB format encodes.
-layout(constant_id = 3) const int kEncodeSrgb = 0;
+layout(constant_id = FACSMAP_SPEC_ENCODE_SRGB) const int kEncodeSrgb = 0;
 
 vec3 encodeSrgb(vec3 linear) {
     vec3 c = clamp(linear, 0.0, 1.0);

@@ -2,10 +2,12 @@
 
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/command.hpp"
+#include "facsmap/gpu/frame_ring.hpp"
 #include "facsmap/core/error.hpp"
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdint>
 #include <numeric>
 #include <random>
@@ -128,6 +130,31 @@ TEST_F(BufferTest, CommandRunnerRunsRecordedCopies) {
     const std::vector<uint32_t> back = destination.download();
     for (std::size_t i = 0; i < back.size(); ++i) {
         ASSERT_EQ(back[i], i < 128 ? values[i] : 0u) << i;
+    }
+}
+
+TEST_F(BufferTest, FrameRingHandsOutSlotsInTurnAndWaitsForTheirLastFrame) {
+    EXPECT_THROW(FrameRing(ctx(), 0, "a test"), InvalidInput);
+    FrameRing ring(ctx(), 3, "a test");
+    ASSERT_EQ(ring.size(), 3u);
+    std::array<Buffer<uint32_t>, 3> outputs = {Buffer<uint32_t>(ctx(), 64), Buffer<uint32_t>(ctx(), 64),
+                                               Buffer<uint32_t>(ctx(), 64)};
+    for (uint32_t frame = 0; frame < 8; ++frame) {
+        EXPECT_EQ(ring.next(), frame % 3);
+        const uint32_t slot = ring.acquire(); // frames 3.. reuse a slot: its earlier frame has finished
+        ASSERT_EQ(slot, frame % 3);
+        const vk::CommandBuffer cmd = ring.begin(slot, vk::CommandBufferUsageFlagBits::eOneTimeSubmit);
+        cmd.fillBuffer(outputs[slot].handle(), 0, VK_WHOLE_SIZE, frame);
+        transferToHostBarrier(cmd);
+        cmd.end();
+        ring.submit(slot);
+    }
+    ring.waitIdle();
+    const uint32_t last[3] = {6, 7, 5}; // the last frame each slot ran
+    for (uint32_t s = 0; s < 3; ++s) {
+        for (const uint32_t v : outputs[s].download()) {
+            ASSERT_EQ(v, last[s]) << s;
+        }
     }
 }
 

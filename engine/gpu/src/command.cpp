@@ -46,6 +46,10 @@ void memoryBarrier(vk::CommandBuffer cmd, vk::PipelineStageFlags src, vk::Access
     cmd.pipelineBarrier(src, dst, {}, barrier, {}, {});
 }
 
+void executionBarrier(vk::CommandBuffer cmd, vk::PipelineStageFlags src, vk::PipelineStageFlags dst) {
+    cmd.pipelineBarrier(src, dst, {}, {}, {}, {});
+}
+
 void computeToComputeBarrier(vk::CommandBuffer cmd) {
     memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader, vk::AccessFlagBits::eShaderWrite,
                   vk::PipelineStageFlagBits::eComputeShader,
@@ -63,6 +67,23 @@ void computeToTransferBarrier(vk::CommandBuffer cmd) {
     memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader, vk::AccessFlagBits::eShaderWrite,
                   vk::PipelineStageFlagBits::eTransfer,
                   vk::AccessFlagBits::eTransferRead | vk::AccessFlagBits::eTransferWrite);
+}
+
+void transferToHostBarrier(vk::CommandBuffer cmd) {
+    memoryBarrier(cmd, vk::PipelineStageFlagBits::eTransfer, vk::AccessFlagBits::eTransferWrite,
+                  vk::PipelineStageFlagBits::eHost, vk::AccessFlagBits::eHostRead);
+}
+
+void computeToVertexBarrier(vk::CommandBuffer cmd) {
+    memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer,
+                  vk::AccessFlagBits::eShaderWrite | vk::AccessFlagBits::eTransferWrite,
+                  vk::PipelineStageFlagBits::eVertexInput | vk::PipelineStageFlagBits::eVertexShader,
+                  vk::AccessFlagBits::eVertexAttributeRead | vk::AccessFlagBits::eShaderRead);
+}
+
+void vertexToComputeBarrier(vk::CommandBuffer cmd) {
+    executionBarrier(cmd, vk::PipelineStageFlagBits::eVertexInput | vk::PipelineStageFlagBits::eVertexShader,
+                     vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer);
 }
 
 } // namespace facsmap

@@ -12,22 +12,26 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <limits>
 #include <string>
 
 namespace facsmap {
 namespace {
 
-constexpr std::uint32_t kMaxAus = 256; // shared-memory arrays of player_blend.comp
-constexpr std::uint32_t kMaxShapes = 1024;
+constexpr std::uint32_t kMaxAus = FACSMAP_PLAYER_MAX_AUS;
+constexpr std::uint32_t kMaxShapes = FACSMAP_PLAYER_MAX_SHAPES;
 // On the device a record is padded to 8 words, two R32G32B32A32_UINT texels: the map step reads records, triangle
 // corners and the active-block list through uniform texel buffers, because lavapipe (Mesa 22.3) loads a storage
 // buffer lane by lane with a branch per load instruction while it fetches texels for all lanes at once
 // (bench playback map_ms); fewer, wider fetches win as well.
-constexpr std::uint32_t kDeviceRecordWords = 8;
-constexpr std::uint32_t kRecordTexels = kDeviceRecordWords / 4;
-constexpr std::uint32_t kCornerTexels = 5; // player_corners.comp: 5 vec4s a triangle
+constexpr std::uint32_t kDeviceRecordWords = FACSMAP_DEVICE_RECORD_WORDS;
+constexpr std::uint32_t kRecordTexels = FACSMAP_DEVICE_RECORD_TEXELS;
+static_assert(4 * kRecordTexels == kDeviceRecordWords && kPlaybackRecordWords <= kDeviceRecordWords);
+constexpr std::uint32_t kCornerTexels = FACSMAP_PLAYER_CORNER_TEXELS;
 constexpr vk::DeviceSize kRecordBytes = vk::DeviceSize{4} * kDeviceRecordWords;
+constexpr vk::DeviceSize kCornerBytes = vk::DeviceSize{16} * kCornerTexels;
+constexpr vk::DeviceSize kFrameBytesPerVertex = vk::DeviceSize{16} * FACSMAP_PLAYER_FRAME_VEC4S;
+// Chunks are counted by planChunks; 4 M vertices need one, so 64 map descriptor sets per slot are ample.
+constexpr std::uint32_t kMaxChunks = 64;
 
 std::vector<std::uint32_t> paddedRecords(const PlaybackRig& rig) {
     std::vector<std::uint32_t> padded(std::size_t{kDeviceRecordWords} * rig.denseVertices, 0u);
@@ -40,6 +44,10 @@ std::vector<std::uint32_t> paddedRecords(const PlaybackRig& rig) {
 
 // DeviceBuffer refuses 0 bytes; an empty table still gets one word so every binding is valid.
 vk::DeviceSize atLeastWord(std::size_t bytes) { return std::max<vk::DeviceSize>(bytes, 4); }
+
+template <class T> DeviceBuffer storageFor(const Context& context, const std::vector<T>& values) {
+    return DeviceBuffer(context, atLeastWord(sizeof(T) * values.size()));
+}
 
 template <class T> std::span<const std::byte> bytesOf(const std::vector<T>& v) {
     return std::as_bytes(std::span<const T>(v));
@@ -56,6 +64,42 @@ void checkBinding(const Context& context, vk::DeviceSize bytes, const char* what
 std::span<const std::uint32_t> mapShader(PlayerVertexFormat format) {
     return format == PlayerVertexFormat::PositionNormalFloat ? std::span<const std::uint32_t>(player_map_float_comp)
                                                              : std::span<const std::uint32_t>(player_map_packed_comp);
+}
+
+ComputePipelineDesc stepDesc(const PlayerOptions& options, std::uint32_t storageBuffers, std::uint32_t texelBuffers = 0,
+                             std::uint32_t setsPerSlot = 1) {
+    return ComputePipelineDesc{.storageBuffers = storageBuffers,
+                               .uniformTexelBuffers = texelBuffers,
+                               .localSizeX = options.workgroupSize,
+                               .maxDescriptorSets = options.framesInFlight * setsPerSlot};
+}
+
+// The rest frame: what the map step would write for a still vertex (p = c, n = normalize(cn)), so a still vertex
+// reads the same whether or not its block runs.
+std::vector<std::uint32_t> restFrameOf(const PlaybackRig& rig, PlayerVertexFormat format) {
+    const std::uint32_t words = vertexStride(format) / 4;
+    std::vector<std::uint32_t> rest(std::size_t{words} * rig.denseVertices);
+    for (std::uint32_t i = 0; i < rig.denseVertices; ++i) {
+        const std::uint32_t* r = rig.records.data() + std::size_t{kPlaybackRecordWords} * i;
+        float cn[3];
+        unpackSnorm10(r[FACSMAP_RECORD_REST_NORMAL_WORD], cn[0], cn[1], cn[2]);
+        const float ls = 4.0f * (cn[0] * cn[0] + cn[1] * cn[1] + cn[2] * cn[2]);
+        float n[3] = {0.0f, 0.0f, 0.0f};
+        if (ls > 0.0f) {
+            const float l = std::sqrt(ls);
+            for (int c = 0; c < 3; ++c) {
+                n[c] = 2.0f * cn[c] / l;
+            }
+        }
+        std::uint32_t* o = rest.data() + std::size_t{words} * i;
+        std::copy_n(r + FACSMAP_RECORD_REST_WORD, 3, o);
+        if (format == PlayerVertexFormat::PositionNormalFloat) {
+            std::memcpy(o + 3, n, sizeof n);
+        } else {
+            o[3] = packSnorm10(n[0], n[1], n[2]);
+        }
+    }
+    return rest;
 }
 
 const PlayerOptions& checkedOptions(const PlayerOptions& options, const PlaybackRig& rig) {
@@ -79,7 +123,8 @@ const PlayerOptions& checkedOptions(const PlayerOptions& options, const Playback
 } // namespace
 
 std::uint32_t vertexStride(PlayerVertexFormat format) {
-    return format == PlayerVertexFormat::PositionNormalFloat ? 24u : 16u;
+    return format == PlayerVertexFormat::PositionNormalFloat ? 4u * FACSMAP_FLOAT_VERTEX_WORDS
+                                                             : 4u * FACSMAP_PACKED_VERTEX_WORDS;
 }
 
 vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffer, vk::Format format,
@@ -90,6 +135,38 @@ vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffe
     });
 }
 
+// The rig on the device, uploaded once, and the rest frame every output starts from.
+struct Player::RigBuffers {
+    RigBuffers(const Context& context, const PlaybackRig& rig, const PlayerOptions& options)
+        : restTemplate(storageFor(context, rig.restTemplate)), displacements(storageFor(context, rig.displacements)),
+          triangles(storageFor(context, rig.triangles)),
+          vertexTriangleOffsets(storageFor(context, rig.vertexTriangleOffsets)),
+          vertexTriangles(storageFor(context, rig.vertexTriangles)),
+          shapeAuOffsets(storageFor(context, rig.shapeAuOffsets)), shapeAus(storageFor(context, rig.shapeAus)),
+          shapeAuWeights(storageFor(context, rig.shapeAuWeights)),
+          records(context, kRecordBytes * rig.denseVertices, MemoryPlacement::DeviceLocal,
+                  vk::BufferUsageFlagBits::eUniformTexelBuffer),
+          activeBlocks(
+              context,
+              atLeastWord(sizeof(std::uint32_t) *
+                          ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize)),
+              MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
+          restFrame(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices) {}
+
+    DeviceBuffer restTemplate;
+    DeviceBuffer displacements;
+    DeviceBuffer triangles;
+    DeviceBuffer vertexTriangleOffsets;
+    DeviceBuffer vertexTriangles;
+    DeviceBuffer shapeAuOffsets;
+    DeviceBuffer shapeAus;
+    DeviceBuffer shapeAuWeights;
+    DeviceBuffer records; // kDeviceRecordWords per dense vertex
+    DeviceBuffer activeBlocks;
+    DeviceBuffer restFrame;
+};
+
+// What a frame slot owns besides the FrameRing's command buffer and fence.
 struct Player::Slot {
     Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize cornerBytes, vk::DeviceSize outputBytes,
          bool readback)
@@ -102,11 +179,10 @@ struct Player::Slot {
         if (readback) {
             readbackBuffer = std::make_unique<DeviceBuffer>(context, outputBytes, MemoryPlacement::HostStaging);
         }
-        fence = vk::raii::Fence(context.device(), vk::FenceCreateInfo(vk::FenceCreateFlagBits::eSignaled));
     }
     DeviceBuffer params;
     DeviceBuffer frame;
-    DeviceBuffer corners; // 80 bytes per binding triangle (player_corners.comp)
+    DeviceBuffer corners; // kCornerBytes per binding triangle (player_corners.comp)
     vk::raii::BufferView cornersView;
     // Texel views the map step reads (kept per slot, beside its descriptor sets): records of each chunk, block list.
     std::vector<vk::raii::BufferView> recordViews;
@@ -114,8 +190,6 @@ struct Player::Slot {
     DeviceBuffer output;
     std::unique_ptr<DeviceBuffer> readbackBuffer;
     GpuTimer timer; // interval 0: the whole frame; 1, 2, 3: blend, normals, map
-    vk::raii::Fence fence{nullptr};
-    vk::raii::CommandBuffer cmd{nullptr};
     vk::raii::DescriptorSet blendSet{nullptr};
     vk::raii::DescriptorSet normalsSet{nullptr};
     vk::raii::DescriptorSet cornersSet{nullptr};
@@ -127,61 +201,50 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
       templateVertices_(rig.templateVertices), auCount_(rig.auCount()), auNames_(rig.auNames),
       shapeCount_(rig.shapeCount), triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
       tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), rigBytes_(rig.bytes()),
-      restTemplate_(context, atLeastWord(sizeof(float) * rig.restTemplate.size())),
-      displacements_(context, atLeastWord(sizeof(float) * rig.displacements.size())),
-      triangles_(context, atLeastWord(sizeof(std::uint32_t) * rig.triangles.size())),
-      vertexTriangleOffsets_(context, atLeastWord(sizeof(std::uint32_t) * rig.vertexTriangleOffsets.size())),
-      vertexTriangles_(context, atLeastWord(sizeof(std::uint32_t) * rig.vertexTriangles.size())),
-      shapeAuOffsets_(context, atLeastWord(sizeof(std::uint32_t) * rig.shapeAuOffsets.size())),
-      shapeAus_(context, atLeastWord(sizeof(std::uint32_t) * rig.shapeAus.size())),
-      shapeAuWeights_(context, atLeastWord(sizeof(float) * rig.shapeAuWeights.size())),
-      records_(context, kRecordBytes * rig.denseVertices, MemoryPlacement::DeviceLocal,
-               vk::BufferUsageFlagBits::eUniformTexelBuffer),
-      activeBlocks_(context,
-                    atLeastWord(sizeof(std::uint32_t) *
-                                ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize)),
-                    MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
-      restFrame_(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices),
-      curves_(std::make_unique<DeviceBuffer>(context, 24 * sizeof(float))),
+      curves_(std::make_unique<DeviceBuffer>(context, FACSMAP_CURVE_FLOATS * sizeof(float))),
       curveOffsets_(context, sizeof(std::uint32_t) * (std::size_t{rig.auCount()} + 1)),
-      blend_(context, player_blend_comp,
-             ComputePipelineDesc{.storageBuffers = 9,
-                                 .localSizeX = options.workgroupSize,
-                                 .maxDescriptorSets = options.framesInFlight}),
-      normals_(context, player_normals_comp,
-               ComputePipelineDesc{.storageBuffers = 4,
-                                   .localSizeX = options.workgroupSize,
-                                   .maxDescriptorSets = options.framesInFlight}),
-      corners_(context, player_corners_comp,
-               ComputePipelineDesc{.storageBuffers = 3,
-                                   .localSizeX = options.workgroupSize,
-                                   .maxDescriptorSets = options.framesInFlight}),
+      blend_(context, player_blend_comp, stepDesc(options, FACSMAP_BLEND_STORAGE_BUFFERS)),
+      normals_(context, player_normals_comp, stepDesc(options, FACSMAP_NORMALS_STORAGE_BUFFERS)),
+      corners_(context, player_corners_comp, stepDesc(options, FACSMAP_CORNERS_STORAGE_BUFFERS)),
       map_(context, mapShader(options.format),
-           ComputePipelineDesc{.storageBuffers = 1,
-                               .uniformTexelBuffers = 3,
-                               .localSizeX = options.workgroupSize,
-                               // Chunks are counted below; 4 M vertices need one, so 64 sets per slot is ample.
-                               .maxDescriptorSets = options.framesInFlight * 64}) {
-    const std::uint32_t stride = vertexStride(options.format);
-    const std::uint32_t wg = options.workgroupSize;
+           stepDesc(options, FACSMAP_MAP_STORAGE_BUFFERS, FACSMAP_MAP_TEXEL_BUFFERS, kMaxChunks)),
+      ring_(context, options.framesInFlight, "the player") {
+    checkDeviceLimits(rig);
+    const std::vector<std::uint32_t> activeBlockList = planChunks(rig);
+    uploadRig(rig, activeBlockList);
+    createSlots();
+    for (std::uint32_t s = 0; s < ring_.size(); ++s) {
+        copyRestFrameInto(slots_[s]->output.handle(), 0);
+    }
+    updateDescriptorSets();
+    recordAll();
+}
+
+void Player::checkDeviceLimits(const PlaybackRig& rig) const {
+    const Context& context = *context_;
     checkBinding(context, sizeof(float) * rig.displacements.size(), "the template displacements");
     checkBinding(context, sizeof(std::uint32_t) * rig.vertexTriangles.size(), "the vertex-triangle lists");
-    checkBinding(context, vk::DeviceSize{32} * templateVertices_, "the template frame");
+    checkBinding(context, kFrameBytesPerVertex * templateVertices_, "the template frame");
     const std::uint32_t maxTexels = context.limits().maxTexelBufferElements;
     if (std::uint64_t{kCornerTexels} * triangleCount_ > maxTexels) {
         throw VulkanError("Player: " + std::to_string(triangleCount_) + " binding triangles need " +
                           std::to_string(std::uint64_t{kCornerTexels} * triangleCount_) + " texels; " +
                           context.deviceName() + " allows " + std::to_string(maxTexels) + " in a texel buffer");
     }
+}
 
-    // Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding
-    // and a texel buffer view.
-    vk::DeviceSize maxBinding = context.maxStorageBufferRange();
-    if (options.maxBindingBytes > 0) {
-        maxBinding = std::min(maxBinding, options.maxBindingBytes);
+// Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding and a
+// texel buffer view; in each, the blocks of workgroupSize vertices that hold a moving vertex. Returns the blocks of
+// all chunks, chunk after chunk (Chunk::listOffset says where each chunk's begin).
+std::vector<std::uint32_t> Player::planChunks(const PlaybackRig& rig) {
+    const std::uint32_t wg = options_.workgroupSize;
+    vk::DeviceSize maxBinding = context_->maxStorageBufferRange();
+    if (options_.maxBindingBytes > 0) {
+        maxBinding = std::min(maxBinding, options_.maxBindingBytes);
     }
     const std::uint32_t granule = std::max<std::uint32_t>(wg, 256);
-    const vk::DeviceSize perVertex = std::max<vk::DeviceSize>(kRecordBytes, stride);
+    const vk::DeviceSize perVertex = std::max<vk::DeviceSize>(kRecordBytes, vertexStride(options_.format));
+    const std::uint32_t maxTexels = context_->limits().maxTexelBufferElements;
     const vk::DeviceSize fit =
         std::min<vk::DeviceSize>(maxBinding / perVertex, maxTexels / kRecordTexels) / granule * granule;
     if (fit == 0) {
@@ -210,82 +273,54 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
         chunk.activeBlocks = static_cast<std::uint32_t>(activeList.size()) - chunk.listOffset;
         chunks_.push_back(chunk);
     }
-    if (chunks_.size() > 64) {
-        throw VulkanError("Player: " + std::to_string(chunks_.size()) + " chunks of dense vertices; at most 64");
+    if (chunks_.size() > kMaxChunks) {
+        throw VulkanError("Player: " + std::to_string(chunks_.size()) + " chunks of dense vertices; at most " +
+                          std::to_string(kMaxChunks));
     }
+    return activeList;
+}
 
-    // The rest frame: what the map step would write for a still vertex (p = c, n = normalize(cn)), so a still vertex
-    // reads the same whether or not its block runs.
-    std::vector<std::uint32_t> rest(std::size_t{stride / 4} * denseVertices_);
-    for (std::uint32_t i = 0; i < denseVertices_; ++i) {
-        const std::uint32_t* r = rig.records.data() + std::size_t{kPlaybackRecordWords} * i;
-        float cn[3];
-        unpackSnorm10(r[6], cn[0], cn[1], cn[2]);
-        const float ls = 4.0f * (cn[0] * cn[0] + cn[1] * cn[1] + cn[2] * cn[2]);
-        float n[3] = {0.0f, 0.0f, 0.0f};
-        if (ls > 0.0f) {
-            const float l = std::sqrt(ls);
-            for (int c = 0; c < 3; ++c) {
-                n[c] = 2.0f * cn[c] / l;
-            }
-        }
-        std::uint32_t* o = rest.data() + std::size_t{stride / 4} * i;
-        o[0] = r[3];
-        o[1] = r[4];
-        o[2] = r[5];
-        if (options.format == PlayerVertexFormat::PositionNormalFloat) {
-            std::memcpy(o + 3, n, sizeof n);
-        } else {
-            o[3] = packSnorm10(n[0], n[1], n[2]);
-        }
-    }
-
-    StagingUploader uploader(context);
-    uploader.write(restTemplate_, 0, bytesOf(rig.restTemplate));
-    if (!rig.displacements.empty()) uploader.write(displacements_, 0, bytesOf(rig.displacements));
-    uploader.write(triangles_, 0, bytesOf(rig.triangles));
-    uploader.write(vertexTriangleOffsets_, 0, bytesOf(rig.vertexTriangleOffsets));
-    if (!rig.vertexTriangles.empty()) uploader.write(vertexTriangles_, 0, bytesOf(rig.vertexTriangles));
-    uploader.write(shapeAuOffsets_, 0, bytesOf(rig.shapeAuOffsets));
-    if (!rig.shapeAus.empty()) uploader.write(shapeAus_, 0, bytesOf(rig.shapeAus));
-    if (!rig.shapeAuWeights.empty()) uploader.write(shapeAuWeights_, 0, bytesOf(rig.shapeAuWeights));
-    uploader.write(records_, 0, bytesOf(paddedRecords(rig)));
-    if (!activeList.empty()) uploader.write(activeBlocks_, 0, bytesOf(activeList));
-    uploader.write(restFrame_, 0, bytesOf(rest));
+void Player::uploadRig(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList) {
+    rig_ = std::make_unique<RigBuffers>(*context_, rig, options_);
+    StagingUploader uploader(*context_);
+    uploader.write(rig_->restTemplate, 0, bytesOf(rig.restTemplate));
+    if (!rig.displacements.empty()) uploader.write(rig_->displacements, 0, bytesOf(rig.displacements));
+    uploader.write(rig_->triangles, 0, bytesOf(rig.triangles));
+    uploader.write(rig_->vertexTriangleOffsets, 0, bytesOf(rig.vertexTriangleOffsets));
+    if (!rig.vertexTriangles.empty()) uploader.write(rig_->vertexTriangles, 0, bytesOf(rig.vertexTriangles));
+    uploader.write(rig_->shapeAuOffsets, 0, bytesOf(rig.shapeAuOffsets));
+    if (!rig.shapeAus.empty()) uploader.write(rig_->shapeAus, 0, bytesOf(rig.shapeAus));
+    if (!rig.shapeAuWeights.empty()) uploader.write(rig_->shapeAuWeights, 0, bytesOf(rig.shapeAuWeights));
+    uploader.write(rig_->records, 0, bytesOf(paddedRecords(rig)));
+    if (!activeBlockList.empty()) uploader.write(rig_->activeBlocks, 0, std::as_bytes(activeBlockList));
+    uploader.write(rig_->restFrame, 0, bytesOf(restFrameOf(rig, options_.format)));
     uploader.flush();
     curves_->fill(0);
     curveOffsets_.fill(0);
+}
 
+void Player::createSlots() {
+    const Context& context = *context_;
+    const vk::DeviceSize outputBytes = vk::DeviceSize{vertexStride(options_.format)} * denseVertices_;
     translateVkErrors("creating the player's frame slots", [&] {
-        pool_ = vk::raii::CommandPool(
-            context.device(),
-            vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer, context.queueFamily()));
-        vk::raii::CommandBuffers buffers(
-            context.device(),
-            vk::CommandBufferAllocateInfo(*pool_, vk::CommandBufferLevel::ePrimary, options.framesInFlight));
-        for (std::uint32_t s = 0; s < options.framesInFlight; ++s) {
-            auto slot = std::make_unique<Slot>(context, vk::DeviceSize{32} * templateVertices_,
-                                               atLeastWord(std::size_t{80} * triangleCount_),
-                                               vk::DeviceSize{stride} * denseVertices_, options.readback);
-            slot->cmd = std::move(buffers[s]);
+        for (std::uint32_t s = 0; s < ring_.size(); ++s) {
+            auto slot =
+                std::make_unique<Slot>(context, kFrameBytesPerVertex * templateVertices_,
+                                       atLeastWord(kCornerBytes * triangleCount_), outputBytes, options_.readback);
             slot->blendSet = blend_.allocateSet();
             slot->normalsSet = normals_.allocateSet();
             slot->cornersSet = corners_.allocateSet();
             for (const Chunk& chunk : chunks_) {
                 slot->mapSets.push_back(map_.allocateSet());
-                slot->recordViews.push_back(texelView(context, records_, vk::Format::eR32G32B32A32Uint,
+                slot->recordViews.push_back(texelView(context, rig_->records, vk::Format::eR32G32B32A32Uint,
                                                       kRecordBytes * chunk.firstVertex, kRecordBytes * chunk.vertices));
             }
-            slot->activeBlocksView = texelView(context, activeBlocks_, vk::Format::eR32Uint, 0, activeBlocks_.size());
+            slot->activeBlocksView =
+                texelView(context, rig_->activeBlocks, vk::Format::eR32Uint, 0, rig_->activeBlocks.size());
             slot->frame.fill(0);
             slots_.push_back(std::move(slot));
         }
     });
-    for (std::uint32_t s = 0; s < options.framesInFlight; ++s) {
-        copyRestFrameInto(slots_[s]->output.handle(), 0);
-    }
-    updateDescriptorSets();
-    recordAll();
 }
 
 Player::~Player() {
@@ -306,37 +341,54 @@ BufferRange Player::outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::D
 void Player::updateDescriptorSets() {
     const std::uint32_t stride = vertexStride(options_.format);
     const auto whole = [](const DeviceBuffer& b) { return b.range(0, b.size()); };
+    const RigBuffers& rig = *rig_;
     for (std::uint32_t s = 0; s < slots_.size(); ++s) {
         Slot& slot = *slots_[s];
-        const BufferRange blendRanges[] = {
-            whole(slot.params),     whole(*curves_),       whole(curveOffsets_),
-            whole(shapeAuOffsets_), whole(shapeAus_),      whole(shapeAuWeights_),
-            whole(restTemplate_),   whole(displacements_), whole(slot.frame),
-        };
-        blend_.updateSet(*slot.blendSet, blendRanges);
-        const BufferRange normalRanges[] = {whole(triangles_), whole(vertexTriangleOffsets_), whole(vertexTriangles_),
-                                            whole(slot.frame)};
-        normals_.updateSet(*slot.normalsSet, normalRanges);
-        const BufferRange cornerRanges[] = {whole(triangles_), whole(slot.frame), whole(slot.corners)};
-        corners_.updateSet(*slot.cornersSet, cornerRanges);
+        BufferRange blend[FACSMAP_BLEND_STORAGE_BUFFERS];
+        blend[FACSMAP_BLEND_PARAMS] = whole(slot.params);
+        blend[FACSMAP_BLEND_CURVES] = whole(*curves_);
+        blend[FACSMAP_BLEND_CURVE_OFFSETS] = whole(curveOffsets_);
+        blend[FACSMAP_BLEND_SHAPE_AU_OFFSETS] = whole(rig.shapeAuOffsets);
+        blend[FACSMAP_BLEND_SHAPE_AUS] = whole(rig.shapeAus);
+        blend[FACSMAP_BLEND_SHAPE_AU_WEIGHTS] = whole(rig.shapeAuWeights);
+        blend[FACSMAP_BLEND_REST] = whole(rig.restTemplate);
+        blend[FACSMAP_BLEND_DISPLACEMENTS] = whole(rig.displacements);
+        blend[FACSMAP_BLEND_FRAME] = whole(slot.frame);
+        blend_.updateSet(*slot.blendSet, blend);
+
+        BufferRange normals[FACSMAP_NORMALS_STORAGE_BUFFERS];
+        normals[FACSMAP_NORMALS_TRIANGLES] = whole(rig.triangles);
+        normals[FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS] = whole(rig.vertexTriangleOffsets);
+        normals[FACSMAP_NORMALS_VERTEX_TRIANGLES] = whole(rig.vertexTriangles);
+        normals[FACSMAP_NORMALS_FRAME] = whole(slot.frame);
+        normals_.updateSet(*slot.normalsSet, normals);
+
+        BufferRange corners[FACSMAP_CORNERS_STORAGE_BUFFERS];
+        corners[FACSMAP_CORNERS_TRIANGLES] = whole(rig.triangles);
+        corners[FACSMAP_CORNERS_FRAME] = whole(slot.frame);
+        corners[FACSMAP_CORNERS_CORNERS] = whole(slot.corners);
+        corners_.updateSet(*slot.cornersSet, corners);
+
         for (std::size_t c = 0; c < chunks_.size(); ++c) {
             const Chunk& chunk = chunks_[c];
-            const BufferRange mapRanges[] = {
-                outputRange(s, vk::DeviceSize{stride} * chunk.firstVertex, vk::DeviceSize{stride} * chunk.vertices),
-            };
-            map_.updateSet(*slot.mapSets[c], mapRanges);
-            const vk::BufferView mapViews[] = {*slot.recordViews[c], *slot.cornersView, *slot.activeBlocksView};
-            map_.updateTexelBuffers(*slot.mapSets[c], mapViews);
+            BufferRange map[FACSMAP_MAP_STORAGE_BUFFERS];
+            map[FACSMAP_MAP_OUTPUT] =
+                outputRange(s, vk::DeviceSize{stride} * chunk.firstVertex, vk::DeviceSize{stride} * chunk.vertices);
+            map_.updateSet(*slot.mapSets[c], map);
+            // Texel bindings follow the storage buffers.
+            vk::BufferView views[FACSMAP_MAP_TEXEL_BUFFERS];
+            views[FACSMAP_MAP_RECORDS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.recordViews[c];
+            views[FACSMAP_MAP_CORNERS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.cornersView;
+            views[FACSMAP_MAP_ACTIVE_BLOCKS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.activeBlocksView;
+            map_.updateTexelBuffers(*slot.mapSets[c], views);
         }
     }
 }
 
 void Player::record(std::uint32_t index) {
     Slot& slot = *slots_[index];
+    const vk::CommandBuffer cmd = ring_.begin(index);
     translateVkErrors("recording a player frame", [&] {
-        slot.cmd.reset();
-        slot.cmd.begin(vk::CommandBufferBeginInfo());
-        const vk::CommandBuffer cmd = *slot.cmd;
         slot.timer.reset(cmd);
         slot.timer.start(cmd);
         slot.timer.start(cmd, 1);
@@ -377,12 +429,11 @@ void Player::record(std::uint32_t index) {
             const vk::DeviceSize bytes = vk::DeviceSize{vertexStride(options_.format)} * denseVertices_;
             const BufferRange out = outputRange(index, 0, bytes);
             cmd.copyBuffer(out.buffer, slot.readbackBuffer->handle(), vk::BufferCopy(out.offset, 0, bytes));
-            memoryBarrier(cmd, vk::PipelineStageFlagBits::eTransfer, vk::AccessFlagBits::eTransferWrite,
-                          vk::PipelineStageFlagBits::eHost, vk::AccessFlagBits::eHostRead);
+            transferToHostBarrier(cmd);
         }
         slot.timer.stop(cmd, 3);
         slot.timer.stop(cmd);
-        slot.cmd.end();
+        cmd.end();
     });
 }
 
@@ -396,17 +447,17 @@ void Player::copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const {
     CommandRunner runner(*context_);
     translateVkErrors("initialising a player output", [&] {
         const vk::CommandBuffer cmd = runner.begin();
-        cmd.copyBuffer(restFrame_.handle(), buffer, vk::BufferCopy(0, offset, restFrame_.size()));
+        cmd.copyBuffer(rig_->restFrame.handle(), buffer, vk::BufferCopy(0, offset, rig_->restFrame.size()));
         runner.submitAndWait();
     });
 }
 
 void Player::writeCurves(const PlaybackCurves& curves) {
     waitIdle();
-    const std::size_t count = curves.curves.size() / 24;
+    const std::size_t count = curves.curves.size() / FACSMAP_CURVE_FLOATS;
     bool grown = false;
-    if (count * 24 * sizeof(float) > curves_->size()) {
-        curves_ = std::make_unique<DeviceBuffer>(*context_, count * 24 * sizeof(float));
+    if (count * FACSMAP_CURVE_FLOATS * sizeof(float) > curves_->size()) {
+        curves_ = std::make_unique<DeviceBuffer>(*context_, count * FACSMAP_CURVE_FLOATS * sizeof(float));
         grown = true;
     }
     if (!curves.curves.empty()) {
@@ -450,39 +501,16 @@ void Player::setOutputs(std::span<const PlayerOutput> outputs) {
 }
 
 PlayerFrame Player::submit(double t, vk::Semaphore signal) {
-    const std::uint32_t index = next_;
-    Slot& slot = *slots_[index];
-    translateVkErrors("submitting a player frame", [&] {
-        const vk::Result waited =
-            context_->device().waitForFences(*slot.fence, VK_TRUE, std::numeric_limits<std::uint64_t>::max());
-        checkVk(waited, "waiting for a player frame slot");
-        context_->device().resetFences(*slot.fence);
-        const float time = static_cast<float>(t);
-        std::memcpy(slot.params.mapped(), &time, sizeof time);
-        const vk::CommandBuffer cmd = *slot.cmd;
-        vk::SubmitInfo info({}, {}, cmd);
-        if (signal) {
-            info.setSignalSemaphores(signal);
-        }
-        context_->queue().submit(info, *slot.fence);
-    });
-    next_ = (next_ + 1) % static_cast<std::uint32_t>(slots_.size());
+    const std::uint32_t index = ring_.acquire();
+    const float time = static_cast<float>(t);
+    std::memcpy(slots_[index]->params.mapped(), &time, sizeof time);
+    ring_.submit(index, signal);
     return PlayerFrame{index, t};
 }
 
-void Player::wait(const PlayerFrame& frame) const {
-    const Slot& slot = *slots_.at(frame.slot);
-    translateVkErrors("waiting for a player frame", [&] {
-        checkVk(context_->device().waitForFences(*slot.fence, VK_TRUE, std::numeric_limits<std::uint64_t>::max()),
-                "waiting for a player frame");
-    });
-}
+void Player::wait(const PlayerFrame& frame) const { ring_.wait(frame.slot); }
 
-void Player::waitIdle() const {
-    for (std::uint32_t s = 0; s < slots_.size(); ++s) {
-        wait(PlayerFrame{s, 0.0});
-    }
-}
+void Player::waitIdle() const { ring_.waitIdle(); }
 
 double Player::gpuMilliseconds(const PlayerFrame& frame) const { return slots_.at(frame.slot)->timer.milliseconds(); }
 

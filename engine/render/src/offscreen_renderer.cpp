@@ -1,8 +1,10 @@
 #include "facsmap/render/offscreen_renderer.hpp"
 
+#include "facsmap/gpu/command.hpp"
 #include "facsmap/gpu/gpu_timer.hpp"
 #include "facsmap/gpu/vulkan_error.hpp"
 #include "facsmap/core/error.hpp"
+#include "facsmap/rig/gpu_interface.h"
 
 #include <facsmap/shaders/mesh_frag.h>
 #include <facsmap/shaders/mesh_vert.h>
@@ -10,6 +12,8 @@
 #include <facsmap/shaders/splat_vert.h>
 
 #include <Eigen/Geometry>
+#include <glm/glm.hpp>
+#include <glm/gtc/type_ptr.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -25,12 +29,9 @@ constexpr vk::Format kPackedNormalFormat = vk::Format::eA2B10G10R10SnormPack32;
 
 // The shaders' push-constant block (render_common.glsl), std430/std140-compatible: a mat4 and three vec4.
 struct RenderPush {
-    float viewProjection[16];
-    float eye[4];
-    float cameraRight[4];
-    float cameraUp[4];
+    FACSMAP_RENDER_PUSH_MEMBERS
 };
-static_assert(sizeof(RenderPush) == 112);
+static_assert(sizeof(RenderPush) == FACSMAP_RENDER_PUSH_BYTES);
 
 struct FragmentConstants {
     float albedo[3];
@@ -135,9 +136,7 @@ struct OffscreenRenderer::Slot {
     std::unique_ptr<Image> resolve; // single-sampled, copied out; null when samples == 1
     vk::raii::Framebuffer framebuffer{nullptr};
     std::unique_ptr<DeviceBuffer> readback;
-    std::unique_ptr<GpuTimer> timer; // interval 0: render pass; 1: readback copy
-    vk::raii::CommandBuffer cmd{nullptr};
-    vk::raii::Fence fence{nullptr};
+    std::unique_ptr<GpuTimer> timer;         // interval 0: render pass; 1: readback copy
     vk::raii::Semaphore ready{nullptr};      // handed out by nextWaitSemaphore()
     vk::raii::DescriptorSet points{nullptr}; // splats: the vertex buffer as a storage buffer
     std::uint64_t serial = 0;
@@ -247,15 +246,16 @@ vk::raii::Pipeline makePipeline(const Context& context, vk::PipelineLayout layou
     const std::array<std::int32_t, 2> vertexConstants = {format == PlayerVertexFormat::PositionNormalFloat ? 1 : 0,
                                                          cullBackfacing ? 1 : 0};
     const std::array<vk::SpecializationMapEntry, 2> vertexEntries = {
-        vk::SpecializationMapEntry(10, 0, sizeof(std::int32_t)),
-        vk::SpecializationMapEntry(11, sizeof(std::int32_t), sizeof(std::int32_t))};
+        vk::SpecializationMapEntry(FACSMAP_SPEC_FLOAT_NORMALS, 0, sizeof(std::int32_t)),
+        vk::SpecializationMapEntry(FACSMAP_SPEC_CULL_BACKFACING, sizeof(std::int32_t), sizeof(std::int32_t))};
     const vk::SpecializationInfo vertexSpecialization(2, vertexEntries.data(), sizeof vertexConstants,
                                                       vertexConstants.data());
     const std::array<vk::SpecializationMapEntry, 4> entries = {
-        vk::SpecializationMapEntry(0, offsetof(FragmentConstants, albedo) + 0, sizeof(float)),
-        vk::SpecializationMapEntry(1, offsetof(FragmentConstants, albedo) + 4, sizeof(float)),
-        vk::SpecializationMapEntry(2, offsetof(FragmentConstants, albedo) + 8, sizeof(float)),
-        vk::SpecializationMapEntry(3, offsetof(FragmentConstants, encodeSrgb), sizeof(std::int32_t)),
+        vk::SpecializationMapEntry(FACSMAP_SPEC_ALBEDO_R, offsetof(FragmentConstants, albedo) + 0, sizeof(float)),
+        vk::SpecializationMapEntry(FACSMAP_SPEC_ALBEDO_G, offsetof(FragmentConstants, albedo) + 4, sizeof(float)),
+        vk::SpecializationMapEntry(FACSMAP_SPEC_ALBEDO_B, offsetof(FragmentConstants, albedo) + 8, sizeof(float)),
+        vk::SpecializationMapEntry(FACSMAP_SPEC_ENCODE_SRGB, offsetof(FragmentConstants, encodeSrgb),
+                                   sizeof(std::int32_t)),
     };
     const vk::SpecializationInfo specialization(static_cast<std::uint32_t>(entries.size()), entries.data(),
                                                 sizeof constants, &constants);
@@ -298,7 +298,8 @@ vk::raii::Pipeline makePipeline(const Context& context, vk::PipelineLayout layou
 
 OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, const RendererOptions& options)
     : context_(&context), options_(checkedOptions(context, rig, options)), faceFrame_(faceFrameOf(rig)),
-      vertexCount_(static_cast<std::uint32_t>(rig.target.vertexCount())) {
+      vertexCount_(static_cast<std::uint32_t>(rig.target.vertexCount())),
+      ring_(context, options_.framesInFlight, "the offscreen renderer") {
     checkGraphicsQueue(context);
     if (!supportsVertexFormat(context, kPositionFormat)) {
         throw VulkanError("OffscreenRenderer: " + context.deviceName() +
@@ -352,7 +353,7 @@ OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, con
         const vk::PushConstantRange push(vk::ShaderStageFlagBits::eVertex | vk::ShaderStageFlagBits::eFragment, 0,
                                          sizeof(RenderPush));
         if (splats_) {
-            const vk::DescriptorSetLayoutBinding binding(0, vk::DescriptorType::eStorageBuffer, 1,
+            const vk::DescriptorSetLayoutBinding binding(FACSMAP_SPLAT_POINTS, vk::DescriptorType::eStorageBuffer, 1,
                                                          vk::ShaderStageFlagBits::eVertex);
             pipelines_->setLayout =
                 vk::raii::DescriptorSetLayout(context.device(), vk::DescriptorSetLayoutCreateInfo({}, binding));
@@ -376,12 +377,6 @@ OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, con
             makePipeline(context, *pipelines_->layout, *renderPass_, splats_, PlayerVertexFormat::PositionNormalFloat,
                          samples, extent, constants, options.cullBackfacingSplats);
 
-        pool_ = vk::raii::CommandPool(
-            context.device(),
-            vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer, context.queueFamily()));
-        vk::raii::CommandBuffers buffers(
-            context.device(),
-            vk::CommandBufferAllocateInfo(*pool_, vk::CommandBufferLevel::ePrimary, options.framesInFlight));
         const bool resolve = samples != vk::SampleCountFlagBits::e1;
         for (std::uint32_t s = 0; s < options.framesInFlight; ++s) {
             auto slot = std::make_unique<Slot>();
@@ -407,8 +402,6 @@ OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, con
             slot->readback = std::make_unique<DeviceBuffer>(context, vk::DeviceSize{4} * extent.width * extent.height,
                                                             MemoryPlacement::HostStaging);
             slot->timer = std::make_unique<GpuTimer>(context, 2);
-            slot->cmd = std::move(buffers[s]);
-            slot->fence = vk::raii::Fence(context.device(), vk::FenceCreateInfo(vk::FenceCreateFlagBits::eSignaled));
             slot->ready = vk::raii::Semaphore(context.device(), vk::SemaphoreCreateInfo());
             if (splats_) {
                 vk::raii::DescriptorSets sets(context.device(),
@@ -432,21 +425,16 @@ Camera OffscreenRenderer::camera(const CameraOptions& options) const {
     return frameCamera(faceFrame_, options, static_cast<double>(options_.width) / options_.height);
 }
 
-vk::Semaphore OffscreenRenderer::nextWaitSemaphore() const { return *slots_[next_]->ready; }
+vk::Semaphore OffscreenRenderer::nextWaitSemaphore() const { return *slots_[ring_.next()]->ready; }
 
-void OffscreenRenderer::record(Slot& slot, vk::Buffer vertices, vk::DeviceSize offset, PlayerVertexFormat format,
-                               const Camera& camera, bool waited) {
-    const vk::CommandBuffer cmd = *slot.cmd;
-    slot.cmd.reset();
-    cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+void OffscreenRenderer::record(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset,
+                               PlayerVertexFormat format, const Camera& camera, bool waited) {
+    Slot& slot = *slots_[index];
+    const vk::CommandBuffer cmd = ring_.begin(index, vk::CommandBufferUsageFlagBits::eOneTimeSubmit);
     slot.timer->reset(cmd);
     if (!waited) {
         // Same-queue producers (the player's map step, a copy) finished before this draw reads their output.
-        const vk::MemoryBarrier barrier(vk::AccessFlagBits::eShaderWrite | vk::AccessFlagBits::eTransferWrite,
-                                        vk::AccessFlagBits::eVertexAttributeRead | vk::AccessFlagBits::eShaderRead);
-        cmd.pipelineBarrier(vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer,
-                            vk::PipelineStageFlagBits::eVertexInput | vk::PipelineStageFlagBits::eVertexShader, {},
-                            barrier, {}, {});
+        computeToVertexBarrier(cmd);
     }
     slot.timer->start(cmd, 0);
     const vk::Extent2D extent(options_.width, options_.height);
@@ -468,16 +456,17 @@ void OffscreenRenderer::record(Slot& slot, vk::Buffer vertices, vk::DeviceSize o
     cmd.bindPipeline(vk::PipelineBindPoint::eGraphics, *pipeline);
     RenderPush push{};
     const std::array<float, 16> vp = camera.viewProjection();
-    std::copy(vp.begin(), vp.end(), push.viewProjection);
+    push.viewProjection = glm::make_mat4(vp.data()); // both column-major
     const Eigen::Vector3d forward = (camera.target - camera.eye).normalized();
     const Eigen::Vector3d right = forward.cross(camera.up).normalized();
     const Eigen::Vector3d up = right.cross(forward);
-    for (int c = 0; c < 3; ++c) {
-        push.eye[c] = static_cast<float>(camera.eye[c]);
-        push.cameraRight[c] = static_cast<float>(right[c]);
-        push.cameraUp[c] = static_cast<float>(up[c]);
-    }
-    push.eye[3] = static_cast<float>(splatRadius_);
+    const auto vec4Of = [](const Eigen::Vector3d& v, double w) {
+        return glm::vec4(static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z()),
+                         static_cast<float>(w));
+    };
+    push.eye = vec4Of(camera.eye, splatRadius_);
+    push.cameraRight = vec4Of(right, 0.0);
+    push.cameraUp = vec4Of(up, 0.0);
     cmd.pushConstants(*pipelines_->layout, vk::ShaderStageFlagBits::eVertex | vk::ShaderStageFlagBits::eFragment, 0,
                       sizeof push, &push);
     if (splats_) {
@@ -497,14 +486,11 @@ void OffscreenRenderer::record(Slot& slot, vk::Buffer vertices, vk::DeviceSize o
     const vk::BufferImageCopy region(0, 0, 0, vk::ImageSubresourceLayers(vk::ImageAspectFlagBits::eColor, 0, 0, 1),
                                      {0, 0, 0}, vk::Extent3D(extent, 1));
     cmd.copyImageToBuffer(slot.copySource(), vk::ImageLayout::eTransferSrcOptimal, slot.readback->handle(), region);
-    const vk::MemoryBarrier toHost(vk::AccessFlagBits::eTransferWrite, vk::AccessFlagBits::eHostRead);
-    cmd.pipelineBarrier(vk::PipelineStageFlagBits::eTransfer, vk::PipelineStageFlagBits::eHost, {}, toHost, {}, {});
+    transferToHostBarrier(cmd);
     slot.timer->stop(cmd, 1);
     // Write-after-read: later compute or transfer writes on this queue (the player's next frame into the same
-    // buffer) wait until this draw has read its vertices. An execution dependency suffices for that hazard.
-    cmd.pipelineBarrier(vk::PipelineStageFlagBits::eVertexInput | vk::PipelineStageFlagBits::eVertexShader,
-                        vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer, {}, {}, {},
-                        {});
+    // buffer) wait until this draw has read its vertices.
+    vertexToComputeBarrier(cmd);
     cmd.end();
 }
 
@@ -533,25 +519,13 @@ RenderTicket OffscreenRenderer::render(vk::Buffer vertices, vk::DeviceSize offse
                               context_->deviceName());
         }
     }
-    const std::uint32_t index = next_;
+    const std::uint32_t index = ring_.acquire();
+    translateVkErrors("recording an offscreen render",
+                      [&] { record(index, vertices, offset, format, camera, static_cast<bool>(waitFor)); });
+    ring_.submit(index, {}, waitFor,
+                 vk::PipelineStageFlagBits::eVertexInput | vk::PipelineStageFlagBits::eVertexShader);
     Slot& slot = *slots_[index];
-    translateVkErrors("submitting an offscreen render", [&] {
-        checkVk(context_->device().waitForFences(*slot.fence, VK_TRUE, std::numeric_limits<std::uint64_t>::max()),
-                "waiting for a render slot");
-        context_->device().resetFences(*slot.fence);
-        record(slot, vertices, offset, format, camera, static_cast<bool>(waitFor));
-        const vk::CommandBuffer cmd = *slot.cmd;
-        const vk::PipelineStageFlags waitStage =
-            vk::PipelineStageFlagBits::eVertexInput | vk::PipelineStageFlagBits::eVertexShader;
-        vk::SubmitInfo info({}, {}, cmd);
-        if (waitFor) {
-            info.setWaitSemaphores(waitFor);
-            info.setWaitDstStageMask(waitStage);
-        }
-        context_->queue().submit(info, *slot.fence);
-    });
     slot.serial = ++serial_;
-    next_ = (next_ + 1) % static_cast<std::uint32_t>(slots_.size());
     return RenderTicket{index, slot.serial};
 }
 
@@ -560,12 +534,8 @@ const OffscreenRenderer::Slot& OffscreenRenderer::checkedSlot(const RenderTicket
         throw InvalidInput("OffscreenRenderer: render ticket " + std::to_string(ticket.serial) +
                            " is unknown or its slot has been reused");
     }
-    const Slot& slot = *slots_[ticket.slot];
-    translateVkErrors("waiting for an offscreen render", [&] {
-        checkVk(context_->device().waitForFences(*slot.fence, VK_TRUE, std::numeric_limits<std::uint64_t>::max()),
-                "waiting for an offscreen render");
-    });
-    return slot;
+    ring_.wait(ticket.slot);
+    return *slots_[ticket.slot];
 }
 
 std::span<const std::uint8_t> OffscreenRenderer::pixels(const RenderTicket& ticket) const {
@@ -579,13 +549,6 @@ RenderTimes OffscreenRenderer::milliseconds(const RenderTicket& ticket) const {
     return RenderTimes{slot.timer->milliseconds(0), slot.timer->milliseconds(1)};
 }
 
-void OffscreenRenderer::waitIdle() const {
-    for (const auto& slot : slots_) {
-        translateVkErrors("waiting for offscreen renders", [&] {
-            checkVk(context_->device().waitForFences(*slot->fence, VK_TRUE, std::numeric_limits<std::uint64_t>::max()),
-                    "waiting for offscreen renders");
-        });
-    }
-}
+void OffscreenRenderer::waitIdle() const { ring_.waitIdle(); }
 
 } // namespace facsmap

@@ -20,7 +20,8 @@ std::vector<float> auWeightsFromCurves(const PlaybackCurves& curves, float t) {
         float sum = 0.0f;
         for (std::uint32_t c = curves.offsets[a]; c < curves.offsets[a + 1]; ++c) {
             CurveSegments segments;
-            std::memcpy(static_cast<void*>(&segments), curves.curves.data() + std::size_t{24} * c, sizeof segments);
+            std::memcpy(static_cast<void*>(&segments), curves.curves.data() + std::size_t{FACSMAP_CURVE_FLOATS} * c,
+                        sizeof segments);
             sum += evaluateSegments(segments, t);
         }
         weights[a] = std::clamp(sum, 0.0f, 1.0f);
@@ -83,9 +84,9 @@ DenseFrame mapDense(const PlaybackRig& rig, const TemplateFrame& deformed, unsig
             const std::uint32_t* r = rig.records.data() + std::size_t{kPlaybackRecordWords} * i;
             const detail::DecodedRecord rec = detail::decodeRecord(r);
             float c[3];
-            std::memcpy(c, r + 3, sizeof c);
+            std::memcpy(c, r + FACSMAP_RECORD_REST_WORD, sizeof c);
             float cn[3];
-            unpackSnorm10(r[6], cn[0], cn[1], cn[2]);
+            unpackSnorm10(r[FACSMAP_RECORD_REST_NORMAL_WORD], cn[0], cn[1], cn[2]);
             detail::Vec3f q, m;
             detail::surfacePoint(rec, rig.triangles.data(), deformed.positions.data(), deformed.normals.data(), q, m);
             out.positions[3 * i] = c[0] + rec.w * q.x;

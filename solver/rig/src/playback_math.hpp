@@ -2,6 +2,8 @@
 // Private: the per-dense-vertex arithmetic of playback_rig.hpp, shared by buildPlaybackRig (for q(0), m(0)) and the
 // CPU reference frame, written in the operation order of shaders/player_map.glsl.
 
+#include "facsmap/rig/gpu_interface.h"
+
 #include <cmath>
 #include <cstdint>
 
@@ -33,14 +35,14 @@ struct DecodedRecord {
 
 inline DecodedRecord decodeRecord(const std::uint32_t* r) {
     DecodedRecord out{};
-    out.triangle = r[0] & 0xFFFFFu;
-    out.w = static_cast<float>(r[0] >> 20) * (1.0f / 4095.0f);
-    out.b1 = static_cast<float>(r[1] & 0xFFFFu) * (1.0f / 65535.0f);
-    out.b2 = static_cast<float>(r[1] >> 16) * (1.0f / 65535.0f);
+    out.triangle = FACSMAP_RECORD_TRIANGLE(r[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD]);
+    out.w = FACSMAP_RECORD_WEIGHT(r[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD]);
+    out.b1 = FACSMAP_RECORD_B1(r[FACSMAP_RECORD_BARYCENTRIC_WORD]);
+    out.b2 = FACSMAP_RECORD_B2(r[FACSMAP_RECORD_BARYCENTRIC_WORD]);
     out.b0 = 1.0f - out.b1 - out.b2;
     float d;
     static_assert(sizeof(float) == sizeof(std::uint32_t));
-    __builtin_memcpy(&d, &r[2], sizeof d);
+    __builtin_memcpy(&d, &r[FACSMAP_RECORD_OFFSET_WORD], sizeof d);
     out.d = d;
     return out;
 }

@@ -48,27 +48,34 @@ std::pair<double, double> ontoTriangle(const BoundPoint& b, std::size_t index) {
     return {c1, c2};
 }
 
+// Words 0-2 of dense vertex `index`'s record (gpu_interface.h): triangle and falloff, barycentrics, offset.
+void encodeBinding(const BoundPoint& b, std::size_t index, std::uint32_t* r) {
+    r[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD] = FACSMAP_RECORD_PACK_TRIANGLE_WEIGHT(
+        b.triangle, quantiseUnit(b.weight, kPlaybackWeightMax, "falloff weight", index));
+    const auto [b1, b2] = ontoTriangle(b, index);
+    r[FACSMAP_RECORD_BARYCENTRIC_WORD] =
+        FACSMAP_RECORD_PACK_BARYCENTRICS(quantiseUnit(b1, FACSMAP_RECORD_BARYCENTRIC_MAX, "barycentric b1", index),
+                                         quantiseUnit(b2, FACSMAP_RECORD_BARYCENTRIC_MAX, "barycentric b2", index));
+    r[FACSMAP_RECORD_OFFSET_WORD] = std::bit_cast<std::uint32_t>(b.offset);
+}
+
 int snorm10(float v) {
     // Round to nearest (half away from zero), the same expression as the shaders.
-    const float c = std::clamp(v, -1.0f, 1.0f) * 511.0f;
+    const float c = std::clamp(v, -1.0f, 1.0f) * FACSMAP_SNORM10_SCALE;
     return static_cast<int>(c >= 0.0f ? std::floor(c + 0.5f) : std::ceil(c - 0.5f));
 }
 
 } // namespace
 
 std::uint32_t packSnorm10(float x, float y, float z) {
-    const auto bits = [](float v) { return static_cast<std::uint32_t>(snorm10(v)) & 0x3FFu; };
-    return bits(x) | (bits(y) << 10) | (bits(z) << 20);
+    const auto q = [](float v) { return static_cast<std::uint32_t>(snorm10(v)); };
+    return FACSMAP_SNORM10_PACK(q(x), q(y), q(z));
 }
 
 void unpackSnorm10(std::uint32_t packed, float& x, float& y, float& z) {
-    const auto value = [](std::uint32_t bits) {
-        const int q = static_cast<int>(bits << 22) >> 22; // sign-extend 10 bits
-        return std::max(static_cast<float>(q) / 511.0f, -1.0f);
-    };
-    x = value(packed & 0x3FFu);
-    y = value((packed >> 10) & 0x3FFu);
-    z = value((packed >> 20) & 0x3FFu);
+    x = FACSMAP_SNORM10_DECODE(FACSMAP_SNORM10_X_BITS(packed));
+    y = FACSMAP_SNORM10_DECODE(FACSMAP_SNORM10_Y_BITS(packed));
+    z = FACSMAP_SNORM10_DECODE(FACSMAP_SNORM10_Z_BITS(packed));
 }
 
 std::size_t PlaybackRig::bytes() const {
@@ -225,11 +232,7 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
         for (std::size_t i = begin; i < end; ++i) {
             const BoundPoint& b = rig.binding.points[i];
             std::uint32_t* r = out.records.data() + std::size_t{kPlaybackRecordWords} * i;
-            r[0] = b.triangle | (quantiseUnit(b.weight, kPlaybackWeightMax, "falloff weight", i) << 20);
-            const auto [b1, b2] = ontoTriangle(b, i);
-            r[1] =
-                quantiseUnit(b1, 65535.0, "barycentric b1", i) | (quantiseUnit(b2, 65535.0, "barycentric b2", i) << 16);
-            r[2] = std::bit_cast<std::uint32_t>(b.offset);
+            encodeBinding(b, i, r);
             const detail::DecodedRecord rec = detail::decodeRecord(r);
             detail::Vec3f q0, m0;
             detail::surfacePoint(rec, out.triangles.data(), out.restTemplate.data(), restNormals.data(), q0, m0);
@@ -237,7 +240,8 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
             const double qs[3] = {q0.x, q0.y, q0.z};
             for (int c = 0; c < 3; ++c) {
                 const double p = rig.target.positions(row, c);
-                r[3 + c] = std::bit_cast<std::uint32_t>(static_cast<float>(p - double{rec.w} * qs[c]));
+                r[FACSMAP_RECORD_REST_WORD + c] =
+                    std::bit_cast<std::uint32_t>(static_cast<float>(p - double{rec.w} * qs[c]));
             }
             detail::Vec3f nRest = m0;
             if (targetNormals.rows() != 0) {
@@ -245,8 +249,8 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
                                                static_cast<float>(targetNormals(row, 1)),
                                                static_cast<float>(targetNormals(row, 2))});
             }
-            r[6] = packSnorm10(0.5f * (nRest.x - rec.w * m0.x), 0.5f * (nRest.y - rec.w * m0.y),
-                               0.5f * (nRest.z - rec.w * m0.z));
+            r[FACSMAP_RECORD_REST_NORMAL_WORD] = packSnorm10(
+                0.5f * (nRest.x - rec.w * m0.x), 0.5f * (nRest.y - rec.w * m0.y), 0.5f * (nRest.z - rec.w * m0.z));
         }
     });
     return out;
@@ -265,11 +269,12 @@ PlaybackCurves sortCurvesByAu(std::span<const PackedCurve> packed, std::uint32_t
     for (std::uint32_t a = 0; a < auCount; ++a) {
         out.offsets[a + 1] += out.offsets[a];
     }
-    out.curves.resize(packed.size() * 24);
+    static_assert(sizeof(CurveSegments) == FACSMAP_CURVE_FLOATS * sizeof(float));
+    out.curves.resize(packed.size() * FACSMAP_CURVE_FLOATS);
     std::vector<std::uint32_t> fill(out.offsets.begin(), out.offsets.end() - 1);
     for (const PackedCurve& p : packed) {
         const std::uint32_t at = fill[p.au]++;
-        std::memcpy(out.curves.data() + std::size_t{24} * at, &p.curve, sizeof(CurveSegments));
+        std::memcpy(out.curves.data() + std::size_t{FACSMAP_CURVE_FLOATS} * at, &p.curve, sizeof(CurveSegments));
     }
     return out;
 }

@@ -42,6 +42,9 @@ class CommandRunner {
 /// Global memory barrier: writes by stages `src` (accesses `srcAccess`) made visible to `dst` (`dstAccess`).
 void memoryBarrier(vk::CommandBuffer cmd, vk::PipelineStageFlags src, vk::AccessFlags srcAccess,
                    vk::PipelineStageFlags dst, vk::AccessFlags dstAccess);
+/// Execution dependency only: stages `dst` of later commands wait for stages `src` of earlier ones (enough for
+/// write-after-read).
+void executionBarrier(vk::CommandBuffer cmd, vk::PipelineStageFlags src, vk::PipelineStageFlags dst);
 
 /// Compute shader writes -> compute shader reads and writes (one kernel feeding the next).
 void computeToComputeBarrier(vk::CommandBuffer cmd);
@@ -49,5 +52,12 @@ void computeToComputeBarrier(vk::CommandBuffer cmd);
 void transferToComputeBarrier(vk::CommandBuffer cmd);
 /// Compute shader reads and writes -> transfer reads and writes (readback, or overwriting an input).
 void computeToTransferBarrier(vk::CommandBuffer cmd);
+/// Transfer writes -> host reads (a readback copy the CPU maps after the fence).
+void transferToHostBarrier(vk::CommandBuffer cmd);
+/// Compute shader and transfer writes -> vertex input and vertex shader reads (a draw of a kernel's output).
+void computeToVertexBarrier(vk::CommandBuffer cmd);
+/// Vertex input and vertex shader reads -> later compute shader and transfer writes of the same buffer
+/// (write-after-read: an execution dependency).
+void vertexToComputeBarrier(vk::CommandBuffer cmd);
 
 } // namespace facsmap

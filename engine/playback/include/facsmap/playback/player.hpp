@@ -24,7 +24,9 @@
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/compute_pipeline.hpp"
 #include "facsmap/gpu/context.hpp"
+#include "facsmap/gpu/frame_ring.hpp"
 #include "facsmap/gpu/gpu_timer.hpp"
+#include "facsmap/rig/gpu_interface.h"
 #include "facsmap/rig/playback_rig.hpp"
 #include "facsmap/animation/recipe.hpp"
 
@@ -135,7 +137,7 @@ class Player {
     std::uint32_t templateVertices() const { return templateVertices_; }
     /// The rig's AUs; PackedCurve::au indexes them.
     const std::vector<std::string>& auNames() const { return auNames_; }
-    std::uint32_t framesInFlight() const { return static_cast<std::uint32_t>(slots_.size()); }
+    std::uint32_t framesInFlight() const { return ring_.size(); }
     PlayerVertexFormat format() const { return options_.format; }
     std::uint32_t chunkCount() const { return static_cast<std::uint32_t>(chunks_.size()); }
     /// Dense vertices in blocks the map step runs over (the rest are still and skipped).
@@ -156,7 +158,27 @@ class Player {
         std::uint32_t listOffset = 0;
         std::uint32_t activeBlocks = 0;
     };
+    struct RigBuffers;
     struct Slot;
+    // The push-constant blocks of the four steps (gpu_interface.h).
+    struct BlendPush {
+        FACSMAP_BLEND_PUSH_MEMBERS
+    };
+    struct NormalsPush {
+        FACSMAP_NORMALS_PUSH_MEMBERS
+    };
+    struct CornersPush {
+        FACSMAP_CORNERS_PUSH_MEMBERS
+    };
+    struct MapPush {
+        FACSMAP_MAP_PUSH_MEMBERS
+    };
+
+    // The constructor's steps, in this order.
+    void checkDeviceLimits(const PlaybackRig& rig) const;
+    std::vector<std::uint32_t> planChunks(const PlaybackRig& rig);
+    void uploadRig(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList);
+    void createSlots();
 
     void writeCurves(const PlaybackCurves& curves);
     void updateDescriptorSets();
@@ -179,41 +201,18 @@ class Player {
     std::size_t rigBytes_ = 0;
     std::vector<Chunk> chunks_;
 
-    DeviceBuffer restTemplate_;
-    DeviceBuffer displacements_;
-    DeviceBuffer triangles_;
-    DeviceBuffer vertexTriangleOffsets_;
-    DeviceBuffer vertexTriangles_;
-    DeviceBuffer shapeAuOffsets_;
-    DeviceBuffer shapeAus_;
-    DeviceBuffer shapeAuWeights_;
-    DeviceBuffer records_;
-    DeviceBuffer activeBlocks_;
-    DeviceBuffer restFrame_;
+    std::unique_ptr<RigBuffers> rig_;
     std::unique_ptr<DeviceBuffer> curves_;
     DeviceBuffer curveOffsets_;
 
-    struct BlendPush {
-        std::uint32_t vertices, auCount, shapeCount;
-    };
-    struct NormalsPush {
-        std::uint32_t vertices;
-    };
-    struct CornersPush {
-        std::uint32_t triangles;
-    };
-    struct MapPush {
-        std::uint32_t vertices, listOffset, blockCount;
-    };
     ComputePipeline<BlendPush> blend_;
     ComputePipeline<NormalsPush> normals_;
     ComputePipeline<CornersPush> corners_;
     ComputePipeline<MapPush> map_;
 
-    vk::raii::CommandPool pool_{nullptr};
-    std::vector<std::unique_ptr<Slot>> slots_;
+    FrameRing ring_;
+    std::vector<std::unique_ptr<Slot>> slots_; ///< what each slot of ring_ owns besides its command buffer and fence
     std::vector<PlayerOutput> callerOutputs_;
-    std::uint32_t next_ = 0;
 };
 
 } // namespace facsmap

@@ -39,6 +39,7 @@
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/render/camera.hpp"
 #include "facsmap/gpu/context.hpp"
+#include "facsmap/gpu/frame_ring.hpp"
 #include "facsmap/playback/player.hpp"
 #include "facsmap/rig/rig.hpp"
 
@@ -127,7 +128,7 @@ class OffscreenRenderer {
     std::uint32_t height() const { return options_.height; }
     /// MSAA samples actually used.
     std::uint32_t samples() const { return samples_; }
-    std::uint32_t framesInFlight() const { return static_cast<std::uint32_t>(slots_.size()); }
+    std::uint32_t framesInFlight() const { return ring_.size(); }
     std::uint32_t vertexCount() const { return vertexCount_; }
     /// Indices of the triangulated target (0 when drawn as splats).
     std::uint32_t indexCount() const { return indexCount_; }
@@ -143,8 +144,8 @@ class OffscreenRenderer {
     struct Slot;
     struct Pipelines;
     const Slot& checkedSlot(const RenderTicket& ticket) const;
-    void record(Slot& slot, vk::Buffer vertices, vk::DeviceSize offset, PlayerVertexFormat format, const Camera& camera,
-                bool waited);
+    void record(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset, PlayerVertexFormat format,
+                const Camera& camera, bool waited);
 
     const Context* context_;
     RendererOptions options_;
@@ -160,9 +161,8 @@ class OffscreenRenderer {
     std::unique_ptr<DeviceBuffer> indices_;
     vk::raii::RenderPass renderPass_{nullptr};
     std::unique_ptr<Pipelines> pipelines_;
-    vk::raii::CommandPool pool_{nullptr};
-    std::vector<std::unique_ptr<Slot>> slots_;
-    std::uint32_t next_ = 0;
+    FrameRing ring_;
+    std::vector<std::unique_ptr<Slot>> slots_; ///< what each slot of ring_ owns besides its command buffer and fence
     std::uint64_t serial_ = 0;
 };
 

@@ -14,7 +14,7 @@
 /// which is binding.hpp's p_rest + w (q(t) - q(0)) and normalize(n_rest + w (m(t) - m(0))) rearranged so that a
 /// frame never reads the rest template per dense vertex.
 ///
-/// Dense record, 7 x 32-bit words (28 bytes) per vertex:
+/// Dense record, 7 x 32-bit words (28 bytes) per vertex (the bit layout is gpu_interface.h's, shared with the shaders):
 ///   [0] template triangle (bits 0-19) | falloff weight w as unorm12 (bits 20-31)
 ///   [1] b1 as unorm16 (bits 0-15) | b2 as unorm16 (bits 16-31); b0 = 1 - b1 - b2
 ///   [2] offset d (float)
@@ -24,6 +24,7 @@
 /// 1/4095, the rest-normal term to ~1/256 (the packed output normal is 10-bit anyway).
 
 #include "facsmap/animation/recipe.hpp"
+#include "facsmap/rig/gpu_interface.h"
 #include "facsmap/rig/rig.hpp"
 
 #include <cstdint>
@@ -33,9 +34,9 @@
 
 namespace facsmap {
 
-inline constexpr std::uint32_t kPlaybackRecordWords = 7;
-inline constexpr std::uint32_t kPlaybackMaxTriangles = 1u << 20;
-inline constexpr std::uint32_t kPlaybackWeightMax = 4095;
+inline constexpr std::uint32_t kPlaybackRecordWords = FACSMAP_RECORD_WORDS;
+inline constexpr std::uint32_t kPlaybackMaxTriangles = FACSMAP_RECORD_MAX_TRIANGLES;
+inline constexpr std::uint32_t kPlaybackWeightMax = FACSMAP_RECORD_WEIGHT_MAX;
 
 /// Packs a vector with components in [-1, 1] as snorm 10-10-10-2 (VK_FORMAT_A2B10G10R10_SNORM_PACK32 order, w = 0).
 /// Rounds to nearest, exactly as the shaders do.
@@ -60,7 +61,9 @@ struct PlaybackRig {
 
     std::uint32_t auCount() const { return static_cast<std::uint32_t>(auNames.size()); }
     /// True when dense vertex i has falloff weight 0: it never moves, its rest frame is its every frame.
-    bool isStatic(std::uint32_t i) const { return (records[std::size_t{kPlaybackRecordWords} * i] >> 20) == 0; }
+    bool isStatic(std::uint32_t i) const {
+        return FACSMAP_RECORD_WEIGHT_Q(records[std::size_t{kPlaybackRecordWords} * i]) == 0;
+    }
     /// Bytes of everything above (what a player uploads).
     std::size_t bytes() const;
 };
@@ -73,7 +76,7 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads = 0);
 
 /// One recipe's curves sorted by AU for the GPU: curve c of AU a is curves[24 (offsets[a] + c) ...].
 struct PlaybackCurves {
-    std::vector<float> curves;          ///< 24 floats (CurveSegments) per event
+    std::vector<float> curves;          ///< FACSMAP_CURVE_FLOATS (24, a CurveSegments) per event
     std::vector<std::uint32_t> offsets; ///< auCount + 1
 };
 

@@ -1,0 +1,158 @@
+#ifndef FACSMAP_RIG_GPU_INTERFACE_H
+#define FACSMAP_RIG_GPU_INTERFACE_H
+/// @file
+/// The contract between the C++ of the Player and the offscreen renderer and their shaders, written once in the one
+/// language both read: the C preprocessor. The shaders include it as "facsmap/rig/gpu_interface.h"
+/// (shaders/CMakeLists.txt passes -I solver/rig/include), the C++ as <facsmap/rig/gpu_interface.h>. Everything is a
+/// #define; the macros expand to expressions that mean the same in GLSL and C++ (float(x) is a cast in both, 1.0f a
+/// float literal in both); where the languages differ (a type name, std::max against max) the __cplusplus guard picks
+/// the spelling. It lives in the rig module because the dense record is the rig's GPU layout (playback_rig.hpp).
+///
+/// - Limits: the AU and shape counts the blend's shared-memory arrays hold, the binding triangles a record can name.
+/// - The dense record (playback_rig.hpp has the formulas): 7 words on the host, padded to 8 on the device so the map
+///   step reads it as two R32G32B32A32_UINT texels.
+///     word 0: template triangle (bits 0-19) | falloff weight w as unorm12 (bits 20-31)
+///     word 1: b1 as unorm16 (bits 0-15) | b2 as unorm16 (bits 16-31); b0 = 1 - b1 - b2
+///     word 2: offset d (float bits); words 3-5: c (float bits); word 6: cn / 2 as snorm 10-10-10
+/// - snorm 10-10-10-2 (VK_FORMAT_A2B10G10R10_SNORM_PACK32 order, x bits 0-9, y 10-19, z 20-29, w = 0): q =
+///   round_half_away_from_zero(clamp(v, -1, 1) * 511) per component; decoded as max(q / 511, -1).
+/// - The descriptor bindings of each pipeline (storage buffers first, then uniform texel buffers, as
+///   engine/gpu's ComputePipeline lays them out), specialization-constant ids and push-constant blocks (member lists
+///   a GLSL block and a C++ struct both expand; C++ spells mat4 and vec4 as GLM's, so it includes <glm/glm.hpp>
+///   before it expands FACSMAP_RENDER_PUSH_MEMBERS).
+
+#ifdef __cplusplus
+#include <algorithm>
+#include <cstdint>
+#define FACSMAP_GLSL_UINT std::uint32_t
+#define FACSMAP_GLSL_VEC4 glm::vec4
+#define FACSMAP_GLSL_MAT4 glm::mat4
+#define FACSMAP_GLSL_MAX std::max
+#else
+#define FACSMAP_GLSL_UINT uint
+#define FACSMAP_GLSL_VEC4 vec4
+#define FACSMAP_GLSL_MAT4 mat4
+#define FACSMAP_GLSL_MAX max
+#endif
+
+// ---- Limits ------------------------------------------------------------------------------------------------------
+#define FACSMAP_PLAYER_MAX_AUS 256     // player_blend.comp's shared auWeight[]
+#define FACSMAP_PLAYER_MAX_SHAPES 1024 // player_blend.comp's shared shapeWeight[]
+
+// ---- The dense record ----------------------------------------------------------------------------------------------
+#define FACSMAP_RECORD_WORDS 7        // on the host (PlaybackRig::records)
+#define FACSMAP_DEVICE_RECORD_WORDS 8 // on the device: padded to two uvec4 texels
+#define FACSMAP_DEVICE_RECORD_TEXELS 2
+#define FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD 0
+#define FACSMAP_RECORD_BARYCENTRIC_WORD 1
+#define FACSMAP_RECORD_OFFSET_WORD 2
+#define FACSMAP_RECORD_REST_WORD 3 // c.x; c.y and c.z follow
+#define FACSMAP_RECORD_REST_NORMAL_WORD 6
+#define FACSMAP_RECORD_TRIANGLE_BITS 20
+#define FACSMAP_RECORD_TRIANGLE_MASK 0xFFFFFu
+#define FACSMAP_RECORD_MAX_TRIANGLES (1u << FACSMAP_RECORD_TRIANGLE_BITS)
+#define FACSMAP_RECORD_WEIGHT_MAX 4095 // unorm12
+#define FACSMAP_RECORD_B2_SHIFT 16
+#define FACSMAP_RECORD_B1_MASK 0xFFFFu
+#define FACSMAP_RECORD_BARYCENTRIC_MAX 65535 // unorm16
+
+#define FACSMAP_RECORD_PACK_TRIANGLE_WEIGHT(triangle, weightQ)                                                         \
+    ((triangle) | ((weightQ) << FACSMAP_RECORD_TRIANGLE_BITS))
+#define FACSMAP_RECORD_PACK_BARYCENTRICS(b1Q, b2Q) ((b1Q) | ((b2Q) << FACSMAP_RECORD_B2_SHIFT))
+#define FACSMAP_RECORD_TRIANGLE(word0) ((word0)&FACSMAP_RECORD_TRIANGLE_MASK)
+#define FACSMAP_RECORD_WEIGHT_Q(word0) ((word0) >> FACSMAP_RECORD_TRIANGLE_BITS)
+#define FACSMAP_RECORD_WEIGHT(word0) (float(FACSMAP_RECORD_WEIGHT_Q(word0)) * (1.0f / 4095.0f))
+#define FACSMAP_RECORD_B1(word1) (float((word1)&FACSMAP_RECORD_B1_MASK) * (1.0f / 65535.0f))
+#define FACSMAP_RECORD_B2(word1) (float((word1) >> FACSMAP_RECORD_B2_SHIFT) * (1.0f / 65535.0f))
+
+// ---- snorm 10-10-10-2 ----------------------------------------------------------------------------------------------
+#define FACSMAP_SNORM10_MASK 0x3FFu
+#define FACSMAP_SNORM10_Y_SHIFT 10
+#define FACSMAP_SNORM10_Z_SHIFT 20
+#define FACSMAP_SNORM10_SCALE 511.0f
+// Three components already rounded to integers (as unsigned, two's complement) into one word.
+#define FACSMAP_SNORM10_PACK(qx, qy, qz)                                                                               \
+    (((qx)&FACSMAP_SNORM10_MASK) | (((qy)&FACSMAP_SNORM10_MASK) << FACSMAP_SNORM10_Y_SHIFT) |                          \
+     (((qz)&FACSMAP_SNORM10_MASK) << FACSMAP_SNORM10_Z_SHIFT))
+#define FACSMAP_SNORM10_X_BITS(packed) ((packed)&FACSMAP_SNORM10_MASK)
+#define FACSMAP_SNORM10_Y_BITS(packed) (((packed) >> FACSMAP_SNORM10_Y_SHIFT) & FACSMAP_SNORM10_MASK)
+#define FACSMAP_SNORM10_Z_BITS(packed) (((packed) >> FACSMAP_SNORM10_Z_SHIFT) & FACSMAP_SNORM10_MASK)
+// One component's 10 bits, sign-extended, to a float in [-1, 1].
+#define FACSMAP_SNORM10_DECODE(bits) FACSMAP_GLSL_MAX(float(int((bits) << 22) >> 22) / 511.0f, -1.0f)
+
+// ---- Curves (animation/curve.hpp's CurveSegments) ----------------------------------------------------------------
+#define FACSMAP_CURVE_SEGMENTS 4
+#define FACSMAP_CURVE_SEGMENT_FLOATS 6 // t0, t1, v0, v1, m0, m1
+#define FACSMAP_CURVE_FLOATS 24
+
+// ---- Player buffers ------------------------------------------------------------------------------------------------
+#define FACSMAP_PLAYER_FRAME_VEC4S 2   // a template vertex's frame entry: (x, 0), (n, 0)
+#define FACSMAP_PLAYER_CORNER_TEXELS 5 // a binding triangle's gathered corners (player_corners.comp)
+#define FACSMAP_PACKED_VERTEX_WORDS 4  // PlayerVertexFormat::PositionNormalPacked: x, y, z, snorm10 normal
+#define FACSMAP_FLOAT_VERTEX_WORDS 6   // PlayerVertexFormat::PositionNormalFloat: x, y, z, nx, ny, nz
+
+// ---- Specialization constants --------------------------------------------------------------------------------------
+#define FACSMAP_SPEC_WORKGROUP_SIZE 0 // every compute shader: engine/gpu's ComputePipeline sets constant 0
+#define FACSMAP_SPEC_ALBEDO_R 0       // render_shading.glsl
+#define FACSMAP_SPEC_ALBEDO_G 1
+#define FACSMAP_SPEC_ALBEDO_B 2
+#define FACSMAP_SPEC_ENCODE_SRGB 3
+#define FACSMAP_SPEC_FLOAT_NORMALS 10   // splat.vert
+#define FACSMAP_SPEC_CULL_BACKFACING 11 // splat.vert
+
+// ---- player_blend.comp ---------------------------------------------------------------------------------------------
+#define FACSMAP_BLEND_PARAMS 0
+#define FACSMAP_BLEND_CURVES 1
+#define FACSMAP_BLEND_CURVE_OFFSETS 2
+#define FACSMAP_BLEND_SHAPE_AU_OFFSETS 3
+#define FACSMAP_BLEND_SHAPE_AUS 4
+#define FACSMAP_BLEND_SHAPE_AU_WEIGHTS 5
+#define FACSMAP_BLEND_REST 6
+#define FACSMAP_BLEND_DISPLACEMENTS 7
+#define FACSMAP_BLEND_FRAME 8
+#define FACSMAP_BLEND_STORAGE_BUFFERS 9
+#define FACSMAP_BLEND_PUSH_MEMBERS                                                                                     \
+    FACSMAP_GLSL_UINT vertices;                                                                                        \
+    FACSMAP_GLSL_UINT auCount;                                                                                         \
+    FACSMAP_GLSL_UINT shapeCount;
+
+// ---- player_normals.comp -------------------------------------------------------------------------------------------
+#define FACSMAP_NORMALS_TRIANGLES 0
+#define FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS 1
+#define FACSMAP_NORMALS_VERTEX_TRIANGLES 2
+#define FACSMAP_NORMALS_FRAME 3
+#define FACSMAP_NORMALS_STORAGE_BUFFERS 4
+#define FACSMAP_NORMALS_PUSH_MEMBERS FACSMAP_GLSL_UINT vertices;
+
+// ---- player_corners.comp -------------------------------------------------------------------------------------------
+#define FACSMAP_CORNERS_TRIANGLES 0
+#define FACSMAP_CORNERS_FRAME 1
+#define FACSMAP_CORNERS_CORNERS 2
+#define FACSMAP_CORNERS_STORAGE_BUFFERS 3
+#define FACSMAP_CORNERS_PUSH_MEMBERS FACSMAP_GLSL_UINT triangles;
+
+// ---- player_map.glsl -----------------------------------------------------------------------------------------------
+#define FACSMAP_MAP_OUTPUT 0 // storage buffer
+#define FACSMAP_MAP_STORAGE_BUFFERS 1
+#define FACSMAP_MAP_RECORDS 1 // uniform texel buffers from here on
+#define FACSMAP_MAP_CORNERS 2
+#define FACSMAP_MAP_ACTIVE_BLOCKS 3
+#define FACSMAP_MAP_TEXEL_BUFFERS 3
+// vertices: of the chunk; listOffset: its first entry in the active-block list; blockCount: its active blocks.
+#define FACSMAP_MAP_PUSH_MEMBERS                                                                                       \
+    FACSMAP_GLSL_UINT vertices;                                                                                        \
+    FACSMAP_GLSL_UINT listOffset;                                                                                      \
+    FACSMAP_GLSL_UINT blockCount;
+
+// ---- The offscreen renderer (render_common.glsl, splat.vert) -------------------------------------------------------
+#define FACSMAP_SPLAT_POINTS 0 // splat.vert's storage buffer
+#define FACSMAP_RENDER_PUSH_BYTES 112
+// viewProjection: world -> Vulkan clip space; eye.xyz: camera position, eye.w: splat radius in world units;
+// cameraRight.xyz, cameraUp.xyz: unit camera axes.
+#define FACSMAP_RENDER_PUSH_MEMBERS                                                                                    \
+    FACSMAP_GLSL_MAT4 viewProjection;                                                                                  \
+    FACSMAP_GLSL_VEC4 eye;                                                                                             \
+    FACSMAP_GLSL_VEC4 cameraRight;                                                                                     \
+    FACSMAP_GLSL_VEC4 cameraUp;
+
+#endif // FACSMAP_RIG_GPU_INTERFACE_H
