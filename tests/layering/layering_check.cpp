@@ -43,7 +43,8 @@ std::string moduleOf(const std::string& relative, const std::map<std::string, Mo
 
 bool isSource(const fs::path& p) {
     const std::string e = p.extension().string();
-    return e == ".cpp" || e == ".hpp" || e == ".h";
+    // GLSL too: the shaders include the rig's interface header, an edge the table must allow like any other.
+    return e == ".cpp" || e == ".hpp" || e == ".h" || e == ".glsl" || e == ".comp" || e == ".vert" || e == ".frag";
 }
 
 struct Include {

@@ -127,6 +127,23 @@ TEST_F(ScratchTree, APrivateHeaderOfAConceptIsNoCycle) {
     EXPECT_TRUE(check().empty()) << joined(check());
 }
 
+TEST_F(ScratchTree, AShaderIsHeldToTheTableToo) {
+    std::ofstream(root / "docs/ARCHITECTURE.md") << "<!-- layering:begin -->\n"
+                                                    "| low | solver/low | x | |\n"
+                                                    "| mid | solver/mid | x | low |\n"
+                                                    "| shaders | shaders | x | low |\n"
+                                                    "<!-- layering:end -->\n";
+    write("solver/low/include/facsmap/low/a.h", "#define A 1\n");
+    write("shaders/common.glsl", "#include \"facsmap/low/a.h\"\n");
+    write("shaders/ok.comp", "#include \"common.glsl\"\n");
+    for (const char* gone : {"solver/top", "solver/side"}) fs::remove_all(root / gone);
+    EXPECT_TRUE(check().empty()) << joined(check());
+    write("shaders/bad.frag", "#include \"facsmap/mid/b.hpp\"\n");
+    const auto problems = check();
+    ASSERT_EQ(problems.size(), 1U) << joined(problems);
+    EXPECT_NE(problems[0].find("shaders may not use mid"), std::string::npos) << problems[0];
+}
+
 TEST_F(ScratchTree, ACyclicTableIsRefused) {
     std::ofstream(root / "docs/ARCHITECTURE.md") << "<!-- layering:begin -->\n"
                                                     "| low | solver/low | x | mid |\n"
