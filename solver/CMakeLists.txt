@@ -14,7 +14,7 @@ facsmap_module(geometry
   PUBLIC facsmap::core
   PRIVATE $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
 facsmap_module(numerics
-  SOURCES numerics/src/prefactored_solver.cpp
+  SOURCES numerics/src/prefactored_solver.cpp numerics/src/fixed_pattern_solver.cpp numerics/src/cholmod_backend.cpp
   PUBLIC facsmap::core
   PRIVATE Threads::Threads)
 facsmap_module(io
@@ -23,7 +23,9 @@ facsmap_module(io
   PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> Threads::Threads)
 facsmap_module(registration
   SOURCES registration/src/rigid_registration.cpp registration/src/nonrigid_registration.cpp
-          registration/src/conform.cpp registration/src/registration_report.cpp
+          registration/src/nicp_system.cpp registration/src/nicp_correspondence.cpp registration/src/nicp_fit.cpp
+          registration/src/anderson_acceleration.cpp registration/src/fold_repair.cpp
+          registration/src/vertex_rings.cpp registration/src/conform.cpp registration/src/registration_report.cpp
   PUBLIC facsmap::geometry facsmap::numerics
   PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
 facsmap_module(transfer
@@ -64,9 +66,9 @@ facsmap_module(fixtures NOT_INSTALLED
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set_source_files_properties(transfer/src/one_ring_transform.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-Wno-psabi")
 endif()
+# Only numerics sees CHOLMOD (numerics/src/cholmod_backend.cpp); the other modules use its solvers.
 if(FACSMAP_HAVE_CHOLMOD)
   target_link_libraries(facsmap_numerics PRIVATE facsmap::cholmod)
-  target_link_libraries(facsmap_registration PRIVATE facsmap::cholmod)
 endif()
 
 # The umbrella: every installed module of the CPU side.

@@ -7,9 +7,18 @@
 #include "facsmap/registration/registration_report.hpp"
 #include "facsmap/registration/rigid_registration.hpp"
 #include "facsmap/geometry/surface_query.hpp"
+#include "facsmap/core/mesh_topology.hpp"
 #include "facsmap/core/vertex_region.hpp"
 
+// Private steps of the nonrigid registration (solver/registration/src).
+#include "anderson_acceleration.hpp"
+#include "fold_repair.hpp"
+#include "nicp_system.hpp"
+#include "vertex_rings.hpp"
+
+#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -497,6 +506,99 @@ TEST(Conform, ResultDoesNotDependOnThreads) {
         EXPECT_EQ(r.positions, reference.positions) << threads << " threads";
         EXPECT_EQ(r.distance, reference.distance) << threads << " threads";
     }
+}
+
+// The NICP's steps one by one, on meshes small enough to check by hand.
+
+// Two triangles of the unit square (0, 1, 2), (0, 2, 3), diagonal 0-2.
+Positions unitSquare() {
+    Positions p(4, 3);
+    p << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0;
+    return p;
+}
+
+TEST(NicpSteps, SystemEnergyAndSolveOfAUniformShift) {
+    const Positions rest = unitSquare();
+    const std::vector<Triangle> tris{{0, 1, 2}, {0, 2, 3}};
+    Faces faces;
+    for (const Triangle& t : tris) faces.add(t);
+    const std::vector<std::uint32_t> landmarks{1};
+    Positions landmarkGoal(1, 3);
+    const Eigen::RowVector3d shift(0.1, -0.2, 0.3);
+    landmarkGoal.row(0) = rest.row(1) + shift;
+    const std::vector<Edge> edges = edgesOf(faces);
+    ASSERT_EQ(edges.size(), 5U);
+    NicpSystem system(rest, edges, std::vector<double>(edges.size(), 1.0), 1.0, landmarks, landmarkGoal);
+    const Eigen::MatrixXd x = system.identityAffines();
+    EXPECT_EQ(system.deformed(x), rest);
+    NicpPairs pairs{rest.rowwise() + shift, {1.0, 1.0, 0.0, 1.0}}; // vertex 2 has no pair
+    // E at the identity: three pairs and a landmark each |shift|^2 off, no stiffness (all affines equal).
+    const double alpha = 2.0;
+    const double beta = 3.0;
+    EXPECT_NEAR(system.energy(alpha, beta, x, rest, pairs), (3.0 + beta * beta) * shift.squaredNorm(), 1e-12);
+    // The minimiser moves every vertex by the shift: E = 0 up to the Tikhonov term.
+    system.assemble(alpha, beta, pairs.weight);
+    const Eigen::MatrixXd dense = Eigen::MatrixXd(system.matrix());
+    EXPECT_LT((dense - dense.transpose()).norm(), 1e-12);
+    const Eigen::MatrixXd solved = dense.ldlt().solve(system.rightHandSide(beta, x, pairs.weight, pairs, rest));
+    const Positions moved = system.deformed(solved);
+    EXPECT_LT(((moved - rest).rowwise() - shift).cwiseAbs().maxCoeff(), 1e-6);
+    EXPECT_LT(system.energy(alpha, beta, solved, moved, pairs), 1e-12);
+    // Stiffer edges weigh the same differences of affines more.
+    Eigen::MatrixXd bent = x;
+    bent(system.rowOf(3) + 3, 2) = 0.5; // vertex 3 translated along z
+    const double soft = system.energy(alpha, beta, bent, system.deformed(bent), pairs);
+    system.stiffen(std::vector<bool>{true, false, true, true}, 4.0); // edges 0-2, 0-3, 2-3 (vertex 3's: 0-3, 2-3)
+    const double stiff = system.energy(alpha, beta, bent, system.deformed(bent), pairs);
+    EXPECT_NEAR(stiff - soft, 3.0 * alpha * alpha * 2.0 * 0.25, 1e-12); // 2 edges of 0.5^2, 4 - 1 = 3 times more
+}
+
+TEST(NicpSteps, WithinRingsGrowsByEdges) {
+    // A strip of the 6 triangles (k, k + 1, k + 2): vertex k's neighbours are k - 2 .. k + 2.
+    Faces faces;
+    for (std::uint32_t k = 0; k + 2 < 8; ++k) faces.add({k, k + 1, k + 2});
+    const VertexAdjacency adjacency = vertexAdjacency(faces, 8);
+    std::vector<bool> seed(8, false);
+    seed[0] = true;
+    EXPECT_EQ(withinRings(seed, adjacency, 0), seed);
+    EXPECT_EQ(withinRings(seed, adjacency, 1),
+              (std::vector<bool>{true, true, true, false, false, false, false, false}));
+    EXPECT_EQ(withinRings(seed, adjacency, 2), (std::vector<bool>{true, true, true, true, true, false, false, false}));
+}
+
+TEST(NicpSteps, CountFoldsMarksTheTurnedTriangle) {
+    const Positions rest = unitSquare();
+    const std::vector<Triangle> tris{{0, 1, 2}, {0, 2, 3}};
+    std::vector<bool> folded(4, true);
+    EXPECT_EQ(countFolds(rest, rest, tris, folded), 0U);
+    EXPECT_EQ(folded, std::vector<bool>(4, false));
+    Positions current = rest;
+    current.row(3) << 1.5, -0.5, 0.0; // across the diagonal: (0, 2, 3) turns over, (0, 1, 2) stays
+    EXPECT_EQ(countFolds(rest, current, tris, folded), 1U);
+    EXPECT_EQ(folded, (std::vector<bool>{true, false, true, true}));
+}
+
+TEST(NicpSteps, AndersonSolvesALinearFixedPointInFewSteps) {
+    // x <- M x + c contracts slowly (0.95); with the whole history Anderson's extrapolation is exact after
+    // dimension + 1 steps, where plain steps are still 0.95^k off.
+    Eigen::Matrix3d m;
+    m << 0.95, 0.02, 0.0, 0.0, 0.7, 0.1, 0.05, 0.0, 0.5;
+    const Eigen::Vector3d c(1.0, -2.0, 0.5);
+    const Eigen::Vector3d fixedPoint = (Eigen::Matrix3d::Identity() - m).lu().solve(c);
+    AndersonAcceleration anderson(5);
+    Eigen::MatrixXd x = Eigen::MatrixXd::Zero(3, 1);
+    Eigen::MatrixXd plain = x;
+    for (int k = 0; k < 6; ++k) {
+        const Eigen::MatrixXd g = m * x + c;
+        anderson.step(x, g);
+        plain = m * plain + c;
+    }
+    EXPECT_LT((x - fixedPoint).norm(), 1e-8 * fixedPoint.norm());
+    EXPECT_GT((plain - fixedPoint).norm(), 0.1 * fixedPoint.norm());
+    AndersonAcceleration none(0); // depth 0: plain steps
+    Eigen::MatrixXd y = Eigen::MatrixXd::Zero(3, 1);
+    EXPECT_FALSE(none.step(y, m * y + c));
+    EXPECT_EQ(y, (m * Eigen::MatrixXd::Zero(3, 1) + c).eval());
 }
 
 } // namespace

@@ -3,10 +3,8 @@
 #include "facsmap/core/error.hpp"
 
 #include <Eigen/SparseCholesky>
-#ifdef FACSMAP_HAVE_CHOLMOD
-#include <Eigen/CholmodSupport>
-#endif
 
+#include "cholmod_backend.hpp"
 #include "facsmap/core/detail/parallel_for.hpp"
 #include "facsmap/numerics/detail/vector_lanes.hpp"
 
@@ -14,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <mutex>
+#include <optional>
 #include <vector>
 
 namespace facsmap {
@@ -245,11 +244,9 @@ RowMajorL rowsOfStrictlyLower(const Eigen::SparseMatrix<double>& l) {
 
 struct PrefactoredSolver::Impl {
     bool useCholmod = false;
-#ifdef FACSMAP_HAVE_CHOLMOD
     // CHOLMOD keeps workspace in its common struct: solves must not run concurrently on one factor.
-    Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> cholmod;
+    std::optional<detail::CholmodLlt> cholmod;
     std::mutex mutex;
-#endif
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt;
     RowMajorL rows;           // L's strictly lower triangle by rows, for the gathering forward sweep
     Eigen::VectorXd inverseD; // D^-1
@@ -257,13 +254,10 @@ struct PrefactoredSolver::Impl {
 
 PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, SolverBackend backend)
     : impl_(std::make_unique<Impl>()), size_(matrix.rows()) {
-#ifdef FACSMAP_HAVE_CHOLMOD
-    impl_->useCholmod = backend != SolverBackend::EigenLdlt;
-#else
-    if (backend == SolverBackend::Cholmod) {
+    if (!detail::haveCholmod() && backend == SolverBackend::Cholmod) {
         throw InvalidInput("PrefactoredSolver: this build has no CHOLMOD");
     }
-#endif
+    impl_->useCholmod = detail::haveCholmod() && backend != SolverBackend::EigenLdlt;
     if (matrix.rows() != matrix.cols()) {
         throw SolverError("PrefactoredSolver: matrix is " + std::to_string(matrix.rows()) + " x " +
                           std::to_string(matrix.cols()) + ", not square");
@@ -284,17 +278,16 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, 
     full_ = Eigen::SparseMatrix<double, Eigen::RowMajor>(matrix_) +
             Eigen::SparseMatrix<double, Eigen::RowMajor>(strictlyLower.transpose());
     full_.makeCompressed();
-#ifdef FACSMAP_HAVE_CHOLMOD
     if (impl_->useCholmod) {
         // A non-positive-definite matrix is reported through SolverError below; keep CHOLMOD itself quiet on stderr.
-        impl_->cholmod.cholmod().print = 0;
-        impl_->cholmod.compute(matrix_);
-        if (impl_->cholmod.info() != Eigen::Success) {
+        detail::CholmodSettings settings;
+        settings.quiet = true;
+        impl_->cholmod.emplace(settings);
+        if (!impl_->cholmod->compute(matrix_)) {
             throw SolverError("PrefactoredSolver: factorisation failed (matrix not symmetric positive definite)");
         }
         return;
     }
-#endif
     impl_->ldlt.compute(matrix_);
     if (impl_->ldlt.info() != Eigen::Success) {
         throw SolverError("PrefactoredSolver: factorisation failed (matrix not symmetric positive definite)");
@@ -324,20 +317,16 @@ Eigen::MatrixXd PrefactoredSolver::solve(const Eigen::MatrixXd& rhs, unsigned th
     bool rhsFinite = true;
     bool solutionFinite = true;
     Eigen::MatrixXd x;
-#ifdef FACSMAP_HAVE_CHOLMOD
     if (impl_->useCholmod) {
         rhsFinite = rhs.allFinite();
         if (rhsFinite) {
             const std::lock_guard<std::mutex> lock(impl_->mutex);
-            x = impl_->cholmod.solve(rhs);
-            if (impl_->cholmod.info() != Eigen::Success) {
+            if (!impl_->cholmod->solve(rhs, x)) {
                 throw SolverError("PrefactoredSolver::solve: back-substitution failed");
             }
             solutionFinite = x.allFinite();
         }
-    }
-#endif
-    if (!impl_->useCholmod) {
+    } else {
         x.resize(rhs.rows(), rhs.cols());
         std::vector<BlockCheck> checks(static_cast<std::size_t>(rhs.cols()));
         forColumnBlocks(rhs.cols(), kMaxSolveBlock, 4, threads, [&](Eigen::Index first, Eigen::Index count) {

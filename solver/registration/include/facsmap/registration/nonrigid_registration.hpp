@@ -20,6 +20,7 @@
 #include "facsmap/core/mesh.hpp"
 #include "facsmap/core/progress.hpp"
 #include "facsmap/geometry/surface_query.hpp"
+#include "facsmap/registration/nonrigid_result.hpp"
 
 #include <cstdint>
 #include <span>
@@ -87,37 +88,6 @@ struct NonrigidOptions {
     unsigned threads = 0;            ///< for the closest-point queries; 0 = the cores; the result does not depend on it
 };
 
-/// One inner iteration.
-struct NonrigidIteration {
-    std::size_t acceptedPairs = 0;
-    double rmsDistance = 0.0;           ///< of accepted pairs, in the units of the face
-    double meanMove = 0.0;              ///< mean vertex move of this iteration's plain step, in the units of the face
-    double energy = 0.0;                ///< E at the start of the iteration (normalised frame)
-    bool extrapolationRejected = false; ///< the last Anderson extrapolation raised E and was replaced by a plain step
-    double querySeconds = 0.0;
-    double factorSeconds = 0.0;
-    double solveSeconds = 0.0;
-};
-
-struct NonrigidStage {
-    double alpha = 0.0;
-    double beta = 0.0;
-    bool converged = false;
-    bool foldRepair = false; ///< a fold-repair round (NonrigidOptions::foldRepairRounds)
-    int factorisations = 0;
-    double seconds = 0.0;
-    std::vector<NonrigidIteration> iterations;
-};
-
-struct NonrigidResult {
-    Positions positions; ///< the deformed template, in the face's frame and units
-    double analyseSeconds = 0.0;
-    double factorNonzeros = 0.0; ///< nonzeros of the Cholesky factor
-    double factorFlops = 0.0;    ///< floating-point operations of one factorisation (0 where the solver does not say)
-    std::vector<NonrigidStage> stages;
-    std::string solver; ///< "cholmod-supernodal" or "eigen-simplicial-ldlt"
-};
-
 /// Deforms `templatePositions` (already rigidly aligned to `target`) onto `target`.
 /// `landmarkVertices[l]` of the template should land on row l of `landmarkTargets`.
 /// @throws InvalidInput when there are no triangles, an index is out of range, a position is not finite, or the
@@ -126,11 +96,5 @@ NonrigidResult nonrigidRegister(const Positions& templatePositions, std::span<co
                                 const SurfaceQuery& target, std::span<const std::uint32_t> landmarkVertices,
                                 const Positions& landmarkTargets, const NonrigidOptions& options = {},
                                 Progress* progress = nullptr);
-
-/// Vertices on a boundary edge (an edge of exactly one triangle) of a triangle mesh with `vertexCount` vertices.
-std::vector<bool> boundaryVerticesOf(std::span<const Triangle> triangles, std::size_t vertexCount);
-
-/// The unique undirected edges of a triangle mesh, each (i, j) with i < j, sorted.
-std::vector<std::pair<std::uint32_t, std::uint32_t>> edgesOf(std::span<const Triangle> triangles);
 
 } // namespace facsmap
