@@ -23,11 +23,11 @@ namespace facsmap {
 std::size_t countFolds(const Positions& rest, const Positions& current, std::span<const Triangle> triangles,
                        std::vector<bool>& folded);
 
-/// NonrigidOptions' foldRepairRounds, foldRings and foldStiffness.
+/// NonrigidOptions' foldRepairRounds, foldRings and foldStiffness (the tuned values live there; rounds = 0 here).
 struct FoldRepairRules {
-    int rounds = 5;
+    int rounds = 0;
     int rings = 0;
-    double stiffness = 8.0;
+    double stiffness = 1.0;
 };
 
 /// Up to rules.rounds rounds at alpha (the last stage's) and beta; leaves `fit` at the round with the fewest folds.

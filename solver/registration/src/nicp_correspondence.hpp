@@ -16,19 +16,21 @@
 #include "facsmap/geometry/surface_query.hpp"
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <vector>
 
 namespace facsmap {
 
-/// The rejection rules' parameters: NonrigidOptions' of the same names, the angles as cosines.
+/// The rejection rules' parameters: NonrigidOptions' of the same names, the angles as cosines. The tuned values
+/// live in NonrigidOptions only; these defaults reject nothing but boundaries.
 struct PairRules {
-    double cosMaxNormalAngle = 0.5;
-    double cosHoleNormalAngle = 0.87;
+    double cosMaxNormalAngle = -1.0;
+    double cosHoleNormalAngle = -1.0;
     bool unsignedTargetNormals = false;
-    double maxDistance = 0.1;
-    double rejectFactor = 30.0;
-    double minRejectDistance = 0.02;
+    double maxDistance = std::numeric_limits<double>::infinity();
+    double rejectFactor = 1.0;
+    double minRejectDistance = std::numeric_limits<double>::infinity();
     unsigned threads = 0; ///< for the queries; 0 = the cores; the pairs do not depend on it
 };
 
