@@ -2,15 +2,13 @@
 
 #include "facsmap/core/error.hpp"
 
-#ifdef FACSMAP_HAVE_CHOLMOD
-#include <Eigen/CholmodSupport>
-#endif
-
 #include <utility>
 
-namespace facsmap::detail {
-
+// The one test of FACSMAP_HAVE_CHOLMOD in facsmap: CHOLMOD through Eigen's CholmodSupport, or stubs that throw.
 #ifdef FACSMAP_HAVE_CHOLMOD
+#include <Eigen/CholmodSupport>
+
+namespace facsmap::detail {
 
 bool haveCholmod() noexcept { return true; }
 
@@ -96,7 +94,11 @@ std::vector<int> cholmodNestedDissection(const Eigen::SparseMatrix<double>& lowe
     return order;
 }
 
+} // namespace facsmap::detail
+
 #else
+
+namespace facsmap::detail {
 
 bool haveCholmod() noexcept { return false; }
 
@@ -115,7 +117,11 @@ double CholmodLlt::factorNonzeros() const { noCholmod(); }
 double CholmodLlt::factorFlops() const { noCholmod(); }
 std::vector<int> cholmodNestedDissection(const Eigen::SparseMatrix<double>& /*lowerGraph*/) { noCholmod(); }
 
+} // namespace facsmap::detail
+
 #endif
+
+namespace facsmap::detail {
 
 CholmodLlt::~CholmodLlt() = default;
 CholmodLlt::CholmodLlt(CholmodLlt&&) noexcept = default;
