@@ -60,7 +60,9 @@ facsmap_module(export
   PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> TinyGLTF::TinyGLTF)
 facsmap_module(fixtures NOT_INSTALLED
   SOURCES fixtures/src/synthetic_face.cpp fixtures/src/sampled_rig.cpp fixtures/src/data_dir.cpp
-  PUBLIC facsmap::rig)
+          fixtures/src/ict_bench_case.cpp
+  PUBLIC facsmap::rig
+  PRIVATE facsmap::io facsmap::transfer)
 
 # The transform fit's square roots (of sums of squares, never negative) need no errno; without it GCC vectorises
 # them. Its lane helpers return AVX vectors but are always inlined, so no call crosses the ABI -Wpsabi warns about.

@@ -95,7 +95,7 @@ endif()
 # Not a test: prints hashes of the transfer's and the binding's outputs on the benchmark's inputs, to compare before
 # and after a change that must not change results (docs/ARCHITECTURE.md, "Changing code without changing results").
 add_executable(facsmap_output_hashes tools/output_hashes.cpp)
-target_link_libraries(facsmap_output_hashes PRIVATE facsmap::io facsmap::transfer facsmap::binding facsmap_warnings)
+target_link_libraries(facsmap_output_hashes PRIVATE facsmap::fixtures facsmap::transfer facsmap::binding facsmap_warnings)
 # The module table of docs/ARCHITECTURE.md checked against every #include of the tree (no library linked: it reads
 # the sources).
 add_executable(layering_tests layering/layering_test.cpp layering/layering_check.cpp)

@@ -8,6 +8,7 @@
 #include "facsmap/io/mesh_io.hpp"
 #include "facsmap/rig/rig_file.hpp"
 #include "facsmap/binding/surface_binding.hpp"
+#include "facsmap/fixtures/ict_bench_case.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -26,15 +27,8 @@ namespace fs = std::filesystem;
 
 const std::string kDevice = "cpu";
 
-// The bench's inputs: the ICT skin (its first 11,248 vertices) with its triangles, the expression shapes on it, the
-// identity target and the still vertices the transfer anchors.
-struct TransferInputs {
-    Positions neutral;
-    std::vector<Triangle> triangles;
-    std::vector<fs::path> files; // the expression files, sorted
-    std::vector<Positions> shapes;
-    Positions target;
-    std::vector<std::uint32_t> anchors;
+// The bench's inputs (fixtures/ict_bench_case.hpp) and the name of its case.
+struct TransferInputs : IctBenchCase {
     std::string caseName;
 };
 
@@ -44,41 +38,13 @@ std::optional<TransferInputs> loadInputs(const BenchEnv& env) {
         std::cerr << "bench transfer: no data directory (set FACSMAP_DATA or pass --data); skipped\n";
         return std::nullopt;
     }
-    const fs::path ict = *env.dataDir / "ict-facekit";
-    if (!fs::is_regular_file(ict / "generic_neutral_mesh.obj") || !fs::is_directory(ict / "expressions") ||
-        !fs::is_directory(ict / "identities")) {
-        std::cerr << "bench transfer: " << ict.string()
+    if (!hasIctBenchCase(*env.dataDir)) {
+        std::cerr << "bench transfer: " << (*env.dataDir / "ict-facekit").string()
                   << " lacks the ICT neutral, expressions or identities; skipped\n";
         return std::nullopt;
     }
-    constexpr Eigen::Index skin = 11248;
-    TransferInputs in;
-    const Mesh neutralMesh = readMesh(ict / "generic_neutral_mesh.obj");
-    in.neutral = neutralMesh.positions.topRows(skin);
-    Faces faces;
-    for (std::size_t f = 0; f < neutralMesh.faces.size(); ++f) {
-        const auto v = neutralMesh.faces[f];
-        if (std::all_of(v.begin(), v.end(), [](std::uint32_t i) { return i < skin; })) faces.add(v);
-    }
-    in.triangles = faces.triangulate(in.neutral);
-    for (const auto& entry : fs::directory_iterator(ict / "expressions")) {
-        if (isMeshFile(entry.path())) in.files.push_back(entry.path());
-    }
-    std::sort(in.files.begin(), in.files.end());
-    for (const fs::path& f : in.files) in.shapes.push_back(readMesh(f).positions.topRows(skin));
-    // The peer target: 10 identity modes, w = numpy default_rng(0).standard_normal(10).
-    const double weights[10] = {0.12573022, -0.13210486, 0.64042265, 0.10490012,  -0.53566937,
-                                0.36159505, 1.30400005,  0.94708096, -0.70373524, -1.26542147};
-    in.target = in.neutral;
-    for (int k = 0; k < 10; ++k) {
-        char name[32];
-        std::snprintf(name, sizeof(name), "identity%03d.obj", k);
-        if (fs::is_regular_file(ict / "identities" / name)) {
-            in.target += weights[k] * (readMesh(ict / "identities" / name).positions.topRows(skin) - in.neutral);
-        }
-    }
-    in.anchors = stillVertices(in.neutral, in.shapes, 1e-3);
-    in.caseName = "ict-" + std::to_string(skin) + "v-" + std::to_string(in.shapes.size()) + "au";
+    TransferInputs in{loadIctBenchCase(*env.dataDir), {}};
+    in.caseName = "ict-" + std::to_string(in.neutral.rows()) + "v-" + std::to_string(in.shapes.size()) + "au";
     return in;
 }
 
@@ -275,29 +241,11 @@ void benchRefactorPerAu(BenchEnv& env, const TransferInputs& in, const TransferS
                     "x", kDevice});
 }
 
-// `count` points scattered on and near the target surface (seeded): uniform on a random triangle, offset along
-// its mean normal.
-Positions scatterPoints(const TransferInputs& in, std::size_t count) {
-    const Positions& target = in.target;
-    const std::vector<Triangle>& triangles = in.triangles;
-    const Positions templateNormals = vertexNormals(target, triangles);
-    Positions dense(static_cast<Eigen::Index>(count), 3);
-    std::mt19937 rng(11);
-    std::uniform_int_distribution<std::size_t> pickTriangle(0, triangles.size() - 1);
-    std::uniform_real_distribution<double> unit(0.0, 1.0);
-    std::normal_distribution<double> offset(0.0, 0.05);
-    for (Eigen::Index i = 0; i < dense.rows(); ++i) {
-        const Triangle& t = triangles[pickTriangle(rng)];
-        double u = unit(rng), v = unit(rng);
-        if (u + v > 1.0) {
-            u = 1.0 - u;
-            v = 1.0 - v;
-        }
-        const Eigen::RowVector3d n =
-            (templateNormals.row(t[0]) + templateNormals.row(t[1]) + templateNormals.row(t[2])).normalized();
-        dense.row(i) = (1 - u - v) * target.row(t[0]) + u * target.row(t[1]) + v * target.row(t[2]) + offset(rng) * n;
-    }
-    return dense;
+const Eigen::RowVector3d n =
+    (templateNormals.row(t[0]) + templateNormals.row(t[1]) + templateNormals.row(t[2])).normalized();
+dense.row(i) = (1 - u - v) * target.row(t[0]) + u * target.row(t[1]) + v * target.row(t[2]) + offset(rng) * n;
+}
+return dense;
 }
 
 // Binding the dense points to the target as template, and applying that binding for one AU. Returns the binding.
@@ -393,7 +341,7 @@ void benchTransfer(BenchEnv& env) {
 
     // Binding a dense target: 1M points scattered on and near the template surface.
     const std::size_t count = env.quick ? 200000 : 1000000;
-    const Positions dense = scatterPoints(in, count);
+    const Positions dense = scatterNearSurface(in.target, in.triangles, count);
     const std::string denseCase = "dense-" + std::to_string(count / 1000) + "k";
     const Binding binding = benchBinding(env, in, transfer, source, dense, denseCase, options, slow);
     benchRigRead(env, in, transfer, source, dense, binding, denseCase, options);
