@@ -241,13 +241,6 @@ void benchRefactorPerAu(BenchEnv& env, const TransferInputs& in, const TransferS
                     "x", kDevice});
 }
 
-const Eigen::RowVector3d n =
-    (templateNormals.row(t[0]) + templateNormals.row(t[1]) + templateNormals.row(t[2])).normalized();
-dense.row(i) = (1 - u - v) * target.row(t[0]) + u * target.row(t[1]) + v * target.row(t[2]) + offset(rng) * n;
-}
-return dense;
-}
-
 // Binding the dense points to the target as template, and applying that binding for one AU. Returns the binding.
 Binding benchBinding(BenchEnv& env, const TransferInputs& in, const DeviationTransfer& transfer,
                      const TransferSource& source, const Positions& dense, const std::string& denseCase,
