@@ -24,6 +24,9 @@ add_executable(facsmap
   facsmap/cmd_export.cpp
   facsmap/cmd_render.cpp
   facsmap/cmd_ict_identity.cpp
+  facsmap/cmd_stimuli.cpp
+  facsmap/cmd_batch.cpp
+  facsmap/batch_runner.cpp
 )
 target_link_libraries(facsmap PRIVATE facsmap::solver facsmap::fixtures CLI11::CLI11 benchmark::benchmark nlohmann_json::nlohmann_json
                       facsmap_warnings facsmap_sanitizers)

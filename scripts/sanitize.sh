@@ -3,13 +3,16 @@
 # test) and runs them. Left to the plain build (scripts/test.sh): the engine (lavapipe's own allocations are not ours
 # to sanitize), the CLI, and the real-data suites that conform whole faces (ConformIct, ConformOtherFaces,
 # TransferQualityIct, TransferBehaviour, TransferPipeline*: minutes each under the sanitizers on two cores).
+# Built at -O1 without debug information: on two cores that build takes about 7 minutes where RelWithDebInfo (-O2 -g)
+# took about 40; the reports still name every function (frame pointers are kept).
 # Usage: scripts/sanitize.sh [BUILD_DIR [PLAIN_BUILD_DIR]]   (run scripts/setup.sh first: it installs the packages,
 # and the glTF tests use the validator it installed into PLAIN_BUILD_DIR/node-tools, default build/)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$here/build-sanitize}"
 plain="${2:-$here/build}"
-cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFACSMAP_WERROR=ON \
+cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1" \
+  -DFACSMAP_WERROR=ON \
   -DFACSMAP_SANITIZE_ADDRESS=ON -DFACSMAP_SANITIZE_UNDEFINED=ON -DFACSMAP_BUILD_ENGINE=OFF \
   -DFACSMAP_BUILD_SAMPLES=OFF -DFACSMAP_GLTF_VALIDATOR_DIR="$plain/node-tools/node_modules/gltf-validator" >/dev/null
 cmake --build "$build" --parallel "$(nproc)"

@@ -16,6 +16,8 @@ packages=(
   libtinygltf-dev
   # The format check of scripts/test.sh.
   clang-format
+  # The batch tests run a real one-node Slurm (slurmctld + slurmd, munge) that they start and stop themselves.
+  slurm-wlm munge slurm-client
 )
 missing=()
 # Node.js + npm run the Khronos glTF Validator in the tests; a machine may already have them from elsewhere.

@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite (what CI runs): sets up (packages + a Release build with warnings as errors), checks the C++
-# formatting, and runs every test on lavapipe with Vulkan validation on. The sanitizer build (scripts/sanitize.sh) is
-# not part of it yet: on this 2-core machine it took about 40 minutes and had not finished a run when it was written
-# (docs/ARCHITECTURE.md, "Build hygiene").
+# formatting, runs every test on lavapipe with Vulkan validation on, then builds the CPU modules and their unit tests
+# with AddressSanitizer + UndefinedBehaviorSanitizer and runs those (scripts/sanitize.sh, into BUILD_DIR-sanitize).
 # Usage: scripts/test.sh [BUILD_DIR]
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -12,3 +11,4 @@ FACSMAP_CMAKE_ARGS="-DFACSMAP_WERROR=ON ${FACSMAP_CMAKE_ARGS:-}" "$here/scripts/
 # Validation layers are on for every engine test; any message they print fails the test that caused it.
 export FACSMAP_VALIDATION=1
 (cd "$build" && ctest --output-on-failure --parallel "$(nproc)" --timeout 900)
+"$here/scripts/sanitize.sh" "$build-sanitize" "$build"

@@ -5,7 +5,7 @@
 
 facsmap_module(core
   SOURCES core/src/error.cpp core/src/mesh.cpp core/src/mesh_topology.cpp core/src/vertex_region.cpp
-          core/src/landmarks.cpp core/src/atomic_file.cpp
+          core/src/landmarks.cpp core/src/atomic_file.cpp core/src/checksum.cpp
   PUBLIC Eigen3::Eigen
   PRIVATE Threads::Threads)
 facsmap_module(geometry
@@ -38,7 +38,7 @@ facsmap_module(binding
   PUBLIC facsmap::geometry
   PRIVATE $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
 facsmap_module(animation
-  SOURCES animation/src/curve.cpp animation/src/recipe.cpp
+  SOURCES animation/src/curve.cpp animation/src/recipe.cpp animation/src/stimuli.cpp
   PUBLIC facsmap::core
   PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 facsmap_module(rig
@@ -58,6 +58,10 @@ facsmap_module(export
   SOURCES export/src/gltf_export.cpp
   PUBLIC facsmap::rig
   PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> TinyGLTF::TinyGLTF)
+facsmap_module(batch
+  SOURCES batch/src/manifest.cpp batch/src/done_record.cpp batch/src/batch_summary.cpp batch/src/slurm_script.cpp
+  PUBLIC facsmap::core
+  PRIVATE facsmap::animation $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 facsmap_module(fixtures NOT_INSTALLED
   SOURCES fixtures/src/synthetic_face.cpp fixtures/src/sampled_rig.cpp fixtures/src/data_dir.cpp
           fixtures/src/ict_bench_case.cpp
@@ -80,5 +84,5 @@ add_library(facsmap::solver ALIAS facsmap_solver)
 set_target_properties(facsmap_solver PROPERTIES EXPORT_NAME solver)
 target_link_libraries(facsmap_solver INTERFACE facsmap::core facsmap::geometry facsmap::numerics facsmap::io
   facsmap::registration facsmap::transfer facsmap::binding facsmap::animation facsmap::rig facsmap::pipeline
-  facsmap::imaging facsmap::export)
+  facsmap::imaging facsmap::export facsmap::batch)
 install(TARGETS facsmap_solver EXPORT facsmapTargets)

@@ -29,7 +29,8 @@ facsmap_add_test(solver_parallel_tests solver/parallel_for_test.cpp solver/delta
 # They test private headers of the transfer module.
 target_include_directories(solver_parallel_tests PRIVATE ${PROJECT_SOURCE_DIR}/solver/transfer/src)
 facsmap_add_test(solver_animation_tests solver/curve_test.cpp solver/recipe_test.cpp
-                 solver/synthetic_face_test.cpp)
+                 solver/synthetic_face_test.cpp solver/stimuli_test.cpp)
+facsmap_add_test(solver_batch_tests solver/batch_test.cpp)
 facsmap_add_test(solver_registration_tests solver/registration_test.cpp solver/registration_data_test.cpp)
 target_compile_definitions(solver_registration_tests PRIVATE FACSMAP_REGISTRATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # They test private steps of the nonrigid registration too.
@@ -91,6 +92,17 @@ if(TARGET facsmap)
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_transfer_bad_target
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/transfer_bad_target.cmake)
   set_tests_properties(cli_transfer_bad_target PROPERTIES TIMEOUT 120)
+  # `facsmap stimuli` and `facsmap batch` on ICT-FaceKit identities: failures recorded, reruns skip, damage repaired,
+  # shards + merge byte-identical to one run, refusals.
+  add_test(NAME cli_batch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/batch/batch_cli_test.sh $<TARGET_FILE:facsmap>
+                                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_batch)
+  set_tests_properties(cli_batch PROPERTIES TIMEOUT 900)
+  # The same on a real one-node Slurm the test starts and stops (slurm-wlm + munge): a 4-task job array, one task
+  # cancelled and resubmitted, the merge as a dependent job. Its jobs use every core: it runs alone.
+  add_test(NAME slurm_batch_array COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/batch/slurm_array_test.sh
+                                          $<TARGET_FILE:facsmap> ${PROJECT_SOURCE_DIR}
+                                          ${CMAKE_CURRENT_BINARY_DIR}/slurm_batch_array)
+  set_tests_properties(slurm_batch_array PROPERTIES TIMEOUT 1500 RUN_SERIAL TRUE)
 endif()
 # Not a test: prints hashes of the transfer's and the binding's outputs on the benchmark's inputs, to compare before
 # and after a change that must not change results (docs/ARCHITECTURE.md, "Changing code without changing results").

@@ -4,6 +4,7 @@
 // morph weights.
 
 #include "commands.hpp"
+#include "export_command.hpp"
 #include "gltf_summary.hpp"
 #include "terminal_progress.hpp"
 
@@ -47,17 +48,6 @@ std::string describeGltfExport(const std::filesystem::path& file, const std::str
     return text;
 }
 
-namespace {
-
-struct ExportArgs {
-    std::string rig;
-    std::string out;
-    std::string recipe;
-    double fps = 30.0;
-    std::string units;
-    double epsilon = GltfExportOptions{}.positionEpsilon;
-};
-
 void runExport(const ExportArgs& args) {
     TerminalProgress progress;
     progress.stage("loading rig");
@@ -79,8 +69,6 @@ void runExport(const ExportArgs& args) {
     progress.done();
     std::cout << describeGltfExport(args.out, args.units.empty() ? rig.units : args.units, stats) << '\n';
 }
-
-} // namespace
 
 void addExportCommand(CLI::App& app) {
     auto args = std::make_shared<ExportArgs>();

@@ -13,6 +13,7 @@
 // tile; with --recipe A,B,... instead every listed recipe at its peak (the time its AU weights sum highest).
 
 #include "commands.hpp"
+#include "render_command.hpp"
 #include "output_directory.hpp"
 #include "terminal_progress.hpp"
 
@@ -57,25 +58,6 @@ namespace facsmap::cli {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct RenderArgs {
-    std::string rig;
-    std::string recipe;
-    std::string out;
-    std::string size;
-    std::string view = "front";
-    double fps = 30.0;
-    double turntableDegrees = 360.0;
-    std::string background = "26,28,33";
-    std::string landmarks;
-    std::uint32_t samples = 4;
-    std::uint32_t columns = 0;
-    bool mp4 = false;
-    bool peak = false;
-    double at = -1.0;
-    bool contactSheet = false;
-    std::string framing = "face";
-};
 
 std::uint32_t parseUnsigned(std::string_view text, std::string_view what) {
     std::uint32_t value = 0;
@@ -340,6 +322,8 @@ void markLandmarks(Image& image, const Landmarks& landmarks, const Rig& rig, con
     }
 }
 
+} // namespace
+
 void renderAnimation(const RenderArgs& args) {
     const auto [width, height] =
         args.size.empty() ? std::pair<std::uint32_t, std::uint32_t>{1024, 1024} : parseSize(args.size);
@@ -439,6 +423,8 @@ void renderAnimation(const RenderArgs& args) {
         std::cout << "wrote " << (fs::path(args.out) / (recipe.name + ".mp4")).string() << "\n";
     }
 }
+
+namespace {
 
 void renderContactSheet(const RenderArgs& args) {
     const auto [width, height] =

@@ -7,6 +7,7 @@
 // Everything is computed before the first file is written, and every file is written under a temporary name.
 
 #include "commands.hpp"
+#include "transfer_command.hpp"
 #include "output_directory.hpp"
 #include "fit_messages.hpp"
 #include "source_loading.hpp"
@@ -29,21 +30,6 @@
 namespace facsmap::cli {
 namespace {
 
-struct TransferArgs {
-    std::string sourceNeutral;
-    std::vector<std::string> sourceShapes;
-    std::string sourceLandmarks;
-    std::string templateMesh;
-    std::string templateLandmarks;
-    std::string templateRegion;
-    std::string sourceRegion;
-    std::string target;
-    std::string targetRegion;
-    std::string targetLandmarks;
-    std::string out;
-    unsigned threads = 0;
-};
-
 nlohmann::json timingsJson(const TransferTimings& t, double readSeconds, double writeSeconds) {
     return {{"read_s", readSeconds},
             {"conform_source_s", t.conformSource},
@@ -54,23 +40,52 @@ nlohmann::json timingsJson(const TransferTimings& t, double readSeconds, double 
             {"write_s", writeSeconds}};
 }
 
-void runTransfer(const TransferArgs& args) {
+// Removes every timing of a report, wherever it is nested: by the reports' convention their keys are "seconds" or end
+// in "_s" (conform's per-iteration query_s, factor_s, solve_s, its timings_s, ...).
+void dropTimings(nlohmann::json& json) {
+    if (json.is_object()) {
+        for (auto it = json.begin(); it != json.end();) {
+            const std::string& key = it.key();
+            if (key == "seconds" || (key.size() > 2 && key.compare(key.size() - 2, 2, "_s") == 0)) {
+                it = json.erase(it);
+            } else {
+                dropTimings(*it);
+                ++it;
+            }
+        }
+    } else if (json.is_array()) {
+        for (nlohmann::json& element : json) {
+            dropTimings(element);
+        }
+    }
+}
+
+} // namespace
+
+TransferSource readTransferSource(const TransferArgs& args) {
+    const Stopwatch reading;
+    TransferSource source;
+    source.face = readSourceFace(args.sourceNeutral, shapeFiles(args.sourceShapes), args.sourceLandmarks, args.threads);
+    if (!args.templateMesh.empty()) {
+        source.templ = std::make_unique<TemplateFace>();
+        source.templ->mesh = readMesh(args.templateMesh);
+        source.templ->landmarks = readLandmarks(args.templateLandmarks);
+        checkLandmarks(source.templ->landmarks, source.templ->mesh, args.templateLandmarks);
+    }
+    source.readSeconds = reading.seconds();
+    return source;
+}
+
+void transferOnto(const TransferArgs& args, const TransferSource& transferSource) {
     namespace fs = std::filesystem;
     checkOutputDirectory(args.out);
     const Stopwatch reading;
-    const SourceFace source =
-        readSourceFace(args.sourceNeutral, shapeFiles(args.sourceShapes), args.sourceLandmarks, args.threads);
-    std::unique_ptr<TemplateFace> templ;
-    if (!args.templateMesh.empty()) {
-        templ = std::make_unique<TemplateFace>();
-        templ->mesh = readMesh(args.templateMesh);
-        templ->landmarks = readLandmarks(args.templateLandmarks);
-        checkLandmarks(templ->landmarks, templ->mesh, args.templateLandmarks);
-    }
+    const SourceFace& source = transferSource.face;
+    const TemplateFace* templ = transferSource.templ.get();
     const Mesh target = readMesh(args.target);
     const Landmarks targetLandmarks = readLandmarks(args.targetLandmarks);
     checkLandmarks(targetLandmarks, target, args.targetLandmarks);
-    const double readSeconds = reading.seconds();
+    const double readSeconds = transferSource.readSeconds + reading.seconds();
 
     TransferPipelineOptions options;
     options.conform.threads = args.threads;
@@ -97,7 +112,7 @@ void runTransfer(const TransferArgs& args) {
     options.sourceName = args.sourceNeutral + " with " + args.sourceLandmarks;
     TerminalProgress progress;
     const TransferPipelineResult result =
-        runTransferPipeline(source, templ.get(), target, targetLandmarks, options, &progress);
+        runTransferPipeline(source, templ, target, targetLandmarks, options, &progress);
     noteUnmatchedLandmarks(result.targetConform.report, args.targetLandmarks);
     if (result.sourceConform) {
         noteUnmatchedLandmarks(result.sourceConform->report, args.sourceLandmarks);
@@ -147,13 +162,14 @@ void runTransfer(const TransferArgs& args) {
     if (result.sourceConform) {
         report["conform_source"] = nlohmann::json::parse(reportToJson(result.sourceConform->report));
     }
+    if (!args.reportSeconds) {
+        dropTimings(report);
+    }
     const std::string text = report.dump(2) + "\n";
     writeFileAtomically(
         out / "report.json", [&](std::ostream& os) { os << text; }, false);
     staged.commit({"report.json"});
 }
-
-} // namespace
 
 void addTransferCommand(CLI::App& app) {
     auto args = std::make_shared<TransferArgs>();
@@ -179,7 +195,10 @@ void addTransferCommand(CLI::App& app) {
                     "Threads of every stage (default 0: the cores); results do not "
                     "depend on it")
         ->check(CLI::Range(0U, 256U));
-    sub->callback([args] { runTransfer(*args); });
+    sub->callback([args] {
+        checkOutputDirectory(args->out); // before the source is read: a bad --out fails at once
+        transferOnto(*args, readTransferSource(*args));
+    });
 }
 
 } // namespace facsmap::cli

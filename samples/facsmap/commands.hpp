@@ -15,5 +15,7 @@ void addTransferCommand(CLI::App& app);
 void addExportCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
 void addIctIdentityCommand(CLI::App& app);
+void addStimuliCommand(CLI::App& app);
+void addBatchCommand(CLI::App& app);
 
 } // namespace facsmap::cli

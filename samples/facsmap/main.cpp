@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
     facsmap::cli::addExportCommand(app);
     facsmap::cli::addRenderCommand(app);
     facsmap::cli::addIctIdentityCommand(app);
+    facsmap::cli::addStimuliCommand(app);
+    facsmap::cli::addBatchCommand(app);
 
     try {
         app.parse(argc, argv);

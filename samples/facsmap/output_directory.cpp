@@ -2,11 +2,17 @@
 
 #include "facsmap/core/error.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
+#include <charconv>
+#include <optional>
+#include <string>
 #include <system_error>
+#include <vector>
 
 namespace facsmap::cli {
 
@@ -52,7 +58,54 @@ void moveInto(const std::filesystem::path& from, const std::filesystem::path& to
     }
 }
 
+struct Leftover {
+    std::string name; ///< what it stands for: "x" of ".x.partial-1-0" or of "x.tmp-1-2"
+    pid_t pid = 0;
+};
+
+// The name and pid of "<name><marker><pid>-..." when the file name has that form.
+std::optional<Leftover> leftover(const std::string& name, const std::string& marker, bool hidden) {
+    const auto at = name.rfind(marker);
+    if (at == std::string::npos || (hidden && (name.size() < 2 || name[0] != '.' || at < 2))) {
+        return std::nullopt;
+    }
+    const char* begin = name.data() + at + marker.size();
+    const char* end = name.data() + name.size();
+    pid_t pid = 0;
+    const auto [next, ec] = std::from_chars(begin, end, pid);
+    if (ec != std::errc() || next == begin || next == end || *next != '-' || pid <= 0) {
+        return std::nullopt;
+    }
+    return Leftover{hidden ? name.substr(1, at - 1) : name.substr(0, at), pid};
+}
+
+bool processGone(pid_t pid) { return ::kill(pid, 0) != 0 && errno == ESRCH; }
+
 } // namespace
+
+std::size_t removeStalePartials(const std::filesystem::path& folder,
+                                const std::function<bool(const std::string& name)>& owned) {
+    namespace fs = std::filesystem;
+    std::error_code error;
+    std::vector<fs::path> stale;
+    for (const auto& entry : fs::directory_iterator(folder, error)) {
+        const std::string name = entry.path().filename().string();
+        std::optional<Leftover> left;
+        if (entry.is_directory()) {
+            left = leftover(name, ".partial-", true);
+        } else if (entry.is_regular_file()) {
+            left = leftover(name, ".tmp-", false);
+        }
+        if (left && (owned ? owned(left->name) : processGone(left->pid))) {
+            stale.push_back(entry.path());
+        }
+    }
+    std::size_t removed = 0;
+    for (const fs::path& path : stale) {
+        removed += fs::remove_all(path, error) > 0 ? 1 : 0;
+    }
+    return removed;
+}
 
 StagedOutput::StagedOutput(const std::filesystem::path& out) : out_(std::filesystem::absolute(out).lexically_normal()) {
     namespace fs = std::filesystem;

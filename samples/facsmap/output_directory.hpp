@@ -2,6 +2,7 @@
 // The commands' --out directories.
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,15 @@ namespace facsmap::cli {
 /// is not a directory. (A long transfer used to run to its end and then fail creating the directory.)
 /// @throws IoError naming the path that is in the way.
 void checkOutputDirectory(const std::filesystem::path& directory);
+
+/// Removes what killed runs left directly in `folder`: staging directories (".<name>.partial-<pid>-<n>") and
+/// temporary files ("<name>.tmp-<pid>-<random>"). Without `owned`, those whose process is gone from this machine
+/// (those of live processes stay: another run may be writing them). With `owned`, exactly those whose <name> it
+/// accepts, whatever their pid: the caller owns those names (a batch shard its targets; a pid says nothing about a
+/// process on another node of a cluster). Returns how many were removed; errors are ignored (a leftover is harmless,
+/// only untidy).
+std::size_t removeStalePartials(const std::filesystem::path& folder,
+                                const std::function<bool(const std::string& name)>& owned = {});
 
 /// A command's results written beside --out first and moved in once all are complete, so a run that fails half way
 /// (a full disk, an interrupt, a bad frame) leaves --out as it was: no rig without its shapes. The staging directory

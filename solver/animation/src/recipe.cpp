@@ -300,6 +300,29 @@ Recipe parseRecipe(std::string_view jsonText, std::string_view origin, std::stri
     }
 }
 
+std::string recipeToJson(const Recipe& recipe) {
+    // ordered_json keeps the keys in the order written (name first, the AUs of an expression in event order); numbers
+    // are written shortest round-trip, so the text says exactly what plays.
+    using Ordered = nlohmann::ordered_json;
+    Ordered expressions = Ordered::array();
+    std::set<std::string> inExpression;
+    for (std::size_t i = 0; i < recipe.events.size(); ++i) {
+        const AuEvent& event = recipe.events[i];
+        if (i == 0 || event.start != recipe.events[i - 1].start || inExpression.count(event.au) != 0) {
+            expressions.push_back(Ordered{{"start", event.start}, {"aus", Ordered::object()}});
+            inExpression.clear();
+        }
+        const CurveParams& p = event.params;
+        expressions.back()["aus"][event.au] =
+            Ordered{{"onset", p.onsetLatency}, {"acceleration", p.acceleration}, {"amplitude", p.peakAmplitude},
+                    {"peak", p.peakLatency},   {"deceleration", p.deceleration}, {"offset", p.offsetLatency},
+                    {"sustain", p.sustainment}};
+        inExpression.insert(event.au);
+    }
+    const Ordered root{{"name", recipe.name}, {"expressions", std::move(expressions)}};
+    return root.dump(1) + "\n";
+}
+
 Recipe readRecipe(const std::filesystem::path& file) {
     std::ifstream in(file, std::ios::binary);
     if (!in) {

@@ -5,13 +5,16 @@
 
 namespace facsmap {
 
-std::vector<ActionUnit> ictFacsTable(std::span<const std::string> shapeNames) {
-    struct Entry {
-        const char* au;
-        std::vector<std::pair<const char*, float>> shapes;
-    };
+namespace {
+
+struct Entry {
+    const char* au;
+    std::vector<std::pair<const char*, float>> shapes;
+};
+
+const std::vector<Entry>& ictTable() {
     // See the header for which rows are upstream's and which are ours (AU23, AU25, AU26).
-    const std::vector<Entry> table = {
+    static const std::vector<Entry> table = {
         {"AU1", {{"browInnerUp_L", 1.0f}, {"browInnerUp_R", 1.0f}}},
         {"AU2", {{"browOuterUp_L", 1.0f}, {"browOuterUp_R", 1.0f}}},
         {"AU4", {{"browDown_L", 1.0f}, {"browDown_R", 1.0f}}},
@@ -35,8 +38,22 @@ std::vector<ActionUnit> ictFacsTable(std::span<const std::string> shapeNames) {
         {"AU27", {{"jawOpen", 1.0f}}},
         {"AU45", {{"eyeBlink_L", 1.0f}, {"eyeBlink_R", 1.0f}}},
     };
+    return table;
+}
+
+} // namespace
+
+std::vector<std::string> ictFacsAuNames() {
+    std::vector<std::string> names;
+    for (const Entry& entry : ictTable()) {
+        names.emplace_back(entry.au);
+    }
+    return names;
+}
+
+std::vector<ActionUnit> ictFacsTable(std::span<const std::string> shapeNames) {
     std::vector<ActionUnit> result;
-    for (const Entry& entry : table) {
+    for (const Entry& entry : ictTable()) {
         ActionUnit unit{entry.au, {}};
         for (const auto& [shape, weight] : entry.shapes) {
             const auto it = std::find(shapeNames.begin(), shapeNames.end(), shape);

@@ -1,5 +1,7 @@
 #include "facsmap/rig/rig_file.hpp"
 
+#include "facsmap/core/checksum.hpp"
+
 #include "facsmap/core/atomic_file.hpp"
 #include "facsmap/core/error.hpp"
 
@@ -40,34 +42,6 @@ std::uint32_t tag(const char (&name)[5]) {
     std::uint32_t value = 0;
     std::memcpy(&value, name, 4);
     return value;
-}
-
-// Payload checksum (format version 2): four interleaved lanes over little-endian 64-bit words, each step
-// lane = xorshift((lane ^ word) * prime). Every step is a bijection of the lane, so any change confined to one word
-// always changes the result; the lanes hide the multiply latency, so it runs ~8x faster than byte-wise FNV-1a.
-std::uint64_t payloadChecksum(const std::uint8_t* data, std::size_t size) {
-    constexpr std::uint64_t prime = 1099511628211ULL;
-    std::uint64_t lanes[4] = {14695981039346656037ULL, 0x9E3779B97F4A7C15ULL, 0xC2B2AE3D27D4EB4FULL,
-                              0x165667B19E3779F9ULL};
-    auto step = [](std::uint64_t lane, std::uint64_t word) {
-        lane = (lane ^ word) * prime;
-        return lane ^ (lane >> 29);
-    };
-    std::size_t at = 0;
-    for (; at + 32 <= size; at += 32) {
-        std::uint64_t words[4];
-        std::memcpy(words, data + at, sizeof(words));
-        for (int k = 0; k < 4; ++k) lanes[k] = step(lanes[k], words[k]);
-    }
-    std::uint64_t hash = size;
-    for (; at + 8 <= size; at += 8) {
-        std::uint64_t word;
-        std::memcpy(&word, data + at, sizeof(word));
-        hash = step(hash, word);
-    }
-    for (; at < size; ++at) hash = step(hash, data[at]);
-    for (std::uint64_t lane : lanes) hash = step(hash, lane);
-    return hash;
 }
 
 class Writer {
@@ -137,8 +111,7 @@ class Reader {
             need(rows * sizeof(double) * static_cast<std::size_t>(columns), what);
         }
         Matrix m(static_cast<Eigen::Index>(rows), columns);
-        std::memcpy(m.data(), data_ + at_, static_cast<std::size_t>(m.size()) * sizeof(double));
-        at_ += static_cast<std::size_t>(m.size()) * sizeof(double);
+        bulk(m.data(), static_cast<std::size_t>(m.size()) * sizeof(double));
         return m;
     }
     template <typename T> std::vector<T> array(const char* what) {
@@ -147,11 +120,11 @@ class Reader {
             need(count * sizeof(T), what);
         }
         std::vector<T> values(count);
-        std::memcpy(values.data(), data_ + at_, count * sizeof(T));
-        at_ += count * sizeof(T);
+        bulk(values.data(), count * sizeof(T));
         return values;
     }
-    // Raw copy of `size` bytes the caller has checked with need().
+    // Raw copy of `size` bytes the caller has checked with need(). An empty array has no storage (a null data()),
+    // which memcpy must not be given even for 0 bytes.
     void bulk(void* destination, std::size_t size) {
         if (size > 0) std::memcpy(destination, data_ + at_, size);
         at_ += size;
@@ -337,7 +310,7 @@ void writeRig(const std::filesystem::path& file, const Rig& rig) {
     header.pod(kRigFileVersion);
     header.pod(sections);
     header.pod(static_cast<std::uint64_t>(payload.data().size()));
-    header.pod(payloadChecksum(payload.data().data(), payload.data().size()));
+    header.pod(checksum64(payload.data()));
     writeFileAtomically(file, [&](std::ostream& out) {
         out.write(reinterpret_cast<const char*>(header.data().data()),
                   static_cast<std::streamsize>(header.data().size()));
@@ -371,7 +344,7 @@ Rig readRig(const std::filesystem::path& file) {
                               "truncated or padded: payload should be " + std::to_string(payloadBytes) +
                                   " bytes, the file has " + std::to_string(size - kHeaderBytes));
     }
-    if (payloadChecksum(data + kHeaderBytes, payloadBytes) != checksum) {
+    if (checksum64({data + kHeaderBytes, payloadBytes}) != checksum) {
         throw IoError::atByte(file, kHeaderBytes, "checksum mismatch: the payload is corrupt");
     }
 

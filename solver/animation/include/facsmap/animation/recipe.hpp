@@ -67,6 +67,11 @@ Recipe builtinRecipe(std::string_view name);
 /// @throws InvalidInput for malformed JSON or any invalid content, naming `origin`.
 Recipe parseRecipe(std::string_view jsonText, std::string_view origin, std::string_view defaultName = "recipe");
 
+/// The recipe as JSON text in the format above: its name, then one expression per run of events with one start and
+/// distinct AUs, every parameter written (shortest round-trip decimals). parseRecipe of it gives the same events (in
+/// AU order within an expression).
+std::string recipeToJson(const Recipe& recipe);
+
 /// Reads a recipe JSON file. @throws IoError naming the file for unreadable files and for every problem in them.
 Recipe readRecipe(const std::filesystem::path& file);
 

@@ -25,4 +25,7 @@ namespace facsmap {
 /// The AUs come in AU-number order.
 std::vector<ActionUnit> ictFacsTable(std::span<const std::string> shapeNames);
 
+/// Every AU of the table above, in AU-number order (what a rig transferred from ICT-FaceKit's 53 shapes has).
+std::vector<std::string> ictFacsAuNames();
+
 } // namespace facsmap

@@ -1,0 +1,31 @@
+#pragma once
+// `facsmap render` as functions, so `facsmap batch` renders in the same process.
+
+#include <cstdint>
+#include <string>
+
+namespace facsmap::cli {
+
+struct RenderArgs {
+    std::string rig;
+    std::string recipe;
+    std::string out;
+    std::string size;
+    std::string view = "front";
+    double fps = 30.0;
+    double turntableDegrees = 360.0;
+    std::string background = "26,28,33";
+    std::string landmarks;
+    std::uint32_t samples = 4;
+    std::uint32_t columns = 0;
+    bool mp4 = false;
+    bool peak = false;
+    double at = -1.0;
+    bool contactSheet = false;
+    std::string framing = "face";
+};
+
+/// Renders args.recipe on args.rig into args.out/frame_*.png (staged: --out changes only when every frame is written).
+void renderAnimation(const RenderArgs& args);
+
+} // namespace facsmap::cli
