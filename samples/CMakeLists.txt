@@ -25,6 +25,7 @@ add_executable(facsmap
   facsmap/cmd_render.cpp
   facsmap/cmd_ict_identity.cpp
   facsmap/cmd_stimuli.cpp
+  facsmap/bench_stimuli.cpp
   facsmap/cmd_batch.cpp
   facsmap/batch_runner.cpp
 )

@@ -181,6 +181,7 @@ class ShardRunner {
             args.fps = job.fps;
             args.view = job.view;
             args.peak = job.peak;
+            args.samples = job.samples;
             renderAnimation(args);
         }
         return checksumFiles(folder, "render");

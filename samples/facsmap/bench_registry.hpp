@@ -11,5 +11,6 @@ void benchConform(BenchEnv& env);
 void benchBlend(BenchEnv& env);
 void benchPlayback(BenchEnv& env);
 void benchRender(BenchEnv& env);
+void benchStimuli(BenchEnv& env);
 
 } // namespace facsmap::cli

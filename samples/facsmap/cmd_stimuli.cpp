@@ -7,6 +7,7 @@
 // again). Written into a staging folder and moved in when all are complete.
 
 #include "commands.hpp"
+#include "stimuli_files.hpp"
 #include "output_directory.hpp"
 #include "terminal_progress.hpp"
 
@@ -130,6 +131,28 @@ void writeText(const fs::path& file, const std::string& text) {
     }
 }
 
+} // namespace
+
+void writeStimulusFiles(const StimulusSpec& spec, std::uint64_t seed, std::uint64_t first, std::uint64_t count,
+                        const fs::path& folder, Progress* progress) {
+    const std::uint64_t last = first + count - 1;
+    const int width = std::max(6, static_cast<int>(std::to_string(last).size()));
+    std::string csv = stimulusCsvHeader();
+    for (std::uint64_t k = first; k <= last; ++k) {
+        char name[48];
+        std::snprintf(name, sizeof name, "stimulus_%0*llu", width, static_cast<unsigned long long>(k));
+        const Recipe recipe = stimulusTrial(spec, seed, k, name);
+        writeText(folder / (std::string(name) + ".json"), recipeToJson(recipe));
+        csv += stimulusCsvRows(k, recipe);
+        if (progress != nullptr && ((k - first) % 1024 == 0 || k == last)) {
+            progress->update(static_cast<double>(k - first + 1) / static_cast<double>(count), name);
+        }
+    }
+    writeText(folder / "trials.csv", csv);
+}
+
+namespace {
+
 void runStimuli(const StimuliArgs& args) {
     if (args.count == 0 || args.count > 100'000'000) {
         throw InvalidInput("--count " + std::to_string(args.count) + ": expected 1..100000000");
@@ -143,23 +166,10 @@ void runStimuli(const StimuliArgs& args) {
     // Every file goes into the staging folder with plain writes; the folder's move into --out is what makes them
     // appear all at once (one atomic rename per file there would cost more than generating the trial).
     StagedOutput staged(args.out);
-    const std::uint64_t last = args.first + args.count - 1;
-    const int width = std::max(6, static_cast<int>(std::to_string(last).size()));
-    std::string csv = stimulusCsvHeader();
     TerminalProgress progress;
-    progress.stage("stimuli " + std::to_string(args.first) + ".." + std::to_string(last) + " of seed " +
-                   std::to_string(args.seed));
-    for (std::uint64_t k = args.first; k <= last; ++k) {
-        char name[48];
-        std::snprintf(name, sizeof name, "stimulus_%0*llu", width, static_cast<unsigned long long>(k));
-        const Recipe recipe = stimulusTrial(spec, args.seed, k, name);
-        writeText(staged.path() / (std::string(name) + ".json"), recipeToJson(recipe));
-        csv += stimulusCsvRows(k, recipe);
-        if ((k - args.first) % 1024 == 0 || k == last) {
-            progress.update(static_cast<double>(k - args.first + 1) / static_cast<double>(args.count), name);
-        }
-    }
-    writeText(staged.path() / "trials.csv", csv);
+    progress.stage("stimuli " + std::to_string(args.first) + ".." + std::to_string(args.first + args.count - 1) +
+                   " of seed " + std::to_string(args.seed));
+    writeStimulusFiles(spec, args.seed, args.first, args.count, staged.path(), &progress);
     writeText(staged.path() / "stimuli.json", specJson(spec, args));
     staged.commit({"stimuli.json"});
     progress.done();

@@ -143,6 +143,15 @@ StagedOutput::~StagedOutput() {
 
 void StagedOutput::commit(const std::vector<std::string>& last) {
     namespace fs = std::filesystem;
+    // A new --out: the staging directory becomes it in one rename (all results appear at once, and a run of 10,000
+    // small files does not pay 10,000 renames).
+    if (!fs::exists(out_) && staging_.parent_path() == out_.parent_path()) {
+        std::error_code error;
+        fs::rename(staging_, out_, error);
+        if (!error) {
+            return;
+        }
+    }
     std::vector<fs::path> files;
     for (const auto& entry : fs::recursive_directory_iterator(staging_)) {
         if (entry.is_regular_file()) {

@@ -37,7 +37,8 @@ class StagedOutput {
     /// Where to write: the staging directory (create subdirectories in it as needed).
     const std::filesystem::path& path() const noexcept { return staging_; }
     /// Moves every staged file into --out (creating it and its subdirectories), the names in `last` after all the
-    /// others (a report that says the run is complete), then removes the staging directory. Nothing is moved when a
+    /// others (a report that says the run is complete), then removes the staging directory. When --out does not exist
+    /// yet, the staging directory is renamed to it: everything appears at once. Nothing is moved when a
     /// directory of --out stands where a result goes or a file where a result's directory goes.
     /// @throws IoError naming what is in the way, or the file that could not be moved.
     void commit(const std::vector<std::string>& last = {});

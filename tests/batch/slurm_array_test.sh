@@ -33,12 +33,12 @@ t0=$SECONDS
 job="$(sbatch --parsable "$out/batch.sbatch")"
 # Task 2 is cancelled once its first target is done and its second has started.
 for ((i = 0; i < 600; i++)); do
-  if grep -q "target 2 of 4" "$out/logs/shard-2.log" 2>/dev/null; then
+  if grep -q "target 2 of 4" "$out/logs/shard-2.job-$job.log" 2>/dev/null; then
     break
   fi
   sleep 0.5
 done
-grep -q "target 2 of 4" "$out/logs/shard-2.log" || fail "array task 2 never reached its second target"
+grep -q "target 2 of 4" "$out/logs/shard-2.job-$job.log" || fail "array task 2 never reached its second target"
 scancel "${job}_2"
 slurm_wait_job "$job" 900 || fail "the array did not finish"
 echo "array of 4 (task 2 cancelled): $((SECONDS - t0)) s"
@@ -51,6 +51,9 @@ again="$(sbatch --parsable --array=2 "$out/batch.sbatch")"
 merge="$(sbatch --parsable --dependency=afterany:"$again" "$out/merge.sbatch")"
 slurm_wait_job "$again" 900 || fail "the resubmitted task did not finish"
 slurm_wait_job "$merge" 300 || fail "the merge job did not finish"
+first_try="$(grep -c ': transfer done' "$out/logs/shard-2.job-$job.log" || true)"
+[[ "$first_try" -ge 1 ]] || fail "the cancelled try of task 2 completed no transfer"
+grep -q ': transfer skipped' "$out/logs/shard-2.job-$again.log" || fail "the resubmitted task skipped nothing"
 echo "resubmitted task 2 and the merge: $((SECONDS - t0)) s"
 python3 - "$out/shards/shard-2-of-4.json" <<'PY' || fail "the resubmitted shard did not resume: $(cat "$out/shards/shard-2-of-4.json")"
 import json, sys

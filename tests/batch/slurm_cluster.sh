@@ -35,9 +35,11 @@ slurm_cluster_start() {
   munged --force --key-file="$d/munge.key" --socket="$d/munge.sock" --pid-file="$d/munged.pid" \
     --log-file="$d/munged.log" --seed-file="$d/munged.seed"
   slurm_cluster_pids+=("$(cat "$d/munged.pid")")
-  local user cpus
+  local user cpus memory
   user="$(id -un)"
   cpus="$(nproc)"
+  memory="$(awk '/^MemTotal:/ { print int($2 / 1024 * 0.8) }' /proc/meminfo)" # MB; Slurm's default is 1
+
   cat >"$d/slurm.conf" <<CONF
 ClusterName=facsmaptest
 SlurmctldHost=localhost
@@ -66,7 +68,7 @@ JobCompType=jobcomp/none
 AccountingStorageType=accounting_storage/none
 JobAcctGatherType=jobacct_gather/none
 KillWait=5
-NodeName=facsmapnode NodeHostname=localhost NodeAddr=127.0.0.1 CPUs=$cpus State=UNKNOWN
+NodeName=facsmapnode NodeHostname=localhost NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$memory State=UNKNOWN
 PartitionName=facsmaptest Nodes=facsmapnode Default=YES MaxTime=INFINITE State=UP
 CONF
   export SLURM_CONF="$d/slurm.conf"

@@ -76,7 +76,8 @@ TEST(BatchManifest, StimuliFolderListsItsRecipesInNameOrder) {
     writeText(dir / "stim/trials.csv", "x");
     writeText(dir / "stim/stimuli.json", "{}"); // the parameters, not a recipe
     std::string text = kManifest;
-    text.replace(text.find("\"recipes\": [\"happiness\"]"), 25, "\"stimuli\": \"stim\"");
+    const std::string recipes = "\"recipes\": [\"happiness\"]";
+    text.replace(text.find(recipes), recipes.size(), "\"stimuli\": \"stim\"");
     const BatchManifest m = parseManifest(text, dir / "m.json", dir.path());
     ASSERT_EQ(m.jobs[1].render.recipes.size(), 2U);
     EXPECT_EQ(m.jobs[1].render.recipes[0].name, "stimulus_000000");
@@ -230,7 +231,7 @@ TEST(SlurmScript, ArrayTaskPerShardAndAMergeAfter) {
     EXPECT_NE(array.find("#SBATCH --array=0-3\n"), std::string::npos);
     EXPECT_NE(array.find("#SBATCH --cpus-per-task=2\n"), std::string::npos);
     EXPECT_NE(array.find("#SBATCH --partition=cpu\n"), std::string::npos);
-    EXPECT_NE(array.find("#SBATCH --output=/scratch/out/logs/shard-%a.log\n"), std::string::npos);
+    EXPECT_NE(array.find("#SBATCH --output=/scratch/out/logs/shard-%a.job-%A.log\n"), std::string::npos);
     EXPECT_NE(array.find("exec '/opt/facsmap/bin/facsmap' batch '/data/it'\\''s.json' --out '/scratch/out' "
                          "--shard \"${SLURM_ARRAY_TASK_ID}/4\" --threads \"${SLURM_CPUS_PER_TASK:-2}\"\n"),
               std::string::npos)

@@ -137,7 +137,7 @@ RenderJob parseRender(const Json& options, const fs::path& folder) {
     if (!options.is_object()) {
         throw Problem{where + " must be an object"};
     }
-    rejectUnknownKeys(options, {"recipes", "stimuli", "size", "fps", "view", "peak"}, where);
+    rejectUnknownKeys(options, {"recipes", "stimuli", "size", "fps", "view", "peak", "samples"}, where);
     RenderJob job;
     const std::vector<std::string> builtins = builtinRecipeNames();
     if (options.contains("recipes")) {
@@ -191,6 +191,14 @@ RenderJob parseRender(const Json& options, const fs::path& folder) {
     }
     if (options.contains("view")) {
         job.view = text(options["view"], "view", where);
+    }
+    if (options.contains("samples")) {
+        const Json& samples = options["samples"];
+        if (!samples.is_number_unsigned() || (samples.get<std::uint32_t>() != 1 && samples.get<std::uint32_t>() != 2 &&
+                                              samples.get<std::uint32_t>() != 4 && samples.get<std::uint32_t>() != 8)) {
+            throw Problem{where + ": \"samples\" must be 1, 2, 4 or 8"};
+        }
+        job.samples = samples.get<std::uint32_t>();
     }
     if (options.contains("peak")) {
         if (!options["peak"].is_boolean()) {
@@ -297,6 +305,7 @@ std::string BatchJob::optionsKey() const {
         key["fps"] = render.fps;
         key["view"] = render.view;
         key["peak"] = render.peak;
+        key["samples"] = render.samples;
     } else if (kind == Kind::Export) {
         key["recipe"] = exportJob.recipe;
     }

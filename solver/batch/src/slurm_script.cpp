@@ -99,7 +99,7 @@ std::string sbatchArrayScript(const fs::path& facsmap, const fs::path& manifest,
     checkAbsolute(facsmap, "facsmap");
     checkAbsolute(manifest, "manifest");
     checkAbsolute(out, "--out");
-    std::string text = header(options, options.jobName, out / "logs" / "shard-%a.log");
+    std::string text = header(options, options.jobName, out / "logs" / "shard-%a.job-%A.log");
     text += "#SBATCH --array=0-" + std::to_string(options.shards - 1) + "\n";
     text += "# One array task per shard of the manifest; a task that dies is resubmitted with\n";
     text += "#   sbatch --array=<task> " + (out / "batch.sbatch").string() + "\n";

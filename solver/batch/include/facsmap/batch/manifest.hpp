@@ -7,7 +7,7 @@
 ///  "targets": [{"id": "a", "mesh": M, "landmarks": L, "region": R}, ...],         // region optional
 ///  "jobs": ["transfer",
 ///           {"render": {"recipes": ["happiness", "my.json"], "stimuli": DIR, "size": "256x256", "fps": 30,
-///                       "view": "front", "peak": false}},
+///                       "view": "front", "peak": false, "samples": 4}},
 ///           {"export": {"recipe": "happiness"}}]}
 /// The source's "region" is the part of it that is transferred: `facsmap transfer`'s --template-region when the source
 /// is its own template (no "template"), its --source-region otherwise. Relative paths are relative to the manifest's
@@ -53,7 +53,8 @@ struct RenderJob {
     std::string size = "256x256";
     double fps = 30.0;
     std::string view = "front";
-    bool peak = false; ///< one frame per recipe, at its peak
+    bool peak = false;         ///< one frame per recipe, at its peak
+    std::uint32_t samples = 4; ///< MSAA samples (1 renders ~1.5x faster on lavapipe)
 };
 
 struct ExportJob {

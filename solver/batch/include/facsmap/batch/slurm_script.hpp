@@ -22,7 +22,7 @@ struct SlurmOptions {
 void validateSlurmOptions(const SlurmOptions& options);
 
 /// The job array script: every task runs `facsmap batch MANIFEST --out OUT --shard $SLURM_ARRAY_TASK_ID/N`; its log
-/// goes to OUT/logs/shard-<task>.log. Paths must be absolute (the job runs in another working directory).
+/// goes to OUT/logs/shard-<task>.job-<array job id>.log (a resubmitted task keeps the log of its first try). Paths must be absolute (the job runs in another working directory).
 std::string sbatchArrayScript(const std::filesystem::path& facsmap, const std::filesystem::path& manifest,
                               const std::filesystem::path& out, const SlurmOptions& options);
 
