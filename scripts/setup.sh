@@ -18,6 +18,8 @@ packages=(
   clang-format
   # The batch tests run a real one-node Slurm (slurmctld + slurmd, munge) that they start and stop themselves.
   slurm-wlm munge slurm-client
+  # The batch tests' scripts read JSON and pick free ports with it.
+  python3
 )
 missing=()
 # Node.js + npm run the Khronos glTF Validator in the tests; a machine may already have them from elsewhere.
