@@ -92,8 +92,7 @@ class ShardRunner {
                 if (done != nullptr && done->key == key && filesIntact(folder, *done)) {
                     result.status = "skipped";
                 } else {
-                    record.drop(job.name());
-                    writeDoneRecord(folder / "done.json", record);
+                    // The old entry may stay until the job is done: files it no longer matches fail its checksums.
                     record.put(JobRecord{job.name(), key, runJob(job, target, folder)});
                     writeDoneRecord(folder / "done.json", record);
                 }

@@ -20,10 +20,8 @@
 
 #include <sys/stat.h>
 
-#include <fstream>
 #include <iostream>
 #include <memory>
-#include <sstream>
 
 namespace facsmap::cli {
 namespace {
@@ -61,16 +59,6 @@ void emitSlurm(const BatchArgs& args) {
               << manifest.targets.size() << " targets) and " << (out / "merge.sbatch").string() << "\nsubmit:\n"
               << "  jid=$(sbatch --parsable " << (out / "batch.sbatch").string() << ")\n"
               << "  sbatch --dependency=afterany:$jid " << (out / "merge.sbatch").string() << "\n";
-}
-
-ShardSummary readShardSummary(const fs::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) {
-        throw IoError(file, "missing: that shard has not finished (resubmit it, then merge again)");
-    }
-    std::ostringstream text;
-    text << in.rdbuf();
-    return parseShardSummary(text.str(), file);
 }
 
 void merge(const BatchArgs& args) {

@@ -2,6 +2,8 @@
 
 #include "facsmap/core/error.hpp"
 
+#include "whole_file.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -82,6 +84,14 @@ ShardSummary parseShardSummary(const std::string& text, const fs::path& origin) 
     } catch (const std::exception& e) {
         throw IoError(origin, std::string("not a shard summary: ") + e.what());
     }
+}
+
+ShardSummary readShardSummary(const fs::path& file) {
+    const std::optional<std::string> text = detail::readWholeFile(file);
+    if (!text) {
+        throw IoError(file, "missing: that shard has not finished (resubmit it, then merge again)");
+    }
+    return parseShardSummary(*text, file);
 }
 
 std::string mergeShardSummaries(const BatchManifest& manifest, const std::vector<ShardSummary>& shards) {

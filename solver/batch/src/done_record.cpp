@@ -4,11 +4,11 @@
 #include "facsmap/core/checksum.hpp"
 #include "facsmap/core/error.hpp"
 
+#include "whole_file.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
-#include <fstream>
-#include <sstream>
 
 namespace facsmap {
 namespace {
@@ -40,15 +40,13 @@ void DoneRecord::drop(const std::string& job) {
 }
 
 DoneRecord readDoneRecord(const fs::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) {
+    const std::optional<std::string> content = detail::readWholeFile(file);
+    if (!content) {
         return {};
     }
-    std::ostringstream content;
-    content << in.rdbuf();
     // Anything unexpected means "not done": the jobs rerun and the record is rewritten whole.
     try {
-        const Json root = Json::parse(content.str());
+        const Json root = Json::parse(*content);
         DoneRecord record;
         for (const Json& job : root.at("jobs")) {
             JobRecord r{job.at("job").get<std::string>(), job.at("key").get<std::string>(), {}};

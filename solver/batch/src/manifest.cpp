@@ -3,13 +3,13 @@
 #include "facsmap/animation/recipe.hpp"
 #include "facsmap/core/error.hpp"
 
+#include "whole_file.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <charconv>
-#include <fstream>
 #include <set>
-#include <sstream>
 
 namespace facsmap {
 namespace {
@@ -323,14 +323,12 @@ BatchManifest parseManifest(const std::string& text, const fs::path& origin, con
 }
 
 BatchManifest readManifest(const fs::path& file) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) {
+    const std::optional<std::string> content = detail::readWholeFile(file);
+    if (!content) {
         throw IoError(file, "cannot open the manifest");
     }
-    std::ostringstream content;
-    content << in.rdbuf();
     try {
-        BatchManifest manifest = parse(content.str(), fs::absolute(file).parent_path());
+        BatchManifest manifest = parse(*content, fs::absolute(file).parent_path());
         manifest.file = fs::absolute(file).lexically_normal();
         return manifest;
     } catch (const Problem& problem) {

@@ -39,6 +39,9 @@ std::string shardSummaryJson(const ShardSummary& summary);
 /// Parses what shardSummaryJson wrote. @throws IoError naming `origin`.
 ShardSummary parseShardSummary(const std::string& text, const std::filesystem::path& origin);
 
+/// Reads a shard summary file. @throws IoError naming the file: "missing" (the shard has not finished) or not one.
+ShardSummary readShardSummary(const std::filesystem::path& file);
+
 /// The merged summary of every shard of a run: each target of the manifest once, in manifest order, "ok" or "failed"
 /// with its failed job and reason; the totals. No timings (they are in the shard files).
 /// @throws InvalidInput naming the shard file missing, a target no shard reports, or shards of different counts.
