@@ -15,6 +15,7 @@ facsmap_module(geometry
   PRIVATE $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
 facsmap_module(numerics
   SOURCES numerics/src/prefactored_solver.cpp numerics/src/fixed_pattern_solver.cpp numerics/src/cholmod_backend.cpp
+    numerics/src/factor_cache.cpp
   PUBLIC facsmap::core
   PRIVATE Threads::Threads)
 facsmap_module(io
@@ -30,6 +31,7 @@ facsmap_module(registration
   PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
 facsmap_module(transfer
   SOURCES transfer/src/one_ring_transform.cpp transfer/src/delta_smoothing.cpp transfer/src/deviation_transfer.cpp
+    transfer/src/transfer_cache.cpp
   PUBLIC facsmap::geometry facsmap::numerics
   PRIVATE Threads::Threads)
 facsmap_module(binding

@@ -67,6 +67,14 @@ class ShardRunner {
             // After every target: a killed shard still says how far it got.
             writeSummary(summary);
         }
+        const TransferCache::Counts shared = transferCache_.counts();
+        if (shared.factorsBuilt + shared.factorsShared > 0) {
+            std::printf(
+                "batch shard %u/%u: transfer factorisations %zu built, %zu shared; source transforms %zu built, "
+                "%zu shared\n",
+                shard_.index, shard_.count, shared.factorsBuilt, shared.factorsShared, shared.sourcesBuilt,
+                shared.sourcesShared);
+        }
         return summary;
     }
 
@@ -158,7 +166,7 @@ class ShardRunner {
             fs::remove(folder / name);
         }
         fs::remove_all(folder / "shapes");
-        transferOnto(args, *source_);
+        transferOnto(args, *source_, &transferCache_);
         std::vector<RecordedFile> files;
         for (const char* name : {"conformed.obj", "report.json", "rig.facsrig"}) {
             files.push_back(RecordedFile{name, fileChecksum(folder / name)});
@@ -225,6 +233,8 @@ class ShardRunner {
     unsigned threads_;
     std::string sourceKey_;
     std::optional<TransferSource> source_;
+    // Targets of one template share the transfer's factorisation and the source's transforms (same bits).
+    TransferCache transferCache_;
 };
 
 } // namespace

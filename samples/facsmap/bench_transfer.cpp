@@ -4,6 +4,7 @@
 #include "bench_registry.hpp"
 
 #include "facsmap/transfer/deviation_transfer.hpp"
+#include "facsmap/transfer/transfer_cache.hpp"
 #include "facsmap/geometry/discrete_geometry.hpp"
 #include "facsmap/io/mesh_io.hpp"
 #include "facsmap/rig/rig_file.hpp"
@@ -217,6 +218,33 @@ Timing benchPerAu(BenchEnv& env, const TransferInputs& in, const DeviationTransf
     return all;
 }
 
+// A further target of the same template and source in a batch (TransferCache): the system is built, but its
+// factorisation and the source's transforms are the ones of the first target. Against a first target (build, factor
+// and transfer from the source alone).
+void benchFurtherTarget(BenchEnv& env, const TransferInputs& in, const Timing& factor, const Timing& all,
+                        const MeasureOptions& options) {
+    const DeviationTransferOptions defaults;
+    TransferCache cache;
+    (void)DeviationTransfer(in.target, in.triangles, in.anchors, defaults, &cache.factors());
+    (void)cache.source(in.neutral, in.triangles, in.shapes, defaults);
+    const Timing further = measure(
+        "transfer/further-target-shared",
+        [&](benchmark::State& state) {
+            for (auto _ : state) {
+                const DeviationTransfer transfer(in.target, in.triangles, in.anchors, defaults, &cache.factors());
+                const TransferCache::PreparedSource prepared =
+                    cache.source(in.neutral, in.triangles, in.shapes, defaults);
+                TransferResult result = transfer.transfer(*prepared.source, *prepared.transforms, in.shapes);
+                benchmark::DoNotOptimize(result.displacements.data());
+            }
+        },
+        options);
+    env.report.add({"transfer", in.caseName, "further_target_shared_ms", further.median * 1e3, "ms", kDevice});
+    env.report.add({"transfer", in.caseName, "first_target_ms", (factor.median + all.median) * 1e3, "ms", kDevice});
+    env.report.add({"transfer", in.caseName, "speedup_further_target_shared",
+                    (factor.median + all.median) / further.median, "x", kDevice});
+}
+
 // The peer's way: build and factor the system again for every AU; against one factorisation and all AUs.
 void benchRefactorPerAu(BenchEnv& env, const TransferInputs& in, const TransferSource& source, const Timing& factor,
                         const Timing& all, const MeasureOptions& slow) {
@@ -331,6 +359,7 @@ void benchTransfer(BenchEnv& env) {
     const TransferSource source(in.neutral, in.triangles, defaults.oneRing);
     const Timing all = benchPerAu(env, in, transfer, source, options, slow);
     benchRefactorPerAu(env, in, source, factor, all, slow);
+    benchFurtherTarget(env, in, factor, all, options);
 
     // Binding a dense target: 1M points scattered on and near the template surface.
     const std::size_t count = env.quick ? 200000 : 1000000;

@@ -76,7 +76,7 @@ TransferSource readTransferSource(const TransferArgs& args) {
     return source;
 }
 
-void transferOnto(const TransferArgs& args, const TransferSource& transferSource) {
+void transferOnto(const TransferArgs& args, const TransferSource& transferSource, TransferCache* cache) {
     namespace fs = std::filesystem;
     checkOutputDirectory(args.out);
     const Stopwatch reading;
@@ -112,7 +112,7 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
     options.sourceName = args.sourceNeutral + " with " + args.sourceLandmarks;
     TerminalProgress progress;
     const TransferPipelineResult result =
-        runTransferPipeline(source, templ, target, targetLandmarks, options, &progress);
+        runTransferPipeline(source, templ, target, targetLandmarks, options, &progress, cache);
     noteUnmatchedLandmarks(result.targetConform.report, args.targetLandmarks);
     if (result.sourceConform) {
         noteUnmatchedLandmarks(result.sourceConform->report, args.sourceLandmarks);

@@ -38,7 +38,8 @@ struct TransferSource {
 /// Reads the source and the template of `args`. @throws IoError naming the file.
 TransferSource readTransferSource(const TransferArgs& args);
 
-/// Reads the target of `args`, runs the transfer and writes args.out (staged; report.json last).
-void transferOnto(const TransferArgs& args, const TransferSource& source);
+/// Reads the target of `args`, runs the transfer and writes args.out (staged; report.json last). A `cache` kept
+/// over many calls with one source shares the factorisation and the source's transforms between the targets.
+void transferOnto(const TransferArgs& args, const TransferSource& source, TransferCache* cache = nullptr);
 
 } // namespace facsmap::cli

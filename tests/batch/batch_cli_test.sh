@@ -61,6 +61,45 @@ for k in 1 2 3; do
   done
 done
 grep -q '"seconds"' "$work/clean/t1/report.json" && fail "a batch report carries timings (outputs must not depend on the run)"
+# Targets of one triangle template share one factorisation and one prepared source (ICT's quads are split along each
+# target's own shorter diagonal, so its systems differ from target to target), and a shared one gives the same bits
+# as the plain `transfer` command, which factors its own.
+mkdir -p "$work/in/shapes_tri"
+python3 - "$data/ict-facekit/generic_neutral_mesh.obj" "$work/in/neutral_tri.obj" "$work/in/source/shapes" \
+  "$work/in/shapes_tri" <<'PY'
+import os, sys
+def triangulate(path, to):
+    with open(path) as src, open(to, "w") as out:
+        for line in src:
+            f = line.split()
+            if f and f[0] == "f" and len(f) > 4:
+                for k in range(2, len(f) - 1):
+                    out.write("f %s %s %s\n" % (f[1], f[k], f[k + 1]))
+            else:
+                out.write(line)
+triangulate(sys.argv[1], sys.argv[2])
+for name in os.listdir(sys.argv[3]):
+    triangulate(os.path.join(sys.argv[3], name), os.path.join(sys.argv[4], name))
+PY
+python3 - "$work/in/manifest.json" "$work/in/manifest_tri.json" <<'PY'
+import json, sys
+m = json.load(open(sys.argv[1]))
+m["source"]["neutral"] = "neutral_tri.obj"
+m["source"]["shapes"] = "shapes_tri"
+m["targets"] = [t for t in m["targets"] if t["id"] != "missing"]
+m["jobs"] = ["transfer"]
+json.dump(m, open(sys.argv[2], "w"), indent=1)
+PY
+"$facsmap" batch "$work/in/manifest_tri.json" --out "$work/tri" >"$work/tri.out" 2>&1 ||
+  fail "the triangle-template batch failed: $(tail -3 "$work/tri.out")"
+grep -q "transfer factorisations 1 built, 2 shared; source transforms 1 built, 2 shared" "$work/tri.out" ||
+  fail "the transfers of one triangle template did not share: $(grep factorisations "$work/tri.out")"
+"$facsmap" transfer --source-neutral "$work/in/neutral_tri.obj" \
+  --source-shapes "$work/in/shapes_tri" --source-landmarks "$tree/data/landmarks/ict_neutral.json" \
+  --template-region 0-11247 --target "$work/in/targets/t3.obj" \
+  --target-landmarks "$tree/data/landmarks/ict_neutral.json" --out "$work/plain_t3" >/dev/null 2>&1 ||
+  fail "the plain transfer of t3 failed"
+cmp "$work/plain_t3/rig.facsrig" "$work/tri/t3/rig.facsrig" || fail "the batch's shared factorisation changed t3's rig"
 
 # Rerun: everything verified and skipped.
 "$facsmap" batch "$m" --out "$work/clean" >"$work/rerun.out" 2>&1 && fail "the rerun with a failed target exited 0"

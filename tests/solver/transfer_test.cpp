@@ -2,6 +2,7 @@
 #include "test_data.hpp"
 
 #include "facsmap/transfer/deviation_transfer.hpp"
+#include "facsmap/transfer/transfer_cache.hpp"
 #include "facsmap/core/error.hpp"
 #include "facsmap/io/mesh_io.hpp"
 
@@ -126,6 +127,58 @@ TEST(DeviationTransfer, PreparedSourceTransformsGiveTheSameResult) {
                                        options.transformSmoothing);
     EXPECT_THROW(transfer.transfer(source, fewerShapes, shapes), InvalidInput);
     EXPECT_THROW(SourceTransforms(source, shapes, -1), InvalidInput);
+}
+
+TEST(DeviationTransfer, CacheSharesEqualSystemsAndGivesTheSameBits) {
+    // A batch transfers one source onto many targets of one template: with uniform weights their matrices are equal
+    // and the cache factors once; what each target gets must be exactly what a fresh transfer gives it.
+    const Mesh grid = test::bumpyGrid(17, 0.3);
+    const auto triangles = grid.triangles();
+    const std::vector<Positions> shapes = {expression(grid.positions, 0.4, 0.5, 0.1),
+                                           expression(grid.positions, 0.6, 0.4, -0.05)};
+    const auto anchors = stillVertices(grid.positions, shapes, 0.0);
+    DeviationTransferOptions options;
+    options.threads = 1;
+    TransferCache cache;
+    for (const double depth : {1.4, 0.8, 1.1}) {
+        Positions target = grid.positions;
+        target.col(2) *= depth;
+        const DeviationTransfer fresh(target, triangles, anchors, options);
+        const TransferResult expected = fresh.transfer(grid.positions, shapes);
+        const DeviationTransfer shared(target, triangles, anchors, options, &cache.factors());
+        const TransferCache::PreparedSource prepared = cache.source(grid.positions, triangles, shapes, options);
+        const TransferResult got = shared.transfer(*prepared.source, *prepared.transforms, shapes);
+        ASSERT_EQ(got.displacements.size(), shapes.size());
+        for (std::size_t k = 0; k < shapes.size(); ++k) {
+            EXPECT_EQ(got.displacements[k], expected.displacements[k]) << "depth " << depth << " shape " << k;
+        }
+        EXPECT_EQ(got.solveResidual, expected.solveResidual);
+    }
+    EXPECT_EQ(cache.counts().factorsBuilt, 1U);
+    EXPECT_EQ(cache.counts().factorsShared, 2U);
+    EXPECT_EQ(cache.counts().sourcesBuilt, 1U);
+    EXPECT_EQ(cache.counts().sourcesShared, 2U);
+
+    // Other anchors, cotangent weights of another target, another shape or smoothing: built anew, never shared.
+    std::vector<std::uint32_t> fewer(anchors.begin(),
+                                     anchors.begin() + static_cast<std::ptrdiff_t>(anchors.size() / 2));
+    (void)DeviationTransfer(grid.positions, triangles, fewer, options, &cache.factors());
+    EXPECT_EQ(cache.counts().factorsBuilt, 2U);
+    DeviationTransferOptions cotangent = options;
+    cotangent.edgeWeighting = EdgeWeighting::Cotangent;
+    Positions deeper = grid.positions;
+    deeper.col(2) *= 1.5;
+    (void)DeviationTransfer(grid.positions, triangles, anchors, cotangent, &cache.factors());
+    (void)DeviationTransfer(deeper, triangles, anchors, cotangent, &cache.factors());
+    EXPECT_EQ(cache.counts().factorsBuilt, 4U);
+    std::vector<Positions> changed = shapes;
+    changed[1](5, 2) += 1e-12;
+    (void)cache.source(grid.positions, triangles, changed, options);
+    DeviationTransferOptions smoother = options;
+    smoother.transformSmoothing += 1;
+    (void)cache.source(grid.positions, triangles, changed, smoother);
+    EXPECT_EQ(cache.counts().sourcesBuilt, 3U);
+    EXPECT_EQ(cache.counts().sourcesShared, 2U);
 }
 
 TEST(DeviationTransfer, ResultDoesNotDependOnThreadsOrBatching) {

@@ -6,6 +6,7 @@
 #include "facsmap/core/mesh_topology.hpp"
 #include "facsmap/geometry/point_normals.hpp"
 #include "facsmap/core/vertex_region.hpp"
+#include "facsmap/transfer/transfer_cache.hpp"
 
 #include <Eigen/LU>
 
@@ -130,10 +131,11 @@ Eigen::Matrix3d sourceToTargetLinear(const TransferPipelineResult& result) {
 }
 
 // Deviation transfer: one factorisation, every AU in one multi-column back-substitution; the displacements go to
-// the rig.
+// the rig. With a cache the factorisation and the source's prepared transforms of an earlier target are reused
+// where they are the same.
 void transferShapes(const Mesh& conformed, const Positions& sourceTemplateNeutral,
                     const std::vector<Positions>& sourceFrames, const TransferPipelineOptions& options,
-                    TransferPipelineResult& result, Progress* progress) {
+                    TransferPipelineResult& result, Progress* progress, TransferCache* cache) {
     DeviationTransferOptions transferOptions = options.transfer;
     transferOptions.sourceToTarget = sourceToTargetLinear(result);
     const std::vector<std::uint32_t> anchors =
@@ -142,12 +144,20 @@ void transferShapes(const Mesh& conformed, const Positions& sourceTemplateNeutra
     const std::vector<Triangle> triangles = conformed.triangles();
     Stopwatch stage;
     reportStage(progress, "factor transfer system");
-    const DeviationTransfer transfer(conformed.positions, triangles, anchors, transferOptions);
+    const DeviationTransfer transfer(conformed.positions, triangles, anchors, transferOptions,
+                                     cache != nullptr ? &cache->factors() : nullptr);
     reportDone(progress);
     result.seconds.factor = stage.seconds();
     stage.restart();
     reportStage(progress, "transfer " + std::to_string(sourceFrames.size()) + " shapes");
-    TransferResult transferred = transfer.transfer(sourceTemplateNeutral, sourceFrames);
+    TransferResult transferred;
+    if (cache != nullptr) {
+        const TransferCache::PreparedSource prepared =
+            cache->source(sourceTemplateNeutral, triangles, sourceFrames, transferOptions);
+        transferred = transfer.transfer(*prepared.source, *prepared.transforms, sourceFrames);
+    } else {
+        transferred = transfer.transfer(sourceTemplateNeutral, sourceFrames);
+    }
     reportDone(progress);
     result.seconds.transfer = stage.seconds();
     result.solveResidual = transferred.solveResidual;
@@ -247,7 +257,8 @@ std::vector<Positions> sourceShapesOnTemplate(const SourceFace& source, const Po
 
 TransferPipelineResult runTransferPipeline(const SourceFace& source, const TemplateFace* templateFace,
                                            const Mesh& target, const Landmarks& targetLandmarks,
-                                           const TransferPipelineOptions& options, Progress* progress) {
+                                           const TransferPipelineOptions& options, Progress* progress,
+                                           TransferCache* cache) {
     checkSource(source);
     target.validate("target");
     const Mesh& templateMesh = templateFace != nullptr ? templateFace->mesh : source.neutral;
@@ -293,7 +304,7 @@ TransferPipelineResult runTransferPipeline(const SourceFace& source, const Templ
     conformed.normals.resize(0, 3);
 
     // 3. Deviation transfer.
-    transferShapes(conformed, sourceTemplateNeutral, sourceFrames, options, result, progress);
+    transferShapes(conformed, sourceTemplateNeutral, sourceFrames, options, result, progress, cache);
 
     // 4. Movement mapping.
     const Stopwatch bindStage;

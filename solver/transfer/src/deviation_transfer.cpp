@@ -323,7 +323,7 @@ struct DeviationTransfer::System {
     Positions targetDeltaInSource;         // M^-1 L_t v^t
     Eigen::Matrix3d toTarget;
     Eigen::Matrix3d toSource;
-    std::unique_ptr<PrefactoredSolver> solver;
+    std::shared_ptr<const PrefactoredSolver> solver; // shared between targets through a TransferCache
     // For the right-hand side gathered per vertex (see EdgeGather): per directed ring edge (i, j) the weight w_ji
     // of (j, i) and W_ij = w_ij + w_ji, and per vertex sum_j W_ij.
     std::vector<double> reverseWeight;
@@ -358,7 +358,8 @@ struct DeviationTransfer::System {
 };
 
 DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<const Triangle> triangles,
-                                     std::span<const std::uint32_t> anchors, const DeviationTransferOptions& options)
+                                     std::span<const std::uint32_t> anchors, const DeviationTransferOptions& options,
+                                     FactorCache* cache)
     : system_(std::make_unique<System>()) {
     System& s = *system_;
     s.n = static_cast<std::size_t>(targetNeutral.rows());
@@ -448,7 +449,8 @@ DeviationTransfer::DeviationTransfer(const Positions& targetNeutral, std::span<c
         const Eigen::SparseMatrix<double> bilaplacian = s.laplacian.transpose() * s.laplacian;
         matrix += options.normalWeight * bilaplacian;
     }
-    s.solver = std::make_unique<PrefactoredSolver>(matrix, options.solverBackend);
+    s.solver = cache != nullptr ? cache->factor(matrix, options.solverBackend)
+                                : std::make_shared<const PrefactoredSolver>(matrix, options.solverBackend);
 }
 
 DeviationTransfer::~DeviationTransfer() = default;

@@ -7,6 +7,7 @@
 
 #include "facsmap/registration/conform.hpp"
 #include "facsmap/transfer/deviation_transfer.hpp"
+#include "facsmap/transfer/transfer_cache.hpp"
 #include "facsmap/core/landmarks.hpp"
 #include "facsmap/core/mesh.hpp"
 #include "facsmap/core/progress.hpp"
@@ -91,9 +92,13 @@ struct TransferPipelineResult {
 /// @throws InvalidInput for inconsistent sources (shape sizes), missing landmarks, a source region out of range or
 ///         without faces, source landmarks outside it, and every error of
 ///         conformTemplate, DeviationTransfer and bindToSurface; SolverError when a solve fails.
+/// `cache`: kept by a caller that transfers one source onto many targets (a batch); the targets then share the
+/// transfer's factorisation and the source's prepared transforms wherever they are equal. The results are the same
+/// bits with or without it.
 TransferPipelineResult runTransferPipeline(const SourceFace& source, const TemplateFace* templateFace,
                                            const Mesh& target, const Landmarks& targetLandmarks,
-                                           const TransferPipelineOptions& options = {}, Progress* progress = nullptr);
+                                           const TransferPipelineOptions& options = {}, Progress* progress = nullptr,
+                                           TransferCache* cache = nullptr);
 
 /// Every source shape read on a template conformed onto the source (`templateOnSource`: its positions, n x 3),
 /// through a binding of the template to the source surface in which every template vertex follows (no falloff).

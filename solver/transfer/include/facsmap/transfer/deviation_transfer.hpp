@@ -26,6 +26,7 @@
 #include "facsmap/geometry/discrete_geometry.hpp"
 #include "facsmap/core/mesh.hpp"
 #include "facsmap/transfer/one_ring_transform.hpp"
+#include "facsmap/numerics/factor_cache.hpp"
 #include "facsmap/numerics/prefactored_solver.hpp"
 
 #include <Eigen/Core>
@@ -140,11 +141,14 @@ struct TransferResult {
 
 class DeviationTransfer {
   public:
-    /// Builds and factors the system for one conformed target (template topology, target units and pose).
+    /// Builds and factors the system for one conformed target (template topology, target units and pose). With a
+    /// `cache`, a matrix equal to the one it factored last (same template triangles and anchors, uniform weights, no
+    /// normal term) takes that factorisation instead of factoring again (facsmap/transfer/transfer_cache.hpp).
     /// @throws InvalidInput on non-finite positions, bad triangles or an anchor index out of range;
     ///         SolverError when the system is singular (for example no anchor on some connected component).
     DeviationTransfer(const Positions& targetNeutral, std::span<const Triangle> triangles,
-                      std::span<const std::uint32_t> anchors, const DeviationTransferOptions& options = {});
+                      std::span<const std::uint32_t> anchors, const DeviationTransferOptions& options = {},
+                      FactorCache* cache = nullptr);
     ~DeviationTransfer();
     DeviationTransfer(DeviationTransfer&&) noexcept;
     DeviationTransfer& operator=(DeviationTransfer&&) noexcept;
