@@ -17,6 +17,13 @@ endif()
 if(FACSMAP_SANITIZE_UNDEFINED)
   list(APPEND _san undefined)
 endif()
+if(FACSMAP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FACSMAP_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Coverage feedback for libFuzzer in every library; the fuzz executables link -fsanitize=fuzzer themselves.
+  list(APPEND _san fuzzer-no-link)
+endif()
 if(_san)
   list(JOIN _san "," _san_list)
   # Every report fails: UBSan would otherwise print and carry on.

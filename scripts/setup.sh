@@ -20,6 +20,8 @@ packages=(
   slurm-wlm munge slurm-client
   # The batch tests' scripts read JSON and pick free ports with it.
   python3
+  # The fuzz stage of scripts/test.sh (scripts/fuzz.sh): clang with libFuzzer and the sanitizer runtimes.
+  clang libclang-rt-dev
 )
 missing=()
 # Node.js + npm run the Khronos glTF Validator in the tests; a machine may already have them from elsewhere.

@@ -123,3 +123,6 @@ if(FACSMAP_BUILD_ENGINE)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/consumer_check.cmake)
   set_tests_properties(consumer_package PROPERTIES TIMEOUT 900)
 endif()
+
+# The fuzz targets replayed over their seeds and regression inputs (tests/fuzz, docs/fuzzing.md).
+add_subdirectory(fuzz)

@@ -87,7 +87,8 @@ double number(const Json& object, const char* key, const std::string& where, std
 }
 
 void rejectUnknownKeys(const Json& object, std::initializer_list<const char*> known, const std::string& where) {
-    for (const auto& [key, value] : object.items()) {
+    for (auto it = object.begin(); it != object.end(); ++it) {
+        const std::string& key = it.key(); // a named reference: clang 14 cannot capture a structured binding
         if (std::none_of(known.begin(), known.end(), [&](const char* k) { return key == k; })) {
             std::string list;
             for (const char* k : known) {
@@ -164,6 +165,9 @@ Recipe parseOrThrowProblem(std::string_view text, std::string_view defaultName) 
         const std::size_t byte = std::min<std::size_t>(e.byte == 0 ? 0 : e.byte - 1, text.size());
         const std::size_t line = 1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + byte, '\n'));
         throw ParseProblem{std::string("malformed JSON: ") + e.what(), line};
+    } catch (const Json::exception& e) {
+        // Not a syntax error but a value the parser cannot hold (a number beyond double: out_of_range.406).
+        throw ParseProblem{std::string("malformed JSON: ") + e.what(), {}};
     }
     if (!root.is_object()) {
         throw ParseProblem{"a recipe must be a JSON object with \"expressions\" or \"aus\"", {}};

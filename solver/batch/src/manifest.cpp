@@ -23,7 +23,8 @@ struct Problem {
 };
 
 void rejectUnknownKeys(const Json& object, std::initializer_list<const char*> known, const std::string& where) {
-    for (const auto& [key, value] : object.items()) {
+    for (auto it = object.begin(); it != object.end(); ++it) {
+        const std::string& key = it.key(); // a named reference: clang 14 cannot capture a structured binding
         if (std::none_of(known.begin(), known.end(), [&](const char* k) { return key == k; })) {
             std::string list;
             for (const char* k : known) {
@@ -252,7 +253,7 @@ BatchManifest parse(const std::string& content, const fs::path& folder) {
     Json root;
     try {
         root = Json::parse(content);
-    } catch (const Json::parse_error& e) {
+    } catch (const Json::exception& e) { // parse_error, and out_of_range for a number beyond double
         throw Problem{std::string("malformed JSON: ") + e.what()};
     }
     if (!root.is_object()) {

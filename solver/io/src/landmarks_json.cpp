@@ -25,6 +25,9 @@ Landmarks readLandmarks(const std::filesystem::path& file) {
             1 + static_cast<std::size_t>(std::count(
                     text.begin(), text.begin() + static_cast<std::ptrdiff_t>(byte > 0 ? byte - 1 : 0), '\n'));
         throw IoError::atLine(file, line, std::string("malformed JSON: ") + e.what());
+    } catch (const nlohmann::json::exception& e) {
+        // A value the parser cannot hold (a number beyond double: out_of_range.406) has no syntax position.
+        throw IoError(file, std::string("malformed JSON: ") + e.what());
     }
     if (!json.is_object()) {
         throw IoError(file, "landmarks file must hold a JSON object");

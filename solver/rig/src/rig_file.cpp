@@ -84,6 +84,13 @@ class Reader {
                                       std::to_string(end_ - at_) + " left)");
         }
     }
+    // `count` items of `itemBytes` each, at least: compared by division, since count * itemBytes overflows for a
+    // damaged count (fuzz_rig_payload found one that passed need() and asked for exabytes).
+    void needItems(std::uint64_t count, std::size_t itemBytes, const char* what) const {
+        if (count > (end_ - at_) / itemBytes) {
+            truncated(what, count, itemBytes);
+        }
+    }
     template <typename T> T pod(const char* what) {
         need(sizeof(T), what);
         T value;
@@ -107,18 +114,15 @@ class Reader {
                                   std::string(what) + ": " + std::to_string(cols) + " columns, expected " +
                                       std::to_string(columns));
         }
-        if (rows > (end_ - at_) / (sizeof(double) * static_cast<std::size_t>(columns))) {
-            need(rows * sizeof(double) * static_cast<std::size_t>(columns), what);
-        }
+        const std::size_t rowBytes = sizeof(double) * static_cast<std::size_t>(columns);
+        needItems(rows, rowBytes, what);
         Matrix m(static_cast<Eigen::Index>(rows), columns);
         bulk(m.data(), static_cast<std::size_t>(m.size()) * sizeof(double));
         return m;
     }
     template <typename T> std::vector<T> array(const char* what) {
         const auto count = pod<std::uint64_t>(what);
-        if (count > (end_ - at_) / sizeof(T)) {
-            need(count * sizeof(T), what);
-        }
+        needItems(count, sizeof(T), what);
         std::vector<T> values(count);
         bulk(values.data(), count * sizeof(T));
         return values;
@@ -128,6 +132,12 @@ class Reader {
     void bulk(void* destination, std::size_t size) {
         if (size > 0) std::memcpy(destination, data_ + at_, size);
         at_ += size;
+    }
+    // `count` items of `itemBytes` each do not fit in what is left (the product is not formed: it may overflow).
+    [[noreturn]] void truncated(const char* what, std::uint64_t count, std::size_t itemBytes) const {
+        throw IoError::atByte(file_, at_,
+                              std::string("truncated ") + what + " (" + std::to_string(count) + " items of " +
+                                  std::to_string(itemBytes) + " bytes, " + std::to_string(end_ - at_) + " bytes left)");
     }
     [[noreturn]] void fail(std::size_t where, const std::string& problem) const {
         throw IoError::atByte(file_, where, problem);
@@ -384,30 +394,30 @@ Rig readRig(const std::filesystem::path& file) {
             rig.templateNeutral = r.matrix<Positions>("TMPL", 3);
         } else if (is("BTRI")) {
             const auto count = r.pod<std::uint64_t>("BTRI");
-            r.need(count * sizeof(Triangle), "BTRI");
+            r.needItems(count, sizeof(Triangle), "BTRI");
             rig.binding.templateTriangles.resize(count);
             r.bulk(rig.binding.templateTriangles.data(), count * sizeof(Triangle));
         } else if (is("BPTS")) {
             const auto count = r.pod<std::uint64_t>("BPTS");
-            r.need(count * 20, "BPTS");
+            r.needItems(count, 20, "BPTS");
             rig.binding.points.resize(count);
             r.bulk(rig.binding.points.data(), count * 20);
         } else if (is("SHPN")) {
             const auto count = r.pod<std::uint64_t>("SHPN");
-            r.need(count * 4, "SHPN");
+            r.needItems(count, 4, "SHPN");
             for (std::uint64_t k = 0; k < count; ++k) rig.shapeNames.push_back(r.string("SHPN"));
         } else if (is("SHPD")) {
             const auto count = r.pod<std::uint64_t>("SHPD");
-            r.need(count * 16, "SHPD");
+            r.needItems(count, 16, "SHPD");
             for (std::uint64_t k = 0; k < count; ++k) rig.shapeDisplacements.push_back(r.matrix<Positions>("SHPD", 3));
         } else if (is("AUTB")) {
             const auto count = r.pod<std::uint64_t>("AUTB");
-            r.need(count * 8, "AUTB");
+            r.needItems(count, 8, "AUTB");
             for (std::uint64_t k = 0; k < count; ++k) {
                 ActionUnit au;
                 au.name = r.string("AUTB");
                 const auto shapes = r.pod<std::uint32_t>("AUTB");
-                r.need(static_cast<std::size_t>(shapes) * 8, "AUTB");
+                r.needItems(shapes, 8, "AUTB");
                 for (std::uint32_t q = 0; q < shapes; ++q) {
                     AuShapeWeight w;
                     w.shape = r.pod<std::uint32_t>("AUTB");
