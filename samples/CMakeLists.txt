@@ -5,6 +5,7 @@ add_executable(facsmap
   facsmap/terminal_progress.cpp
   facsmap/fit_messages.cpp
   facsmap/output_directory.cpp
+  facsmap/stop_signals.cpp
   facsmap/bench_harness.cpp
   facsmap/cmd_bench.cpp
   facsmap/cmd_conform.cpp

@@ -6,6 +6,7 @@
 facsmap_module(core
   SOURCES core/src/error.cpp core/src/mesh.cpp core/src/mesh_topology.cpp core/src/vertex_region.cpp
           core/src/landmarks.cpp core/src/atomic_file.cpp core/src/checksum.cpp
+          core/src/partial_outputs.cpp
   PUBLIC Eigen3::Eigen
   PRIVATE Threads::Threads)
 facsmap_module(geometry

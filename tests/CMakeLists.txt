@@ -71,6 +71,8 @@ if(FACSMAP_BUILD_ENGINE)
   facsmap_add_test(engine_player_tests engine/player_test.cpp ENGINE)
   target_precompile_headers(engine_player_tests PRIVATE <vulkan/vulkan_raii.hpp>)
   target_compile_definitions(engine_player_tests PRIVATE FACSMAP_PLAYER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  facsmap_add_test(engine_long_run_tests engine/long_run_test.cpp ENGINE)
+  target_precompile_headers(engine_long_run_tests PRIVATE <vulkan/vulkan_raii.hpp>)
   facsmap_add_test(engine_render_tests engine/render_test.cpp ENGINE)
   target_precompile_headers(engine_render_tests PRIVATE <vulkan/vulkan_raii.hpp>)
 endif()
@@ -97,6 +99,15 @@ if(TARGET facsmap)
   add_test(NAME cli_batch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/batch/batch_cli_test.sh $<TARGET_FILE:facsmap>
                                   ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_batch)
   set_tests_properties(cli_batch PROPERTIES TIMEOUT 900)
+  # Faults a machine inflicts (SIGKILL, SIGTERM, SIGINT, a second writer, a full disk, a read-only or vanished --out
+  # parent) on transfer, render and batch: earlier outputs intact, nothing partial left, reruns whole.
+  add_test(NAME cli_faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/faults_test.sh $<TARGET_FILE:facsmap>
+                                   ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_faults)
+  set_tests_properties(cli_faults PROPERTIES TIMEOUT 900)
+  # Every entry of the refusal catalogue docs/refusals.md: exit 1, one matching line, nothing written.
+  add_test(NAME cli_refusals COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/refusals_test.sh $<TARGET_FILE:facsmap>
+                                     ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_refusals)
+  set_tests_properties(cli_refusals PROPERTIES TIMEOUT 600)
   # The same on a real one-node Slurm the test starts and stops (slurm-wlm + munge): a 4-task job array, one task
   # cancelled and resubmitted, the merge as a dependent job. Its jobs use every core: it runs alone.
   add_test(NAME slurm_batch_array COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/batch/slurm_array_test.sh

@@ -331,7 +331,10 @@ void renderAnimation(const RenderArgs& args) {
         throw InvalidInput("--fps " + std::to_string(args.fps) + ": expected a rate in (0, 1000]");
     }
     (void)parseBackground(args.background); // refuse bad options before the rig loads
-    checkOutputDirectory(args.out);
+    // Frames (and the video) are staged beside --out and moved in once all are written: a render that fails half
+    // way leaves --out as it was, not with the first half of a clip. Made first: it also takes --out's lock, so a
+    // second render into the same --out is refused before it loads anything.
+    StagedOutput staged(args.out);
     CameraOptions cameraOptions;
     cameraOptions.view = parseView(args.view);
     const bool turntable = cameraOptions.view == CameraView::Turntable;
@@ -368,9 +371,6 @@ void renderAnimation(const RenderArgs& args) {
             times.push_back(static_cast<double>(k) / args.fps);
         }
     }
-    // Frames (and the video) are staged beside --out and moved in once all are written: a render that fails half
-    // way leaves --out as it was, not with the first half of a clip.
-    StagedOutput staged(args.out);
     const fs::path& out = staged.path();
     const std::size_t workers = std::clamp<std::size_t>(std::thread::hardware_concurrency() / 2, 1, 4);
     AsyncPngWriter writer(2 * workers + 2, workers);

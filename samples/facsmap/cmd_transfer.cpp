@@ -78,7 +78,9 @@ TransferSource readTransferSource(const TransferArgs& args) {
 
 void transferOnto(const TransferArgs& args, const TransferSource& transferSource, TransferCache* cache) {
     namespace fs = std::filesystem;
-    checkOutputDirectory(args.out);
+    // Written beside --out and moved in once complete: a failed write leaves no rig without its shapes. Made first:
+    // it takes --out's lock, so a second transfer into the same --out is refused before it fits anything.
+    StagedOutput staged(args.out);
     const Stopwatch reading;
     const SourceFace& source = transferSource.face;
     const TemplateFace* templ = transferSource.templ.get();
@@ -93,7 +95,10 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
     options.binding.threads = args.threads;
     const Mesh& templateMesh = templ ? templ->mesh : source.neutral;
     if (!args.templateRegion.empty()) {
-        options.templateRegion = parseVertexRanges(args.templateRegion, templateMesh.vertexCount());
+        // Named after the mesh the ranges index: the template, which is the source neutral when none is given.
+        options.templateRegion =
+            namingInvalidInput((templ ? args.templateMesh : args.sourceNeutral) + ": --template-region",
+                               [&] { return parseVertexRanges(args.templateRegion, templateMesh.vertexCount()); });
     }
     if (!args.sourceRegion.empty()) {
         // Errors name the file the region refers to: the neutral for its ranges, the landmarks for a landmark outside.
@@ -104,7 +109,9 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
                              args.sourceLandmarks, "source"); // fail before the fit, naming the file
     }
     if (!args.targetRegion.empty()) {
-        options.targetRegion = parseVertexRanges(args.targetRegion, target.vertexCount());
+        options.targetRegion = namingInvalidInput(args.target + ": --target-region", [&] {
+            return parseVertexRanges(args.targetRegion, target.vertexCount());
+        });
         (void)landmarksInCut(targetLandmarks, cutToVertices(target, options.targetRegion).fromOriginal,
                              args.targetLandmarks); // fail before the fit, naming the file
     }
@@ -119,10 +126,8 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
     }
 
     const Stopwatch writing;
-    // Written beside --out and moved in once complete: a failed write leaves no rig without its shapes.
-    StagedOutput staged(args.out);
     const fs::path& out = staged.path();
-    fs::create_directories(out / "shapes");
+    fs::create_directory(out / "shapes"); // not _directories: a staging directory removed under us is an error
     progress.stage("write rig and shapes");
     writeRig(out / "rig.facsrig", result.rig);
     Mesh conformed = templateMesh;

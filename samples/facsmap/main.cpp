@@ -3,6 +3,7 @@
 
 #include "commands.hpp"
 #include "process_tuning.hpp"
+#include "stop_signals.hpp"
 
 #include "facsmap/core/error.hpp"
 
@@ -10,6 +11,7 @@
 #include <iostream>
 
 int main(int argc, char** argv) {
+    facsmap::cli::handleStopSignals(); // first: a stop from here on removes the partial outputs
     facsmap::cli::keepFreedMemory();
     facsmap::cli::singleThreadedBlas();
     CLI::App app{"facsmap: map facial expressions (FACS Action Units) from a captured face onto any other face\n"

@@ -2,13 +2,17 @@
 
 #include "facsmap/core/error.hpp"
 
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <charconv>
+#include <cstring>
 #include <optional>
 #include <string>
 #include <system_error>
@@ -107,12 +111,65 @@ std::size_t removeStalePartials(const std::filesystem::path& folder,
     return removed;
 }
 
-StagedOutput::StagedOutput(const std::filesystem::path& out) : out_(std::filesystem::absolute(out).lexically_normal()) {
-    namespace fs = std::filesystem;
-    if (!out_.has_filename()) {
-        out_ = out_.parent_path(); // "dir/" and "." name the directory itself
+OutputLock::OutputLock(const std::filesystem::path& out) {
+    file_ = out.parent_path() / ("." + out.filename().string() + ".lock");
+    // The lock file is removed on release, so a process may lock a file that was just unlinked: it holds the lock
+    // only when the path still names the file it locked (the usual flock + unlink pattern), else it tries again.
+    for (int attempt = 0; attempt < 100; ++attempt) {
+        const int fd = ::open(file_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        if (fd < 0) {
+            return; // a parent we cannot write to: no lock (the staging directory goes inside --out, see below)
+        }
+        if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+            const int cause = errno;
+            ::close(fd);
+            if (cause == EWOULDBLOCK) {
+                throw IoError(out, "another facsmap process is writing it (lock " + file_.string() +
+                                       "); wait for that one or choose another --out");
+            }
+            return; // a file system without flock: no lock
+        }
+        struct stat locked {};
+        struct stat named {};
+        if (::fstat(fd, &locked) == 0 && ::stat(file_.c_str(), &named) == 0 && locked.st_ino == named.st_ino &&
+            locked.st_dev == named.st_dev) {
+            fd_ = fd;
+            partial_.emplace(file_);
+            return;
+        }
+        ::close(fd);
     }
-    checkOutputDirectory(out_);
+}
+
+OutputLock::~OutputLock() {
+    if (fd_ >= 0) {
+        ::unlink(file_.c_str()); // while still locked: see the constructor
+        ::close(fd_);
+    }
+}
+
+namespace {
+
+// The absolute --out ("dir/" and "." name the directory itself), checked by checkOutputDirectory.
+std::filesystem::path checkedOutputPath(const std::filesystem::path& out) {
+    std::filesystem::path path = std::filesystem::absolute(out).lexically_normal();
+    if (!path.has_filename()) {
+        path = path.parent_path();
+    }
+    checkOutputDirectory(path);
+    return path;
+}
+
+} // namespace
+
+StagedOutput::StagedOutput(const std::filesystem::path& out) : out_(checkedOutputPath(out)), lock_(out_) {
+    namespace fs = std::filesystem;
+    // With the lock held, every staging directory of this --out is a killed run's (without one, on a file system
+    // without flock, it may be a live run's on another machine: left alone).
+    if (lock_.held()) {
+        const std::string outName = out_.filename().string();
+        removeStalePartials(out_.parent_path(), [&](const std::string& name) { return name == outName; });
+    }
     // Hidden, named by process and a per-process count: two runs never share one. Beside --out where its parent
     // lets us write (then --out is untouched until the commit), else inside --out.
     static std::atomic<unsigned> count{0};
@@ -133,6 +190,7 @@ StagedOutput::StagedOutput(const std::filesystem::path& out) : out_(std::filesys
     if (error) {
         throw IoError(staging_, "cannot create the staging directory for " + out.string() + ": " + error.message());
     }
+    partial_.emplace(staging_);
 }
 
 StagedOutput::~StagedOutput() {
@@ -142,6 +200,11 @@ StagedOutput::~StagedOutput() {
 }
 
 void StagedOutput::commit(const std::vector<std::string>& last) {
+    // Under the partial-output lock: an interrupt sees the staged results either all in place or all staged.
+    partial_->publish([&] { moveStagedIntoPlace(last); });
+}
+
+void StagedOutput::moveStagedIntoPlace(const std::vector<std::string>& last) {
     namespace fs = std::filesystem;
     // A new --out: the staging directory becomes it in one rename (all results appear at once, and a run of 10,000
     // small files does not pay 10,000 renames).

@@ -1,8 +1,11 @@
 #pragma once
 // The commands' --out directories.
 
+#include "facsmap/core/partial_outputs.hpp"
+
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,13 +25,36 @@ void checkOutputDirectory(const std::filesystem::path& directory);
 std::size_t removeStalePartials(const std::filesystem::path& folder,
                                 const std::function<bool(const std::string& name)>& owned = {});
 
+/// An exclusive lock on one output path among processes: flock on "<parent>/.<name>.lock". Where the parent cannot
+/// hold the lock file (not writable) there is no lock. Move-only; released (file removed) on destruction.
+class OutputLock {
+  public:
+    /// @throws IoError naming `out` when another process holds it.
+    explicit OutputLock(const std::filesystem::path& out);
+    ~OutputLock();
+    OutputLock(const OutputLock&) = delete;
+    OutputLock& operator=(const OutputLock&) = delete;
+    bool held() const noexcept { return fd_ >= 0; }
+
+  private:
+    int fd_ = -1;
+    std::filesystem::path file_;
+    std::optional<PartialOutput> partial_;
+};
+
 /// A command's results written beside --out first and moved in once all are complete, so a run that fails half way
 /// (a full disk, an interrupt, a bad frame) leaves --out as it was: no rig without its shapes. The staging directory
 /// is a hidden sibling of --out (same file system: the moves are renames). Files already in --out that this run does
-/// not write are kept; the ones it writes are replaced.
+/// not write are kept; the ones it writes are replaced. One process at a time writes an --out: the constructor takes
+/// an exclusive lock (flock on a hidden ".<name>.lock" beside it, removed again by the destructor; the system drops
+/// it when a process dies), and with the lock held it removes what killed runs of the same --out left. The staging
+/// directory and the lock file are registered as partial outputs (facsmap/core/partial_outputs.hpp), so an
+/// interrupted CLI removes them.
 class StagedOutput {
   public:
-    /// Creates the staging directory. @throws IoError when it cannot be made.
+    /// Takes the lock and creates the staging directory.
+    /// @throws IoError when another process writes the same --out ("another facsmap process is writing it") or the
+    ///         staging directory cannot be made.
     explicit StagedOutput(const std::filesystem::path& out);
     ~StagedOutput(); ///< removes the staging directory (and what a failed run left in it)
     StagedOutput(const StagedOutput&) = delete;
@@ -44,8 +70,12 @@ class StagedOutput {
     void commit(const std::vector<std::string>& last = {});
 
   private:
+    void moveStagedIntoPlace(const std::vector<std::string>& last);
+
     std::filesystem::path out_;
+    OutputLock lock_;
     std::filesystem::path staging_;
+    std::optional<PartialOutput> partial_;
 };
 
 } // namespace facsmap::cli

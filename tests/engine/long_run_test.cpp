@@ -1,0 +1,103 @@
+// Long runs (issue 21): 10,000 played frames and 1,000 rendered frames keep the process's memory flat. The slope of
+// the resident set between a warmed-up frame and the last one must stay under 1 KiB a frame; a leak of one small
+// allocation per frame (a descriptor set, a command buffer, a staging vector) shows as a steady climb. The figures
+// are printed for the note; the bound is a correctness property, not a speed.
+
+#include "vulkan_fixture.hpp"
+
+#include "facsmap/animation/recipe.hpp"
+#include "facsmap/fixtures/sampled_rig.hpp"
+#include "facsmap/fixtures/synthetic_face.hpp"
+#include "facsmap/playback/player.hpp"
+#include "facsmap/render/offscreen_renderer.hpp"
+#include "facsmap/rig/facs_table.hpp"
+#include "facsmap/rig/playback_rig.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <memory>
+
+namespace facsmap {
+namespace {
+
+using test::VulkanTest;
+
+// Resident bytes of this process (/proc/self/statm, second field, in pages).
+double residentBytes() {
+    std::ifstream statm("/proc/self/statm");
+    long long pages = 0;
+    long long resident = 0;
+    statm >> pages >> resident;
+    return static_cast<double>(resident) * static_cast<double>(::sysconf(_SC_PAGESIZE));
+}
+
+Rig sampledRig() {
+    SyntheticFaceOptions faceOptions;
+    faceOptions.resolution = 40;
+    const SyntheticFace face = makeSyntheticFace(faceOptions);
+    std::vector<Positions> deltas;
+    for (const Positions& shape : face.shapes) {
+        deltas.push_back(shape - face.neutral.positions);
+    }
+    SampledRigOptions options;
+    options.densePoints = 20'000;
+    return makeSampledRig(face.neutral, face.shapeNames, deltas, ictFacsTable(face.shapeNames), options);
+}
+
+// The resident set after `warmUp` calls of `frame` and after all `frames`; the slope per frame between them.
+template <typename Frame> double memorySlope(const char* what, std::size_t frames, std::size_t warmUp, Frame frame) {
+    double before = 0.0;
+    for (std::size_t k = 0; k < frames; ++k) {
+        if (k == warmUp) {
+            before = residentBytes();
+        }
+        frame(k);
+    }
+    const double after = residentBytes();
+    const double slope = (after - before) / static_cast<double>(frames - warmUp);
+    std::printf("%s: %zu frames, resident %.1f MiB after %zu, %.1f MiB at the end: %.1f bytes a frame\n", what, frames,
+                before / 1048576.0, warmUp, after / 1048576.0, slope);
+    return slope;
+}
+
+TEST_F(VulkanTest, TenThousandPlayedFramesKeepMemoryFlat) {
+    const PlaybackRig rig = buildPlaybackRig(sampledRig());
+    PlayerOptions options;
+    options.framesInFlight = 2;
+    options.readback = true;
+    Player player(ctx(), rig, options);
+    player.setRecipe(builtinRecipe("happiness"));
+    const double slope = memorySlope("playback", 10'000, 500, [&](std::size_t k) {
+        const PlayerFrame frame = player.submit(0.004 * static_cast<double>(k % 1000));
+        player.wait(frame);
+        (void)player.frameBytes(frame);
+    });
+    EXPECT_LT(slope, 1024.0);
+}
+
+TEST_F(VulkanTest, AThousandRenderedFramesKeepMemoryFlat) {
+    const Rig rig = sampledRig();
+    const PlaybackRig playback = buildPlaybackRig(rig);
+    Player player(ctx(), playback, PlayerOptions{});
+    player.setRecipe(builtinRecipe("surprise"));
+    RendererOptions options;
+    options.width = 64;
+    options.height = 64;
+    OffscreenRenderer renderer(ctx(), rig, options);
+    const Camera camera = renderer.camera();
+    const double slope = memorySlope("render", 1'000, 100, [&](std::size_t k) {
+        const vk::Semaphore ready = renderer.nextWaitSemaphore();
+        const PlayerFrame frame = player.submit(0.03 * static_cast<double>(k % 100), ready);
+        const RenderTicket ticket =
+            renderer.render(player.output(frame.slot).handle(), 0, player.format(), camera, ready);
+        (void)renderer.pixels(ticket);
+    });
+    EXPECT_LT(slope, 1024.0);
+}
+
+} // namespace
+} // namespace facsmap
