@@ -44,8 +44,8 @@ void waitForStop() {
         std::snprintf(name, sizeof name, "signal %d", signal);
     }
     char line[160];
-    const int length = std::snprintf(line, sizeof line, "\nfacsmap: stopped by %s; removed %zu partial output%s\n", name,
-                                     removed, removed == 1 ? "" : "s");
+    const int length = std::snprintf(line, sizeof line, "\nfacsmap: stopped by %s; removed %zu partial output%s\n",
+                                     name, removed, removed == 1 ? "" : "s");
     if (length > 0) {
         (void)!::write(STDERR_FILENO, line, static_cast<std::size_t>(length));
     }
