@@ -44,7 +44,9 @@ struct ConformArgs {
 };
 
 void runConform(const ConformArgs& args) {
-    checkOutputDirectory(args.out);
+    // Staged, and moved into --out once every file is written: a fit or a write that fails leaves --out as it was.
+    // Made first: it takes --out's lock, so a second conform into the same --out is refused before it fits.
+    StagedOutput staged(args.out);
     const Mesh templ = readMesh(args.templateMesh);
     const Landmarks templLm = readLandmarks(args.templateLandmarks);
     checkLandmarks(templLm, templ, args.templateLandmarks);
@@ -85,9 +87,6 @@ void runConform(const ConformArgs& args) {
         return conformTemplate(templ, templLm, target, targetLm, options, &progress);
     });
     noteUnmatchedLandmarks(result.report, args.targetLandmarks);
-    // Staged after the fit and moved into --out once every file is written: a fit or a write that fails leaves
-    // --out as it was.
-    StagedOutput staged(args.out);
     const std::filesystem::path& out = staged.path();
 
     Mesh conformed = templ;

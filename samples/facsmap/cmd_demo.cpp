@@ -114,7 +114,9 @@ Recipe demoRecipe() {
 }
 
 void runDemo(const DemoArgs& args) {
-    checkOutputDirectory(args.out);
+    // Written beside --out and moved in once complete (frames included): a failed run leaves --out as it was. Made
+    // first: it takes --out's lock.
+    StagedOutput staged(args.out);
     // Before the pipeline's seconds of work: a mistyped recipe fails at once.
     const Recipe recipe = args.recipe.empty() ? demoRecipe() : loadRecipe(args.recipe);
     TerminalProgress progress;
@@ -137,10 +139,8 @@ void runDemo(const DemoArgs& args) {
         runTransferPipeline(in.source, nullptr, in.target, in.targetLandmarks, in.options, &progress);
     const RegistrationReport& fit = result.targetConform.report;
 
-    // Written beside --out and moved in once complete (frames included): a failed run leaves --out as it was.
-    StagedOutput staged(args.out);
     const fs::path& out = staged.path();
-    fs::create_directories(out / "shapes");
+    fs::create_directory(out / "shapes");
     writeRig(out / "rig.facsrig", result.rig);
     Mesh shapeMesh = in.target;
     shapeMesh.normals = Positions();

@@ -7,6 +7,7 @@
 #  - two transfers into one --out at once: the second is refused with one line, the first completes whole
 #  - a full disk (a small tmpfs this test mounts): one line naming the file and "No space left on device"
 #  - a read-only --out parent (the tmpfs remounted read-only) and an --out parent removed during the run
+#  - no Vulkan driver that loads (VK_DRIVER_FILES naming none); SIGKILL of a batch, resumed
 # It mounts (needs root, as CI has) and unmounts exactly what it mounted.
 # Usage: faults_test.sh FACSMAP SOURCE_TREE WORK
 set -euo pipefail
@@ -179,6 +180,25 @@ rc=0
 wait "$pid" || rc=$?
 [[ $rc == 1 ]] && refusal "$work/gone.err" "gone/sub" ||
   fail "the vanished parent: exit $rc, $(tail -1 "$work/gone.err")"
+faults=$((faults + 1))
+
+# No Vulkan driver the loader can load: the render says what to install, and writes nothing.
+if VK_DRIVER_FILES=/nonexistent.json VK_ICD_FILENAMES=/nonexistent.json "$facsmap" "${render_args[@]}" \
+  --out "$work/no_driver" >/dev/null 2>"$work/driver.err"; then
+  fail "a render without a Vulkan driver succeeded"
+fi
+refusal "$work/driver.err" "no Vulkan driver found: install one (Debian: mesa-vulkan-drivers" ||
+  fail "the missing-driver message: $(tail -1 "$work/driver.err")"
+[[ ! -e "$work/no_driver" && -z "$(leftovers "$work/no_driver")" ]] || fail "a render without a driver left output"
+faults=$((faults + 1))
+
+# SIGKILL of a batch mid-target: the rerun removes what it left and gives the clean run's bytes.
+rm -rf "$work/batch_stop"
+killed_after KILL "$transfer_s" batch "$work/bin/manifest.json" --out "$work/batch_stop"
+"$facsmap" batch "$work/bin/manifest.json" --out "$work/batch_stop" >/dev/null 2>&1 || fail "the batch rerun after SIGKILL failed"
+diff <(tree_digest "$work/batch_clean") <(tree_digest "$work/batch_stop") >&2 || fail "the batch resumed after SIGKILL differs"
+[[ -z "$(find "$work/batch_stop" -name '.*partial-*' -o -name '*.tmp-*' -o -name '.*.lock')" ]] ||
+  fail "the resumed batch left partial outputs"
 faults=$((faults + 1))
 
 echo "faults: $faults injected ($killed of the 10 SIGKILLs hit a running process), every earlier output intact, every rerun whole" >&2

@@ -92,6 +92,18 @@ bool isIndex(const std::string& s) {
     return !s.empty() && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c) != 0; });
 }
 
+// The loader found no driver (ICD) that loads: say what to install, and which variable may be pointing elsewhere.
+std::string noDriverMessage() {
+    std::string message = "no Vulkan driver found: install one (Debian: mesa-vulkan-drivers, whose lavapipe runs "
+                          "Vulkan on the CPU, or the GPU vendor's driver)";
+    for (const char* variable : {"VK_DRIVER_FILES", "VK_ICD_FILENAMES"}) {
+        if (const char* value = std::getenv(variable); value != nullptr && *value != '\0') {
+            message += std::string("; ") + variable + "=" + value + " names the drivers to load";
+        }
+    }
+    return message;
+}
+
 } // namespace
 
 Context::Context(const ContextOptions& options) {
@@ -130,14 +142,18 @@ Context::Context(const ContextOptions& options) {
         if (validation) {
             instanceInfo.pNext = &messengerInfo;
         }
-        instance_ = vk::raii::Instance(*loader_, instanceInfo);
+        try {
+            instance_ = vk::raii::Instance(*loader_, instanceInfo);
+        } catch (const vk::IncompatibleDriverError&) {
+            throw VulkanError(noDriverMessage());
+        }
         if (validation) {
             messenger_ = vk::raii::DebugUtilsMessengerEXT(instance_, messengerInfo);
         }
 
         vk::raii::PhysicalDevices devices(instance_);
         if (devices.empty()) {
-            throw VulkanError("no Vulkan device found (is a driver such as mesa-vulkan-drivers installed?)");
+            throw VulkanError(noDriverMessage());
         }
         std::vector<std::string> names;
         std::vector<std::string> reasons(devices.size());
