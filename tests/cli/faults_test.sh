@@ -182,8 +182,9 @@ wait "$pid" || rc=$?
   fail "the vanished parent: exit $rc, $(tail -1 "$work/gone.err")"
 faults=$((faults + 1))
 
-# No Vulkan driver the loader can load: the render says what to install, and writes nothing.
-if VK_DRIVER_FILES=/nonexistent.json VK_ICD_FILENAMES=/nonexistent.json "$facsmap" "${render_args[@]}" \
+# No Vulkan driver the loader can load: the render says what to install, and writes nothing. (Without validation:
+# with it on, the loader's own complaints about the missing files come through the debug messenger first.)
+if env -u FACSMAP_VALIDATION VK_DRIVER_FILES=/nonexistent.json VK_ICD_FILENAMES=/nonexistent.json "$facsmap" "${render_args[@]}" \
   --out "$work/no_driver" >/dev/null 2>"$work/driver.err"; then
   fail "a render without a Vulkan driver succeeded"
 fi
