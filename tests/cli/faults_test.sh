@@ -61,9 +61,12 @@ killed_after() {
 }
 
 # The reference outputs, and how long each run takes.
-start=$(date +%s.%N)
 "$facsmap" "${transfer_args[@]}" --out "$work/good" >/dev/null 2>&1 || fail "the reference transfer failed"
+# Timed warm (the first run reads the source from a cold cache): the signals below are sent at fractions of this.
+start=$(date +%s.%N)
+"$facsmap" "${transfer_args[@]}" --out "$work/good_again" >/dev/null 2>&1 || fail "the second reference transfer failed"
 transfer_s=$(calc "$(date +%s.%N) - $start")
+rm -rf "$work/good_again"
 good="$(digest "$work/good")" good_results="$(results "$work/good")"
 start=$(date +%s.%N)
 "$facsmap" "${render_args[@]}" --out "$work/frames" >/dev/null 2>&1 || fail "the reference render failed"
@@ -103,7 +106,7 @@ done
 # SIGTERM and SIGINT: exit 128 + signal, one line saying so, nothing partial left, the earlier output untouched.
 for signal in TERM INT; do
   expected=$([[ $signal == TERM ]] && echo 143 || echo 130)
-  for part in 2 4; do
+  for part in 1 3; do
     cp -a "$work/good" "$work/stop"
     d=$(calc "$transfer_s * $part / 6")
     killed_after "$signal" "$d" "${transfer_args[@]}" --out "$work/stop"
@@ -114,7 +117,7 @@ for signal in TERM INT; do
     rm -rf "$work/stop"
     faults=$((faults + 1))
   done
-  killed_after "$signal" "$(calc "$render_s / 2")" "${render_args[@]}" --out "$work/stop_r"
+  killed_after "$signal" "$(calc "$render_s / 3")" "${render_args[@]}" --out "$work/stop_r"
   [[ $rc == "$expected" && ! -e "$work/stop_r" && -z "$(leftovers "$work/stop_r")" ]] ||
     fail "SIG$signal of a render into a new --out: exit $rc, left: $(ls -A "$work")"
   faults=$((faults + 1))
