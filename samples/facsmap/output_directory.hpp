@@ -26,7 +26,8 @@ std::size_t removeStalePartials(const std::filesystem::path& folder,
                                 const std::function<bool(const std::string& name)>& owned = {});
 
 /// An exclusive lock on one output path among processes: flock on "<parent>/.<name>.lock". Where the parent cannot
-/// hold the lock file (not writable) there is no lock. Move-only; released (file removed) on destruction.
+/// hold the lock file (not writable) there is no lock. Neither copied nor moved; released (file removed) on
+/// destruction.
 class OutputLock {
   public:
     /// @throws IoError naming `out` when another process holds it.

@@ -5,10 +5,10 @@
 namespace facsmap {
 namespace {
 
+// Both compressed (factor() compresses a copy of an uncompressed candidate; the kept one always is).
 bool sameMatrix(const Eigen::SparseMatrix<double>& kept, const Eigen::SparseMatrix<double>& matrix) {
-    if (kept.rows() != matrix.rows() || kept.cols() != matrix.cols() || kept.nonZeros() != matrix.nonZeros() ||
-        !matrix.isCompressed()) {
-        return false; // an uncompressed matrix is compared after compressing a copy, in factor()
+    if (kept.rows() != matrix.rows() || kept.cols() != matrix.cols() || kept.nonZeros() != matrix.nonZeros()) {
+        return false;
     }
     const auto outer = static_cast<std::size_t>(kept.outerSize()) + 1;
     const auto nonZeros = static_cast<std::size_t>(kept.nonZeros());
