@@ -433,12 +433,18 @@ Mesh readPly(const std::filesystem::path& file) {
                     mesh.faces.add(polygon);
                 }
             }
-        } else {
+        } else if (!element.properties.empty()) {
+            // Every item of an element with a property takes at least one byte: a larger count is a corrupt header,
+            // refused before billions of items are skipped one by one (fuzz_ply found such a header).
+            if (element.count > bytes.size()) {
+                throw IoError::atLine(file, element.headerLine,
+                                      "element '" + element.name + "' count exceeds what the file can hold");
+            }
             for (std::size_t i = 0; i < element.count; ++i) {
                 reader.markItem();
                 skipItem(reader, element);
             }
-        }
+        } // an element without properties takes no bytes: nothing to skip, whatever its count
     }
     return mesh;
 }
