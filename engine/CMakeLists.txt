@@ -2,7 +2,7 @@
 # (the Player), render (camera, offscreen renderer), and baselines (the blend, dense-morph and stream-copy kernels the
 # benchmarks measure the Player against). Each uses core, rig and animation of the CPU side, nothing else of it.
 facsmap_module(gpu
-  SOURCES gpu/src/vulkan_error.cpp gpu/src/context.cpp gpu/src/command.cpp gpu/src/frame_ring.cpp gpu/src/buffer.cpp
+  SOURCES gpu/src/vulkan_error.cpp gpu/src/context.cpp gpu/src/device_memory.cpp gpu/src/command.cpp gpu/src/frame_ring.cpp gpu/src/buffer.cpp
           gpu/src/compute_pipeline.cpp gpu/src/gpu_timer.cpp
   PUBLIC facsmap::core Vulkan::Vulkan
   PRIVATE Threads::Threads)

@@ -1,7 +1,6 @@
 # The facsmap CLI. Each subcommand lives in its own cmd_<name>.cpp and registers itself in main.cpp.
 add_executable(facsmap
   facsmap/main.cpp
-  facsmap/process_tuning.cpp
   facsmap/terminal_progress.cpp
   facsmap/fit_messages.cpp
   facsmap/output_directory.cpp

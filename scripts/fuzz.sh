@@ -6,6 +6,7 @@
 # the input that caused it: fix the bug, then keep that input under tests/fuzz/regressions/<target>/ (the plain
 # build replays it in ctest as fuzz_replay_<target>).
 # Usage: scripts/fuzz.sh [BUILD_DIR [SECONDS_PER_TARGET [TARGET...]]]   (default build-fuzz, 60 s, every target)
+# FACSMAP_FUZZ_RUNS=N runs each target for N executions instead of a time (the 10-million campaign outside CI).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$here/build-fuzz}"
@@ -34,9 +35,15 @@ for t in "${targets[@]}"; do
     [[ -d "$here/tests/fuzz/$extra/$t" ]] && inputs+=("$here/tests/fuzz/$extra/$t")
   done
   log="$build/fuzz-$t.log"
-  echo "fuzz $t: ${seconds} s" >&2
+  if [[ -n "${FACSMAP_FUZZ_RUNS:-}" ]]; then
+    bound=(-runs="$FACSMAP_FUZZ_RUNS")
+    echo "fuzz $t: $FACSMAP_FUZZ_RUNS executions" >&2
+  else
+    bound=(-max_total_time="$seconds")
+    echo "fuzz $t: ${seconds} s" >&2
+  fi
   # A fixed libFuzzer seed (FACSMAP_FUZZ_SEED, default 1) so that a CI failure can be rerun; 0 takes the time.
-  if ! "$build/tests/fuzz/fuzz_$t" -seed="${FACSMAP_FUZZ_SEED:-1}" -max_total_time="$seconds" -timeout=10 \
+  if ! "$build/tests/fuzz/fuzz_$t" -seed="${FACSMAP_FUZZ_SEED:-1}" "${bound[@]}" -timeout=10 \
     -rss_limit_mb=2048 -max_len=65536 \
     -print_final_stats=1 -artifact_prefix="$artifacts/" "$corpus" "${inputs[@]}" >"$log" 2>&1; then
     grep -E "ERROR|SUMMARY|Test unit written|==[0-9]+==" "$log" | head -20 >&2

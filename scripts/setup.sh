@@ -22,6 +22,8 @@ packages=(
   python3
   # The fuzz stage of scripts/test.sh (scripts/fuzz.sh): clang with libFuzzer and the sanitizer runtimes.
   clang libclang-rt-dev
+  # `facsmap render --mp4` and its test (ffprobe decodes the video).
+  ffmpeg
 )
 missing=()
 # Node.js + npm run the Khronos glTF Validator in the tests; a machine may already have them from elsewhere.

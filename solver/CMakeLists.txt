@@ -6,9 +6,9 @@
 facsmap_module(core
   SOURCES core/src/error.cpp core/src/mesh.cpp core/src/mesh_topology.cpp core/src/vertex_region.cpp
           core/src/landmarks.cpp core/src/atomic_file.cpp core/src/checksum.cpp
-          core/src/partial_outputs.cpp
+          core/src/partial_outputs.cpp core/src/process_settings.cpp
   PUBLIC Eigen3::Eigen
-  PRIVATE Threads::Threads)
+  PRIVATE Threads::Threads ${CMAKE_DL_LIBS})
 facsmap_module(geometry
   SOURCES geometry/src/discrete_geometry.cpp geometry/src/point_normals.cpp geometry/src/surface_query.cpp
           geometry/src/mesh_quality.cpp
@@ -49,7 +49,7 @@ facsmap_module(rig
   PUBLIC facsmap::binding facsmap::animation
   PRIVATE Threads::Threads)
 facsmap_module(pipeline
-  SOURCES pipeline/src/transfer_pipeline.cpp
+  SOURCES pipeline/src/transfer_pipeline.cpp pipeline/src/result_checks.cpp
   PUBLIC facsmap::registration facsmap::transfer facsmap::rig
   PRIVATE Threads::Threads)
 facsmap_module(imaging

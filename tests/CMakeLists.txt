@@ -21,7 +21,8 @@ function(facsmap_add_test name)
 endfunction()
 
 facsmap_add_test(solver_mesh_tests solver/mesh_test.cpp)
-facsmap_add_test(solver_transfer_tests solver/geometry_solver_test.cpp solver/transfer_test.cpp solver/binding_rig_test.cpp)
+facsmap_add_test(solver_transfer_tests solver/geometry_solver_test.cpp solver/transfer_test.cpp solver/binding_rig_test.cpp
+                 solver/result_checks_test.cpp)
 facsmap_add_test(solver_io_tests solver/obj_io_test.cpp solver/ply_io_test.cpp solver/landmarks_test.cpp
                  solver/mesh_topology_test.cpp solver/atomic_file_test.cpp solver/mesh_data_test.cpp)
 facsmap_add_test(solver_parallel_tests solver/parallel_for_test.cpp solver/delta_smoothing_test.cpp
@@ -31,6 +32,7 @@ target_include_directories(solver_parallel_tests PRIVATE ${PROJECT_SOURCE_DIR}/s
 facsmap_add_test(solver_animation_tests solver/curve_test.cpp solver/recipe_test.cpp
                  solver/synthetic_face_test.cpp solver/stimuli_test.cpp)
 facsmap_add_test(solver_batch_tests solver/batch_test.cpp)
+facsmap_add_test(solver_long_run_tests solver/transfer_long_run_test.cpp)
 facsmap_add_test(solver_registration_tests solver/registration_test.cpp solver/registration_data_test.cpp)
 target_compile_definitions(solver_registration_tests PRIVATE FACSMAP_REGISTRATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # They test private steps of the nonrigid registration too.
@@ -75,6 +77,25 @@ if(FACSMAP_BUILD_ENGINE)
   target_precompile_headers(engine_long_run_tests PRIVATE <vulkan/vulkan_raii.hpp>)
   facsmap_add_test(engine_render_tests engine/render_test.cpp ENGINE)
   target_precompile_headers(engine_render_tests PRIVATE <vulkan/vulkan_raii.hpp>)
+  # VK_LAYER_FACSMAP_fault (engine/fault_layer): out of device memory and a lost device, injected between facsmap and
+  # the real driver for engine_gpu_fault_tests and cli_faults. Not sanitized: the loader dlopens it.
+  set(FACSMAP_FAULT_LAYER_DIR ${CMAKE_CURRENT_BINARY_DIR}/fault_layer)
+  add_library(facsmap_fault_layer MODULE engine/fault_layer/fault_layer.cpp)
+  target_link_libraries(facsmap_fault_layer PRIVATE Vulkan::Headers facsmap_warnings)
+  target_compile_features(facsmap_fault_layer PRIVATE cxx_std_20)
+  set_target_properties(facsmap_fault_layer PROPERTIES OUTPUT_NAME VkLayer_facsmap_fault
+                        LIBRARY_OUTPUT_DIRECTORY ${FACSMAP_FAULT_LAYER_DIR})
+  set(FAULT_LAYER_LIBRARY ./$<TARGET_FILE_NAME:facsmap_fault_layer>)
+  file(READ ${CMAKE_CURRENT_SOURCE_DIR}/engine/fault_layer/VkLayer_facsmap_fault.json.in fault_manifest)
+  string(REPLACE "@FAULT_LAYER_LIBRARY@" "${FAULT_LAYER_LIBRARY}" fault_manifest "${fault_manifest}")
+  file(GENERATE OUTPUT ${FACSMAP_FAULT_LAYER_DIR}/VkLayer_facsmap_fault.json CONTENT "${fault_manifest}")
+  add_executable(engine_gpu_fault_tests engine/gpu_fault_test.cpp)
+  target_link_libraries(engine_gpu_fault_tests PRIVATE facsmap::engine facsmap::fixtures facsmap_test_common
+                        GTest::gtest GTest::gtest_main facsmap_warnings facsmap_sanitizers)
+  target_precompile_headers(engine_gpu_fault_tests PRIVATE <vulkan/vulkan_raii.hpp>)
+  target_compile_definitions(engine_gpu_fault_tests PRIVATE FACSMAP_FAULT_LAYER_DIR="${FACSMAP_FAULT_LAYER_DIR}")
+  add_dependencies(engine_gpu_fault_tests facsmap_fault_layer)
+  gtest_discover_tests(engine_gpu_fault_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()
 # CLI smoke test of `facsmap render` (demo rig, tiny frames, a contact sheet).
 if(TARGET facsmap)
@@ -103,7 +124,7 @@ if(TARGET facsmap)
   # parent) on transfer, render and batch: earlier outputs intact, nothing partial left, reruns whole.
   add_test(NAME cli_faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/faults_test.sh $<TARGET_FILE:facsmap>
                                    ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_faults)
-  set_tests_properties(cli_faults PROPERTIES TIMEOUT 900)
+  set_tests_properties(cli_faults PROPERTIES TIMEOUT 900 ENVIRONMENT "FACSMAP_FAULT_LAYER_DIR=${FACSMAP_FAULT_LAYER_DIR}")
   # Every entry of the refusal catalogue docs/refusals.md: exit 1, one matching line, nothing written.
   add_test(NAME cli_refusals COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/refusals_test.sh $<TARGET_FILE:facsmap>
                                      ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli_refusals)

@@ -16,6 +16,7 @@
 #include "facsmap/rig/rig_file.hpp"
 
 #include <filesystem>
+#include <optional>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -39,6 +40,12 @@ void runAnimate(const AnimateArgs& args) {
     const std::filesystem::path out = args.out;
     const bool glbFile = args.format == "glb" && out.extension() == ".glb";
     checkOutputDirectory(glbFile ? out.parent_path() : out);
+    // Frames are staged beside --out and moved in once every frame is written: a failure half way leaves --out as it
+    // was. Locked before the rig is read, so a second writer of the same --out is refused at once.
+    std::optional<StagedOutput> staged;
+    if (args.format != "glb") {
+        staged.emplace(args.out);
+    }
     TerminalProgress progress;
     progress.stage("loading rig");
     const Rig rig = readRig(args.rig);
@@ -61,10 +68,8 @@ void runAnimate(const AnimateArgs& args) {
     PlayToFilesOptions options;
     options.fps = args.fps;
     options.extension = "." + args.format;
-    // Staged beside --out and moved in once every frame is written: a failure half way leaves --out as it was.
-    StagedOutput staged(args.out);
-    const PlayToFilesResult result = playToFiles(rig, recipe, staged.path(), options, &progress);
-    staged.commit();
+    const PlayToFilesResult result = playToFiles(rig, recipe, staged->path(), options, &progress);
+    staged->commit();
     std::cout << "wrote " << result.frames << " frames of " << rig.target.vertexCount() << " vertices to " << args.out
               << " (" << result.gpuMillisecondsMedian << " ms GPU per frame on " << result.device << ")\n";
 }

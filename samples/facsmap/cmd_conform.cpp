@@ -11,6 +11,7 @@
 #include "terminal_progress.hpp"
 
 #include "facsmap/registration/conform.hpp"
+#include "facsmap/core/atomic_file.hpp"
 #include "facsmap/core/error.hpp"
 #include "facsmap/imaging/error_image.hpp"
 #include "facsmap/imaging/image_io.hpp"
@@ -87,13 +88,19 @@ void runConform(const ConformArgs& args) {
         return conformTemplate(templ, templLm, target, targetLm, options, &progress);
     });
     noteUnmatchedLandmarks(result.report, args.targetLandmarks);
+    const std::vector<ResultWarning> warnings = checkFit(result.report, "the target");
+    printWarnings(warnings, args.out);
     const std::filesystem::path& out = staged.path();
 
     Mesh conformed = templ;
     conformed.positions = result.positions;
     conformed.normals = Positions(); // stale after the fit
     writeMesh(out / "conformed.obj", conformed);
-    writeReportJson(out / "report.json", result.report);
+    nlohmann::json report = nlohmann::json::parse(reportToJson(result.report));
+    report["warnings"] = warningsJson(warnings);
+    const std::string reportText = report.dump(2) + "\n";
+    writeFileAtomically(
+        out / "report.json", [&](std::ostream& os) { os << reportText; }, false);
     // The error mesh is the region only: outside it there is no fit to colour.
     std::vector<std::uint32_t> region = options.region;
     if (region.empty()) {

@@ -1,17 +1,21 @@
-// facsmap demo [--out DIR] [--data DIR] [--recipe NAME|FILE] [--fps N]
+// facsmap demo [--out DIR] [--data DIR] [--recipe NAME|FILE] [--fps N] [--size WxH] [--frames obj|none]
 // The main job, end to end: a source face with AU peak frames, a different target face, conform -> deviation
-// transfer -> binding -> rig -> GPU playback of an expression sequence written as mesh frames.
+// transfer -> binding -> rig -> GPU playback and rendering of an expression sequence. It ends with what a person looks
+// at: contact_sheet.png (the six basic emotions at their peaks), demo.mp4 (the sequence; PNG frames in video/ when
+// ffmpeg is absent) and demo.glb (the rig with the sequence, for any glTF viewer); mesh frames only with --frames obj.
 // With no data it runs on the built-in SYNTHETIC faces (procedural, not measured from anyone), so it works on a
 // fresh machine; with --data it uses ICT-FaceKit as the source and the Lee Perry-Smith head scan as the target.
 
 #include "commands.hpp"
 #include "output_directory.hpp"
 #include "play_to_files.hpp"
+#include "render_command.hpp"
 #include "source_loading.hpp"
 #include "terminal_progress.hpp"
 
 #include "facsmap/core/atomic_file.hpp"
 #include "facsmap/core/error.hpp"
+#include "facsmap/export/gltf_export.hpp"
 #include "facsmap/io/landmarks_json.hpp"
 #include "facsmap/io/mesh_io.hpp"
 #include "facsmap/rig/rig_file.hpp"
@@ -41,6 +45,8 @@ struct DemoArgs {
     std::string data;
     std::string recipe;
     double fps = 30.0;
+    std::string size = "384x384";
+    std::string frames = "none";
 };
 
 struct DemoInputs {
@@ -114,6 +120,9 @@ Recipe demoRecipe() {
 }
 
 void runDemo(const DemoArgs& args) {
+    if (args.frames != "obj" && args.frames != "none") {
+        throw InvalidInput("--frames " + args.frames + ": expected obj or none");
+    }
     // Written beside --out and moved in once complete (frames included): a failed run leaves --out as it was. Made
     // first: it takes --out's lock.
     StagedOutput staged(args.out);
@@ -152,9 +161,46 @@ void runDemo(const DemoArgs& args) {
     }
     progress.done();
 
-    PlayToFilesOptions playOptions;
-    playOptions.fps = args.fps;
-    const PlayToFilesResult played = playToFiles(result.rig, recipe, out / "frames", playOptions, &progress);
+    // What a person looks at, rendered from the rig just written (the render command's own code).
+    const std::string rigFile = (out / "rig.facsrig").string();
+    const std::string recipeFile = (out / "recipe.json").string();
+    writeFileAtomically(
+        recipeFile, [&](std::ostream& os) { os << recipeToJson(recipe) << "\n"; }, false);
+    RenderArgs sheet;
+    sheet.rig = rigFile;
+    sheet.recipe = "happiness,sadness,surprise,fear,anger,disgust";
+    sheet.out = out.string();
+    sheet.size = "256x256";
+    sheet.columns = 3;
+    sheet.contactSheet = true;
+    sheet.quiet = true;
+    renderContactSheet(sheet);
+    RenderArgs video;
+    video.rig = rigFile;
+    video.recipe = recipeFile;
+    video.out = (out / "video").string();
+    video.size = args.size;
+    video.fps = args.fps;
+    video.mp4 = !ffmpegOnPath().empty();
+    video.quiet = true;
+    renderAnimation(video);
+    if (video.mp4) {
+        // The video replaces its PNG frames.
+        fs::rename(out / "video" / (recipe.name + ".mp4"), out / "demo.mp4");
+        fs::remove_all(out / "video");
+    }
+    GltfExportOptions gltf;
+    gltf.fps = args.fps;
+    progress.stage("export glTF");
+    (void)exportGltf(out / "demo.glb", result.rig, &recipe, gltf);
+    progress.done();
+
+    PlayToFilesResult played;
+    if (args.frames == "obj") {
+        PlayToFilesOptions playOptions;
+        playOptions.fps = args.fps;
+        played = playToFiles(result.rig, recipe, out / "frames", playOptions, &progress);
+    }
 
     nlohmann::json summary = {{"description", in.description},
                               {"fit_rms", fit.distance.rms},
@@ -167,9 +213,16 @@ void runDemo(const DemoArgs& args) {
                                 {"transfer", result.seconds.transfer},
                                 {"bind", result.seconds.bind}}},
                               {"recipe", recipe.name},
-                              {"frames", played.frames},
-                              {"gpu_ms_per_frame", played.gpuMillisecondsMedian},
-                              {"device", played.device}};
+                              {"outputs",
+                               {{"contact_sheet", "contact_sheet.png"},
+                                {"video", video.mp4 ? "demo.mp4" : "video/"},
+                                {"gltf", "demo.glb"},
+                                {"mesh_frames", args.frames == "obj" ? "frames/" : ""}}}};
+    if (args.frames == "obj") {
+        summary["frames"] = played.frames;
+        summary["gpu_ms_per_frame"] = played.gpuMillisecondsMedian;
+        summary["device"] = played.device;
+    }
     const std::string text = summary.dump(2) + "\n";
     writeFileAtomically(
         out / "demo.json", [&](std::ostream& os) { os << text; }, false);
@@ -179,9 +232,16 @@ void runDemo(const DemoArgs& args) {
                 in.targetLandmarks.units.c_str(), static_cast<std::size_t>(fit.triangles.flipped));
     std::printf("  transfer: %zu shapes, factor %.3f s, all shapes %.3f s; bind %.3f s\n", result.rig.shapeNames.size(),
                 result.seconds.factor, result.seconds.transfer, result.seconds.bind);
-    std::printf("  animation '%s': %zu frames at %.0f fps, %.3f ms GPU per frame on %s\n", recipe.name.c_str(),
-                played.frames, args.fps, played.gpuMillisecondsMedian, played.device.c_str());
-    std::printf("  wrote %s/{rig.facsrig, shapes/, frames/, demo.json}\n", args.out.c_str());
+    if (args.frames == "obj") {
+        std::printf("  mesh frames '%s': %zu frames at %.0f fps, %.3f ms GPU per frame on %s\n", recipe.name.c_str(),
+                    played.frames, args.fps, played.gpuMillisecondsMedian, played.device.c_str());
+    }
+    const fs::path shown(args.out);
+    std::printf("  look at: %s (the six emotions), %s (the sequence), %s (any glTF viewer)\n",
+                (shown / "contact_sheet.png").c_str(), (video.mp4 ? shown / "demo.mp4" : shown / "video").c_str(),
+                (shown / "demo.glb").c_str());
+    std::printf("  also wrote %s/{rig.facsrig, shapes/, recipe.json, demo.json%s}\n", args.out.c_str(),
+                args.frames == "obj" ? ", frames/" : "");
 }
 
 } // namespace
@@ -193,7 +253,10 @@ void addDemoCommand(CLI::App& app) {
     sub->add_option("--out", args->out, "Output directory")->capture_default_str();
     sub->add_option("--data", args->data, "Shared data directory (ICT-FaceKit source, Lee Perry-Smith target)");
     sub->add_option("--recipe", args->recipe, "Built-in expression name or recipe JSON (default: all six in turn)");
-    sub->add_option("--fps", args->fps, "Frames per second of the written animation")->capture_default_str();
+    sub->add_option("--fps", args->fps, "Frames per second of the video and the glTF animation")->capture_default_str();
+    sub->add_option("--size", args->size, "WIDTHxHEIGHT of the video")->capture_default_str();
+    sub->add_option("--frames", args->frames, "also write the animation as mesh frames: obj, or none")
+        ->capture_default_str();
     sub->callback([args] { runDemo(*args); });
 }
 

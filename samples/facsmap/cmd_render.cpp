@@ -417,14 +417,15 @@ void renderAnimation(const RenderArgs& args) {
     }
     staged.commit();
     std::sort(drawMs.begin(), drawMs.end());
+    if (args.quiet) {
+        return;
+    }
     std::cout << "wrote " << times.size() << " frames (" << width << "x" << height << ") to " << args.out << " ("
               << drawMs[drawMs.size() / 2] << " ms GPU draw per frame on " << scene->context.deviceName() << ")\n";
     if (args.mp4) {
         std::cout << "wrote " << (fs::path(args.out) / (recipe.name + ".mp4")).string() << "\n";
     }
 }
-
-namespace {
 
 void renderContactSheet(const RenderArgs& args) {
     const auto [width, height] =
@@ -502,11 +503,14 @@ void renderContactSheet(const RenderArgs& args) {
     const fs::path out(args.out);
     fs::create_directories(out);
     writePng(out / "contact_sheet.png", sheet);
+    if (args.quiet) {
+        return;
+    }
     std::cout << "wrote " << (out / "contact_sheet.png").string() << " (" << images.size() << " tiles of " << width
               << "x" << height << ", " << sheet.width() << "x" << sheet.height() << ")\n";
 }
 
-} // namespace
+std::string ffmpegOnPath() { return findOnPath("ffmpeg").string(); }
 
 void addRenderCommand(CLI::App& app) {
     auto args = std::make_shared<RenderArgs>();

@@ -160,12 +160,13 @@ void runStimuli(const StimuliArgs& args) {
     if (args.first > UINT64_MAX - args.count) {
         throw InvalidInput("--first: the trial numbers would overflow");
     }
-    const StimulusSpec spec = specFrom(args);
     checkOutputDirectory(args.out);
     const Stopwatch clock;
     // Every file goes into the staging folder with plain writes; the folder's move into --out is what makes them
-    // appear all at once (one atomic rename per file there would cost more than generating the trial).
+    // appear all at once (one atomic rename per file there would cost more than generating the trial). Locked
+    // before the rig is read, so a second writer of the same --out is refused at once.
     StagedOutput staged(args.out);
+    const StimulusSpec spec = specFrom(args);
     TerminalProgress progress;
     progress.stage("stimuli " + std::to_string(args.first) + ".." + std::to_string(args.first + args.count - 1) +
                    " of seed " + std::to_string(args.seed));

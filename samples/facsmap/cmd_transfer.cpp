@@ -24,6 +24,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <memory>
 
@@ -124,6 +125,8 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
     if (result.sourceConform) {
         noteUnmatchedLandmarks(result.sourceConform->report, args.sourceLandmarks);
     }
+    const std::vector<ResultWarning> warnings = checkTransfer(result);
+    printWarnings(warnings, args.out);
 
     const Stopwatch writing;
     const fs::path& out = staged.path();
@@ -162,6 +165,9 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
     report["action_units"] = aus;
     report["anchors"] = result.anchorCount;
     report["solve_residual"] = result.solveResidual;
+    report["solve_pivot_ratio"] =
+        std::isfinite(result.solvePivotRatio) ? nlohmann::json(result.solvePivotRatio) : nlohmann::json(nullptr);
+    report["warnings"] = warningsJson(warnings);
     report["seconds"] = timingsJson(result.seconds, readSeconds, writeSeconds);
     report["conform_target"] = nlohmann::json::parse(reportToJson(result.targetConform.report));
     if (result.sourceConform) {

@@ -17,4 +17,18 @@ void noteUnmatchedLandmarks(const RegistrationReport& report, const std::string&
               << " in common\n";
 }
 
+void printWarnings(const std::vector<ResultWarning>& warnings, const std::string& output) {
+    for (const ResultWarning& w : warnings) {
+        std::cerr << "facsmap: warning: " << output << ": " << w.message << " [" << w.code << "]\n";
+    }
+}
+
+nlohmann::json warningsJson(const std::vector<ResultWarning>& warnings) {
+    nlohmann::json list = nlohmann::json::array();
+    for (const ResultWarning& w : warnings) {
+        list.push_back({{"code", w.code}, {"message", w.message}});
+    }
+    return list;
+}
+
 } // namespace facsmap::cli

@@ -2,18 +2,19 @@
 // This is the one place where errors are caught: one line on stderr, non-zero exit, no partial output.
 
 #include "commands.hpp"
-#include "process_tuning.hpp"
 #include "stop_signals.hpp"
 
 #include "facsmap/core/error.hpp"
+#include "facsmap/core/process_settings.hpp"
 
 #include <filesystem>
 #include <iostream>
 
 int main(int argc, char** argv) {
     facsmap::cli::handleStopSignals(); // first: a stop from here on removes the partial outputs
-    facsmap::cli::keepFreedMemory();
-    facsmap::cli::singleThreadedBlas();
+    // The CLI owns its process: both opt-in settings of the library (facsmap/core/process_settings.hpp).
+    facsmap::keepFreedMemory();
+    (void)facsmap::singleThreadedBlas();
     CLI::App app{"facsmap: map facial expressions (FACS Action Units) from a captured face onto any other face\n"
                  "and animate them in real time with Vulkan compute."};
     app.require_subcommand(1);

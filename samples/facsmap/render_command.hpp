@@ -23,9 +23,16 @@ struct RenderArgs {
     double at = -1.0;
     bool contactSheet = false;
     std::string framing = "face";
+    /// No "wrote ..." lines on stdout (the demo renders into its staging folder and says where things are itself).
+    bool quiet = false;
 };
 
 /// Renders args.recipe on args.rig into args.out/frame_*.png (staged: --out changes only when every frame is written).
 void renderAnimation(const RenderArgs& args);
+/// Renders one tile per recipe of args.recipe (comma-separated; empty: the neutral and every AU at its peak) into
+/// args.out/contact_sheet.png (written atomically).
+void renderContactSheet(const RenderArgs& args);
+/// The ffmpeg on PATH, or an empty path.
+std::string ffmpegOnPath();
 
 } // namespace facsmap::cli

@@ -8,6 +8,7 @@
 #  - a full disk (a small tmpfs this test mounts): one line naming the file and "No space left on device"
 #  - a read-only --out parent (the tmpfs remounted read-only) and an --out parent removed during the run
 #  - no Vulkan driver that loads (VK_DRIVER_FILES naming none); SIGKILL of a batch, resumed
+#  - a device heap too small for the rig and a device lost mid-render (VK_LAYER_FACSMAP_fault)
 # It mounts (needs root, as CI has) and unmounts exactly what it mounted.
 # Usage: faults_test.sh FACSMAP SOURCE_TREE WORK
 set -euo pipefail
@@ -196,7 +197,29 @@ refusal "$work/driver.err" "no Vulkan driver found: install one (Debian: mesa-vu
 [[ ! -e "$work/no_driver" && -z "$(leftovers "$work/no_driver")" ]] || fail "a render without a driver left output"
 faults=$((faults + 1))
 
-# SIGKILL of a batch mid-target: the rerun removes what it left and gives the clean run's bytes.
+# GPU faults injected by VK_LAYER_FACSMAP_fault (tests/engine/fault_layer) between facsmap and lavapipe: a device
+# heap too small for the rig, and the device lost during the render. One line each, naming the sizes or the loss;
+# the earlier frames untouched, nothing partial left. (Without validation, as above: the loader reports the added
+# layer through the debug messenger.)
+layer_dir="${FACSMAP_FAULT_LAYER_DIR:?the folder of the fault layer, which ctest sets}"
+[[ -f "$layer_dir/VkLayer_facsmap_fault.json" ]] || fail "the fault layer is not built in $layer_dir"
+gpu_fault() {
+  local name="$1" setting="$2" expected="$3"
+  cp -a "$work/frames" "$work/$name"
+  if env -u FACSMAP_VALIDATION VK_ADD_LAYER_PATH="$layer_dir" VK_INSTANCE_LAYERS=VK_LAYER_FACSMAP_fault "$setting" \
+    "$facsmap" "${render_args[@]}" --out "$work/$name" >/dev/null 2>"$work/$name.err"; then
+    fail "a render under $setting succeeded"
+  fi
+  refusal "$work/$name.err" "$expected" || fail "$setting: $(tail -1 "$work/$name.err")"
+  [[ "$(digest "$work/$name")" == "$frames" && -z "$(leftovers "$work/$name")" ]] ||
+    fail "$setting changed the earlier frames or left partial output"
+  faults=$((faults + 1))
+}
+gpu_fault gpu_memory FACSMAP_FAULT_DEVICE_MEMORY_BYTES=262144 \
+  "the player of a rig of .* does not fit: out of device memory: .*heap holds 256.0 KiB"
+gpu_fault gpu_lost FACSMAP_FAULT_LOSE_DEVICE_AFTER_SUBMITS=30 "the Vulkan device was lost while submitting a frame"
+
+
 rm -rf "$work/batch_stop"
 killed_after KILL "$transfer_s" batch "$work/bin/manifest.json" --out "$work/batch_stop"
 "$facsmap" batch "$work/bin/manifest.json" --out "$work/batch_stop" >/dev/null 2>&1 || fail "the batch rerun after SIGKILL failed"

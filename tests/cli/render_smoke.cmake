@@ -49,6 +49,24 @@ file(GLOB temporaries "${WORK}/frames/*.tmp-*" "${WORK}/sheet/*.tmp-*")
 if(temporaries)
   message(FATAL_ERROR "temporary files left: ${temporaries}")
 endif()
+# --mp4 with Debian's ffmpeg (scripts/setup.sh installs it): the video decodes, as H.264 of the frames' size, with as
+# many frames as the PNGs beside it (ffprobe counts them by decoding).
+find_program(FFPROBE ffprobe)
+if(NOT FFPROBE)
+  message(FATAL_ERROR "ffprobe (Debian: ffmpeg) is not installed: scripts/setup.sh installs it")
+endif()
+run("${FACSMAP}" render "${WORK}/demo/rig.facsrig" --recipe happiness --size 96x64 --fps 3 --mp4 --out "${WORK}/video")
+file(GLOB video_frames "${WORK}/video/frame_*.png")
+list(LENGTH video_frames png_count)
+execute_process(COMMAND "${FFPROBE}" -v error -count_frames -select_streams v:0
+                        -show_entries stream=codec_name,width,height,nb_read_frames -of default=noprint_wrappers=1
+                        "${WORK}/video/happiness.mp4"
+                RESULT_VARIABLE rc OUTPUT_VARIABLE probe ERROR_VARIABLE probe_err)
+if(NOT rc EQUAL 0 OR NOT probe MATCHES "codec_name=h264" OR NOT probe MATCHES "width=96" OR NOT probe MATCHES
+   "height=64" OR NOT probe MATCHES "nb_read_frames=${png_count}\n")
+  message(FATAL_ERROR "happiness.mp4 (${png_count} PNG frames) as ffprobe decodes it (rc ${rc}):\n${probe}${probe_err}")
+endif()
+message(STATUS "happiness.mp4: ${png_count} frames, 96x64, h264, decoded by ffprobe")
 # `animate` writes mesh frames, staged like the render's.
 run("${FACSMAP}" animate "${WORK}/demo/rig.facsrig" --recipe happiness --fps 2 --out "${WORK}/meshes")
 file(GLOB meshes "${WORK}/meshes/*.obj")

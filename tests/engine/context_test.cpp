@@ -1,3 +1,4 @@
+#include "scoped_env.hpp"
 #include "vulkan_fixture.hpp"
 
 #include "facsmap/gpu/buffer.hpp"
@@ -15,30 +16,6 @@
 
 namespace facsmap::test {
 namespace {
-
-// Sets an environment variable for one scope and restores the previous value.
-class ScopedEnv {
-  public:
-    ScopedEnv(const char* name, const char* value) : name_(name) {
-        if (const char* old = std::getenv(name)) {
-            old_ = old;
-        }
-        ::setenv(name, value, 1);
-    }
-    ~ScopedEnv() {
-        if (old_) {
-            ::setenv(name_, old_->c_str(), 1);
-        } else {
-            ::unsetenv(name_);
-        }
-    }
-    ScopedEnv(const ScopedEnv&) = delete;
-    ScopedEnv& operator=(const ScopedEnv&) = delete;
-
-  private:
-    const char* name_;
-    std::optional<std::string> old_;
-};
 
 std::string lower(std::string s) {
     for (char& c : s) {

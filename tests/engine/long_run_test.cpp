@@ -3,22 +3,18 @@
 // allocation per frame (a descriptor set, a command buffer, a staging vector) shows as a steady climb. The figures
 // are printed for the note; the bound is a correctness property, not a speed.
 
+#include "process_memory.hpp"
 #include "vulkan_fixture.hpp"
 
 #include "facsmap/animation/recipe.hpp"
 #include "facsmap/fixtures/sampled_rig.hpp"
-#include "facsmap/fixtures/synthetic_face.hpp"
 #include "facsmap/playback/player.hpp"
 #include "facsmap/render/offscreen_renderer.hpp"
-#include "facsmap/rig/facs_table.hpp"
 #include "facsmap/rig/playback_rig.hpp"
 
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <cstdio>
-#include <fstream>
 #include <memory>
 
 namespace facsmap {
@@ -26,26 +22,12 @@ namespace {
 
 using test::VulkanTest;
 
-// Resident bytes of this process (/proc/self/statm, second field, in pages).
-double residentBytes() {
-    std::ifstream statm("/proc/self/statm");
-    long long pages = 0;
-    long long resident = 0;
-    statm >> pages >> resident;
-    return static_cast<double>(resident) * static_cast<double>(::sysconf(_SC_PAGESIZE));
-}
+using test::residentBytes;
 
 Rig sampledRig() {
-    SyntheticFaceOptions faceOptions;
-    faceOptions.resolution = 40;
-    const SyntheticFace face = makeSyntheticFace(faceOptions);
-    std::vector<Positions> deltas;
-    for (const Positions& shape : face.shapes) {
-        deltas.push_back(shape - face.neutral.positions);
-    }
     SampledRigOptions options;
     options.densePoints = 20'000;
-    return makeSampledRig(face.neutral, face.shapeNames, deltas, ictFacsTable(face.shapeNames), options);
+    return makeSyntheticSampledRig(40, options);
 }
 
 // The resident set after `warmUp` calls of `frame` and after all `frames`; the slope per frame between them.

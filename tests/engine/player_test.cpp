@@ -36,20 +36,13 @@ namespace {
 using test::VulkanTest;
 
 Rig proceduralRig(std::size_t densePoints) {
-    SyntheticFaceOptions faceOptions;
-    faceOptions.resolution = 60;
-    const SyntheticFace face = makeSyntheticFace(faceOptions);
-    std::vector<Positions> deltas;
-    for (const Positions& shape : face.shapes) {
-        deltas.push_back(shape - face.neutral.positions);
-    }
     SampledRigOptions options;
     options.densePoints = densePoints;
     options.seed = 7;
     options.fadedFraction = 0.3;
     options.staticFraction = 0.2;
     options.staticRun = 3000; // not a multiple of the block size: partly static blocks exist too
-    return makeSampledRig(face.neutral, face.shapeNames, deltas, ictFacsTable(face.shapeNames), options);
+    return makeSyntheticSampledRig(60, options);
 }
 
 // Every AU gets a curve; AU 0 two overlapping ones (their sum is clamped to 1).

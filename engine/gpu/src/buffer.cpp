@@ -16,6 +16,15 @@ void transferToAllBarrier(vk::CommandBuffer cmd) {
                   vk::AccessFlagBits::eMemoryRead | vk::AccessFlagBits::eMemoryWrite);
 }
 
+// A staging chunk takes at most an eighth of the host-visible heap: on a small heap the chunks get smaller (more
+// copies), not an allocation that cannot succeed.
+vk::DeviceSize stagingChunk(const Context& context, vk::DeviceSize stagingBytes) {
+    const vk::MemoryPropertyFlags hostVisible =
+        vk::MemoryPropertyFlagBits::eHostVisible | vk::MemoryPropertyFlagBits::eHostCoherent;
+    const vk::DeviceSize heap = context.heapBytesOfType(context.findMemoryType(~0u, hostVisible));
+    return std::max<vk::DeviceSize>(std::min(stagingBytes, heap / 8) / 4 * 4, 4);
+}
+
 } // namespace
 
 DeviceBuffer::DeviceBuffer(const Context& context, vk::DeviceSize bytes, MemoryPlacement placement,
@@ -40,10 +49,10 @@ DeviceBuffer::DeviceBuffer(const Context& context, vk::DeviceSize bytes, MemoryP
                                               vk::MemoryPropertyFlagBits::eHostCoherent,
                                           vk::MemoryPropertyFlagBits::eHostCached);
         }
-        memory_ = vk::raii::DeviceMemory(context.device(), vk::MemoryAllocateInfo(req.size, type));
-        buffer_.bindMemory(*memory_, 0);
+        memory_.emplace(context, req, type);
+        buffer_.bindMemory(**memory_, 0);
         if (placement == MemoryPlacement::HostStaging) {
-            mapped_ = static_cast<std::byte*>(memory_.mapMemory(0, VK_WHOLE_SIZE));
+            mapped_ = static_cast<std::byte*>(memory_->get().mapMemory(0, VK_WHOLE_SIZE));
         }
     });
 }
@@ -90,7 +99,7 @@ void DeviceBuffer::read(vk::DeviceSize offset, std::span<std::byte> out, vk::Dev
         std::memcpy(out.data(), mapped_ + offset, out.size());
         return;
     }
-    const vk::DeviceSize chunk = std::min<vk::DeviceSize>(stagingBytes, out.size());
+    const vk::DeviceSize chunk = std::min<vk::DeviceSize>(stagingChunk(*context_, stagingBytes), out.size());
     const DeviceBuffer staging(*context_, chunk, MemoryPlacement::HostStaging);
     CommandRunner runner(*context_);
     for (vk::DeviceSize done = 0; done < out.size(); done += chunk) {
@@ -115,7 +124,7 @@ void DeviceBuffer::fill(uint32_t word) const {
 }
 
 StagingUploader::StagingUploader(const Context& context, vk::DeviceSize stagingBytes)
-    : context_(&context), staging_(context, std::max<vk::DeviceSize>(stagingBytes, 4), MemoryPlacement::HostStaging) {}
+    : context_(&context), staging_(context, stagingChunk(context, stagingBytes), MemoryPlacement::HostStaging) {}
 
 void StagingUploader::write(const DeviceBuffer& destination, vk::DeviceSize offset, std::span<const std::byte> bytes) {
     if (offset > destination.size() || bytes.size() > destination.size() - offset) {

@@ -20,7 +20,7 @@ CommandRunner::CommandRunner(const Context& context) : context_(&context) {
 }
 
 vk::CommandBuffer CommandRunner::begin() {
-    translateVkErrors("beginning a command buffer", [&] {
+    onDevice(*context_, "beginning a command buffer", [&] {
         buffer_.reset();
         buffer_.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
     });
@@ -28,7 +28,7 @@ vk::CommandBuffer CommandRunner::begin() {
 }
 
 void CommandRunner::submitAndWait() {
-    translateVkErrors("submitting a command buffer", [&] {
+    onDevice(*context_, "submitting a command buffer", [&] {
         buffer_.end();
         const vk::CommandBuffer cmd = *buffer_;
         const vk::SubmitInfo submit({}, {}, cmd);

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
+#include <string_view>
 
 namespace facsmap {
 namespace {
@@ -315,10 +316,18 @@ void Context::recordValidationMessage(const char* text) {
 }
 
 VKAPI_ATTR VkBool32 VKAPI_CALL Context::onDebugMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
-                                                       VkDebugUtilsMessageTypeFlagsEXT /*types*/,
+                                                       VkDebugUtilsMessageTypeFlagsEXT types,
                                                        const VkDebugUtilsMessengerCallbackDataEXT* data, void* self) {
     const char* text = data != nullptr && data->pMessage != nullptr ? data->pMessage : "(no message)";
-    const char* level = (severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT) != 0 ? "error" : "warning";
+    const bool error = (severity & VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT) != 0;
+    const char* level = error ? "error" : "warning";
+    // The loader's own general warnings ("env var 'VK_INSTANCE_LAYERS' defined and adding layers ...") report the
+    // user's environment, not a misuse of Vulkan: shown, not counted. Its errors and everything else count.
+    if (!error && types == VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT && data != nullptr &&
+        data->pMessageIdName != nullptr && std::string_view(data->pMessageIdName) == "Loader Message") {
+        std::cerr << "facsmap: Vulkan loader warning: " << text << "\n";
+        return VK_FALSE;
+    }
     std::cerr << "facsmap: Vulkan validation " << level << ": " << text << "\n";
     static_cast<Context*>(self)->recordValidationMessage(text);
     return VK_FALSE; // never abort the call: the message is the report
@@ -344,6 +353,24 @@ uint32_t Context::findMemoryType(uint32_t typeBits, vk::MemoryPropertyFlags requ
         throw VulkanError("no memory type with " + vk::to_string(required) + " on " + deviceName());
     }
     return *fallback;
+}
+
+} // namespace facsmap
+
+namespace facsmap {
+
+vk::DeviceSize Context::heapBytesOfType(uint32_t type) const {
+    if (type >= memoryProperties_.memoryTypeCount) {
+        throw InvalidInput("Context::heapBytesOfType: memory type " + std::to_string(type) + " of " +
+                           std::to_string(memoryProperties_.memoryTypeCount));
+    }
+    return memoryProperties_.memoryHeaps[memoryProperties_.memoryTypes[type].heapIndex].size;
+}
+
+void Context::throwIfLost(const char* what) const {
+    if (deviceLost()) {
+        throw DeviceLost::earlier(what);
+    }
 }
 
 } // namespace facsmap

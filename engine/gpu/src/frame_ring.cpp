@@ -35,7 +35,7 @@ std::uint32_t FrameRing::acquire() const {
 
 vk::CommandBuffer FrameRing::begin(std::uint32_t slot, vk::CommandBufferUsageFlags flags) const {
     const vk::CommandBuffer cmd = commandBuffer(slot);
-    translateVkErrors(("recording a frame of " + owner_).c_str(), [&] {
+    onDevice(*context_, ("recording a frame of " + owner_).c_str(), [&] {
         cmd.reset();
         cmd.begin(vk::CommandBufferBeginInfo(flags));
     });
@@ -45,7 +45,7 @@ vk::CommandBuffer FrameRing::begin(std::uint32_t slot, vk::CommandBufferUsageFla
 void FrameRing::submit(std::uint32_t slot, vk::Semaphore signal, vk::Semaphore wait,
                        vk::PipelineStageFlags waitStages) {
     const Slot& s = slots_.at(slot);
-    translateVkErrors(("submitting a frame of " + owner_).c_str(), [&] {
+    onDevice(*context_, ("submitting a frame of " + owner_).c_str(), [&] {
         context_->device().resetFences(*s.fence);
         const vk::CommandBuffer cmd = *s.commandBuffer;
         vk::SubmitInfo info({}, {}, cmd);
@@ -64,7 +64,7 @@ void FrameRing::submit(std::uint32_t slot, vk::Semaphore signal, vk::Semaphore w
 void FrameRing::wait(std::uint32_t slot) const {
     const Slot& s = slots_.at(slot);
     const std::string what = "waiting for a frame of " + owner_;
-    translateVkErrors(what.c_str(), [&] {
+    onDevice(*context_, what.c_str(), [&] {
         checkVk(context_->device().waitForFences(*s.fence, VK_TRUE, std::numeric_limits<std::uint64_t>::max()),
                 what.c_str());
     });

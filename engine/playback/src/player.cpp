@@ -1,6 +1,7 @@
 #include "facsmap/playback/player.hpp"
 
 #include "facsmap/gpu/command.hpp"
+#include "facsmap/gpu/device_memory.hpp"
 #include "facsmap/gpu/vulkan_error.hpp"
 
 #include <facsmap/shaders/player_blend_comp.h>
@@ -196,7 +197,7 @@ struct Player::Slot {
     std::vector<vk::raii::DescriptorSet> mapSets;
 };
 
-Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptions& options)
+Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptions& options) try
     : context_(&context), options_(checkedOptions(options, rig)), denseVertices_(rig.denseVertices),
       templateVertices_(rig.templateVertices), auCount_(rig.auCount()), auNames_(rig.auNames),
       shapeCount_(rig.shapeCount), triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
@@ -218,6 +219,12 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
     }
     updateDescriptorSets();
     recordAll();
+} catch (const OutOfDeviceMemory& e) {
+    // The members are gone by now (a function-try-block's handler runs after them); the rig says what was asked for.
+    throw OutOfDeviceMemory("the player of a rig of " + std::to_string(rig.denseVertices) + " dense and " +
+                                std::to_string(rig.templateVertices) + " template vertices (" +
+                                formatBytes(rig.bytes()) + ") does not fit: " + e.what(),
+                            e.result());
 }
 
 void Player::checkDeviceLimits(const PlaybackRig& rig) const {

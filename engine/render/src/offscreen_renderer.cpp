@@ -1,6 +1,7 @@
 #include "facsmap/render/offscreen_renderer.hpp"
 
 #include "facsmap/gpu/command.hpp"
+#include "facsmap/gpu/device_memory.hpp"
 #include "facsmap/gpu/gpu_timer.hpp"
 #include "facsmap/gpu/vulkan_error.hpp"
 #include "facsmap/core/error.hpp"
@@ -19,6 +20,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <string>
 
 namespace facsmap {
@@ -98,7 +100,7 @@ vk::SampleCountFlagBits pickSamples(const Context& context, std::uint32_t reques
 // An image with its own memory and a view.
 struct Image {
     vk::raii::Image image{nullptr};
-    vk::raii::DeviceMemory memory{nullptr};
+    std::optional<DeviceMemory> memory;
     vk::raii::ImageView view{nullptr};
 
     Image(const Context& context, vk::Format format, vk::Extent2D extent, vk::SampleCountFlagBits samples,
@@ -108,11 +110,9 @@ struct Image {
                                                     samples, vk::ImageTiling::eOptimal, usage,
                                                     vk::SharingMode::eExclusive, {}, vk::ImageLayout::eUndefined));
         const vk::MemoryRequirements req = image.getMemoryRequirements();
-        memory = vk::raii::DeviceMemory(
-            context.device(),
-            vk::MemoryAllocateInfo(
-                req.size, context.findMemoryType(req.memoryTypeBits, {}, vk::MemoryPropertyFlagBits::eDeviceLocal)));
-        image.bindMemory(*memory, 0);
+        memory.emplace(context, req,
+                       context.findMemoryType(req.memoryTypeBits, {}, vk::MemoryPropertyFlagBits::eDeviceLocal));
+        image.bindMemory(**memory, 0);
         view = vk::raii::ImageView(context.device(),
                                    vk::ImageViewCreateInfo({}, *image, vk::ImageViewType::e2D, format, {},
                                                            vk::ImageSubresourceRange(aspect, 0, 1, 0, 1)));
@@ -296,7 +296,7 @@ vk::raii::Pipeline makePipeline(const Context& context, vk::PipelineLayout layou
 
 } // namespace
 
-OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, const RendererOptions& options)
+OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, const RendererOptions& options) try
     : context_(&context), options_(checkedOptions(context, rig, options)), faceFrame_(faceFrameOf(rig)),
       vertexCount_(static_cast<std::uint32_t>(rig.target.vertexCount())),
       ring_(context, options_.framesInFlight, "the offscreen renderer") {
@@ -411,6 +411,12 @@ OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, con
             slots_.push_back(std::move(slot));
         }
     });
+} catch (const OutOfDeviceMemory& e) {
+    // The members are gone by now (a function-try-block's handler runs after them).
+    throw OutOfDeviceMemory("rendering " + std::to_string(options.width) + "x" + std::to_string(options.height) +
+                                " frames of a target of " + std::to_string(rig.target.vertexCount()) +
+                                " vertices does not fit: " + e.what(),
+                            e.result());
 }
 
 OffscreenRenderer::~OffscreenRenderer() {

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <mutex>
 #include <optional>
 #include <vector>
@@ -286,6 +287,7 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, 
         if (!impl_->cholmod->compute(matrix_)) {
             throw SolverError("PrefactoredSolver: factorisation failed (matrix not symmetric positive definite)");
         }
+        pivotRatio_ = std::numeric_limits<double>::quiet_NaN();
         return;
     }
     impl_->ldlt.compute(matrix_);
@@ -301,6 +303,7 @@ PrefactoredSolver::PrefactoredSolver(const Eigen::SparseMatrix<double>& matrix, 
                               " is " + std::to_string(d[i]) + ")");
         }
     }
+    pivotRatio_ = scale / d.minCoeff();
     impl_->rows = rowsOfStrictlyLower(impl_->ldlt.matrixL().nestedExpression());
     impl_->inverseD = d.cwiseInverse();
 }

@@ -161,6 +161,7 @@ void transferShapes(const Mesh& conformed, const Positions& sourceTemplateNeutra
     reportDone(progress);
     result.seconds.transfer = stage.seconds();
     result.solveResidual = transferred.solveResidual;
+    result.solvePivotRatio = transferred.pivotRatio;
     result.rig.shapeDisplacements = std::move(transferred.displacements);
 }
 

@@ -397,6 +397,7 @@ void measureFit(const Mesh& templateMesh, const TemplateRegion& region, const La
     const TemplateToTarget forward = measureTemplateToTarget(fitted, region.triangles, query, minCos, options.threads);
     std::vector<std::size_t> all(n);
     std::iota(all.begin(), all.end(), std::size_t{0});
+    report.faceSize = (fitted.colwise().maxCoeff() - fitted.colwise().minCoeff()).norm();
     report.distance = distanceStats(forward.distance);
     report.covered = forward.coveredOnly(all);
     const TriangleMeshQuery fittedQuery(fitted, region.triangles);

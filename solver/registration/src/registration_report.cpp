@@ -101,6 +101,7 @@ std::string reportToJson(const RegistrationReport& report) {
         {"nonrigid", report.secondsNonrigid},
         {"report", report.secondsReport},
         {"total", report.secondsPrepare + report.secondsRigid + report.secondsNonrigid + report.secondsReport}};
+    j["face_size"] = report.faceSize;
     j["distance"] = toJson(report.distance);
     j["covered_distance"] = toJson(report.covered);
     j["target_to_template_distance"] = toJson(report.targetToTemplate);

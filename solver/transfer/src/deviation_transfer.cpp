@@ -686,6 +686,7 @@ TransferResult DeviationTransfer::run(const TransferSource& source, const Source
         solution = s.solver->solve(rhs, s.options.threads);
     }
     result.solveResidual = s.solver->residual(solution, rhs, s.options.threads);
+    result.pivotRatio = s.solver->pivotRatio();
     result.displacements.reserve(shapes);
     for (std::size_t k = 0; k < shapes; ++k) {
         result.displacements.emplace_back(solution.middleCols(static_cast<Eigen::Index>(3 * k), 3));

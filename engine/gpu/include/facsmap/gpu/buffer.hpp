@@ -5,10 +5,12 @@
 /// maxStorageBufferRange) move in pieces.
 
 #include "facsmap/gpu/context.hpp"
+#include "facsmap/gpu/device_memory.hpp"
 
 #include <vulkan/vulkan_raii.hpp>
 
 #include <cstddef>
+#include <optional>
 #include <span>
 #include <type_traits>
 #include <vector>
@@ -70,7 +72,7 @@ class DeviceBuffer {
     vk::DeviceSize size_;
     MemoryPlacement placement_;
     vk::raii::Buffer buffer_{nullptr};
-    vk::raii::DeviceMemory memory_{nullptr};
+    std::optional<DeviceMemory> memory_;
     std::byte* mapped_ = nullptr;
 };
 

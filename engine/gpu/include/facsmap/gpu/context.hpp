@@ -3,6 +3,8 @@
 /// Context: the Vulkan instance, physical device, logical device and compute queue every engine object uses.
 /// Created headless (no window system, no surface extension), or adopting a host application's handles.
 
+#include "facsmap/gpu/vulkan_error.hpp"
+
 #include <vulkan/vulkan_raii.hpp>
 
 #include <atomic>
@@ -11,6 +13,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace facsmap {
@@ -86,7 +89,8 @@ class Context {
     const std::vector<std::string>& rejectionReasons() const { return rejections_; }
 
     bool validationEnabled() const { return static_cast<bool>(*messenger_); }
-    /// Validation warnings and errors reported since creation.
+    /// Validation warnings and errors reported since creation (the loader's general warnings, such as the layers an
+    /// environment variable added, are printed but not counted).
     std::size_t validationMessageCount() const { return validationMessages_.load(); }
     /// The most recent validation warning or error ("" if none).
     std::string lastValidationMessage() const;
@@ -95,8 +99,23 @@ class Context {
     /// @throws VulkanError when none has `required`.
     uint32_t findMemoryType(uint32_t typeBits, vk::MemoryPropertyFlags required,
                             vk::MemoryPropertyFlags preferred = {}) const;
+    /// Size of the heap memory type `type` lives in, as the device reports it.
+    vk::DeviceSize heapBytesOfType(uint32_t type) const;
+    /// Device memory facsmap's objects on this Context hold now (every DeviceMemory).
+    vk::DeviceSize allocatedBytes() const { return allocated_.load(); }
+
+    /// True once a submit or wait on this Context's device returned VK_ERROR_DEVICE_LOST: every later frame, upload
+    /// or render refuses at once with DeviceLost (facsmap/gpu/vulkan_error.hpp).
+    bool deviceLost() const { return lost_.load(); }
+    /// Records the loss (the frame ring and the command runner call it when they see one).
+    void markDeviceLost() const { lost_.store(true); }
+    /// Throws DeviceLost naming `what` when the device was lost earlier.
+    void throwIfLost(const char* what) const;
 
   private:
+    friend class DeviceMemory;
+    void countAllocation(std::int64_t bytes) const { allocated_ += static_cast<vk::DeviceSize>(bytes); }
+
     static VKAPI_ATTR VkBool32 VKAPI_CALL onDebugMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                          VkDebugUtilsMessageTypeFlagsEXT types,
                                                          const VkDebugUtilsMessengerCallbackDataEXT* data, void* self);
@@ -118,9 +137,23 @@ class Context {
     vk::PhysicalDeviceMemoryProperties memoryProperties_{};
     std::vector<std::string> rejections_;
 
+    mutable std::atomic<vk::DeviceSize> allocated_{0};
+    mutable std::atomic<bool> lost_{false};
     std::atomic<std::size_t> validationMessages_{0};
     mutable std::mutex messageMutex_;
     std::string lastMessage_;
 };
+
+/// translateVkErrors for work on `context`'s queue: refused at once (DeviceLost) when the device was lost before, and
+/// a loss it meets is recorded in the Context, so every later frame, upload or render is refused the same way.
+template <class Body> decltype(auto) onDevice(const Context& context, const char* what, Body&& body) {
+    context.throwIfLost(what);
+    try {
+        return translateVkErrors(what, std::forward<Body>(body));
+    } catch (const DeviceLost&) {
+        context.markDeviceLost();
+        throw;
+    }
+}
 
 } // namespace facsmap

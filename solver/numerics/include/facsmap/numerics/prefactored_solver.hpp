@@ -43,6 +43,11 @@ class PrefactoredSolver {
     /// @throws SolverError when the sizes of `solution` and `rhs` do not match the matrix and each other.
     double residual(const Eigen::MatrixXd& solution, const Eigen::MatrixXd& rhs, unsigned threads = 0) const;
 
+    /// Largest over smallest pivot of D in L D L^T (Eigen backend; NaN for CHOLMOD, which does not expose them): an
+    /// indicator of how near singular the matrix is. Near 1e14 the factorisation is refused (SolverError); above
+    /// ~1e12 a solve loses most of its digits, and the transfer warns (facsmap/pipeline/result_checks.hpp).
+    double pivotRatio() const noexcept { return pivotRatio_; }
+
     Eigen::Index size() const noexcept { return size_; }
     /// "cholmod" or "eigen-ldlt".
     std::string backend() const;
@@ -53,6 +58,7 @@ class PrefactoredSolver {
     Eigen::SparseMatrix<double> matrix_;                // its lower triangle, factored
     Eigen::SparseMatrix<double, Eigen::RowMajor> full_; // all of it by rows, for residuals
     Eigen::Index size_ = 0;
+    double pivotRatio_ = 0.0;
 };
 
 } // namespace facsmap

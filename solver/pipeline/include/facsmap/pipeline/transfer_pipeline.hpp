@@ -83,6 +83,7 @@ struct TransferPipelineResult {
     std::vector<std::uint32_t> sourceRegionVertices;
     std::size_t anchorCount = 0;
     double solveResidual = 0.0;
+    double solvePivotRatio = 0.0; ///< PrefactoredSolver::pivotRatio of the transfer's factorisation
     TransferTimings seconds;
 };
 

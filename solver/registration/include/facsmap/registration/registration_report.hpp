@@ -57,7 +57,10 @@ struct RegistrationReport {
     double secondsNonrigid = 0.0;
     double secondsReport = 0.0;
     NonrigidResult nonrigid; ///< stage logs (positions cleared)
-    DistanceStats distance;  ///< over every template vertex in the region
+    /// Diagonal of the bounding box of the fitted region, in the face's units: the scale the checks of
+    /// facsmap/pipeline/result_checks.hpp judge distances against.
+    double faceSize = 0.0;
+    DistanceStats distance; ///< over every template vertex in the region
     /// Over the template vertices whose closest point on the face is not on its boundary and has a normal within
     /// NonrigidOptions::maxNormalAngleDegrees of the template's: the part of the template the
     /// face has data for. A face that shows less than the template (a frontal mask such as the

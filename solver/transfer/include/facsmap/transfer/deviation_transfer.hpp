@@ -137,6 +137,7 @@ class SourceTransforms {
 struct TransferResult {
     std::vector<Positions> displacements; ///< D_k = x^k - v^t per source shape, n x 3, target units
     double solveResidual = 0.0;           ///< largest relative residual of the normal equations over all columns
+    double pivotRatio = 0.0;              ///< of the factorisation (PrefactoredSolver::pivotRatio)
 };
 
 class DeviationTransfer {

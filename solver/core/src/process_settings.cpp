@@ -1,11 +1,11 @@
-#include "process_tuning.hpp"
+#include "facsmap/core/process_settings.hpp"
 
 #include <dlfcn.h>
 #include <malloc.h>
 
 #include <cstdlib>
 
-namespace facsmap::cli {
+namespace facsmap {
 
 void keepFreedMemory() {
 #ifdef M_MMAP_THRESHOLD
@@ -18,16 +18,18 @@ void keepFreedMemory() {
 #endif
 }
 
-void singleThreadedBlas() {
+bool singleThreadedBlas() {
     if (std::getenv("OPENBLAS_NUM_THREADS") != nullptr) {
-        return; // the user's choice
+        return false; // the user's choice
     }
     // Looked up at run time: facsmap links the generic BLAS interface, and which library provides it is the
     // system's choice (Debian's alternatives). OpenBLAS reads its environment before main, so a setenv here is late.
     using SetThreads = void (*)(int);
     if (auto* set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) {
         set(1);
+        return true;
     }
+    return false;
 }
 
-} // namespace facsmap::cli
+} // namespace facsmap
