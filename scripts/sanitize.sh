@@ -2,7 +2,8 @@
 # Builds the CPU modules and their unit tests with AddressSanitizer + UndefinedBehaviorSanitizer (any report fails the
 # test) and runs them. Left to the plain build (scripts/test.sh): the engine (lavapipe's own allocations are not ours
 # to sanitize), the CLI, and the real-data suites that conform whole faces (ConformIct, ConformOtherFaces,
-# TransferQualityIct, TransferBehaviour, TransferPipeline*: minutes each under the sanitizers on two cores).
+# TransferQualityIct, TransferBehaviour, TransferPipeline*: minutes each under the sanitizers on two cores), and the
+# 100-transfer long run (TransferLongRun: the same code as the transfer tests, a hundred times).
 # Built at -O1 without debug information: on two cores that build takes about 7 minutes where RelWithDebInfo (-O2 -g)
 # took about 40; the reports still name every function (frame pointers are kept).
 # Usage: scripts/sanitize.sh [BUILD_DIR [PLAIN_BUILD_DIR]]   (run scripts/setup.sh first: it installs the packages,
@@ -19,4 +20,4 @@ cmake --build "$build" --parallel "$(nproc)"
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:halt_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 cd "$build"
-ctest --output-on-failure --parallel "$(nproc)" --timeout 900 -E "^(ConformIct|ConformOtherFaces|TransferQualityIct|TransferBehaviour|TransferPipeline[A-Za-z]*)\."
+ctest --output-on-failure --parallel "$(nproc)" --timeout 900 -E "^(ConformIct|ConformOtherFaces|TransferQualityIct|TransferBehaviour|TransferPipeline[A-Za-z]*|TransferLongRun)\."

@@ -6,6 +6,7 @@
 #include "facsmap/fixtures/synthetic_face.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 namespace facsmap::cli {
@@ -69,6 +70,17 @@ Rig denseBenchRig(const BenchTemplate& templ, std::size_t points) {
     sampling.densePoints = points;
     sampling.seed = 11;
     return makeSampledRig(templ.mesh, templ.shapeNames, templ.deltas, onePerShapeAus(templ), sampling);
+}
+
+Rig meshBenchRig(const BenchTemplate& templ, std::size_t vertices) {
+    // About triangles * d^2 / 2 vertices; one more division while short of the count.
+    const auto triangles = static_cast<double>(templ.mesh.triangles().size());
+    int d = std::max(1, static_cast<int>(std::sqrt(2.0 * static_cast<double>(vertices) / triangles)));
+    Rig rig = makeSubdividedRig(templ.mesh, templ.shapeNames, templ.deltas, onePerShapeAus(templ), d);
+    while (rig.target.vertexCount() < vertices) {
+        rig = makeSubdividedRig(templ.mesh, templ.shapeNames, templ.deltas, onePerShapeAus(templ), ++d);
+    }
+    return rig;
 }
 
 } // namespace facsmap::cli

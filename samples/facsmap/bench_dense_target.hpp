@@ -33,4 +33,8 @@ std::vector<PackedCurve> allActiveBenchCurves(std::size_t aus);
 /// A point-cloud rig of `points` samples bound to the template (facsmap/fixtures/sampled_rig.hpp, seed 11).
 Rig denseBenchRig(const BenchTemplate& templ, std::size_t points);
 
+/// A mesh rig: the template's triangles subdivided (makeSubdividedRig) with the fewest divisions that give at least
+/// `vertices` vertices.
+Rig meshBenchRig(const BenchTemplate& templ, std::size_t vertices);
+
 } // namespace facsmap::cli

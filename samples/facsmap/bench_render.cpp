@@ -47,11 +47,12 @@ void benchRender(BenchEnv& env) {
         std::string name;
         std::size_t vertices;
         std::uint32_t size;
+        bool mesh; ///< the template subdivided (triangles), else points sampled on it (splats)
     };
-    std::vector<Spec> specs = {{"dense-1M-1024", 1'000'000, 1024}};
-    if (!env.quick) specs.insert(specs.begin(), Spec{"dense-100k-1024", 100'000, 1024});
+    std::vector<Spec> specs = {{"dense-1M-1024", 1'000'000, 1024, false}, {"mesh-1M-1024", 1'000'000, 1024, true}};
+    if (!env.quick) specs.insert(specs.begin(), Spec{"dense-100k-1024", 100'000, 1024, false});
     for (const Spec& spec : specs) {
-        const Rig rig = denseBenchRig(templ, spec.vertices);
+        const Rig rig = spec.mesh ? meshBenchRig(templ, spec.vertices) : denseBenchRig(templ, spec.vertices);
         const PlaybackRig playback = buildPlaybackRig(rig);
         Player player(context, playback);
         player.setCurves(curves);
@@ -104,7 +105,8 @@ void benchRender(BenchEnv& env) {
         add(spec.name, "readback_gpu_ms", median(readMs), "ms");
         add(spec.name, "gpu_ms", median(playMs) + median(drawMs) + median(readMs), "ms");
         add(spec.name, "samples", renderer.samples(), "1");
-        add(spec.name, "vertices", static_cast<double>(spec.vertices), "1");
+        add(spec.name, "vertices", static_cast<double>(rig.target.vertexCount()), "1");
+        add(spec.name, "triangles", static_cast<double>(rig.target.faces.size()), "1");
     }
 }
 

@@ -5,9 +5,11 @@
 #include "facsmap/core/error.hpp"
 #include "facsmap/rig/rig_file.hpp"
 #include "facsmap/binding/surface_binding.hpp"
+#include "facsmap/fixtures/sampled_rig.hpp"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <random>
 
@@ -55,6 +57,27 @@ TEST(Binding, TemplateVerticesBindWithZeroOffset) {
     const Positions moved = surface.positions.rowwise() + Eigen::RowVector3d(0.1, -0.2, 0.05);
     const Evaluated e = evaluate(binding, surface.positions, surface, moved);
     EXPECT_LT((e.positions - moved).cwiseAbs().maxCoeff(), 1e-5);
+}
+
+// The dense mesh rig of the render benchmark: the template's triangles cut on a barycentric grid, points on shared
+// edges and corners made once (a watertight subdivision), each bound exactly to its triangle.
+TEST(Binding, SubdividedRigSharesEdgePointsAndFollowsTheTemplate) {
+    const Mesh surface = test::bumpyGrid(6, 0.3);
+    const std::vector<Triangle> triangles = surface.triangles();
+    const int d = 4;
+    const Rig rig = makeSubdividedRig(surface, {}, {}, {}, d);
+    // A grid of n x n quads (2 n^2 triangles) cut d times is a grid of (n d + 1)^2 vertices and 2 (n d)^2 triangles.
+    const auto n = static_cast<std::size_t>(std::lround(std::sqrt(triangles.size() / 2.0)));
+    ASSERT_EQ(2 * n * n, triangles.size());
+    EXPECT_EQ(rig.target.vertexCount(), (n * d + 1) * (n * d + 1));
+    EXPECT_EQ(rig.target.faces.size(), 2 * n * n * d * d);
+    EXPECT_EQ(rig.binding.points.size(), rig.target.vertexCount());
+    // Deformed with the template, every dense vertex stays on it (the binding formula, offset 0).
+    const Positions moved = surface.positions.rowwise() + Eigen::RowVector3d(0.1, -0.2, 0.05);
+    const Evaluated e = evaluate(rig.binding, rig.target.positions, surface, moved);
+    const Positions expected = rig.target.positions.rowwise() + Eigen::RowVector3d(0.1, -0.2, 0.05);
+    EXPECT_LT((e.positions - expected).cwiseAbs().maxCoeff(), 1e-5);
+    EXPECT_THROW((void)makeSubdividedRig(surface, {}, {}, {}, 0), InvalidInput);
 }
 
 TEST(Binding, OffsetPointsAreReproducedAndFollowTheSurface) {
