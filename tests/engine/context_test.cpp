@@ -198,5 +198,31 @@ TEST(ContextAdoption, BorrowsHostDeviceWithoutDestroyingIt) {
     vkDestroyInstance(instance, nullptr);
 }
 
+// What a host can ask before it adopts: every unmet requirement at once, in words; adoption refuses with the same.
+TEST_F(ContextTest, MissingRequirementsAreListedAllAtOnce) {
+    AdoptedDevice device;
+    device.instance = *ctx().instance();
+    device.physicalDevice = *ctx().physicalDevice();
+    device.queueFamily = ctx().queueFamily();
+    EXPECT_TRUE(missingRequirements(device).empty());
+    device.apiVersion = VK_API_VERSION_1_0;
+    device.queueFamily = 99;
+    const std::vector<std::string> missing = missingRequirements(device);
+    ASSERT_EQ(missing.size(), 2u);
+    EXPECT_NE(missing[0].find("the instance was created for Vulkan 1.0"), std::string::npos) << missing[0];
+    EXPECT_NE(missing[1].find("queue family 99 does not exist"), std::string::npos) << missing[1];
+    device.device = *ctx().device();
+    device.queue = *ctx().queue();
+    try {
+        const Context adopted(device);
+        FAIL() << "an instance made for Vulkan 1.0 was adopted";
+    } catch (const VulkanError& e) {
+        const std::string message = e.what();
+        EXPECT_NE(message.find("cannot be adopted: the instance was created for Vulkan 1.0"), std::string::npos)
+            << message;
+        EXPECT_NE(message.find("; queue family 99 does not exist"), std::string::npos) << message;
+    }
+}
+
 } // namespace
 } // namespace facsmap::test

@@ -232,5 +232,19 @@ TEST(GpuFaults, ALostDeviceIsReportedAndTheHostCarriesOn) {
     EXPECT_EQ(fresh.validationMessageCount(), 0u) << fresh.lastValidationMessage();
 }
 
+// A queue without timestamps (some compute-only and mobile queues): facsmap plays and renders on it, and GPU times read
+// NaN instead of failing.
+TEST(GpuFaults, AQueueWithoutTimestampsStillPlays) {
+    const ScopedEnv noTimestamps("FACSMAP_FAULT_NO_TIMESTAMPS", "1");
+    const Context context(validatedOptions());
+    ASSERT_EQ(context.timestampValidBits(), 0u) << "VK_LAYER_FACSMAP_fault is not loaded";
+    Player player(context, sampledPlaybackRig(5'000));
+    player.setRecipe(builtinRecipe("happiness"));
+    const PlayerFrame frame = player.submit(1.0);
+    player.wait(frame);
+    EXPECT_TRUE(std::isnan(player.gpuMilliseconds(frame)));
+    EXPECT_EQ(context.validationMessageCount(), 0u) << context.lastValidationMessage();
+}
+
 } // namespace
 } // namespace facsmap::test

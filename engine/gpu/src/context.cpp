@@ -60,31 +60,24 @@ std::string checkDevice(const vk::raii::PhysicalDevice& device, Candidate& candi
     const std::vector<vk::QueueFamilyProperties> families = device.getQueueFamilyProperties();
     // Prefer a universal (graphics + compute) family: a host renderer sharing the device uses it anyway, and
     // a result needs no queue-family ownership transfer before it is drawn.
-    std::optional<uint32_t> universal;
-    std::optional<uint32_t> computeOnly;
-    bool anyCompute = false;
+    // Then one with timestamps (GPU times), though a family without them works.
+    std::optional<uint32_t> best;
+    int bestRank = 4;
     for (uint32_t i = 0; i < families.size(); ++i) {
         const vk::QueueFamilyProperties& f = families[i];
         if (!(f.queueFlags & vk::QueueFlagBits::eCompute) || f.queueCount == 0) {
             continue;
         }
-        anyCompute = true;
-        if (f.timestampValidBits == 0) {
-            continue;
-        }
-        if (f.queueFlags & vk::QueueFlagBits::eGraphics) {
-            universal = universal.value_or(i);
-        } else {
-            computeOnly = computeOnly.value_or(i);
+        const int rank = (f.queueFlags & vk::QueueFlagBits::eGraphics ? 0 : 1) + (f.timestampValidBits != 0 ? 0 : 2);
+        if (rank < bestRank) {
+            best = i;
+            bestRank = rank;
         }
     }
-    if (!anyCompute) {
+    if (!best) {
         return "no queue family with compute";
     }
-    if (!universal && !computeOnly) {
-        return "no compute queue family with timestamps (timestampValidBits = 0)";
-    }
-    candidate.queueFamily = universal.value_or(computeOnly.value_or(0));
+    candidate.queueFamily = *best;
     candidate.timestampBits = families[candidate.queueFamily].timestampValidBits;
     return "";
 }
@@ -257,6 +250,14 @@ Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
         throw InvalidInput("Context: an adopted device needs non-null instance, physical device, device and queue");
     }
     translateVkErrors("adopting the host's Vulkan device", [&] {
+        const std::vector<std::string> missing = missingRequirements(adopted, false);
+        if (!missing.empty()) {
+            std::string list;
+            for (const std::string& m : missing) {
+                list += (list.empty() ? "" : "; ") + m;
+            }
+            throw VulkanError("the host's Vulkan device cannot be adopted: " + list);
+        }
         loader_ = std::make_unique<vk::raii::Context>();
         // The raii wrappers load their dispatch tables from the handles; ~Context() releases them unowned.
         instance_ = vk::raii::Instance(*loader_, adopted.instance);
@@ -264,23 +265,8 @@ Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
         device_ = vk::raii::Device(physicalDevice_, adopted.device);
         queue_ = vk::raii::Queue(device_, adopted.queue);
         queueFamily_ = adopted.queueFamily;
-        const auto families = physicalDevice_.getQueueFamilyProperties();
-        if (queueFamily_ >= families.size()) {
-            throw VulkanError("adopted queue family " + std::to_string(queueFamily_) + " does not exist");
-        }
-        const vk::QueueFamilyProperties& family = families[queueFamily_];
-        if (!(family.queueFlags & vk::QueueFlagBits::eCompute)) {
-            throw VulkanError("adopted queue family " + std::to_string(queueFamily_) + " cannot do compute");
-        }
-        if (family.timestampValidBits == 0) {
-            throw VulkanError("adopted queue family " + std::to_string(queueFamily_) + " has no timestamps");
-        }
-        timestampValidBits_ = family.timestampValidBits;
+        timestampValidBits_ = physicalDevice_.getQueueFamilyProperties()[queueFamily_].timestampValidBits;
         finishSetup();
-        if (properties_.apiVersion < VK_API_VERSION_1_1) {
-            throw VulkanError("adopted device offers Vulkan " + versionString(properties_.apiVersion) +
-                              "; facsmap needs 1.1");
-        }
     });
 }
 
@@ -371,6 +357,50 @@ void Context::throwIfLost(const char* what) const {
     if (deviceLost()) {
         throw DeviceLost::earlier(what);
     }
+}
+
+std::vector<std::string> missingRequirements(const AdoptedDevice& device, bool renderer) {
+    std::vector<std::string> missing;
+    if (device.instance == VK_NULL_HANDLE || device.physicalDevice == VK_NULL_HANDLE) {
+        missing.emplace_back("no instance or physical device to check");
+        return missing;
+    }
+    if (device.apiVersion != 0 && device.apiVersion < VK_API_VERSION_1_1) {
+        missing.push_back("the instance was created for Vulkan " + versionString(device.apiVersion) +
+                          " (VkApplicationInfo::apiVersion); facsmap's SPIR-V needs 1.1");
+    }
+    const vk::DispatchLoaderDynamic dispatch(device.instance, &vkGetInstanceProcAddr);
+    const vk::PhysicalDevice physical(device.physicalDevice);
+    const vk::PhysicalDeviceProperties props = physical.getProperties(dispatch);
+    const std::string name = props.deviceName.data();
+    if (props.apiVersion < VK_API_VERSION_1_1) {
+        missing.push_back(name + " offers Vulkan " + versionString(props.apiVersion) + "; facsmap needs 1.1");
+    }
+    const std::vector<vk::QueueFamilyProperties> families = physical.getQueueFamilyProperties(dispatch);
+    const std::string family = "queue family " + std::to_string(device.queueFamily);
+    if (device.queueFamily >= families.size()) {
+        missing.push_back(family + " does not exist (" + name + " has " + std::to_string(families.size()) + ")");
+    } else {
+        const vk::QueueFlags flags = families[device.queueFamily].queueFlags;
+        if (!(flags & vk::QueueFlagBits::eCompute)) {
+            missing.push_back(family + " cannot do compute (the player's kernels)");
+        }
+        if (renderer && !(flags & vk::QueueFlagBits::eGraphics)) {
+            missing.push_back(family + " cannot do graphics (the offscreen renderer)");
+        }
+    }
+    const auto bufferFeatures = [&](vk::Format format) {
+        return physical.getFormatProperties(format, dispatch).bufferFeatures;
+    };
+    for (const vk::Format format : {vk::Format::eR32G32B32A32Uint, vk::Format::eR32Uint}) {
+        if (!(bufferFeatures(format) & vk::FormatFeatureFlagBits::eUniformTexelBuffer)) {
+            missing.push_back(vk::to_string(format) + " cannot be a uniform texel buffer (the player's dense map)");
+        }
+    }
+    if (renderer && !(bufferFeatures(vk::Format::eR32G32B32Sfloat) & vk::FormatFeatureFlagBits::eVertexBuffer)) {
+        missing.emplace_back("R32G32B32Sfloat cannot be a vertex attribute (the offscreen renderer's positions)");
+    }
+    return missing;
 }
 
 } // namespace facsmap

@@ -3,12 +3,16 @@
 #include "facsmap/gpu/vulkan_error.hpp"
 
 #include <array>
+#include <limits>
 
 namespace facsmap {
 
 GpuTimer::GpuTimer(const Context& context, uint32_t intervals) : context_(&context), intervals_(intervals) {
     if (intervals == 0) {
         throw InvalidInput("GpuTimer: 0 intervals");
+    }
+    if (context.timestampValidBits() == 0) {
+        return; // a queue without timestamps: nothing is recorded, milliseconds() is NaN
     }
     translateVkErrors("creating a timestamp query pool", [&] {
         pool_ = vk::raii::QueryPool(context.device(),
@@ -22,20 +26,31 @@ void GpuTimer::checkInterval(uint32_t interval) const {
     }
 }
 
-void GpuTimer::reset(vk::CommandBuffer cmd) const { cmd.resetQueryPool(*pool_, 0, 2 * intervals_); }
+void GpuTimer::reset(vk::CommandBuffer cmd) const {
+    if (*pool_) {
+        cmd.resetQueryPool(*pool_, 0, 2 * intervals_);
+    }
+}
 
 void GpuTimer::start(vk::CommandBuffer cmd, uint32_t interval) const {
     checkInterval(interval);
-    cmd.writeTimestamp(vk::PipelineStageFlagBits::eAllCommands, *pool_, 2 * interval);
+    if (*pool_) {
+        cmd.writeTimestamp(vk::PipelineStageFlagBits::eAllCommands, *pool_, 2 * interval);
+    }
 }
 
 void GpuTimer::stop(vk::CommandBuffer cmd, uint32_t interval) const {
     checkInterval(interval);
-    cmd.writeTimestamp(vk::PipelineStageFlagBits::eAllCommands, *pool_, 2 * interval + 1);
+    if (*pool_) {
+        cmd.writeTimestamp(vk::PipelineStageFlagBits::eAllCommands, *pool_, 2 * interval + 1);
+    }
 }
 
 double GpuTimer::milliseconds(uint32_t interval) const {
     checkInterval(interval);
+    if (!*pool_) {
+        return std::numeric_limits<double>::quiet_NaN();
+    }
     std::array<uint64_t, 2> ticks{};
     const VkResult result = translateVkErrors("reading timestamps", [&] {
         return context_->device().getDispatcher()->vkGetQueryPoolResults(

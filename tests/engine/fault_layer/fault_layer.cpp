@@ -7,6 +7,8 @@
 //    every later submit or wait (fences, queues, the device) return VK_ERROR_DEVICE_LOST, as a driver reset does
 //    (waits still pass down without blocking, so validation below sees the work that ran finish).
 //    Read at every submit, so a test in the same process can lose a device it has already used by setting 0.
+//  - FACSMAP_FAULT_NO_TIMESTAMPS=1: every queue family reports timestampValidBits 0, as some compute-only and
+//    mobile queues do (read at vkCreateInstance).
 // Everything else passes through to the next layer or the driver untouched. Enabled by the tests through
 // VK_ADD_LAYER_PATH (the folder of its manifest) and VK_INSTANCE_LAYERS=VK_LAYER_FACSMAP_fault.
 #include <vulkan/vk_layer.h>
@@ -28,7 +30,11 @@ struct InstanceData {
     PFN_vkGetPhysicalDeviceMemoryProperties memoryProperties = nullptr;
     PFN_vkGetPhysicalDeviceMemoryProperties2 memoryProperties2 = nullptr;
     PFN_vkGetPhysicalDeviceMemoryProperties2 memoryProperties2Khr = nullptr;
+    PFN_vkGetPhysicalDeviceQueueFamilyProperties queueFamilies = nullptr;
+    PFN_vkGetPhysicalDeviceQueueFamilyProperties2 queueFamilies2 = nullptr;
+    PFN_vkGetPhysicalDeviceQueueFamilyProperties2 queueFamilies2Khr = nullptr;
     std::optional<VkDeviceSize> memoryLimit;
+    bool noTimestamps = false;
 };
 
 struct DeviceData {
@@ -99,7 +105,14 @@ VKAPI_ATTR VkResult VKAPI_CALL CreateInstance(const VkInstanceCreateInfo* info, 
         next(*instance, "vkGetPhysicalDeviceMemoryProperties2"));
     data.memoryProperties2Khr = reinterpret_cast<PFN_vkGetPhysicalDeviceMemoryProperties2>(
         next(*instance, "vkGetPhysicalDeviceMemoryProperties2KHR"));
+    data.queueFamilies = reinterpret_cast<PFN_vkGetPhysicalDeviceQueueFamilyProperties>(
+        next(*instance, "vkGetPhysicalDeviceQueueFamilyProperties"));
+    data.queueFamilies2 = reinterpret_cast<PFN_vkGetPhysicalDeviceQueueFamilyProperties2>(
+        next(*instance, "vkGetPhysicalDeviceQueueFamilyProperties2"));
+    data.queueFamilies2Khr = reinterpret_cast<PFN_vkGetPhysicalDeviceQueueFamilyProperties2>(
+        next(*instance, "vkGetPhysicalDeviceQueueFamilyProperties2KHR"));
     data.memoryLimit = envNumber("FACSMAP_FAULT_DEVICE_MEMORY_BYTES");
+    data.noTimestamps = envNumber("FACSMAP_FAULT_NO_TIMESTAMPS").value_or(0) != 0;
     const std::lock_guard<std::mutex> lock(mutex);
     instances[key(*instance)] = data;
     return VK_SUCCESS;
@@ -146,6 +159,32 @@ VKAPI_ATTR void VKAPI_CALL GetPhysicalDeviceMemoryProperties2(VkPhysicalDevice p
     }
     (data.memoryProperties2 != nullptr ? data.memoryProperties2 : data.memoryProperties2Khr)(physical, properties);
     clampHeaps(data, properties->memoryProperties);
+}
+
+VKAPI_ATTR void VKAPI_CALL GetPhysicalDeviceQueueFamilyProperties(VkPhysicalDevice physical, uint32_t* count,
+                                                                  VkQueueFamilyProperties* families) {
+    InstanceData data;
+    {
+        const std::lock_guard<std::mutex> lock(mutex);
+        data = instanceOf(physical);
+    }
+    data.queueFamilies(physical, count, families);
+    for (uint32_t f = 0; families != nullptr && data.noTimestamps && f < *count; ++f) {
+        families[f].timestampValidBits = 0;
+    }
+}
+
+VKAPI_ATTR void VKAPI_CALL GetPhysicalDeviceQueueFamilyProperties2(VkPhysicalDevice physical, uint32_t* count,
+                                                                   VkQueueFamilyProperties2* families) {
+    InstanceData data;
+    {
+        const std::lock_guard<std::mutex> lock(mutex);
+        data = instanceOf(physical);
+    }
+    (data.queueFamilies2 != nullptr ? data.queueFamilies2 : data.queueFamilies2Khr)(physical, count, families);
+    for (uint32_t f = 0; families != nullptr && data.noTimestamps && f < *count; ++f) {
+        families[f].queueFamilyProperties.timestampValidBits = 0;
+    }
 }
 
 VKAPI_ATTR VkResult VKAPI_CALL CreateDevice(VkPhysicalDevice physical, const VkDeviceCreateInfo* info,
@@ -373,6 +412,12 @@ VKAPI_ATTR PFN_vkVoidFunction VKAPI_CALL GetInstanceProcAddr(VkInstance instance
     }
     if (n == "vkGetPhysicalDeviceMemoryProperties2" || n == "vkGetPhysicalDeviceMemoryProperties2KHR") {
         return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceMemoryProperties2);
+    }
+    if (n == "vkGetPhysicalDeviceQueueFamilyProperties") {
+        return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceQueueFamilyProperties);
+    }
+    if (n == "vkGetPhysicalDeviceQueueFamilyProperties2" || n == "vkGetPhysicalDeviceQueueFamilyProperties2KHR") {
+        return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceQueueFamilyProperties2);
     }
     if (const PFN_vkVoidFunction own = deviceIntercept(name, nullptr)) {
         return own;

@@ -32,16 +32,28 @@ struct ContextOptions {
 };
 
 /// A host application's Vulkan objects that a Context uses without owning them (they are never destroyed by
-/// facsmap). The device must have been created with at least one queue of `queueFamily`, which must support
-/// compute and timestamps, and with Vulkan 1.1 or newer.
+/// facsmap). The device must have been created with at least one queue of `queueFamily`, and everything
+/// missingRequirements() lists must be met (Vulkan 1.1, compute on the family, the texel formats of the player).
+/// Timestamps are optional: without them GPU times read NaN.
 struct AdoptedDevice {
     VkInstance instance = VK_NULL_HANDLE;
     VkPhysicalDevice physicalDevice = VK_NULL_HANDLE;
     VkDevice device = VK_NULL_HANDLE;
     VkQueue queue = VK_NULL_HANDLE;
     uint32_t queueFamily = 0;
-    // Dispatch goes through the system loader (libvulkan.so.1), which must be the one the host uses.
+    /// The instance's VkApplicationInfo::apiVersion: facsmap's SPIR-V needs 1.1, and an instance made for 1.0 is
+    /// refused by name. 0: not told (taken as 1.1).
+    uint32_t apiVersion = 0;
+    // Dispatch goes through the system loader (libvulkan.so.1), which must be the one the host uses (a volk host's
+    // is). A host's own vkGetInstanceProcAddr would need Vulkan-Hpp's raii::Context without its dynamic loader.
 };
+
+/// Every requirement facsmap has of `device` (instance, physical device and queue family; the device and queue
+/// handles are not needed) that it does not meet, one phrase each, all at once ("queue family 1 cannot do compute
+/// (the player's kernels)"); empty when every one is met. `renderer`: also what the offscreen renderer needs
+/// (graphics on the family, its vertex formats). For a host choosing a device and family before it adopts one;
+/// Context(AdoptedDevice) refuses with the same list (playback's part).
+std::vector<std::string> missingRequirements(const AdoptedDevice& device, bool renderer = true);
 
 /// Owns (or borrows, see AdoptedDevice) the Vulkan instance and device. Engine objects keep a reference to the
 /// Context they were created with, so it must outlive them; it is neither copyable nor movable.
@@ -55,7 +67,8 @@ class Context {
 
     /// Adopts a host's instance, physical device, device and queue. Nothing of them is destroyed by ~Context().
     /// Validation is the host's business here: validationMessageCount() stays 0.
-    /// @throws InvalidInput on null handles; VulkanError when the queue family cannot do compute and timestamps.
+    /// @throws InvalidInput on null handles; VulkanError listing every unmet requirement (missingRequirements with
+    ///         renderer = false).
     explicit Context(const AdoptedDevice& adopted);
 
     ~Context();

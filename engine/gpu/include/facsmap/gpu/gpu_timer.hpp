@@ -11,7 +11,8 @@
 
 namespace facsmap {
 
-/// A pool of `intervals` start/stop timestamp pairs.
+/// A pool of `intervals` start/stop timestamp pairs. On a queue without timestamps (Context::timestampValidBits() 0)
+/// it records nothing and every interval reads NaN.
 class GpuTimer {
   public:
     /// @throws InvalidInput when intervals is 0; VulkanError when the query pool cannot be created.
@@ -27,7 +28,7 @@ class GpuTimer {
     void stop(vk::CommandBuffer cmd, uint32_t interval = 0) const;
 
     /// GPU milliseconds between start and stop of `interval`, after the command buffer completed
-    /// (waits for the results).
+    /// (waits for the results); NaN on a queue without timestamps.
     /// @throws InvalidInput on an interval out of range; VulkanError when the results are not available.
     double milliseconds(uint32_t interval = 0) const;
 
