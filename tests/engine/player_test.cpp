@@ -181,6 +181,40 @@ TEST_F(PlayerTest, CallerProvidedOutputsReceiveTheSameFrames) {
     EXPECT_THROW(hosted.download(PlayerFrame{0, 0.0}, p, n), InvalidInput);
 }
 
+// Embedding: the host records the frame into its own command buffer and submits it itself (no submit, fence or wait
+// of the player's); the frame is the one submit() makes, byte for byte, and the recorded barrier satisfies validation
+// for a draw-side read.
+TEST_F(PlayerTest, HostRecordedFramesEqualSubmittedOnes) {
+    PlayerOptions options;
+    options.framesInFlight = 2;
+    options.readback = true;
+    Player player(ctx(), rig(), options);
+    player.setCurves(testCurves(rig().auCount()));
+    const vk::raii::CommandPool pool(
+        ctx().device(),
+        vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer, ctx().queueFamily()));
+    vk::raii::CommandBuffers buffers(ctx().device(),
+                                     vk::CommandBufferAllocateInfo(*pool, vk::CommandBufferLevel::ePrimary, 1));
+    const vk::raii::Fence fence(ctx().device(), vk::FenceCreateInfo());
+    for (const double t : {0.45, 0.7}) {
+        const PlayerFrame submitted = player.submit(t);
+        player.wait(submitted);
+        const std::vector<std::byte> expected(player.frameBytes(submitted).begin(), player.frameBytes(submitted).end());
+        const vk::CommandBuffer cmd = *buffers[0];
+        cmd.reset();
+        cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+        const PlayerFrame recorded = player.record(cmd, 1 - submitted.slot, t); // the slot not just used
+        cmd.end();
+        ctx().queue().submit(vk::SubmitInfo({}, {}, cmd), *fence);
+        ASSERT_EQ(ctx().device().waitForFences(*fence, VK_TRUE, UINT64_MAX), vk::Result::eSuccess);
+        ctx().device().resetFences(*fence);
+        const std::span<const std::byte> actual = player.frameBytes(recorded);
+        EXPECT_TRUE(std::equal(expected.begin(), expected.end(), actual.begin(), actual.end())) << "t = " << t;
+        EXPECT_GT(player.gpuMilliseconds(recorded), 0.0);
+    }
+    EXPECT_THROW((void)player.record(*buffers[0], 2, 0.0), InvalidInput);
+}
+
 TEST_F(PlayerTest, FramesInFlightGiveTheSameResultsAsOneFrameAtATime) {
     const std::vector<PackedCurve> curves = testCurves(rig().auCount());
     PlayerOptions single;

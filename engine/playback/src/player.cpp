@@ -211,6 +211,9 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
            stepDesc(options, FACSMAP_MAP_STORAGE_BUFFERS, FACSMAP_MAP_TEXEL_BUFFERS, kMaxChunks)),
       ring_(context, options.framesInFlight, "the player") {
     checkDeviceLimits(rig);
+    graphicsQueue_ =
+        static_cast<bool>(context.physicalDevice().getQueueFamilyProperties().at(context.queueFamily()).queueFlags &
+                          vk::QueueFlagBits::eGraphics);
     const std::vector<std::uint32_t> activeBlockList = planChunks(rig);
     uploadRig(rig, activeBlockList);
     createSlots();
@@ -392,9 +395,35 @@ void Player::updateDescriptorSets() {
     }
 }
 
-void Player::record(std::uint32_t index) {
-    Slot& slot = *slots_[index];
+void Player::recordSlot(std::uint32_t index) {
     const vk::CommandBuffer cmd = ring_.begin(index);
+    recordFrame(cmd, index);
+    translateVkErrors("recording a player frame", [&] { cmd.end(); });
+}
+
+PlayerFrame Player::record(vk::CommandBuffer cmd, std::uint32_t slot, double t) const {
+    if (slot >= slots_.size()) {
+        throw InvalidInput("Player::record: slot " + std::to_string(slot) + " of " + std::to_string(slots_.size()));
+    }
+    context_->throwIfLost("recording a frame of the player");
+    const float time = static_cast<float>(t);
+    std::memcpy(slots_[slot]->params.mapped(), &time, sizeof time); // visible to the device at the host's submit
+    recordFrame(cmd, slot);
+    translateVkErrors("recording a player frame", [&] {
+        // The barrier contract of the header: the output's writes made visible to the host's draw.
+        if (graphicsQueue_) {
+            computeToVertexBarrier(cmd);
+        } else {
+            memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer,
+                          vk::AccessFlagBits::eShaderWrite | vk::AccessFlagBits::eTransferWrite,
+                          vk::PipelineStageFlagBits::eAllCommands, vk::AccessFlagBits::eMemoryRead);
+        }
+    });
+    return PlayerFrame{slot, t};
+}
+
+void Player::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
+    const Slot& slot = *slots_[index];
     translateVkErrors("recording a player frame", [&] {
         slot.timer.reset(cmd);
         slot.timer.start(cmd);
@@ -440,13 +469,12 @@ void Player::record(std::uint32_t index) {
         }
         slot.timer.stop(cmd, 3);
         slot.timer.stop(cmd);
-        cmd.end();
     });
 }
 
 void Player::recordAll() {
     for (std::uint32_t s = 0; s < slots_.size(); ++s) {
-        record(s);
+        recordSlot(s);
     }
 }
 

@@ -110,6 +110,20 @@ class Player {
     /// frame, writes t, submits. `signal`, if given, is signalled when the frame is done (for a host renderer).
     /// @throws VulkanError on a failed submit.
     PlayerFrame submit(double t, vk::Semaphore signal = {});
+    /// Records the frame at time t into the host's command buffer `cmd` instead of submitting it: no queue submit, no
+    /// fence, no wait. `cmd` is in the recording state, from a pool of the player's queue family, outside a render
+    /// pass; `slot` (0 .. framesInFlight-1) picks the slot's template buffers, parameters and output, and t is
+    /// written into the slot's parameters at once.
+    /// Barrier contract: before record(), the host must have finished (its own fence) every earlier use of the slot:
+    /// its last frame, and the host's reads of that slot's output (facsmap records nothing to order against them).
+    /// After the frame's dispatches facsmap records one barrier: compute and transfer writes -> vertex attribute and
+    /// vertex shader reads (on a family without graphics: -> all commands, memory reads), so a draw recorded next
+    /// in `cmd` reads the new vertices. A host drawing on another queue family records the release (from
+    /// queueFamily()) and acquire of the output buffer itself. Do not mix record() and submit() on one slot in
+    /// flight. GPU times and frameBytes() of the returned frame work as for submit() once the host's submission
+    /// finished.
+    /// @throws InvalidInput on a slot out of range; DeviceLost after a loss; VulkanError.
+    PlayerFrame record(vk::CommandBuffer cmd, std::uint32_t slot, double t) const;
     /// Blocks until the frame has finished on the device.
     /// @throws VulkanError on a failed wait (device lost).
     void wait(const PlayerFrame& frame) const;
@@ -183,7 +197,8 @@ class Player {
     void writeCurves(const PlaybackCurves& curves);
     void updateDescriptorSets();
     void recordAll();
-    void record(std::uint32_t index);
+    void recordSlot(std::uint32_t index);
+    void recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const;
     void copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const;
     BufferRange outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const;
 
@@ -198,6 +213,7 @@ class Player {
     std::uint32_t tableEntries_;
     std::uint32_t curveCount_ = 0;
     std::uint64_t activeVertices_ = 0;
+    bool graphicsQueue_ = false; // the context's queue family can do graphics (record()'s barrier)
     std::size_t rigBytes_ = 0;
     std::vector<Chunk> chunks_;
 
