@@ -179,6 +179,11 @@ TEST_F(PlayerTest, CallerProvidedOutputsReceiveTheSameFrames) {
     }
     std::vector<float> p, n;
     EXPECT_THROW(hosted.download(PlayerFrame{0, 0.0}, p, n), InvalidInput);
+    // A range the host says is a vertex short of a frame is refused before anything is written.
+    const PlayerOutput tooSmall[] = {{a.handle(), offset, bytes - 16}, {b.handle(), offset, bytes}};
+    EXPECT_THROW(hosted.setOutputs(tooSmall), InvalidInput);
+    const PlayerOutput exact[] = {{a.handle(), offset, bytes}, {b.handle(), offset, bytes}};
+    EXPECT_NO_THROW(hosted.setOutputs(exact));
 }
 
 // Embedding: the host records the frame into its own command buffer and submits it itself (no submit, fence or wait

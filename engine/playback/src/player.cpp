@@ -520,10 +520,17 @@ void Player::setOutputs(std::span<const PlayerOutput> outputs) {
                            std::to_string(slots_.size()) + " frames in flight");
     }
     const auto alignment = context_->limits().minStorageBufferOffsetAlignment;
-    for (const PlayerOutput& o : outputs) {
+    const vk::DeviceSize frameBytes = vk::DeviceSize{vertexStride(options_.format)} * denseVertices_;
+    for (std::size_t k = 0; k < outputs.size(); ++k) {
+        const PlayerOutput& o = outputs[k];
         if (!o.buffer || o.offset % alignment != 0) {
             throw InvalidInput("Player::setOutputs: a null buffer or an offset not a multiple of " +
                                std::to_string(alignment));
+        }
+        if (o.size != VK_WHOLE_SIZE && o.size < frameBytes) {
+            throw InvalidInput("Player::setOutputs: output " + std::to_string(k) + " holds " + std::to_string(o.size) +
+                               " bytes from offset " + std::to_string(o.offset) + "; a frame of " +
+                               std::to_string(denseVertices_) + " vertices writes " + std::to_string(frameBytes));
         }
     }
     waitIdle();

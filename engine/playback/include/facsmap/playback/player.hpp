@@ -56,6 +56,9 @@ std::uint32_t vertexStride(PlayerVertexFormat format);
 struct PlayerOutput {
     vk::Buffer buffer;
     vk::DeviceSize offset = 0;
+    /// Bytes of the range from `offset`, checked against what a frame writes; VK_WHOLE_SIZE: not told (unchecked:
+    /// facsmap cannot see the buffer's size).
+    vk::DeviceSize size = VK_WHOLE_SIZE;
 };
 
 struct PlayerOptions {
@@ -103,7 +106,7 @@ class Player {
 
     /// Writes frames into caller buffers from now on, one per slot (outputs.size() == framesInFlight); the rest
     /// frame is copied into each at once. An empty span returns to engine-owned outputs.
-    /// @throws InvalidInput on a wrong count or a misaligned offset; VulkanError.
+    /// @throws InvalidInput on a wrong count, a misaligned offset or a range smaller than a frame; VulkanError.
     void setOutputs(std::span<const PlayerOutput> outputs);
 
     /// Starts the frame at time t (seconds on the recipe's clock) in the next slot: waits for that slot's previous
