@@ -220,6 +220,43 @@ TEST_F(PlayerTest, HostRecordedFramesEqualSubmittedOnes) {
     EXPECT_THROW((void)player.record(*buffers[0], 2, 0.0), InvalidInput);
 }
 
+// A host's frame sync through timeline semaphores: the frame waits for a value the host signals later (it cannot run
+// before), then signals the next value; it is the same frame as a plain submit's.
+TEST_F(PlayerTest, SubmitWaitsForAndSignalsTimelineValues) {
+    ASSERT_TRUE(ctx().timelineSemaphores()) << ctx().deviceName() << " has no timeline semaphores";
+    PlayerOptions options;
+    options.readback = true;
+    Player player(ctx(), rig(), options);
+    player.setCurves(testCurves(rig().auCount()));
+    const PlayerFrame plain = player.submit(0.6);
+    player.wait(plain);
+    const std::vector<std::byte> expected(player.frameBytes(plain).begin(), player.frameBytes(plain).end());
+
+    const vk::SemaphoreTypeCreateInfo type(vk::SemaphoreType::eTimeline, 0);
+    const vk::raii::Semaphore timeline(ctx().device(), vk::SemaphoreCreateInfo({}, &type));
+    const vk::Semaphore semaphore = *timeline;
+    const vk::PipelineStageFlags stage = vk::PipelineStageFlagBits::eComputeShader;
+    const std::uint64_t waitValue = 1;
+    const std::uint64_t signalValue = 2;
+    SubmitSync sync;
+    sync.wait = {&semaphore, 1};
+    sync.waitStages = {&stage, 1};
+    sync.waitValues = {&waitValue, 1};
+    sync.signal = {&semaphore, 1};
+    sync.signalValues = {&signalValue, 1};
+    const PlayerFrame frame = player.submit(0.6, sync);
+    EXPECT_EQ(timeline.getCounterValue(), 0u) << "the frame ran before the value it waits for";
+    ctx().device().signalSemaphore(vk::SemaphoreSignalInfo(semaphore, 1));
+    EXPECT_EQ(ctx().device().waitSemaphores(vk::SemaphoreWaitInfo({}, semaphore, signalValue), UINT64_MAX),
+              vk::Result::eSuccess);
+    player.wait(frame);
+    const std::span<const std::byte> actual = player.frameBytes(frame);
+    EXPECT_TRUE(std::equal(expected.begin(), expected.end(), actual.begin(), actual.end()));
+    SubmitSync mismatched = sync;
+    mismatched.waitStages = {};
+    EXPECT_THROW((void)player.submit(0.6, mismatched), InvalidInput);
+}
+
 TEST_F(PlayerTest, FramesInFlightGiveTheSameResultsAsOneFrameAtATime) {
     const std::vector<PackedCurve> curves = testCurves(rig().auCount());
     PlayerOptions single;

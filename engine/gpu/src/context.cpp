@@ -237,7 +237,18 @@ Context::Context(const ContextOptions& options) {
 
         const float priority = 1.0f;
         const vk::DeviceQueueCreateInfo queueInfo({}, queueFamily_, 1, &priority);
-        const vk::DeviceCreateInfo deviceInfo({}, queueInfo, {}, {}, nullptr);
+        // Timeline semaphores where the device has them (a host's frame sync; nothing facsmap computes depends on it).
+        vk::PhysicalDeviceVulkan12Features vulkan12;
+        if (physicalDevice_.getProperties().apiVersion >= VK_API_VERSION_1_2 && apiVersion >= VK_API_VERSION_1_2) {
+            const auto features =
+                physicalDevice_.getFeatures2<vk::PhysicalDeviceFeatures2, vk::PhysicalDeviceVulkan12Features>();
+            timelineSemaphores_ = features.get<vk::PhysicalDeviceVulkan12Features>().timelineSemaphore == VK_TRUE;
+            vulkan12.timelineSemaphore = timelineSemaphores_ ? VK_TRUE : VK_FALSE;
+        }
+        vk::DeviceCreateInfo deviceInfo({}, queueInfo, {}, {}, nullptr);
+        if (timelineSemaphores_) {
+            deviceInfo.setPNext(&vulkan12);
+        }
         device_ = vk::raii::Device(physicalDevice_, deviceInfo);
         queue_ = vk::raii::Queue(device_, queueFamily_, 0);
         finishSetup();
@@ -265,6 +276,7 @@ Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
         device_ = vk::raii::Device(physicalDevice_, adopted.device);
         queue_ = vk::raii::Queue(device_, adopted.queue);
         queueFamily_ = adopted.queueFamily;
+        timelineSemaphores_ = adopted.timelineSemaphores;
         timestampValidBits_ = physicalDevice_.getQueueFamilyProperties()[queueFamily_].timestampValidBits;
         finishSetup();
     });

@@ -44,17 +44,42 @@ vk::CommandBuffer FrameRing::begin(std::uint32_t slot, vk::CommandBufferUsageFla
 
 void FrameRing::submit(std::uint32_t slot, vk::Semaphore signal, vk::Semaphore wait,
                        vk::PipelineStageFlags waitStages) {
+    SubmitSync sync;
+    if (wait) {
+        sync.wait = std::span<const vk::Semaphore>(&wait, 1);
+        sync.waitStages = std::span<const vk::PipelineStageFlags>(&waitStages, 1);
+    }
+    if (signal) {
+        sync.signal = std::span<const vk::Semaphore>(&signal, 1);
+    }
+    submit(slot, sync);
+}
+
+void FrameRing::submit(std::uint32_t slot, const SubmitSync& sync) {
     const Slot& s = slots_.at(slot);
+    if (sync.waitStages.size() != sync.wait.size() ||
+        (!sync.waitValues.empty() && sync.waitValues.size() != sync.wait.size()) ||
+        (!sync.signalValues.empty() && sync.signalValues.size() != sync.signal.size())) {
+        throw InvalidInput("submitting a frame of " + owner_ + ": " + std::to_string(sync.wait.size()) +
+                           " wait semaphores with " + std::to_string(sync.waitStages.size()) + " stage masks and " +
+                           std::to_string(sync.waitValues.size()) + " values, " + std::to_string(sync.signal.size()) +
+                           " signal semaphores with " + std::to_string(sync.signalValues.size()) + " values");
+    }
+    const bool timeline = !sync.waitValues.empty() || !sync.signalValues.empty();
+    if (timeline && !context_->timelineSemaphores()) {
+        throw InvalidInput("submitting a frame of " + owner_ + ": timeline values, but " + context_->deviceName() +
+                           " was created without the timelineSemaphore feature");
+    }
     onDevice(*context_, ("submitting a frame of " + owner_).c_str(), [&] {
         context_->device().resetFences(*s.fence);
         const vk::CommandBuffer cmd = *s.commandBuffer;
         vk::SubmitInfo info({}, {}, cmd);
-        if (wait) {
-            info.setWaitSemaphores(wait);
-            info.setWaitDstStageMask(waitStages);
-        }
-        if (signal) {
-            info.setSignalSemaphores(signal);
+        info.setWaitSemaphores(sync.wait);
+        info.setWaitDstStageMask(sync.waitStages);
+        info.setSignalSemaphores(sync.signal);
+        const vk::TimelineSemaphoreSubmitInfo values(sync.waitValues, sync.signalValues);
+        if (timeline) {
+            info.setPNext(&values);
         }
         context_->queue().submit(info, *s.fence);
     });

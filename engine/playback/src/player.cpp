@@ -543,10 +543,18 @@ void Player::setOutputs(std::span<const PlayerOutput> outputs) {
 }
 
 PlayerFrame Player::submit(double t, vk::Semaphore signal) {
+    SubmitSync sync;
+    if (signal) {
+        sync.signal = std::span<const vk::Semaphore>(&signal, 1);
+    }
+    return submit(t, sync);
+}
+
+PlayerFrame Player::submit(double t, const SubmitSync& sync) {
     const std::uint32_t index = ring_.acquire();
     const float time = static_cast<float>(t);
     std::memcpy(slots_[index]->params.mapped(), &time, sizeof time);
-    ring_.submit(index, signal);
+    ring_.submit(index, sync);
     return PlayerFrame{index, t};
 }
 

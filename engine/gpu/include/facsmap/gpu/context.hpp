@@ -44,6 +44,9 @@ struct AdoptedDevice {
     /// The instance's VkApplicationInfo::apiVersion: facsmap's SPIR-V needs 1.1, and an instance made for 1.0 is
     /// refused by name. 0: not told (taken as 1.1).
     uint32_t apiVersion = 0;
+    /// The host created the device with VkPhysicalDeviceVulkan12Features::timelineSemaphore (or the extension's):
+    /// then submit() takes timeline values.
+    bool timelineSemaphores = false;
     // Dispatch goes through the system loader (libvulkan.so.1), which must be the one the host uses (a volk host's
     // is). A host's own vkGetInstanceProcAddr would need Vulkan-Hpp's raii::Context without its dynamic loader.
 };
@@ -95,8 +98,11 @@ class Context {
     vk::DeviceSize maxStorageBufferRange() const { return properties_.limits.maxStorageBufferRange; }
     /// Nanoseconds per timestamp tick.
     double timestampPeriod() const { return properties_.limits.timestampPeriod; }
-    /// Valid bits of timestamps written on queue() (64 on most devices).
+    /// Valid bits of timestamps written on queue() (64 on most devices; 0: no timestamps, GPU times read NaN).
     uint32_t timestampValidBits() const { return timestampValidBits_; }
+    /// Whether the device was created with timeline semaphores (a headless Context enables them where the device
+    /// has Vulkan 1.2; an adopted one as AdoptedDevice says).
+    bool timelineSemaphores() const { return timelineSemaphores_; }
 
     /// Devices that were not chosen, each as "name: reason" (empty when adopted).
     const std::vector<std::string>& rejectionReasons() const { return rejections_; }
@@ -144,6 +150,7 @@ class Context {
     vk::raii::Queue queue_{nullptr};
     uint32_t queueFamily_ = 0;
     uint32_t timestampValidBits_ = 0;
+    bool timelineSemaphores_ = false;
     int deviceIndex_ = -1;
     bool adopted_ = false;
     vk::PhysicalDeviceProperties properties_{};

@@ -11,10 +11,22 @@
 #include <vulkan/vulkan_raii.hpp>
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
 namespace facsmap {
+
+/// What a submission waits for and signals (non-owning views; they need to live only during the call). A value
+/// list, where given, has one value per semaphore of its list and makes them timeline semaphores' values (binary ones
+/// ignore theirs); timeline semaphores need the device's timelineSemaphore feature (Context::timelineSemaphores()).
+struct SubmitSync {
+    std::span<const vk::Semaphore> wait;
+    std::span<const vk::PipelineStageFlags> waitStages; ///< one per wait semaphore
+    std::span<const std::uint64_t> waitValues;
+    std::span<const vk::Semaphore> signal;
+    std::span<const std::uint64_t> signalValues;
+};
 
 class FrameRing {
   public:
@@ -39,6 +51,10 @@ class FrameRing {
     /// @throws VulkanError on a failed submit.
     void submit(std::uint32_t slot, vk::Semaphore signal = {}, vk::Semaphore wait = {},
                 vk::PipelineStageFlags waitStages = {});
+    /// The same with any number of binary or timeline semaphores to wait for and signal.
+    /// @throws InvalidInput when a list's length does not match its semaphores, or timeline values are given on a
+    ///         device without timeline semaphores; VulkanError on a failed submit.
+    void submit(std::uint32_t slot, const SubmitSync& sync);
     /// Blocks until the slot's last frame has finished.
     /// @throws VulkanError on a failed wait (device lost).
     void wait(std::uint32_t slot) const;

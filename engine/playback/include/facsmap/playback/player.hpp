@@ -113,6 +113,11 @@ class Player {
     /// frame, writes t, submits. `signal`, if given, is signalled when the frame is done (for a host renderer).
     /// @throws VulkanError on a failed submit.
     PlayerFrame submit(double t, vk::Semaphore signal = {});
+    /// The same, waiting for and signalling the host's binary or timeline semaphores (SubmitSync,
+    /// facsmap/gpu/frame_ring.hpp): e.g. wait for the host's draw of this slot's previous frame at value n, signal
+    /// n + 1 when this one is written.
+    /// @throws InvalidInput on mismatched lists or timeline values without the feature; VulkanError.
+    PlayerFrame submit(double t, const SubmitSync& sync);
     /// Records the frame at time t into the host's command buffer `cmd` instead of submitting it: no queue submit, no
     /// fence, no wait. `cmd` is in the recording state, from a pool of the player's queue family, outside a render
     /// pass; `slot` (0 .. framesInFlight-1) picks the slot's template buffers, parameters and output, and t is
