@@ -73,9 +73,9 @@ Rig denseBenchRig(const BenchTemplate& templ, std::size_t points) {
 }
 
 Rig meshBenchRig(const BenchTemplate& templ, std::size_t vertices) {
-    // About triangles * d^2 / 2 vertices; one more division while short of the count.
+    // About triangles * d^2 / 2 vertices, so d rounds up; one more division while still short (shared edges).
     const auto triangles = static_cast<double>(templ.mesh.triangles().size());
-    int d = std::max(1, static_cast<int>(std::sqrt(2.0 * static_cast<double>(vertices) / triangles)));
+    int d = std::max(1, static_cast<int>(std::ceil(std::sqrt(2.0 * static_cast<double>(vertices) / triangles))));
     Rig rig = makeSubdividedRig(templ.mesh, templ.shapeNames, templ.deltas, onePerShapeAus(templ), d);
     while (rig.target.vertexCount() < vertices) {
         rig = makeSubdividedRig(templ.mesh, templ.shapeNames, templ.deltas, onePerShapeAus(templ), ++d);

@@ -1,3 +1,4 @@
+#include "host_device.hpp"
 #include "scoped_env.hpp"
 #include "vulkan_fixture.hpp"
 
@@ -138,64 +139,21 @@ TEST(ContextAdoption, RejectsNullHandles) { EXPECT_THROW(Context(AdoptedDevice{}
 // A host creates its own instance and device with the plain C API; facsmap borrows them, works, and leaves them
 // alive and usable for the host to destroy.
 TEST(ContextAdoption, BorrowsHostDeviceWithoutDestroyingIt) {
-    VkApplicationInfo app{};
-    app.sType = VK_STRUCTURE_TYPE_APPLICATION_INFO;
-    app.apiVersion = VK_API_VERSION_1_1;
-    VkInstanceCreateInfo instanceInfo{};
-    instanceInfo.sType = VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO;
-    instanceInfo.pApplicationInfo = &app;
-    VkInstance instance = VK_NULL_HANDLE;
-    ASSERT_EQ(vkCreateInstance(&instanceInfo, nullptr, &instance), VK_SUCCESS);
-    uint32_t count = 1;
-    VkPhysicalDevice physical = VK_NULL_HANDLE;
-    const VkResult enumerated = vkEnumeratePhysicalDevices(instance, &count, &physical);
-    ASSERT_TRUE(enumerated == VK_SUCCESS || enumerated == VK_INCOMPLETE);
-    ASSERT_EQ(count, 1u);
-    uint32_t familyCount = 0;
-    vkGetPhysicalDeviceQueueFamilyProperties(physical, &familyCount, nullptr);
-    std::vector<VkQueueFamilyProperties> families(familyCount);
-    vkGetPhysicalDeviceQueueFamilyProperties(physical, &familyCount, families.data());
-    uint32_t family = 0;
-    while (family < familyCount && (families[family].queueFlags & VK_QUEUE_COMPUTE_BIT) == 0) {
-        ++family;
-    }
-    ASSERT_LT(family, familyCount);
-    const float priority = 1.0f;
-    VkDeviceQueueCreateInfo queueInfo{};
-    queueInfo.sType = VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO;
-    queueInfo.queueFamilyIndex = family;
-    queueInfo.queueCount = 1;
-    queueInfo.pQueuePriorities = &priority;
-    VkDeviceCreateInfo deviceInfo{};
-    deviceInfo.sType = VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO;
-    deviceInfo.queueCreateInfoCount = 1;
-    deviceInfo.pQueueCreateInfos = &queueInfo;
-    VkDevice device = VK_NULL_HANDLE;
-    ASSERT_EQ(vkCreateDevice(physical, &deviceInfo, nullptr, &device), VK_SUCCESS);
-    VkQueue queue = VK_NULL_HANDLE;
-    vkGetDeviceQueue(device, family, 0, &queue);
-
+    HostDevice host;
     {
-        AdoptedDevice adopted;
-        adopted.instance = instance;
-        adopted.physicalDevice = physical;
-        adopted.device = device;
-        adopted.queue = queue;
-        adopted.queueFamily = family;
-        const Context context(adopted);
+        const Context context(host.adopted());
         EXPECT_FALSE(context.ownsDevice());
-        EXPECT_EQ(*context.device(), vk::Device(device));
+        EXPECT_EQ(*context.device(), vk::Device(host.device));
         Buffer<int> buffer(context, 257);
         std::vector<int> values(257);
         std::iota(values.begin(), values.end(), -100);
         buffer.upload(values);
         EXPECT_EQ(buffer.download(), values);
     }
-    // Still alive: the host can use and then destroy its objects.
-    EXPECT_EQ(vkDeviceWaitIdle(device), VK_SUCCESS);
-    EXPECT_EQ(vkQueueWaitIdle(queue), VK_SUCCESS);
-    vkDestroyDevice(device, nullptr);
-    vkDestroyInstance(instance, nullptr);
+    // Still alive: the host can use its objects (and ~HostDevice destroys them).
+    EXPECT_EQ(vkDeviceWaitIdle(host.device), VK_SUCCESS);
+    EXPECT_EQ(vkQueueWaitIdle(host.queue), VK_SUCCESS);
+    EXPECT_EQ(host.validationMessages.load(), 0) << host.lastMessage;
 }
 
 // What a host can ask before it adopts: every unmet requirement at once, in words; adoption refuses with the same.

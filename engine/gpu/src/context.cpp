@@ -48,15 +48,19 @@ int typeRank(vk::PhysicalDeviceType type) {
 struct Candidate {
     int index = -1;
     uint32_t queueFamily = 0;
-    uint32_t timestampBits = 0;
 };
 
-// Why `device` cannot be used, or "" when it can; fills `candidate` when it can.
-std::string checkDevice(const vk::raii::PhysicalDevice& device, Candidate& candidate) {
-    const vk::PhysicalDeviceProperties props = device.getProperties();
-    if (props.apiVersion < VK_API_VERSION_1_1) {
-        return "Vulkan " + versionString(props.apiVersion) + " < 1.1";
+std::string joined(const std::vector<std::string>& parts) {
+    std::string list;
+    for (const std::string& p : parts) {
+        list += (list.empty() ? "" : "; ") + p;
     }
+    return list;
+}
+
+// Why `device` cannot be used, or "" when it can; fills `candidate` when it can.
+std::string checkDevice(const vk::raii::Instance& instance, const vk::raii::PhysicalDevice& device,
+                        Candidate& candidate) {
     const std::vector<vk::QueueFamilyProperties> families = device.getQueueFamilyProperties();
     // Prefer a universal (graphics + compute) family: a host renderer sharing the device uses it anyway, and
     // a result needs no queue-family ownership transfer before it is drawn.
@@ -77,8 +81,16 @@ std::string checkDevice(const vk::raii::PhysicalDevice& device, Candidate& candi
     if (!best) {
         return "no queue family with compute";
     }
+    // The rest is what a host's device is checked against (one list of requirements for both).
+    AdoptedDevice probe;
+    probe.instance = static_cast<VkInstance>(*instance);
+    probe.physicalDevice = static_cast<VkPhysicalDevice>(*device);
+    probe.queueFamily = *best;
+    const std::vector<std::string> missing = missingRequirements(probe, false);
+    if (!missing.empty()) {
+        return joined(missing);
+    }
     candidate.queueFamily = *best;
-    candidate.timestampBits = families[candidate.queueFamily].timestampValidBits;
     return "";
 }
 
@@ -155,7 +167,7 @@ Context::Context(const ContextOptions& options) {
         for (std::size_t i = 0; i < devices.size(); ++i) {
             names.push_back(devices[i].getProperties().deviceName.data());
             candidates[i].index = static_cast<int>(i);
-            reasons[i] = checkDevice(devices[i], candidates[i]);
+            reasons[i] = checkDevice(instance_, devices[i], candidates[i]);
         }
         auto listing = [&] {
             std::ostringstream out;
@@ -232,7 +244,6 @@ Context::Context(const ContextOptions& options) {
 
         deviceIndex_ = chosen;
         queueFamily_ = candidates[chosen].queueFamily;
-        timestampValidBits_ = candidates[chosen].timestampBits;
         physicalDevice_ = std::move(devices[chosen]);
 
         const float priority = 1.0f;
@@ -263,11 +274,7 @@ Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
     translateVkErrors("adopting the host's Vulkan device", [&] {
         const std::vector<std::string> missing = missingRequirements(adopted, false);
         if (!missing.empty()) {
-            std::string list;
-            for (const std::string& m : missing) {
-                list += (list.empty() ? "" : "; ") + m;
-            }
-            throw VulkanError("the host's Vulkan device cannot be adopted: " + list);
+            throw VulkanError("the host's Vulkan device cannot be adopted: " + joined(missing));
         }
         loader_ = std::make_unique<vk::raii::Context>();
         // The raii wrappers load their dispatch tables from the handles; ~Context() releases them unowned.
@@ -277,7 +284,6 @@ Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
         queue_ = vk::raii::Queue(device_, adopted.queue);
         queueFamily_ = adopted.queueFamily;
         timelineSemaphores_ = adopted.timelineSemaphores;
-        timestampValidBits_ = physicalDevice_.getQueueFamilyProperties()[queueFamily_].timestampValidBits;
         finishSetup();
     });
 }
@@ -298,6 +304,9 @@ Context::~Context() {
 void Context::finishSetup() {
     properties_ = physicalDevice_.getProperties();
     memoryProperties_ = physicalDevice_.getMemoryProperties();
+    const vk::QueueFamilyProperties family = physicalDevice_.getQueueFamilyProperties().at(queueFamily_);
+    queueFlags_ = family.queueFlags;
+    timestampValidBits_ = family.timestampValidBits;
 }
 
 std::string Context::lastValidationMessage() const {
@@ -352,10 +361,6 @@ uint32_t Context::findMemoryType(uint32_t typeBits, vk::MemoryPropertyFlags requ
     }
     return *fallback;
 }
-
-} // namespace facsmap
-
-namespace facsmap {
 
 vk::DeviceSize Context::heapBytesOfType(uint32_t type) const {
     if (type >= memoryProperties_.memoryTypeCount) {

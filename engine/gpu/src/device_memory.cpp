@@ -43,7 +43,9 @@ DeviceMemory::DeviceMemory(const Context& context, const vk::MemoryRequirements&
     context.countAllocation(static_cast<std::int64_t>(bytes_));
 }
 
-DeviceMemory::~DeviceMemory() {
+DeviceMemory::~DeviceMemory() { uncount(); }
+
+void DeviceMemory::uncount() noexcept {
     if (*memory_) {
         context_->countAllocation(-static_cast<std::int64_t>(bytes_));
     }
@@ -54,9 +56,7 @@ DeviceMemory::DeviceMemory(DeviceMemory&& other) noexcept
 
 DeviceMemory& DeviceMemory::operator=(DeviceMemory&& other) noexcept {
     if (this != &other) {
-        if (*memory_) {
-            context_->countAllocation(-static_cast<std::int64_t>(bytes_));
-        }
+        uncount();
         context_ = other.context_;
         bytes_ = std::exchange(other.bytes_, 0);
         memory_ = std::move(other.memory_);

@@ -211,9 +211,6 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
            stepDesc(options, FACSMAP_MAP_STORAGE_BUFFERS, FACSMAP_MAP_TEXEL_BUFFERS, kMaxChunks)),
       ring_(context, options.framesInFlight, "the player") {
     checkDeviceLimits(rig);
-    graphicsQueue_ =
-        static_cast<bool>(context.physicalDevice().getQueueFamilyProperties().at(context.queueFamily()).queueFlags &
-                          vk::QueueFlagBits::eGraphics);
     const std::vector<std::uint32_t> activeBlockList = planChunks(rig);
     uploadRig(rig, activeBlockList);
     createSlots();
@@ -406,12 +403,11 @@ PlayerFrame Player::record(vk::CommandBuffer cmd, std::uint32_t slot, double t) 
         throw InvalidInput("Player::record: slot " + std::to_string(slot) + " of " + std::to_string(slots_.size()));
     }
     context_->throwIfLost("recording a frame of the player");
-    const float time = static_cast<float>(t);
-    std::memcpy(slots_[slot]->params.mapped(), &time, sizeof time); // visible to the device at the host's submit
+    setSlotTime(slot, t); // visible to the device at the host's submit
     recordFrame(cmd, slot);
     translateVkErrors("recording a player frame", [&] {
         // The barrier contract of the header: the output's writes made visible to the host's draw.
-        if (graphicsQueue_) {
+        if (context_->queueFlags() & vk::QueueFlagBits::eGraphics) {
             computeToVertexBarrier(cmd);
         } else {
             memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer,
@@ -420,6 +416,11 @@ PlayerFrame Player::record(vk::CommandBuffer cmd, std::uint32_t slot, double t) 
         }
     });
     return PlayerFrame{slot, t};
+}
+
+void Player::setSlotTime(std::uint32_t slot, double t) const {
+    const float time = static_cast<float>(t); // the curve shader's time is a float
+    std::memcpy(slots_[slot]->params.mapped(), &time, sizeof time);
 }
 
 void Player::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
@@ -552,8 +553,7 @@ PlayerFrame Player::submit(double t, vk::Semaphore signal) {
 
 PlayerFrame Player::submit(double t, const SubmitSync& sync) {
     const std::uint32_t index = ring_.acquire();
-    const float time = static_cast<float>(t);
-    std::memcpy(slots_[index]->params.mapped(), &time, sizeof time);
+    setSlotTime(index, t);
     ring_.submit(index, sync);
     return PlayerFrame{index, t};
 }

@@ -181,9 +181,7 @@ const RendererOptions& checkedOptions(const Context& context, const Rig& rig, co
 }
 
 void checkGraphicsQueue(const Context& context) {
-    const auto families = context.physicalDevice().getQueueFamilyProperties();
-    if (context.queueFamily() >= families.size() ||
-        !(families[context.queueFamily()].queueFlags & vk::QueueFlagBits::eGraphics)) {
+    if (!(context.queueFlags() & vk::QueueFlagBits::eGraphics)) {
         throw VulkanError("OffscreenRenderer: the context's queue family " + std::to_string(context.queueFamily()) +
                           " on " + context.deviceName() + " cannot do graphics");
     }

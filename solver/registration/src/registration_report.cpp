@@ -1,8 +1,5 @@
 #include "facsmap/registration/registration_report.hpp"
 
-#include "facsmap/core/atomic_file.hpp"
-#include "facsmap/core/error.hpp"
-
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <nlohmann/json.hpp>
@@ -124,12 +121,6 @@ std::string reportToJson(const RegistrationReport& report) {
                       {"degenerate", report.triangles.degenerate},
                       {"flipped", report.triangles.flipped}};
     return j.dump(2);
-}
-
-void writeReportJson(const std::filesystem::path& file, const RegistrationReport& report) {
-    const std::string text = reportToJson(report) + "\n";
-    writeFileAtomically(
-        file, [&](std::ostream& out) { out << text; }, false);
 }
 
 } // namespace facsmap

@@ -85,6 +85,8 @@ class Context {
     const vk::raii::Device& device() const { return device_; }
     const vk::raii::Queue& queue() const { return queue_; }
     uint32_t queueFamily() const { return queueFamily_; }
+    /// What queue() can do (a graphics family takes the vertex-input barrier of Player::record, and the renderer).
+    vk::QueueFlags queueFlags() const { return queueFlags_; }
     /// False when the handles were adopted from a host.
     bool ownsDevice() const { return !adopted_; }
 
@@ -149,6 +151,7 @@ class Context {
     vk::raii::Device device_{nullptr};
     vk::raii::Queue queue_{nullptr};
     uint32_t queueFamily_ = 0;
+    vk::QueueFlags queueFlags_{};
     uint32_t timestampValidBits_ = 0;
     bool timelineSemaphores_ = false;
     int deviceIndex_ = -1;

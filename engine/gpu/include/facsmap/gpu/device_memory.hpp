@@ -29,6 +29,8 @@ class DeviceMemory {
     vk::DeviceSize size() const { return bytes_; }
 
   private:
+    /// Takes this allocation off the Context's count (when it holds one).
+    void uncount() noexcept;
     const Context* context_;
     vk::DeviceSize bytes_ = 0;
     vk::raii::DeviceMemory memory_{nullptr};

@@ -207,6 +207,8 @@ class Player {
     void recordAll();
     void recordSlot(std::uint32_t index);
     void recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const;
+    /// Writes the time of the frame slot `slot` records into its parameter buffer.
+    void setSlotTime(std::uint32_t slot, double t) const;
     void copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const;
     BufferRange outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const;
 
@@ -221,7 +223,6 @@ class Player {
     std::uint32_t tableEntries_;
     std::uint32_t curveCount_ = 0;
     std::uint64_t activeVertices_ = 0;
-    bool graphicsQueue_ = false; // the context's queue family can do graphics (record()'s barrier)
     std::size_t rigBytes_ = 0;
     std::vector<Chunk> chunks_;
 

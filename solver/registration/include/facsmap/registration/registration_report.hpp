@@ -9,7 +9,6 @@
 #include "facsmap/registration/nonrigid_registration.hpp"
 #include "facsmap/registration/rigid_registration.hpp"
 
-#include <filesystem>
 #include <span>
 #include <string>
 #include <vector>
@@ -81,7 +80,5 @@ struct RegistrationReport {
 
 /// The report as pretty-printed JSON.
 std::string reportToJson(const RegistrationReport& report);
-/// Writes reportToJson atomically. @throws IoError naming the file.
-void writeReportJson(const std::filesystem::path& file, const RegistrationReport& report);
 
 } // namespace facsmap
