@@ -1,7 +1,8 @@
 #version 450
 // Player, step 1 of 3 (one dispatch over the template's vertices): every workgroup evaluates all AU curves at the
-// frame's time into shared memory, turns AU weights into shape weights through the AU table, then each invocation
-// blends one template vertex: x(t) = x + sum_j s_j D_j. Mirrors frame_reference.cpp (same operation order).
+// frame's time into shared memory (or takes the host's AU weights), turns AU weights into shape weights through the
+// AU table (or takes the host's shape weights), then each invocation blends one template vertex:
+// x(t) = x + sum_j s_j D_j. Mirrors frame_reference.cpp (same operation order).
 
 #extension GL_GOOGLE_include_directive : require
 #include "facsmap/rig/gpu_interface.h"
@@ -11,7 +12,13 @@ layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 const uint kMaxAus = FACSMAP_PLAYER_MAX_AUS;
 const uint kMaxShapes = FACSMAP_PLAYER_MAX_SHAPES;
 
-layout(std430, set = 0, binding = FACSMAP_BLEND_PARAMS) readonly buffer Params { float time; } params;
+layout(std430, set = 0, binding = FACSMAP_BLEND_PARAMS) readonly buffer Params {
+    float time;
+    uint mode; // FACSMAP_BLEND_MODE_*
+    uint unused0;
+    uint unused1;
+    float weights[FACSMAP_PLAYER_MAX_SHAPES]; // AU or shape weights of a weights-driven frame
+} params;
 layout(std430, set = 0, binding = FACSMAP_BLEND_CURVES) readonly buffer Curves {
     float curves[]; // FACSMAP_CURVE_FLOATS per curve
 };
@@ -58,18 +65,28 @@ float evaluateCurve(uint base, float t) {
 
 void main() {
     const float t = params.time;
+    // The same for the whole dispatch, so the barriers below stay in uniform control flow.
+    const uint mode = params.mode;
     for (uint a = gl_LocalInvocationID.x; a < pc.auCount; a += gl_WorkGroupSize.x) {
         float sum = 0.0;
-        for (uint c = curveOffsets[a]; c < curveOffsets[a + 1]; ++c) {
-            sum += evaluateCurve(FACSMAP_CURVE_FLOATS * c, t);
+        if (mode == FACSMAP_BLEND_MODE_AU_WEIGHTS) {
+            sum = params.weights[a];
+        } else {
+            for (uint c = curveOffsets[a]; c < curveOffsets[a + 1]; ++c) {
+                sum += evaluateCurve(FACSMAP_CURVE_FLOATS * c, t);
+            }
         }
         auWeight[a] = clamp(sum, 0.0, 1.0);
     }
     barrier();
     for (uint j = gl_LocalInvocationID.x; j < pc.shapeCount; j += gl_WorkGroupSize.x) {
         float s = 0.0;
-        for (uint e = shapeAuOffsets[j]; e < shapeAuOffsets[j + 1]; ++e) {
-            s += shapeAuWeights[e] * auWeight[shapeAus[e]];
+        if (mode == FACSMAP_BLEND_MODE_SHAPE_WEIGHTS) {
+            s = clamp(params.weights[j], 0.0, 1.0);
+        } else {
+            for (uint e = shapeAuOffsets[j]; e < shapeAuOffsets[j + 1]; ++e) {
+                s += shapeAuWeights[e] * auWeight[shapeAus[e]];
+            }
         }
         shapeWeight[j] = s;
     }

@@ -1,7 +1,7 @@
-// facsmap export RIG --out FILE.glb [--recipe NAME|FILE.json] [--fps 30] [--units U] [--epsilon E]
+// facsmap export RIG --out FILE.glb [--recipe NAME|FILE.json] [--fps 30] [--units U] [--epsilon E] [--morphs aus|shapes]
 // Writes the rig as binary glTF 2.0 (facsmap/export/gltf_export.hpp), on the CPU only: the dense target in metres, one
-// morph target per AU (the AU at weight 1, exactly as playback gives it) and, with a recipe, its animation of the
-// morph weights.
+// morph target per AU (the AU at weight 1, exactly as playback gives it) or per source shape under its source name,
+// and, with a recipe, its animation of the morph weights.
 
 #include "commands.hpp"
 #include "export_command.hpp"
@@ -61,6 +61,7 @@ void runExport(const ExportArgs& args) {
     options.fps = args.fps;
     options.units = args.units;
     options.positionEpsilon = args.epsilon;
+    options.morphs = args.morphs == "shapes" ? GltfMorphs::Shapes : GltfMorphs::ActionUnits;
     const std::filesystem::path out(args.out);
     if (out.has_parent_path()) {
         std::filesystem::create_directories(out.parent_path());
@@ -73,7 +74,8 @@ void runExport(const ExportArgs& args) {
 void addExportCommand(CLI::App& app) {
     auto args = std::make_shared<ExportArgs>();
     CLI::App* cmd = app.add_subcommand(
-        "export", "write a rig as glTF 2.0 (.glb): morph target per AU, optional recipe animation, metres");
+        "export", "write a rig as glTF 2.0 (.glb): morph target per AU or per source shape, optional recipe "
+                  "animation, metres");
     cmd->add_option("rig", args->rig, "rig file (.facsrig)")->required();
     cmd->add_option("--out", args->out, "output .glb file")->required();
     cmd->add_option("--recipe", args->recipe, "built-in recipe name or recipe JSON file: adds its animation");
@@ -84,6 +86,11 @@ void addExportCommand(CLI::App& app) {
     cmd->add_option("--epsilon", args->epsilon,
                     "a vertex moves in an AU above this fraction of the face's bounding-box diagonal; smaller "
                     "deltas are written as zero (sparse morph targets)")
+        ->capture_default_str();
+    cmd->add_option("--morphs", args->morphs,
+                    "aus: a morph target per AU; shapes: one per transferred source shape under the source's name "
+                    "(ARKit-style jawOpen, mouthSmile_L for ICT-FaceKit), for blendshape-weight trackers")
+        ->check(CLI::IsMember({"aus", "shapes"}))
         ->capture_default_str();
     cmd->callback([args] { runExport(*args); });
 }

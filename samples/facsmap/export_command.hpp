@@ -14,6 +14,8 @@ struct ExportArgs {
     double fps = 30.0;
     std::string units;
     double epsilon = GltfExportOptions{}.positionEpsilon;
+    /// "aus": a morph target per AU; "shapes": one per source shape, under the source's names.
+    std::string morphs = "aus";
 };
 
 /// Writes args.rig as binary glTF to args.out (atomically) and prints what it wrote.

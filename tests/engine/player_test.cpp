@@ -257,6 +257,111 @@ TEST_F(PlayerTest, SubmitWaitsForAndSignalsTimelineValues) {
     EXPECT_THROW((void)player.submit(0.6, mismatched), InvalidInput);
 }
 
+// A face tracker's weights: per frame, per slot, with no wait. Frame A waits on a timeline value the host has not yet
+// signalled while the weights of frame B are set and B is submitted (a setter that waited for the device would never
+// return); each frame then holds its own weights, clamped to [0, 1] as the reference clamps them.
+TEST_F(PlayerTest, WeightsDriveEachFrameWithoutWaiting) {
+    ASSERT_TRUE(ctx().timelineSemaphores()) << ctx().deviceName() << " has no timeline semaphores";
+    ASSERT_EQ(rig().shapeNames.size(), rig().shapeCount) << "the synthetic rig names its shapes";
+    PlayerOptions options;
+    options.format = PlayerVertexFormat::PositionNormalFloat;
+    options.readback = true;
+    Player player(ctx(), rig(), options);
+    std::vector<float> auWeights(rig().auCount()), shapeWeights(rig().shapeCount);
+    for (std::size_t a = 0; a < auWeights.size(); ++a) {
+        auWeights[a] = 0.1f + 0.8f * static_cast<float>(a % 7) / 6.0f;
+    }
+    auWeights.front() = 1.7f; // clamped to 1
+    auWeights.back() = -0.3f; // clamped to 0
+    for (std::size_t j = 0; j < shapeWeights.size(); ++j) {
+        shapeWeights[j] = 0.9f - 0.7f * static_cast<float>(j % 5) / 4.0f;
+    }
+    shapeWeights[1] = 2.0f;
+
+    const vk::SemaphoreTypeCreateInfo type(vk::SemaphoreType::eTimeline, 0);
+    const vk::raii::Semaphore timeline(ctx().device(), vk::SemaphoreCreateInfo({}, &type));
+    const vk::Semaphore semaphore = *timeline;
+    const vk::PipelineStageFlags stage = vk::PipelineStageFlagBits::eComputeShader;
+    const std::uint64_t waitValue = 1;
+    SubmitSync held;
+    held.wait = {&semaphore, 1};
+    held.waitStages = {&stage, 1};
+    held.waitValues = {&waitValue, 1};
+    player.setAuWeights(auWeights);
+    const PlayerFrame a = player.submit(0.0, held);
+    player.setShapeWeights(shapeWeights);
+    const PlayerFrame b = player.submit(0.0);
+    ctx().device().signalSemaphore(vk::SemaphoreSignalInfo(semaphore, 1));
+
+    const double diagonal = diagonalOf(rig());
+    std::vector<float> positions, normals;
+    player.wait(a);
+    player.download(a, positions, normals);
+    const DenseFrame expectedA = referenceFrame(rig(), shapeWeightsFromAus(rig(), clampedWeights(auWeights)));
+    EXPECT_LE(maxAbsDifference(positions, expectedA.positions), 1e-5 * diagonal);
+    EXPECT_LE(maxAbsDifference(normals, expectedA.normals), 1e-5);
+    player.wait(b);
+    player.download(b, positions, normals);
+    const DenseFrame expectedB = referenceFrame(rig(), clampedWeights(shapeWeights));
+    EXPECT_LE(maxAbsDifference(positions, expectedB.positions), 1e-5 * diagonal);
+    EXPECT_LE(maxAbsDifference(normals, expectedB.normals), 1e-5);
+    const std::vector<std::byte> bytesB(player.frameBytes(b).begin(), player.frameBytes(b).end());
+
+    // By name: the same shape weights give the same bytes; names left out weigh 0.
+    std::vector<NamedWeight> named;
+    for (std::size_t j = 0; j < shapeWeights.size(); ++j) {
+        named.push_back({rig().shapeNames[j], shapeWeights[j]});
+    }
+    player.setWeights(named);
+    const PlayerFrame byName = player.submit(0.0);
+    player.wait(byName);
+    const std::span<const std::byte> bytesByName = player.frameBytes(byName);
+    EXPECT_TRUE(std::equal(bytesB.begin(), bytesB.end(), bytesByName.begin(), bytesByName.end()));
+    const std::vector<NamedWeight> oneAu = {{rig().auNames[2], 0.75f}};
+    player.setWeights(oneAu);
+    const PlayerFrame single = player.submit(0.0);
+    player.wait(single);
+    player.download(single, positions, normals);
+    std::vector<float> onlyAu2(rig().auCount(), 0.0f);
+    onlyAu2[2] = 0.75f;
+    const DenseFrame expectedSingle = referenceFrame(rig(), shapeWeightsFromAus(rig(), onlyAu2));
+    EXPECT_LE(maxAbsDifference(positions, expectedSingle.positions), 1e-5 * diagonal);
+
+    // A recipe takes over again.
+    const std::vector<PackedCurve> curves = testCurves(rig().auCount());
+    player.setCurves(curves);
+    const PlayerFrame curveFrame = player.submit(0.6);
+    player.wait(curveFrame);
+    player.download(curveFrame, positions, normals);
+    EXPECT_LE(maxAbsDifference(positions, cpuFrame(rig(), curves, 0.6f).positions), 1e-5 * diagonal);
+
+    const auto refusal = [&](auto&& call) {
+        try {
+            call();
+        } catch (const InvalidInput& e) {
+            return std::string(e.what());
+        }
+        return std::string("(accepted)");
+    };
+    const std::vector<float> tooFew(rig().auCount() - 1, 0.5f);
+    EXPECT_NE(refusal([&] { player.setAuWeights(tooFew); }).find("weights for a rig of"), std::string::npos);
+    std::vector<float> withNan(rig().shapeCount, 0.0f);
+    withNan[3] = std::nanf("");
+    EXPECT_NE(refusal([&] { player.setShapeWeights(withNan); }).find("weight 3 is not finite"), std::string::npos);
+    const std::vector<NamedWeight> unknown = {{"noSuchShape", 1.0f}};
+    EXPECT_NE(refusal([&] { player.setWeights(unknown); }).find("'noSuchShape' is neither an AU nor a shape"),
+              std::string::npos);
+    const std::vector<NamedWeight> mixed = {{rig().auNames[0], 0.5f}, {rig().shapeNames[0], 0.5f}};
+    EXPECT_NE(refusal([&] { player.setWeights(mixed); }).find("mixed"), std::string::npos);
+    const std::vector<NamedWeight> twice = {{rig().shapeNames[0], 0.5f}, {rig().shapeNames[0], 0.2f}};
+    EXPECT_NE(refusal([&] { player.setWeights(twice); }).find("given twice"), std::string::npos);
+    // A refused call leaves the curves in charge.
+    const PlayerFrame after = player.submit(0.6);
+    player.wait(after);
+    player.download(after, positions, normals);
+    EXPECT_LE(maxAbsDifference(positions, cpuFrame(rig(), curves, 0.6f).positions), 1e-5 * diagonal);
+}
+
 TEST_F(PlayerTest, FramesInFlightGiveTheSameResultsAsOneFrameAtATime) {
     const std::vector<PackedCurve> curves = testCurves(rig().auCount());
     PlayerOptions single;

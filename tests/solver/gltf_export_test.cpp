@@ -171,6 +171,20 @@ void expectValidatorPasses(const std::filesystem::path& file) {
 #endif
 }
 
+// Vertex i of a morph target's POSITION delta against the reference (frame - rest, mm -> m): the reference delta's
+// length and the largest difference of a component.
+std::pair<double, double> compareDelta(const DenseFrame& frame, const DenseFrame& rest, const std::vector<float>& delta,
+                                       std::size_t i) {
+    double length = 0.0;
+    double diff = 0.0;
+    for (std::size_t c = 0; c < 3; ++c) {
+        const double ref = 1e-3 * (double{frame.positions[3 * i + c]} - double{rest.positions[3 * i + c]});
+        length += ref * ref;
+        diff = std::max(diff, std::abs(double{delta[3 * i + c]} - ref));
+    }
+    return {std::sqrt(length), diff};
+}
+
 TEST(GltfExport, MorphTargetsAndAnimationMatchPlayback) {
     const test::ScratchDir dir("gltf");
     const Rig rig = syntheticRig(false);
@@ -261,14 +275,7 @@ TEST(GltfExport, MorphTargetsAndAnimationMatchPlayback) {
         std::size_t moved = 0;
         std::size_t next = 0;
         for (std::size_t i = 0; i < n; ++i) {
-            double refLength = 0.0;
-            double diff = 0.0;
-            for (int c = 0; c < 3; ++c) {
-                const double ref = 1e-3 * (double{frame.positions[3 * i + c]} - double{rest.positions[3 * i + c]});
-                refLength += ref * ref;
-                diff = std::max(diff, std::abs(double{delta[3 * i + c]} - ref));
-            }
-            refLength = std::sqrt(refLength);
+            const auto [refLength, diff] = compareDelta(frame, rest, delta, i);
             const bool isListed = next < listed.size() && listed[next] == i;
             next += isListed ? 1 : 0;
             if (refLength > epsilon) {
@@ -333,6 +340,68 @@ TEST(GltfExport, MorphTargetsAndAnimationMatchPlayback) {
     }
     EXPECT_GT(peak12, 0.5f);
     expectValidatorPasses(dir / "face.glb");
+}
+
+// Shape morphs: one target per source shape under its name, each the playback frame with that shape at 1 (as
+// Player::setShapeWeights gives it) minus rest, and a recipe's keyframes as shape weights through the AU table.
+TEST(GltfExport, ShapeMorphTargetsCarryTheSourceNamesAndMatchPlayback) {
+    const test::ScratchDir dir("gltf");
+    const Rig rig = syntheticRig(false);
+    const Recipe recipe = builtinRecipe("surprise");
+    GltfExportOptions options;
+    options.morphs = GltfMorphs::Shapes;
+    options.fps = 10.0;
+    const GltfExportStats stats = exportGltf(dir / "shapes.glb", rig, &recipe, options);
+    EXPECT_EQ(stats.targetNames, rig.shapeNames);
+    const tinygltf::Model model = load(dir / "shapes.glb");
+    const tinygltf::Primitive& prim = model.meshes.at(0).primitives.at(0);
+    ASSERT_EQ(prim.targets.size(), rig.shapeNames.size());
+    ASSERT_NE(rig.shapeNames.size(), rig.actionUnits.size()) << "the fixture must tell shapes from AUs";
+    const tinygltf::Value& names = model.meshes[0].extras.Get("targetNames");
+    ASSERT_EQ(names.ArrayLen(), rig.shapeNames.size());
+    ASSERT_EQ(model.meshes[0].weights.size(), rig.shapeNames.size());
+
+    const PlaybackRig playback = buildPlaybackRig(rig);
+    const DenseFrame rest = referenceFrame(playback, std::vector<float>(playback.shapeCount, 0.0f));
+    const std::size_t n = rig.target.vertexCount();
+    const double epsilon = options.positionEpsilon * boundsOf(rig.target.positions).diagonal() * 1e-3;
+    std::size_t moving = 0;
+    for (std::size_t j = 0; j < prim.targets.size(); ++j) {
+        SCOPED_TRACE(rig.shapeNames[j]);
+        EXPECT_EQ(names.Get(static_cast<int>(j)).Get<std::string>(), rig.shapeNames[j]);
+        std::vector<float> w(playback.shapeCount, 0.0f);
+        w[j] = 1.0f;
+        const DenseFrame frame = referenceFrame(playback, w);
+        const std::vector<float> delta = decodeFloats(model, prim.targets[j].at("POSITION"));
+        ASSERT_EQ(delta.size(), 3 * n);
+        for (std::size_t i = 0; i < n; ++i) {
+            const auto [length, diff] = compareDelta(frame, rest, delta, i);
+            if (length > epsilon) {
+                ++moving;
+                ASSERT_LT(diff, 1e-6) << "vertex " << i;
+            } else {
+                ASSERT_TRUE(delta[3 * i] == 0.0f && delta[3 * i + 1] == 0.0f && delta[3 * i + 2] == 0.0f) << i;
+            }
+        }
+    }
+    EXPECT_GT(moving, 1000u);
+
+    // Keyframes: the recipe's AU weights through the AU table, exactly.
+    const tinygltf::AnimationSampler& sampler = model.animations.at(0).samplers.at(0);
+    const std::vector<float> times = decodeFloats(model, sampler.input);
+    const std::vector<float> weights = decodeFloats(model, sampler.output);
+    ASSERT_EQ(weights.size(), times.size() * playback.shapeCount);
+    const PlaybackCurves curves = sortCurvesByAu(packRecipe(recipe, playback.auNames), playback.auCount());
+    float largest = 0.0f;
+    for (std::size_t k = 0; k < times.size(); ++k) {
+        const std::vector<float> expected = shapeWeightsFromAus(playback, auWeightsFromCurves(curves, times[k]));
+        for (std::size_t j = 0; j < playback.shapeCount; ++j) {
+            ASSERT_EQ(weights[k * playback.shapeCount + j], expected[j]) << rig.shapeNames[j] << " at " << times[k];
+            largest = std::max(largest, expected[j]);
+        }
+    }
+    EXPECT_GT(largest, 0.5f);
+    expectValidatorPasses(dir / "shapes.glb");
 }
 
 TEST(GltfExport, PointCloudTargetExportsAsPoints) {

@@ -28,8 +28,11 @@ run("${FACSMAP}" demo --out "${WORK}/demo" --recipe happiness --fps 2)
 run("${FACSMAP}" export "${WORK}/demo/rig.facsrig" --out "${WORK}/rig.glb")
 run("${FACSMAP}" export "${WORK}/demo/rig.facsrig" --out "${WORK}/surprise.glb" --recipe surprise --fps 30)
 run("${FACSMAP}" animate "${WORK}/demo/rig.facsrig" --recipe happiness --format glb --out "${WORK}/animate")
-run("${NODE}" "${SCRIPT}" "${VALIDATOR}" "${WORK}/rig.glb" "${WORK}/surprise.glb" "${WORK}/animate/happiness.glb")
-run("${NODE}" "${THREE_SCRIPT}" "${THREE}" "${WORK}/rig.glb" "${WORK}/surprise.glb" "${WORK}/animate/happiness.glb")
+# One morph target per source shape, under the source's names.
+run("${FACSMAP}" export "${WORK}/demo/rig.facsrig" --out "${WORK}/shapes.glb" --morphs shapes --recipe surprise)
+set(glbs "${WORK}/rig.glb" "${WORK}/surprise.glb" "${WORK}/animate/happiness.glb" "${WORK}/shapes.glb")
+run("${NODE}" "${SCRIPT}" "${VALIDATOR}" ${glbs})
+run("${NODE}" "${THREE_SCRIPT}" "${THREE}" ${glbs})
 
 # Bad input: one line on stderr, non-zero exit, no file.
 execute_process(COMMAND "${FACSMAP}" export "${WORK}/missing.facsrig" --out "${WORK}/bad.glb"

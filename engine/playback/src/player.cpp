@@ -11,6 +11,7 @@
 #include <facsmap/shaders/player_normals_comp.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -171,7 +172,8 @@ struct Player::RigBuffers {
 struct Player::Slot {
     Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize cornerBytes, vk::DeviceSize outputBytes,
          bool readback)
-        : params(context, 16, MemoryPlacement::HostStaging), frame(context, frameBytes),
+        : params(context, FACSMAP_BLEND_PARAMS_WORDS * sizeof(float), MemoryPlacement::HostStaging),
+          frame(context, frameBytes),
           corners(context, cornerBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
           cornersView(texelView(context, corners, vk::Format::eR32G32B32A32Sfloat, 0, cornerBytes)),
           // The output doubles as a vertex buffer so the offscreen renderer draws it without a copy.
@@ -200,7 +202,8 @@ struct Player::Slot {
 Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptions& options) try
     : context_(&context), options_(checkedOptions(options, rig)), denseVertices_(rig.denseVertices),
       templateVertices_(rig.templateVertices), auCount_(rig.auCount()), auNames_(rig.auNames),
-      shapeCount_(rig.shapeCount), triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
+      shapeCount_(rig.shapeCount), shapeNames_(rig.shapeNames),
+      triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
       tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), rigBytes_(rig.bytes()),
       curves_(std::make_unique<DeviceBuffer>(context, FACSMAP_CURVE_FLOATS * sizeof(float))),
       curveOffsets_(context, sizeof(std::uint32_t) * (std::size_t{rig.auCount()} + 1)),
@@ -403,7 +406,7 @@ PlayerFrame Player::record(vk::CommandBuffer cmd, std::uint32_t slot, double t) 
         throw InvalidInput("Player::record: slot " + std::to_string(slot) + " of " + std::to_string(slots_.size()));
     }
     context_->throwIfLost("recording a frame of the player");
-    setSlotTime(slot, t); // visible to the device at the host's submit
+    writeSlotParams(slot, t); // visible to the device at the host's submit
     recordFrame(cmd, slot);
     translateVkErrors("recording a player frame", [&] {
         // The barrier contract of the header: the output's writes made visible to the host's draw.
@@ -418,9 +421,14 @@ PlayerFrame Player::record(vk::CommandBuffer cmd, std::uint32_t slot, double t) 
     return PlayerFrame{slot, t};
 }
 
-void Player::setSlotTime(std::uint32_t slot, double t) const {
+void Player::writeSlotParams(std::uint32_t slot, double t) const {
+    std::byte* params = slots_[slot]->params.mapped();
     const float time = static_cast<float>(t); // the curve shader's time is a float
-    std::memcpy(slots_[slot]->params.mapped(), &time, sizeof time);
+    const std::uint32_t header[FACSMAP_BLEND_PARAMS_HEADER_WORDS] = {std::bit_cast<std::uint32_t>(time), mode_, 0, 0};
+    std::memcpy(params, header, sizeof header);
+    if (mode_ != FACSMAP_BLEND_MODE_CURVES) {
+        std::memcpy(params + sizeof header, weights_.data(), weights_.size() * sizeof(float));
+    }
 }
 
 void Player::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
@@ -513,7 +521,66 @@ void Player::setRecipe(const Recipe& recipe) {
     setCurves(packed);
 }
 
-void Player::setCurves(std::span<const PackedCurve> curves) { writeCurves(sortCurvesByAu(curves, auCount_)); }
+void Player::setCurves(std::span<const PackedCurve> curves) {
+    writeCurves(sortCurvesByAu(curves, auCount_));
+    mode_ = FACSMAP_BLEND_MODE_CURVES;
+}
+
+void Player::keepWeights(std::uint32_t mode, std::span<const float> weights, std::size_t expected, const char* what) {
+    if (weights.size() != expected) {
+        throw InvalidInput(std::string("Player::") + what + ": " + std::to_string(weights.size()) +
+                           " weights for a rig of " + std::to_string(expected));
+    }
+    for (std::size_t k = 0; k < weights.size(); ++k) {
+        if (!std::isfinite(weights[k])) {
+            throw InvalidInput(std::string("Player::") + what + ": weight " + std::to_string(k) + " is not finite");
+        }
+    }
+    weights_.assign(weights.begin(), weights.end());
+    mode_ = mode;
+}
+
+void Player::setAuWeights(std::span<const float> weights) {
+    keepWeights(FACSMAP_BLEND_MODE_AU_WEIGHTS, weights, auCount_, "setAuWeights");
+}
+
+void Player::setShapeWeights(std::span<const float> weights) {
+    keepWeights(FACSMAP_BLEND_MODE_SHAPE_WEIGHTS, weights, shapeCount_, "setShapeWeights");
+}
+
+void Player::setWeights(std::span<const NamedWeight> weights) {
+    std::vector<float> au(auCount_, 0.0f), shape(shapeCount_, 0.0f);
+    std::vector<bool> given(std::size_t{auCount_} + shapeCount_, false);
+    bool aus = false, shapes = false;
+    for (const NamedWeight& w : weights) {
+        const auto a = std::find(auNames_.begin(), auNames_.end(), w.name);
+        const auto j = std::find(shapeNames_.begin(), shapeNames_.end(), w.name);
+        if (a == auNames_.end() && j == shapeNames_.end()) {
+            throw InvalidInput("Player::setWeights: '" + w.name + "' is neither an AU nor a shape of the rig");
+        }
+        if (!std::isfinite(w.weight)) {
+            throw InvalidInput("Player::setWeights: the weight of '" + w.name + "' is not finite");
+        }
+        // A name both an AU and a shape (unlikely) counts as the AU.
+        const bool isAu = a != auNames_.end();
+        const std::size_t k = isAu ? static_cast<std::size_t>(a - auNames_.begin())
+                                   : auCount_ + static_cast<std::size_t>(j - shapeNames_.begin());
+        if (given[k]) {
+            throw InvalidInput("Player::setWeights: '" + w.name + "' is given twice");
+        }
+        given[k] = true;
+        (isAu ? aus : shapes) = true;
+        (isAu ? au[k] : shape[k - auCount_]) = w.weight;
+    }
+    if (aus && shapes) {
+        throw InvalidInput("Player::setWeights: AU names and shape names are mixed; give one kind per frame");
+    }
+    if (shapes) {
+        setShapeWeights(shape);
+    } else {
+        setAuWeights(au);
+    }
+}
 
 void Player::setOutputs(std::span<const PlayerOutput> outputs) {
     if (!outputs.empty() && outputs.size() != slots_.size()) {
@@ -553,7 +620,7 @@ PlayerFrame Player::submit(double t, vk::Semaphore signal) {
 
 PlayerFrame Player::submit(double t, const SubmitSync& sync) {
     const std::uint32_t index = ring_.acquire();
-    setSlotTime(index, t);
+    writeSlotParams(index, t);
     ring_.submit(index, sync);
     return PlayerFrame{index, t};
 }

@@ -216,15 +216,16 @@ tinygltf::Value stringArray(const std::vector<std::string>& names) {
 }
 
 void addAnimation(tinygltf::Model& model, BinaryBuffer& bin, const PlaybackRig& playback, const Recipe& recipe,
-                  double fps, GltfExportStats& stats) {
+                  double fps, GltfMorphs morphs, GltfExportStats& stats) {
     const PlaybackCurves curves = sortCurvesByAu(packRecipe(recipe, playback.auNames), playback.auCount());
     const auto frames = static_cast<std::size_t>(std::floor(recipe.duration() * fps)) + 1;
     std::vector<float> times(frames);
     std::vector<float> weights;
-    weights.reserve(frames * playback.auCount());
+    weights.reserve(frames * stats.targetNames.size());
     for (std::size_t k = 0; k < frames; ++k) {
         times[k] = static_cast<float>(static_cast<double>(k) / fps);
-        const std::vector<float> w = auWeightsFromCurves(curves, times[k]);
+        const std::vector<float> aus = auWeightsFromCurves(curves, times[k]);
+        const std::vector<float> w = morphs == GltfMorphs::Shapes ? shapeWeightsFromAus(playback, aus) : aus;
         weights.insert(weights.end(), w.begin(), w.end());
     }
     tinygltf::Accessor input;
@@ -361,32 +362,43 @@ bool exceedsGlbLimit(std::size_t binaryBytes) {
     return binaryBytes > std::size_t{0xFFFFFFFFu} - (std::size_t{64} << 20);
 }
 
-// One morph target per AU: the playback frame with that AU at 1, minus the rest frame (positions in metres).
+// The shape weights of morph target k: its AU at 1 through the AU table, or its shape at 1.
+std::vector<float> targetShapeWeights(const PlaybackRig& playback, GltfMorphs morphs, std::size_t k) {
+    if (morphs == GltfMorphs::Shapes) {
+        std::vector<float> shapes(playback.shapeCount, 0.0f);
+        shapes[k] = 1.0f;
+        return shapes;
+    }
+    std::vector<float> auWeights(playback.auCount(), 0.0f);
+    auWeights[k] = 1.0f;
+    return shapeWeightsFromAus(playback, auWeights);
+}
+
+// One morph target per AU (or shape): the playback frame with it at 1, minus the rest frame (positions in metres).
 void addMorphTargets(tinygltf::Model& model, BinaryBuffer& bin, const Rig& rig, const PlaybackRig& playback,
                      const DenseFrame& rest, double scale, const GltfExportOptions& options,
                      tinygltf::Primitive& primitive, GltfExportStats& stats) {
     const std::size_t n = rig.target.vertexCount();
     const double positionEpsilon = options.positionEpsilon * boundsOf(rig.target.positions).diagonal() * scale;
-    std::vector<float> auWeights(playback.auCount(), 0.0f);
-    for (std::uint32_t a = 0; a < playback.auCount(); ++a) {
-        std::fill(auWeights.begin(), auWeights.end(), 0.0f);
-        auWeights[a] = 1.0f;
-        const DenseFrame frame = referenceFrame(playback, shapeWeightsFromAus(playback, auWeights), options.threads);
+    for (std::size_t a = 0; a < stats.targetNames.size(); ++a) {
+        const std::string& name = stats.targetNames[a];
+        const DenseFrame frame =
+            referenceFrame(playback, targetShapeWeights(playback, options.morphs, a), options.threads);
         std::vector<float> dp(3 * n);
         std::vector<float> dn(3 * n);
         for (std::size_t i = 0; i < 3 * n; ++i) {
             dp[i] = static_cast<float>(scale * (double{frame.positions[i]} - double{rest.positions[i]}));
             dn[i] = frame.normals[i] - rest.normals[i];
         }
-        checkFinite(dp, playback.auNames[a] + "'s position delta");
-        checkFinite(dn, playback.auNames[a] + "'s normal delta");
+        checkFinite(dp, name + "'s position delta");
+        checkFinite(dn, name + "'s normal delta");
         GltfDeltaStats ps;
         GltfDeltaStats ns;
         const std::vector<std::uint32_t> movedP = thresholdDelta(dp, positionEpsilon, ps);
         const std::vector<std::uint32_t> movedN = thresholdDelta(dn, options.normalEpsilon, ns);
         std::map<std::string, int> target;
-        target["POSITION"] = deltaAccessor(model, bin, dp, movedP, true, playback.auNames[a] + " position", ps);
-        target["NORMAL"] = deltaAccessor(model, bin, dn, movedN, false, playback.auNames[a] + " normal", ns);
+        target["POSITION"] = deltaAccessor(model, bin, dp, movedP, true, name + " position", ps);
+        target["NORMAL"] = deltaAccessor(model, bin, dn, movedN, false, name + " normal", ns);
         primitive.targets.push_back(std::move(target));
         stats.positionDeltas.push_back(ps);
         stats.normalDeltas.push_back(ns);
@@ -397,15 +409,15 @@ void addMorphTargets(tinygltf::Model& model, BinaryBuffer& bin, const Rig& rig, 
 }
 
 // The one mesh (its morph target names and zero weights), its node and the default scene.
-void addScene(tinygltf::Model& model, tinygltf::Primitive primitive, const PlaybackRig& playback,
+void addScene(tinygltf::Model& model, tinygltf::Primitive primitive, const std::vector<std::string>& targetNames,
               const std::string& name) {
     tinygltf::Mesh mesh;
     mesh.name = name;
     mesh.primitives.push_back(std::move(primitive));
-    if (playback.auCount() > 0) {
-        mesh.weights.assign(playback.auCount(), 0.0);
+    if (!targetNames.empty()) {
+        mesh.weights.assign(targetNames.size(), 0.0);
         tinygltf::Value::Object extras;
-        extras["targetNames"] = stringArray(playback.auNames);
+        extras["targetNames"] = stringArray(targetNames);
         mesh.extras = tinygltf::Value(std::move(extras));
     }
     model.meshes.push_back(std::move(mesh));
@@ -458,7 +470,7 @@ GltfExportStats exportGltf(const std::filesystem::path& file, const Rig& rig, co
     stats.metresPerUnit = metresPerUnit(sourceUnits);
     const double scale = stats.metresPerUnit;
     const PlaybackRig playback = buildPlaybackRig(rig, options.threads);
-    stats.targetNames = playback.auNames;
+    stats.targetNames = options.morphs == GltfMorphs::Shapes ? playback.shapeNames : playback.auNames;
     if (recipe != nullptr) {
         validateRecipe(*recipe);
         checkAgainst(*recipe, playback.auNames);
@@ -485,12 +497,12 @@ GltfExportStats exportGltf(const std::filesystem::path& file, const Rig& rig, co
     }
     addSurface(model, bin, triangles, n, primitive);
     addMorphTargets(model, bin, rig, playback, rest, scale, options, primitive, stats);
-    addScene(model, std::move(primitive), playback, options.name);
+    addScene(model, std::move(primitive), stats.targetNames, options.name);
     if (recipe != nullptr) {
         if (playback.auCount() == 0) {
             throw InvalidInput("glTF export: the rig has no AUs to animate");
         }
-        addAnimation(model, bin, playback, *recipe, options.fps, stats);
+        addAnimation(model, bin, playback, *recipe, options.fps, options.morphs, stats);
     }
 
     stats.binaryBytes = bin.size();

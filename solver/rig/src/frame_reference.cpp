@@ -13,6 +13,14 @@
 
 namespace facsmap {
 
+std::vector<float> clampedWeights(std::span<const float> weights) {
+    std::vector<float> out(weights.size());
+    for (std::size_t k = 0; k < weights.size(); ++k) {
+        out[k] = std::clamp(weights[k], 0.0f, 1.0f); // GLSL clamp(x, 0.0, 1.0) on finite weights
+    }
+    return out;
+}
+
 std::vector<float> auWeightsFromCurves(const PlaybackCurves& curves, float t) {
     const std::size_t auCount = curves.offsets.empty() ? 0 : curves.offsets.size() - 1;
     std::vector<float> weights(auCount, 0.0f);

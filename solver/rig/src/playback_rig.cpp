@@ -182,6 +182,7 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
         }
     }
 
+    out.shapeNames = rig.shapeNames; // what a host's tracker calls them (Player::setWeights)
     // The AU table transposed: per shape, the AUs that drive it.
     for (const ActionUnit& au : rig.actionUnits) {
         out.auNames.push_back(au.name);

@@ -78,6 +78,13 @@ struct PlayerStepTimes {
     double map = 0.0;     ///< dense map (and the readback copy when enabled)
 };
 
+/// One weight of a weights-driven frame, by name: an AU of the rig ("AU12") or a shape of its source (ICT-FaceKit's
+/// ARKit-style "jawOpen", "mouthSmile_L").
+struct NamedWeight {
+    std::string name;
+    float weight = 0.0f;
+};
+
 /// A submitted frame.
 struct PlayerFrame {
     std::uint32_t slot = 0;
@@ -103,6 +110,21 @@ class Player {
     /// Plays these curves (recipe.hpp's PackedCurve, AU index into the rig's AUs).
     /// @throws InvalidInput when a curve names an AU index out of range; VulkanError.
     void setCurves(std::span<const PackedCurve> curves);
+
+    /// Drives the frames by weights instead of the recipe's curves, from the next submit() or record() on, until
+    /// the next setRecipe/setCurves or weights: for a face tracker's live values. No wait: the weights are kept on the
+    /// host and written into a slot's parameters when that slot is next submitted or recorded (frames already in
+    /// flight keep theirs). Weights are clamped to [0, 1] on the device, as a recipe's AU weights are.
+    /// setAuWeights: one weight per AU, in auNames() order; shapes follow through the rig's AU table.
+    /// @throws InvalidInput on a count other than auNames().size() or a weight that is not finite.
+    void setAuWeights(std::span<const float> weights);
+    /// One weight per source shape, in shapeNames() order; the AU table is bypassed.
+    /// @throws InvalidInput on a count other than the rig's shape count or a weight that is not finite.
+    void setShapeWeights(std::span<const float> weights);
+    /// Weights by name, either all AU names or all shape names (names not listed weigh 0).
+    /// @throws InvalidInput naming the first name the rig does not have, a name given twice, AU and shape names
+    ///         mixed, or a weight that is not finite.
+    void setWeights(std::span<const NamedWeight> weights);
 
     /// Writes frames into caller buffers from now on, one per slot (outputs.size() == framesInFlight); the rest
     /// frame is copied into each at once. An empty span returns to engine-owned outputs.
@@ -159,6 +181,8 @@ class Player {
     std::uint32_t templateVertices() const { return templateVertices_; }
     /// The rig's AUs; PackedCurve::au indexes them.
     const std::vector<std::string>& auNames() const { return auNames_; }
+    /// The source's shapes (setShapeWeights order).
+    const std::vector<std::string>& shapeNames() const { return shapeNames_; }
     std::uint32_t framesInFlight() const { return ring_.size(); }
     PlayerVertexFormat format() const { return options_.format; }
     std::uint32_t chunkCount() const { return static_cast<std::uint32_t>(chunks_.size()); }
@@ -207,8 +231,9 @@ class Player {
     void recordAll();
     void recordSlot(std::uint32_t index);
     void recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const;
-    /// Writes the time of the frame slot `slot` records into its parameter buffer.
-    void setSlotTime(std::uint32_t slot, double t) const;
+    /// Writes the frame's time, what drives it and its weights into the parameter buffer of slot `slot`.
+    void writeSlotParams(std::uint32_t slot, double t) const;
+    void keepWeights(std::uint32_t mode, std::span<const float> weights, std::size_t expected, const char* what);
     void copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const;
     BufferRange outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const;
 
@@ -219,6 +244,9 @@ class Player {
     std::uint32_t auCount_;
     std::vector<std::string> auNames_;
     std::uint32_t shapeCount_;
+    std::vector<std::string> shapeNames_;
+    std::uint32_t mode_ = FACSMAP_BLEND_MODE_CURVES; // what drives the next frames
+    std::vector<float> weights_;                     // their weights in weights modes (AU or shape order)
     std::uint32_t triangleCount_;
     std::uint32_t tableEntries_;
     std::uint32_t curveCount_ = 0;

@@ -1,7 +1,7 @@
 #pragma once
 /// @file
-/// glTF 2.0 export of a rig: one binary .glb holding the dense target with one morph target per Action Unit and,
-/// given a recipe, an animation of the morph weights. It plays in three.js (GLTFLoader) and Blender (its glTF importer)
+/// glTF 2.0 export of a rig: one binary .glb holding the dense target with one morph target per Action Unit (or per
+/// source shape, GltfMorphs::Shapes) and, given a recipe, an animation of the morph weights. It plays in three.js (GLTFLoader) and Blender (its glTF importer)
 /// as a shape-key animation.
 ///
 /// What the file holds:
@@ -15,6 +15,10 @@
 ///     which evaluates the GPU's formulas on the GPU's quantised data, so export and playback agree. NORMAL deltas
 ///     are the same difference of the playback normals (glTF renderers add them to the rest normal and renormalise,
 ///     which is exact at weight 0 and 1 of one AU);
+///   - or, with GltfMorphs::Shapes, one morph target per transferred source shape (rig order), named as the source
+///     names it (ICT-FaceKit's ARKit-style "jawOpen", "mouthSmile_L"), so that a face tracker's blendshape weights
+///     drive the file directly: the delta is playback with that shape at weight 1 (Player::setShapeWeights) minus
+///     rest, and a recipe's keyframes hold shape weights (its AU weights through the rig's AU table);
 ///   - delta accessors are SPARSE where that is smaller than dense: a vertex moves in an AU when its delta exceeds
 ///     GltfExportOptions::positionEpsilon x the target's bounding-box diagonal (NORMAL: normalEpsilon, unitless);
 ///     deltas at or below it are written as exactly zero (so sparse and dense files show the same shape). An AU that
@@ -38,7 +42,14 @@
 
 namespace facsmap {
 
+/// What the morph targets are.
+enum class GltfMorphs {
+    ActionUnits, ///< one per AU of the rig (recipes and FACS tools)
+    Shapes,      ///< one per source shape, under the source's names (trackers that give ARKit-style weights)
+};
+
 struct GltfExportOptions {
+    GltfMorphs morphs = GltfMorphs::ActionUnits;
     /// Keyframes per second of the animation (with a recipe). In (0, 1000].
     double fps = 30.0;
     /// Units of the rig's coordinates; empty: rig.units.
@@ -66,7 +77,7 @@ struct GltfDeltaStats {
 struct GltfExportStats {
     std::size_t vertices = 0;
     std::size_t triangles = 0;                  ///< 0 for a point cloud
-    std::vector<std::string> targetNames;       ///< the AUs, one morph target each
+    std::vector<std::string> targetNames;       ///< the AUs (or shapes), one morph target each
     std::vector<GltfDeltaStats> positionDeltas; ///< per morph target
     std::vector<GltfDeltaStats> normalDeltas;   ///< per morph target
     std::size_t restNormalFallbacks = 0; ///< vertices with no usable rest normal, written as +Z (zero-area vertices)

@@ -15,6 +15,9 @@ namespace facsmap {
 /// AU weights at time t from curves sorted by AU: clamp(sum of evaluateSegments, 0, 1) per AU.
 std::vector<float> auWeightsFromCurves(const PlaybackCurves& curves, float t);
 
+/// A host's AU or shape weights as the Player uses them (Player::setAuWeights, setShapeWeights): clamped to [0, 1].
+std::vector<float> clampedWeights(std::span<const float> weights);
+
 /// Shape weights from AU weights through the rig's AU table (PlaybackRig::shapeAu*).
 /// @throws InvalidInput when auWeights.size() != rig.auCount().
 std::vector<float> shapeWeightsFromAus(const PlaybackRig& rig, std::span<const float> auWeights);

@@ -111,6 +111,13 @@
 #define FACSMAP_BLEND_DISPLACEMENTS 7
 #define FACSMAP_BLEND_FRAME 8
 #define FACSMAP_BLEND_STORAGE_BUFFERS 9
+// A slot's parameters (host-visible, written at each submit/record): time, what drives the frame, two unused words,
+// then the weights of a weights-driven frame (AU or shape weights, in the rig's order).
+#define FACSMAP_BLEND_MODE_CURVES 0u        // AU weights from the curves at `time` (a recipe)
+#define FACSMAP_BLEND_MODE_AU_WEIGHTS 1u    // AU weights as given, clamped to [0, 1]; shapes through the AU table
+#define FACSMAP_BLEND_MODE_SHAPE_WEIGHTS 2u // shape weights as given, clamped to [0, 1]; no AU table
+#define FACSMAP_BLEND_PARAMS_HEADER_WORDS 4
+#define FACSMAP_BLEND_PARAMS_WORDS (FACSMAP_BLEND_PARAMS_HEADER_WORDS + FACSMAP_PLAYER_MAX_SHAPES)
 #define FACSMAP_BLEND_PUSH_MEMBERS                                                                                     \
     FACSMAP_GLSL_UINT vertices;                                                                                        \
     FACSMAP_GLSL_UINT auCount;                                                                                         \

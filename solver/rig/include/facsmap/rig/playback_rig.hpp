@@ -48,6 +48,7 @@ struct PlaybackRig {
     std::uint32_t templateVertices = 0;
     std::uint32_t shapeCount = 0;
     std::vector<std::string> auNames;                 ///< the rig's AUs, in rig order (curves refer to these indices)
+    std::vector<std::string> shapeNames;              ///< the source's shapes, in rig order
     std::vector<float> restTemplate;                  ///< 3 per template vertex
     std::vector<float> displacements;                 ///< shapeCount x templateVertices x 3, shape after shape
     std::vector<std::uint32_t> triangles;             ///< 3 template vertex indices per binding triangle
