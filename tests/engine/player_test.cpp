@@ -3,6 +3,7 @@
 // (applyBinding); an ICT identity rig with real expression deltas; a rig made by the real transfer pipeline
 // (ICT-FaceKit onto a random ICT identity) with its own binding.
 
+#include "host_device.hpp"
 #include "vulkan_fixture.hpp"
 
 #include "facsmap/gpu/buffer.hpp"
@@ -28,6 +29,7 @@
 #include <cmath>
 #include <filesystem>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 
 namespace facsmap {
@@ -360,6 +362,119 @@ TEST_F(PlayerTest, WeightsDriveEachFrameWithoutWaiting) {
     player.wait(after);
     player.download(after, positions, normals);
     EXPECT_LE(maxAbsDifference(positions, cpuFrame(rig(), curves, 0.6f).positions), 1e-5 * diagonal);
+}
+
+// A host's own loader entry points (as volk or a host's layer gives them): everything facsmap calls is loaded through
+// them, so the host sees facsmap's queue submits and the pipeline cache its pipelines are made with.
+namespace counting {
+std::atomic<int> submits{0};
+std::atomic<int> pipelines{0};
+VkPipelineCache lastCache = VK_NULL_HANDLE;
+PFN_vkQueueSubmit realQueueSubmit = nullptr;
+PFN_vkCreateComputePipelines realCreateComputePipelines = nullptr;
+PFN_vkGetDeviceProcAddr realGetDeviceProcAddr = nullptr;
+VKAPI_ATTR VkResult VKAPI_CALL queueSubmit(VkQueue queue, uint32_t count, const VkSubmitInfo* infos, VkFence fence) {
+    ++submits;
+    return realQueueSubmit(queue, count, infos, fence);
+}
+VKAPI_ATTR VkResult VKAPI_CALL createComputePipelines(VkDevice device, VkPipelineCache cache, uint32_t count,
+                                                      const VkComputePipelineCreateInfo* infos,
+                                                      const VkAllocationCallbacks* allocator, VkPipeline* out) {
+    ++pipelines;
+    lastCache = cache;
+    return realCreateComputePipelines(device, cache, count, infos, allocator, out);
+}
+VKAPI_ATTR PFN_vkVoidFunction VKAPI_CALL getDeviceProcAddr(VkDevice device, const char* name) {
+    // A loader's vkGetDeviceProcAddr returns itself for its own name (Vulkan-Hpp reloads it through itself).
+    if (std::strcmp(name, "vkGetDeviceProcAddr") == 0) {
+        return reinterpret_cast<PFN_vkVoidFunction>(&getDeviceProcAddr);
+    }
+    if (std::strcmp(name, "vkQueueSubmit") == 0) {
+        realQueueSubmit = reinterpret_cast<PFN_vkQueueSubmit>(realGetDeviceProcAddr(device, name));
+        return reinterpret_cast<PFN_vkVoidFunction>(&queueSubmit);
+    }
+    if (std::strcmp(name, "vkCreateComputePipelines") == 0) {
+        realCreateComputePipelines =
+            reinterpret_cast<PFN_vkCreateComputePipelines>(realGetDeviceProcAddr(device, name));
+        return reinterpret_cast<PFN_vkVoidFunction>(&createComputePipelines);
+    }
+    return realGetDeviceProcAddr(device, name);
+}
+VKAPI_ATTR PFN_vkVoidFunction VKAPI_CALL getInstanceProcAddr(VkInstance instance, const char* name) {
+    if (std::strcmp(name, "vkGetDeviceProcAddr") == 0) {
+        realGetDeviceProcAddr = reinterpret_cast<PFN_vkGetDeviceProcAddr>(vkGetInstanceProcAddr(instance, name));
+        return reinterpret_cast<PFN_vkVoidFunction>(&getDeviceProcAddr);
+    }
+    return vkGetInstanceProcAddr(instance, name);
+}
+} // namespace counting
+
+TEST(PlayerEmbedding, TheHostsLoaderSeesEverySubmitAndRecordedFramesMakeNone) {
+    SampledRigOptions sampling;
+    sampling.densePoints = 20'000;
+    const PlaybackRig rig = buildPlaybackRig(makeSyntheticSampledRig(30, sampling));
+    test::HostDevice host;
+    VkPipelineCacheCreateInfo cacheInfo{};
+    cacheInfo.sType = VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO;
+    VkPipelineCache cache = VK_NULL_HANDLE;
+    ASSERT_EQ(vkCreatePipelineCache(host.device, &cacheInfo, nullptr, &cache), VK_SUCCESS);
+    {
+        AdoptedDevice adopted = host.adopted();
+        adopted.getInstanceProcAddr = &counting::getInstanceProcAddr;
+        adopted.pipelineCache = cache;
+        const Context context(adopted);
+        ASSERT_NE(context.pipelineCache(), nullptr);
+        counting::submits = 0;
+        counting::pipelines = 0;
+        PlayerOptions options;
+        options.readback = true;
+        Player player(context, rig, options);
+        EXPECT_EQ(counting::pipelines.load(), 4) << "the player's four kernels, made through the host's loader";
+        EXPECT_EQ(counting::lastCache, cache) << "facsmap's pipelines did not go into the host's cache";
+        player.setRecipe(builtinRecipe("happiness"));
+        const int initialisation = counting::submits.load();
+        EXPECT_GT(initialisation, 0) << "the rig's uploads were not loaded through the host's loader";
+        const PlayerFrame submitted = player.submit(0.7);
+        player.wait(submitted);
+        EXPECT_EQ(counting::submits.load(), initialisation + 1) << "submit() is one vkQueueSubmit";
+        const std::vector<std::byte> expected(player.frameBytes(submitted).begin(), player.frameBytes(submitted).end());
+
+        // The host's frame loop: facsmap records, the host submits (its own vkQueueSubmit, not counted).
+        VkCommandPoolCreateInfo poolInfo{};
+        poolInfo.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
+        poolInfo.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+        poolInfo.queueFamilyIndex = host.family;
+        VkCommandPool pool = VK_NULL_HANDLE;
+        ASSERT_EQ(vkCreateCommandPool(host.device, &poolInfo, nullptr, &pool), VK_SUCCESS);
+        VkCommandBufferAllocateInfo allocInfo{};
+        allocInfo.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
+        allocInfo.commandPool = pool;
+        allocInfo.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+        allocInfo.commandBufferCount = 1;
+        VkCommandBuffer cmd = VK_NULL_HANDLE;
+        ASSERT_EQ(vkAllocateCommandBuffers(host.device, &allocInfo, &cmd), VK_SUCCESS);
+        const int beforeLoop = counting::submits.load();
+        for (int k = 0; k < 5; ++k) {
+            VkCommandBufferBeginInfo begin{};
+            begin.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
+            begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+            ASSERT_EQ(vkBeginCommandBuffer(cmd, &begin), VK_SUCCESS);
+            const PlayerFrame frame = player.record(cmd, static_cast<std::uint32_t>(k % 2), 0.7);
+            ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
+            VkSubmitInfo submit{};
+            submit.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
+            submit.commandBufferCount = 1;
+            submit.pCommandBuffers = &cmd;
+            ASSERT_EQ(vkQueueSubmit(host.queue, 1, &submit, VK_NULL_HANDLE), VK_SUCCESS);
+            ASSERT_EQ(vkQueueWaitIdle(host.queue), VK_SUCCESS);
+            const std::span<const std::byte> bytes = player.frameBytes(frame);
+            EXPECT_TRUE(std::equal(expected.begin(), expected.end(), bytes.begin(), bytes.end())) << "frame " << k;
+        }
+        EXPECT_EQ(counting::submits.load(), beforeLoop) << "facsmap submitted in the host's frame loop";
+        vkDestroyCommandPool(host.device, pool, nullptr);
+    }
+    vkDestroyPipelineCache(host.device, cache, nullptr); // still the host's: facsmap did not destroy it
+    EXPECT_EQ(host.validationMessages.load(), 0) << host.lastMessage;
 }
 
 TEST_F(PlayerTest, FramesInFlightGiveTheSameResultsAsOneFrameAtATime) {

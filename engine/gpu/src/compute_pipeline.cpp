@@ -69,7 +69,8 @@ ComputePipelineBase::ComputePipelineBase(const Context& context, std::span<const
         const vk::SpecializationInfo specialization(1, &entry, sizeof(uint32_t), &desc_.localSizeX);
         const vk::PipelineShaderStageCreateInfo stage({}, vk::ShaderStageFlagBits::eCompute, *module, "main",
                                                       &specialization);
-        pipeline_ = vk::raii::Pipeline(device, nullptr, vk::ComputePipelineCreateInfo({}, stage, *layout_));
+        pipeline_ =
+            vk::raii::Pipeline(device, context.pipelineCache(), vk::ComputePipelineCreateInfo({}, stage, *layout_));
 
         std::vector<vk::DescriptorPoolSize> sizes;
         if (desc.storageBuffers > 0) {

@@ -277,11 +277,25 @@ Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
             throw VulkanError("the host's Vulkan device cannot be adopted: " + joined(missing));
         }
         loader_ = std::make_unique<vk::raii::Context>();
+        // Vulkan-Hpp's raii::Context takes a loader of the caller's only when built without its dynamic loader
+        // tool, which would change the type for every translation unit of a host too. Its dispatchers are plain
+        // tables it owns, so the host's entry points go into them before anything is loaded through them.
+        if (adopted.getInstanceProcAddr != nullptr) {
+            const_cast<vk::raii::ContextDispatcher*>(loader_->getDispatcher())->vkGetInstanceProcAddr =
+                adopted.getInstanceProcAddr;
+        }
         // The raii wrappers load their dispatch tables from the handles; ~Context() releases them unowned.
         instance_ = vk::raii::Instance(*loader_, adopted.instance);
+        if (adopted.getDeviceProcAddr != nullptr) {
+            const_cast<vk::raii::InstanceDispatcher*>(instance_.getDispatcher())->vkGetDeviceProcAddr =
+                adopted.getDeviceProcAddr;
+        }
         physicalDevice_ = vk::raii::PhysicalDevice(instance_, adopted.physicalDevice);
         device_ = vk::raii::Device(physicalDevice_, adopted.device);
         queue_ = vk::raii::Queue(device_, adopted.queue);
+        if (adopted.pipelineCache != VK_NULL_HANDLE) {
+            pipelineCache_ = vk::raii::PipelineCache(device_, adopted.pipelineCache);
+        }
         queueFamily_ = adopted.queueFamily;
         timelineSemaphores_ = adopted.timelineSemaphores;
         finishSetup();
@@ -291,6 +305,7 @@ Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
 Context::~Context() {
     if (adopted_) {
         // Borrowed handles: drop them from the wrappers so that nothing of the host's is destroyed.
+        (void)pipelineCache_.release();
         (void)queue_.release();
         (void)device_.release();
         (void)physicalDevice_.release();
@@ -386,7 +401,8 @@ std::vector<std::string> missingRequirements(const AdoptedDevice& device, bool r
         missing.push_back("the instance was created for Vulkan " + versionString(device.apiVersion) +
                           " (VkApplicationInfo::apiVersion); facsmap's SPIR-V needs 1.1");
     }
-    const vk::DispatchLoaderDynamic dispatch(device.instance, &vkGetInstanceProcAddr);
+    const vk::DispatchLoaderDynamic dispatch(
+        device.instance, device.getInstanceProcAddr != nullptr ? device.getInstanceProcAddr : &vkGetInstanceProcAddr);
     const vk::PhysicalDevice physical(device.physicalDevice);
     const vk::PhysicalDeviceProperties props = physical.getProperties(dispatch);
     const std::string name = props.deviceName.data();

@@ -289,7 +289,7 @@ vk::raii::Pipeline makePipeline(const Context& context, vk::PipelineLayout layou
     const vk::PipelineColorBlendStateCreateInfo blend({}, VK_FALSE, vk::LogicOp::eCopy, blendAttachment);
     const vk::GraphicsPipelineCreateInfo info({}, stages, &vertexInput, &assembly, nullptr, &viewportState, &raster,
                                               &multisample, &depth, &blend, nullptr, layout, renderPass, 0);
-    return vk::raii::Pipeline(context.device(), nullptr, info);
+    return vk::raii::Pipeline(context.device(), context.pipelineCache(), info);
 }
 
 } // namespace

@@ -47,8 +47,16 @@ struct AdoptedDevice {
     /// The host created the device with VkPhysicalDeviceVulkan12Features::timelineSemaphore (or the extension's):
     /// then submit() takes timeline values.
     bool timelineSemaphores = false;
-    // Dispatch goes through the system loader (libvulkan.so.1), which must be the one the host uses (a volk host's
-    // is). A host's own vkGetInstanceProcAddr would need Vulkan-Hpp's raii::Context without its dynamic loader.
+    /// The host's loader entry point (a volk-style loader, or a layer of its own): every instance and device function
+    /// facsmap calls through its Context (queue submits, allocations, pipelines, waits) is loaded through it.
+    /// Null: the system loader's (libvulkan.so.1). Command-buffer recording (vkCmd*) goes through the system
+    /// loader's trampolines either way, which dispatch on the handle, so they reach the same driver.
+    PFN_vkGetInstanceProcAddr getInstanceProcAddr = nullptr;
+    /// The host's vkGetDeviceProcAddr; null: what getInstanceProcAddr gives for "vkGetDeviceProcAddr".
+    PFN_vkGetDeviceProcAddr getDeviceProcAddr = nullptr;
+    /// A pipeline cache of the host's on `device` that facsmap's pipelines are created with (never destroyed by
+    /// facsmap; the host saves its data as it does its own). Null: none.
+    VkPipelineCache pipelineCache = VK_NULL_HANDLE;
 };
 
 /// Every requirement facsmap has of `device` (instance, physical device and queue family; the device and queue
@@ -89,6 +97,8 @@ class Context {
     vk::QueueFlags queueFlags() const { return queueFlags_; }
     /// False when the handles were adopted from a host.
     bool ownsDevice() const { return !adopted_; }
+    /// The host's pipeline cache (AdoptedDevice::pipelineCache), or null: what every pipeline is created with.
+    const vk::raii::PipelineCache* pipelineCache() const { return *pipelineCache_ ? &pipelineCache_ : nullptr; }
 
     const vk::PhysicalDeviceProperties& properties() const { return properties_; }
     const vk::PhysicalDeviceLimits& limits() const { return properties_.limits; }
@@ -150,6 +160,7 @@ class Context {
     vk::raii::PhysicalDevice physicalDevice_{nullptr};
     vk::raii::Device device_{nullptr};
     vk::raii::Queue queue_{nullptr};
+    vk::raii::PipelineCache pipelineCache_{nullptr}; // borrowed from the host, released unowned
     uint32_t queueFamily_ = 0;
     vk::QueueFlags queueFlags_{};
     uint32_t timestampValidBits_ = 0;
