@@ -147,10 +147,12 @@ target_link_libraries(layering_tests PRIVATE GTest::gtest GTest::gtest_main facs
 target_compile_features(layering_tests PRIVATE cxx_std_20)
 target_compile_definitions(layering_tests PRIVATE FACSMAP_LAYERING_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(layering_tests DISCOVERY_TIMEOUT 60)
-# The installed package: install, move the prefix, build tests/consumer with find_package(facsmap) against it, run it.
+# The installed package: install, move the prefix, build tests/consumer and samples/embed_renderer with
+# find_package(facsmap) against it, run both.
 if(FACSMAP_BUILD_ENGINE)
   add_test(NAME consumer_package
            COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                   -DEMBED_SOURCE=${PROJECT_SOURCE_DIR}/samples/embed_renderer
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_package -DGENERATOR=${CMAKE_GENERATOR}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/consumer_check.cmake)
   set_tests_properties(consumer_package PROPERTIES TIMEOUT 900)

@@ -1,6 +1,7 @@
 # ctest: installs the build tree into WORK/prefix, moves the prefix elsewhere (a relocated install must still work),
-# then configures, builds and runs tests/consumer against it.
-# -DBUILD=<facsmap build dir> -DSOURCE=<tests/consumer> -DWORK=<scratch dir> -DGENERATOR=<cmake generator>
+# then configures, builds and runs tests/consumer against it, and the sample host samples/embed_renderer.
+# -DBUILD=<facsmap build dir> -DSOURCE=<tests/consumer> -DEMBED_SOURCE=<samples/embed_renderer> -DWORK=<scratch dir>
+# -DGENERATOR=<cmake generator>
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}")
 function(run)
@@ -20,3 +21,22 @@ run(${CMAKE_COMMAND} -S "${SOURCE}" -B "${WORK}/build" -G "${GENERATOR}" -DCMAKE
     "-DCMAKE_PREFIX_PATH=${WORK}/moved/prefix" "-DEXPECTED_PREFIX=${WORK}/moved/prefix")
 run(${CMAKE_COMMAND} --build "${WORK}/build" --parallel 2)
 run("${WORK}/build/consumer" "${WORK}")
+
+# The sample host: built against the same moved prefix, run on its built-in rig by a recipe and by tracker weights.
+# It exits non-zero when a frame differs from facsmap's CPU reference, when facsmap submitted anything in its frame
+# loop, or on any validation or synchronization validation message.
+run(${CMAKE_COMMAND} -S "${EMBED_SOURCE}" -B "${WORK}/embed-build" -G "${GENERATOR}" -DCMAKE_BUILD_TYPE=Release
+    "-DCMAKE_PREFIX_PATH=${WORK}/moved/prefix")
+run(${CMAKE_COMMAND} --build "${WORK}/embed-build" --parallel 2)
+foreach(mode recipe live)
+  set(extra "")
+  if(mode STREQUAL "live")
+    set(extra --live)
+  endif()
+  run("${WORK}/embed-build/embed_renderer" --out "${WORK}/embed/${mode}" --frames 12 ${extra})
+  file(GLOB frames "${WORK}/embed/${mode}/frame_*.png")
+  list(LENGTH frames count)
+  if(NOT count EQUAL 12)
+    message(FATAL_ERROR "consumer check: embed_renderer (${mode}) wrote ${count} frames, not 12")
+  endif()
+endforeach()
