@@ -6,8 +6,9 @@ option(FACSMAP_WERROR "Treat warnings as errors" OFF)
 option(FACSMAP_SANITIZE_ADDRESS "Build with AddressSanitizer" OFF)
 option(FACSMAP_SANITIZE_UNDEFINED "Build with UndefinedBehaviorSanitizer" OFF)
 option(FACSMAP_BUILD_ENGINE "Build the Vulkan engine (solver builds without Vulkan)" ON)
-option(FACSMAP_BUILD_TESTS "Build the tests" ON)
-option(FACSMAP_BUILD_SAMPLES "Build the facsmap CLI and samples" ON)
+# On when facsmap is the top-level project; off when a host adds it with add_subdirectory / FetchContent.
+option(FACSMAP_BUILD_TESTS "Build the tests" ${PROJECT_IS_TOP_LEVEL})
+option(FACSMAP_BUILD_SAMPLES "Build the facsmap CLI and samples" ${PROJECT_IS_TOP_LEVEL})
 # libFuzzer targets (clang; scripts/fuzz.sh): every facsmap target gets coverage instrumentation.
 option(FACSMAP_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only)" OFF)
 

@@ -29,6 +29,20 @@ void expectNoValidationMessages(const Context& context) {
     EXPECT_EQ(context.validationMessageCount(), 0u) << context.lastValidationMessage();
 }
 
+// An invalid call the validation layer reports: a buffer with no usage flags
+// (VUID-VkBufferCreateInfo-usage-requiredbitmask).
+void makeAnInvalidBuffer(const Context& context) {
+    VkBufferCreateInfo info{};
+    info.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
+    info.size = 64;
+    info.usage = 0;
+    VkBuffer buffer = VK_NULL_HANDLE;
+    const VkDevice device = static_cast<VkDevice>(*context.device());
+    if (context.device().getDispatcher()->vkCreateBuffer(device, &info, nullptr, &buffer) == VK_SUCCESS) {
+        context.device().getDispatcher()->vkDestroyBuffer(device, buffer, nullptr);
+    }
+}
+
 using ContextTest = VulkanTest;
 
 TEST_F(ContextTest, HeadlessContextReportsDeviceAndLimits) {
@@ -121,17 +135,24 @@ TEST(ContextValidation, CountsValidationErrors) {
     const Context context(validatedOptions());
     ASSERT_TRUE(context.validationEnabled());
     EXPECT_EQ(context.validationMessageCount(), 0u);
-    VkBufferCreateInfo info{};
-    info.sType = VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO;
-    info.size = 64;
-    info.usage = 0; // VUID-VkBufferCreateInfo-usage-requiredbitmask
-    VkBuffer buffer = VK_NULL_HANDLE;
-    const VkDevice device = static_cast<VkDevice>(*context.device());
-    if (context.device().getDispatcher()->vkCreateBuffer(device, &info, nullptr, &buffer) == VK_SUCCESS) {
-        context.device().getDispatcher()->vkDestroyBuffer(device, buffer, nullptr);
-    }
+    makeAnInvalidBuffer(context);
     EXPECT_GE(context.validationMessageCount(), 1u);
     EXPECT_NE(context.lastValidationMessage().find("usage"), std::string::npos) << context.lastValidationMessage();
+}
+
+// A host's log receives the messages instead of stderr, with their level.
+TEST(ContextValidation, MessagesGoToTheHostsLog) {
+    ContextOptions options = validatedOptions();
+    std::vector<std::pair<LogLevel, std::string>> logged;
+    options.log = [&](LogLevel level, std::string_view message) { logged.emplace_back(level, std::string(message)); };
+    const Context context(options);
+    const std::size_t before = logged.size(); // the loader may note the environment's layers
+    makeAnInvalidBuffer(context);
+    ASSERT_GT(logged.size(), before);
+    EXPECT_EQ(logged.back().first, LogLevel::Error);
+    EXPECT_EQ(logged.back().second.rfind("Vulkan validation error: ", 0), 0u) << logged.back().second;
+    EXPECT_NE(logged.back().second.find("usage"), std::string::npos) << logged.back().second;
+    EXPECT_GE(context.validationMessageCount(), 1u);
 }
 
 TEST(ContextAdoption, RejectsNullHandles) { EXPECT_THROW(Context(AdoptedDevice{}), InvalidInput); }

@@ -112,7 +112,7 @@ std::string noDriverMessage() {
 
 } // namespace
 
-Context::Context(const ContextOptions& options) {
+Context::Context(const ContextOptions& options) : log_(options.log) {
     translateVkErrors("creating the Vulkan context", [&] {
         loader_ = std::make_unique<vk::raii::Context>();
         const uint32_t loaderVersion = loader_->enumerateInstanceVersion();
@@ -324,6 +324,14 @@ void Context::finishSetup() {
     timestampValidBits_ = family.timestampValidBits;
 }
 
+void Context::log(LogLevel level, const std::string& line) const {
+    if (log_) {
+        log_(level, line);
+    } else {
+        std::cerr << "facsmap: " << line << "\n";
+    }
+}
+
 std::string Context::lastValidationMessage() const {
     std::lock_guard<std::mutex> lock(messageMutex_);
     return lastMessage_;
@@ -347,10 +355,11 @@ VKAPI_ATTR VkBool32 VKAPI_CALL Context::onDebugMessage(VkDebugUtilsMessageSeveri
     // user's environment, not a misuse of Vulkan: shown, not counted. Its errors and everything else count.
     if (!error && types == VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT && data != nullptr &&
         data->pMessageIdName != nullptr && std::string_view(data->pMessageIdName) == "Loader Message") {
-        std::cerr << "facsmap: Vulkan loader warning: " << text << "\n";
+        static_cast<Context*>(self)->log(LogLevel::Warning, std::string("Vulkan loader warning: ") + text);
         return VK_FALSE;
     }
-    std::cerr << "facsmap: Vulkan validation " << level << ": " << text << "\n";
+    static_cast<Context*>(self)->log(error ? LogLevel::Error : LogLevel::Warning,
+                                     std::string("Vulkan validation ") + level + ": " + text);
     static_cast<Context*>(self)->recordValidationMessage(text);
     return VK_FALSE; // never abort the call: the message is the report
 }

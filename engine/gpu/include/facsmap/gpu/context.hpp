@@ -12,11 +12,23 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <functional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
 namespace facsmap {
+
+/// How bad a message of facsmap's is.
+enum class LogLevel {
+    Warning, ///< a validation warning, or the loader's note about the environment
+    Error,   ///< a validation error
+};
+
+/// Receives a Context's messages (validation findings, the loader's notes), one line each without a trailing newline,
+/// on the thread that made the Vulkan call that caused it. It must not throw or call back into Vulkan.
+using LogCallback = std::function<void(LogLevel level, std::string_view message)>;
 
 /// How a headless Context is created.
 struct ContextOptions {
@@ -29,6 +41,8 @@ struct ContextOptions {
     std::string device;
     /// Application name given to the driver.
     std::string applicationName = "facsmap";
+    /// Where messages go (a host's log); empty: stderr, each line prefixed "facsmap: ".
+    LogCallback log;
 };
 
 /// A host application's Vulkan objects that a Context uses without owning them (they are never destroyed by
@@ -151,6 +165,7 @@ class Context {
                                                          VkDebugUtilsMessageTypeFlagsEXT types,
                                                          const VkDebugUtilsMessengerCallbackDataEXT* data, void* self);
     void recordValidationMessage(const char* text);
+    void log(LogLevel level, const std::string& line) const;
     void finishSetup();
 
     // Declaration order is destruction order in reverse: device before instance, messenger last-but-one.
@@ -170,6 +185,7 @@ class Context {
     vk::PhysicalDeviceProperties properties_{};
     vk::PhysicalDeviceMemoryProperties memoryProperties_{};
     std::vector<std::string> rejections_;
+    LogCallback log_;
 
     mutable std::atomic<vk::DeviceSize> allocated_{0};
     mutable std::atomic<bool> lost_{false};
