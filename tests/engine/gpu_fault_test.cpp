@@ -126,7 +126,9 @@ TEST(GpuFaults, ALostDeviceIsReportedAndTheHostCarriesOn) {
                 buffer.upload(std::vector<float>(16, 1.0f));
             });
             EXPECT_NE(upload.find("lost earlier"), std::string::npos) << upload;
-            EXPECT_THROW(player.setRecipe(builtinRecipe("sadness")), DeviceLost);
+            // A new recipe is the host's business (kept until a slot is next submitted): the submit refuses.
+            player.setRecipe(builtinRecipe("sadness"));
+            EXPECT_THROW((void)player.submit(0.6), DeviceLost);
         } // the player and the context go without throwing or waiting forever
         EXPECT_EQ(vkDeviceWaitIdle(host.device), VK_ERROR_DEVICE_LOST) << "the host sees the loss too";
         EXPECT_EQ(host.validationMessages.load(), 0) << host.lastMessage;

@@ -93,6 +93,28 @@ double maxAbsDifference(const std::vector<float>& a, const std::vector<float>& b
     return worst;
 }
 
+// A frame the host holds back: submitted with `sync`, it waits for value 1 of a timeline semaphore that only
+// release() signals (a setter that waited for the device meanwhile would never return).
+struct HostHold {
+    explicit HostHold(const Context& on)
+        : context(on), timeline(on.device(), vk::SemaphoreCreateInfo({}, &type)), semaphore(*timeline) {
+        sync.wait = {&semaphore, 1};
+        sync.waitStages = {&stage, 1};
+        sync.waitValues = {&waitValue, 1};
+    }
+    HostHold(const HostHold&) = delete;
+    HostHold& operator=(const HostHold&) = delete;
+    void release() const { context.device().signalSemaphore(vk::SemaphoreSignalInfo(semaphore, 1)); }
+
+    const Context& context;
+    const vk::SemaphoreTypeCreateInfo type{vk::SemaphoreType::eTimeline, 0};
+    const vk::raii::Semaphore timeline;
+    const vk::Semaphore semaphore;
+    const vk::PipelineStageFlags stage = vk::PipelineStageFlagBits::eComputeShader;
+    const std::uint64_t waitValue = 1;
+    SubmitSync sync;
+};
+
 class PlayerTest : public VulkanTest {
   protected:
     static void SetUpTestSuite() {
@@ -234,22 +256,15 @@ TEST_F(PlayerTest, SubmitWaitsForAndSignalsTimelineValues) {
     player.wait(plain);
     const std::vector<std::byte> expected(player.frameBytes(plain).begin(), player.frameBytes(plain).end());
 
-    const vk::SemaphoreTypeCreateInfo type(vk::SemaphoreType::eTimeline, 0);
-    const vk::raii::Semaphore timeline(ctx().device(), vk::SemaphoreCreateInfo({}, &type));
-    const vk::Semaphore semaphore = *timeline;
-    const vk::PipelineStageFlags stage = vk::PipelineStageFlagBits::eComputeShader;
-    const std::uint64_t waitValue = 1;
+    const HostHold hold(ctx()); // waits for 1
     const std::uint64_t signalValue = 2;
-    SubmitSync sync;
-    sync.wait = {&semaphore, 1};
-    sync.waitStages = {&stage, 1};
-    sync.waitValues = {&waitValue, 1};
-    sync.signal = {&semaphore, 1};
+    SubmitSync sync = hold.sync;
+    sync.signal = {&hold.semaphore, 1};
     sync.signalValues = {&signalValue, 1};
     const PlayerFrame frame = player.submit(0.6, sync);
-    EXPECT_EQ(timeline.getCounterValue(), 0u) << "the frame ran before the value it waits for";
-    ctx().device().signalSemaphore(vk::SemaphoreSignalInfo(semaphore, 1));
-    EXPECT_EQ(ctx().device().waitSemaphores(vk::SemaphoreWaitInfo({}, semaphore, signalValue), UINT64_MAX),
+    EXPECT_EQ(hold.timeline.getCounterValue(), 0u) << "the frame ran before the value it waits for";
+    hold.release();
+    EXPECT_EQ(ctx().device().waitSemaphores(vk::SemaphoreWaitInfo({}, hold.semaphore, signalValue), UINT64_MAX),
               vk::Result::eSuccess);
     player.wait(frame);
     const std::span<const std::byte> actual = player.frameBytes(frame);
@@ -280,20 +295,12 @@ TEST_F(PlayerTest, WeightsDriveEachFrameWithoutWaiting) {
     }
     shapeWeights[1] = 2.0f;
 
-    const vk::SemaphoreTypeCreateInfo type(vk::SemaphoreType::eTimeline, 0);
-    const vk::raii::Semaphore timeline(ctx().device(), vk::SemaphoreCreateInfo({}, &type));
-    const vk::Semaphore semaphore = *timeline;
-    const vk::PipelineStageFlags stage = vk::PipelineStageFlagBits::eComputeShader;
-    const std::uint64_t waitValue = 1;
-    SubmitSync held;
-    held.wait = {&semaphore, 1};
-    held.waitStages = {&stage, 1};
-    held.waitValues = {&waitValue, 1};
+    HostHold hold(ctx());
     player.setAuWeights(auWeights);
-    const PlayerFrame a = player.submit(0.0, held);
+    const PlayerFrame a = player.submit(0.0, hold.sync);
     player.setShapeWeights(shapeWeights);
     const PlayerFrame b = player.submit(0.0);
-    ctx().device().signalSemaphore(vk::SemaphoreSignalInfo(semaphore, 1));
+    hold.release();
 
     const double diagonal = diagonalOf(rig());
     std::vector<float> positions, normals;
@@ -362,6 +369,51 @@ TEST_F(PlayerTest, WeightsDriveEachFrameWithoutWaiting) {
     player.wait(after);
     player.download(after, positions, normals);
     EXPECT_LE(maxAbsDifference(positions, cpuFrame(rig(), curves, 0.6f).positions), 1e-5 * diagonal);
+}
+
+// A new recipe waits for no frame in flight: frame A, held by a timeline value the host has not signalled, keeps the
+// curves it was submitted with while three times as many curves are set and frame B plays them (its slot's curve
+// buffer grows while that slot is idle); frame C, in A's slot, takes them once A is done.
+TEST_F(PlayerTest, RecipesChangeWithoutWaitingForFramesInFlight) {
+    ASSERT_TRUE(ctx().timelineSemaphores()) << ctx().deviceName() << " has no timeline semaphores";
+    PlayerOptions options;
+    options.format = PlayerVertexFormat::PositionNormalFloat;
+    options.readback = true;
+    Player player(ctx(), rig(), options);
+    const std::vector<PackedCurve> first = testCurves(rig().auCount());
+    std::vector<PackedCurve> second;
+    for (std::uint32_t a = 0; a < rig().auCount(); ++a) {
+        for (int k = 0; k < 3; ++k) { // three overlapping events per AU (summed, clamped)
+            CurveParams p;
+            p.onsetLatency = 0.05 * k + 0.01 * (a % 3);
+            p.peakLatency = 0.5 + 0.1 * k;
+            p.offsetLatency = 1.4;
+            p.peakAmplitude = 0.2 + 0.1 * k;
+            second.push_back(PackedCurve{AuCurve(p).segments(0.0), a});
+        }
+    }
+    player.setCurves(first);
+
+    HostHold hold(ctx());
+    const PlayerFrame a = player.submit(0.6, hold.sync);
+    player.setCurves(second); // a setter that waited for the device would never return: A waits for the host
+    const PlayerFrame b = player.submit(0.6);
+    hold.release();
+
+    const double tolerance = 1e-5 * diagonalOf(rig());
+    std::vector<float> positions, normals;
+    const auto expectFrame = [&](const PlayerFrame& frame, const std::vector<PackedCurve>& curves, const char* name) {
+        player.wait(frame);
+        player.download(frame, positions, normals);
+        EXPECT_LE(maxAbsDifference(positions, cpuFrame(rig(), curves, 0.6f).positions), tolerance) << name;
+    };
+    expectFrame(a, first, "frame A");         // read before its slot is reused
+    const PlayerFrame c = player.submit(0.6); // A's slot: takes the new curves
+    expectFrame(b, second, "frame B");
+    expectFrame(c, second, "frame C");
+    EXPECT_GT(maxAbsDifference(cpuFrame(rig(), first, 0.6f).positions, cpuFrame(rig(), second, 0.6f).positions),
+              100 * tolerance)
+        << "the two recipes must differ for this test to mean anything";
 }
 
 // A host's own loader entry points (as volk or a host's layer gives them): everything facsmap calls is loaded through

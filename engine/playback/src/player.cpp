@@ -19,6 +19,13 @@
 namespace facsmap {
 namespace {
 
+// A persistently mapped buffer the host writes and the device reads (a slot's curves).
+std::unique_ptr<DeviceBuffer> hostBuffer(const Context& context, std::size_t bytes) {
+    auto buffer = std::make_unique<DeviceBuffer>(context, bytes, MemoryPlacement::HostStaging);
+    std::memset(buffer->mapped(), 0, bytes);
+    return buffer;
+}
+
 constexpr std::uint32_t kMaxAus = FACSMAP_PLAYER_MAX_AUS;
 constexpr std::uint32_t kMaxShapes = FACSMAP_PLAYER_MAX_SHAPES;
 // On the device a record is padded to 8 words, two R32G32B32A32_UINT texels: the map step reads records, triangle
@@ -184,6 +191,11 @@ struct Player::Slot {
         }
     }
     DeviceBuffer params;
+    // The curves this slot's frames evaluate (host-visible: written when the slot is next submitted or recorded,
+    // so a new recipe waits for no frame in flight), and which version of Player::curves_ they hold.
+    std::unique_ptr<DeviceBuffer> curves;
+    std::unique_ptr<DeviceBuffer> curveOffsets;
+    std::uint64_t curvesVersion = 0;
     DeviceBuffer frame;
     DeviceBuffer corners; // kCornerBytes per binding triangle (player_corners.comp)
     vk::raii::BufferView cornersView;
@@ -205,8 +217,6 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
       shapeCount_(rig.shapeCount), shapeNames_(rig.shapeNames),
       triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
       tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), rigBytes_(rig.bytes()),
-      curves_(std::make_unique<DeviceBuffer>(context, FACSMAP_CURVE_FLOATS * sizeof(float))),
-      curveOffsets_(context, sizeof(std::uint32_t) * (std::size_t{rig.auCount()} + 1)),
       blend_(context, player_blend_comp, stepDesc(options, FACSMAP_BLEND_STORAGE_BUFFERS)),
       normals_(context, player_normals_comp, stepDesc(options, FACSMAP_NORMALS_STORAGE_BUFFERS)),
       corners_(context, player_corners_comp, stepDesc(options, FACSMAP_CORNERS_STORAGE_BUFFERS)),
@@ -305,8 +315,7 @@ void Player::uploadRig(const PlaybackRig& rig, std::span<const std::uint32_t> ac
     if (!activeBlockList.empty()) uploader.write(rig_->activeBlocks, 0, std::as_bytes(activeBlockList));
     uploader.write(rig_->restFrame, 0, bytesOf(restFrameOf(rig, options_.format)));
     uploader.flush();
-    curves_->fill(0);
-    curveOffsets_.fill(0);
+    curves_.offsets.assign(std::size_t{auCount_} + 1, 0); // no curves: every AU at 0 until a recipe is set
 }
 
 void Player::createSlots() {
@@ -328,6 +337,8 @@ void Player::createSlots() {
             slot->activeBlocksView =
                 texelView(context, rig_->activeBlocks, vk::Format::eR32Uint, 0, rig_->activeBlocks.size());
             slot->frame.fill(0);
+            slot->curves = hostBuffer(context, FACSMAP_CURVE_FLOATS * sizeof(float));
+            slot->curveOffsets = hostBuffer(context, sizeof(std::uint32_t) * (std::size_t{auCount_} + 1));
             slots_.push_back(std::move(slot));
         }
     });
@@ -349,15 +360,21 @@ BufferRange Player::outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::D
 }
 
 void Player::updateDescriptorSets() {
+    for (std::uint32_t s = 0; s < slots_.size(); ++s) {
+        updateSlotSets(s);
+    }
+}
+
+void Player::updateSlotSets(std::uint32_t s) {
     const std::uint32_t stride = vertexStride(options_.format);
     const auto whole = [](const DeviceBuffer& b) { return b.range(0, b.size()); };
     const RigBuffers& rig = *rig_;
-    for (std::uint32_t s = 0; s < slots_.size(); ++s) {
+    {
         Slot& slot = *slots_[s];
         BufferRange blend[FACSMAP_BLEND_STORAGE_BUFFERS];
         blend[FACSMAP_BLEND_PARAMS] = whole(slot.params);
-        blend[FACSMAP_BLEND_CURVES] = whole(*curves_);
-        blend[FACSMAP_BLEND_CURVE_OFFSETS] = whole(curveOffsets_);
+        blend[FACSMAP_BLEND_CURVES] = whole(*slot.curves);
+        blend[FACSMAP_BLEND_CURVE_OFFSETS] = whole(*slot.curveOffsets);
         blend[FACSMAP_BLEND_SHAPE_AU_OFFSETS] = whole(rig.shapeAuOffsets);
         blend[FACSMAP_BLEND_SHAPE_AUS] = whole(rig.shapeAus);
         blend[FACSMAP_BLEND_SHAPE_AU_WEIGHTS] = whole(rig.shapeAuWeights);
@@ -401,7 +418,7 @@ void Player::recordSlot(std::uint32_t index) {
     translateVkErrors("recording a player frame", [&] { cmd.end(); });
 }
 
-PlayerFrame Player::record(vk::CommandBuffer cmd, std::uint32_t slot, double t) const {
+PlayerFrame Player::record(vk::CommandBuffer cmd, std::uint32_t slot, double t) {
     if (slot >= slots_.size()) {
         throw InvalidInput("Player::record: slot " + std::to_string(slot) + " of " + std::to_string(slots_.size()));
     }
@@ -421,7 +438,8 @@ PlayerFrame Player::record(vk::CommandBuffer cmd, std::uint32_t slot, double t) 
     return PlayerFrame{slot, t};
 }
 
-void Player::writeSlotParams(std::uint32_t slot, double t) const {
+void Player::writeSlotParams(std::uint32_t slot, double t) {
+    syncSlotCurves(slot);
     std::byte* params = slots_[slot]->params.mapped();
     const float time = static_cast<float>(t); // the curve shader's time is a float
     const std::uint32_t header[FACSMAP_BLEND_PARAMS_HEADER_WORDS] = {std::bit_cast<std::uint32_t>(time), mode_, 0, 0};
@@ -496,23 +514,30 @@ void Player::copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const {
     });
 }
 
-void Player::writeCurves(const PlaybackCurves& curves) {
-    waitIdle();
-    const std::size_t count = curves.curves.size() / FACSMAP_CURVE_FLOATS;
-    bool grown = false;
-    if (count * FACSMAP_CURVE_FLOATS * sizeof(float) > curves_->size()) {
-        curves_ = std::make_unique<DeviceBuffer>(*context_, count * FACSMAP_CURVE_FLOATS * sizeof(float));
-        grown = true;
+void Player::writeCurves(PlaybackCurves curves) {
+    curveCount_ = static_cast<std::uint32_t>(curves.curves.size() / FACSMAP_CURVE_FLOATS);
+    curves_ = std::move(curves);
+    ++curvesVersion_; // each slot takes them at its next submit or record
+}
+
+void Player::syncSlotCurves(std::uint32_t index) {
+    Slot& slot = *slots_[index];
+    if (slot.curvesVersion == curvesVersion_) {
+        return;
     }
-    if (!curves.curves.empty()) {
-        curves_->write(0, bytesOf(curves.curves));
+    const std::size_t bytes = curves_.curves.size() * sizeof(float);
+    if (bytes > slot.curves->size()) {
+        // The slot is idle (its fence waited, or the host's contract for record()): only its own descriptor set
+        // and its own pre-recorded command buffer change.
+        slot.curves = hostBuffer(*context_, bytes);
+        updateSlotSets(index);
+        recordSlot(index);
     }
-    curveOffsets_.write(0, bytesOf(curves.offsets));
-    curveCount_ = static_cast<std::uint32_t>(count);
-    if (grown) {
-        updateDescriptorSets();
-        recordAll();
+    if (bytes > 0) {
+        std::memcpy(slot.curves->mapped(), curves_.curves.data(), bytes);
     }
+    std::memcpy(slot.curveOffsets->mapped(), curves_.offsets.data(), curves_.offsets.size() * sizeof(std::uint32_t));
+    slot.curvesVersion = curvesVersion_;
 }
 
 void Player::setRecipe(const Recipe& recipe) {

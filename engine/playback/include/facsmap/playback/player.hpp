@@ -9,7 +9,8 @@
 /// texels for all lanes at once but loads storage buffers lane by lane; dense records are chunked to fit both
 /// maxStorageBufferRange and maxTexelBufferElements).
 /// Four dispatches a frame (blend+curves, normals, triangle corners, map) in one command buffer recorded ONCE per
-/// frame slot: the frame's time is the only thing that changes, and it goes through a small host-visible buffer.
+/// frame slot: what changes between frames (the time, or the host's weights, and the recipe's curves) goes through
+/// small host-visible buffers of the slot, written when the slot is next submitted or recorded.
 /// Frames in flight (framesInFlight slots, each with its own template buffer, output, fence and timestamps) let the
 /// CPU prepare frame i+1 while the GPU runs frame i; nothing is allocated per frame.
 ///
@@ -104,7 +105,9 @@ class Player {
     Player(const Player&) = delete;
     Player& operator=(const Player&) = delete;
 
-    /// Plays `recipe` from now on (waits for frames in flight first; may grow the curve buffers).
+    /// Plays `recipe` from the next submit() or record() on. No wait: the curves are kept on the host and written
+    /// into a slot's own curve buffers when that slot is next submitted or recorded (growing them then, while the slot
+    /// is idle); frames in flight keep theirs.
     /// @throws InvalidInput when the recipe is invalid or uses an AU the rig lacks; VulkanError.
     void setRecipe(const Recipe& recipe);
     /// Plays these curves (recipe.hpp's PackedCurve, AU index into the rig's AUs).
@@ -153,7 +156,7 @@ class Player {
     /// flight. GPU times and frameBytes() of the returned frame work as for submit() once the host's submission
     /// finished.
     /// @throws InvalidInput on a slot out of range; DeviceLost after a loss; VulkanError.
-    PlayerFrame record(vk::CommandBuffer cmd, std::uint32_t slot, double t) const;
+    PlayerFrame record(vk::CommandBuffer cmd, std::uint32_t slot, double t);
     /// Blocks until the frame has finished on the device.
     /// @throws VulkanError on a failed wait (device lost).
     void wait(const PlayerFrame& frame) const;
@@ -226,13 +229,16 @@ class Player {
     void uploadRig(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList);
     void createSlots();
 
-    void writeCurves(const PlaybackCurves& curves);
+    void writeCurves(PlaybackCurves curves);
+    /// Brings slot `index`'s curve buffers to the latest curves (the slot is idle).
+    void syncSlotCurves(std::uint32_t index);
     void updateDescriptorSets();
+    void updateSlotSets(std::uint32_t slot);
     void recordAll();
     void recordSlot(std::uint32_t index);
     void recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const;
     /// Writes the frame's time, what drives it and its weights into the parameter buffer of slot `slot`.
-    void writeSlotParams(std::uint32_t slot, double t) const;
+    void writeSlotParams(std::uint32_t slot, double t);
     void keepWeights(std::uint32_t mode, std::span<const float> weights, std::size_t expected, const char* what);
     void copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const;
     BufferRange outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const;
@@ -255,8 +261,8 @@ class Player {
     std::vector<Chunk> chunks_;
 
     std::unique_ptr<RigBuffers> rig_;
-    std::unique_ptr<DeviceBuffer> curves_;
-    DeviceBuffer curveOffsets_;
+    PlaybackCurves curves_;           // the latest recipe's curves, sorted by AU
+    std::uint64_t curvesVersion_ = 0; // bumped by every setRecipe / setCurves
 
     ComputePipeline<BlendPush> blend_;
     ComputePipeline<NormalsPush> normals_;
