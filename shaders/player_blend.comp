@@ -33,9 +33,9 @@ layout(std430, set = 0, binding = FACSMAP_BLEND_SHAPE_AU_WEIGHTS) readonly buffe
     float shapeAuWeights[];
 };
 layout(std430, set = 0, binding = FACSMAP_BLEND_REST) readonly buffer Rest { float rest[]; }; // 3 per vertex
-layout(std430, set = 0, binding = FACSMAP_BLEND_DISPLACEMENTS) readonly buffer Displacements {
-    float displacements[]; // shape-major
-};
+// Shape-major, 3 floats a vertex; a texel buffer because lavapipe fetches texels for all lanes at once and loads
+// storage buffers lane by lane (docs: LAVAPIPE.md of the guide).
+layout(set = 0, binding = FACSMAP_BLEND_DISPLACEMENTS) uniform samplerBuffer displacements;
 layout(std430, set = 0, binding = FACSMAP_BLEND_FRAME) writeonly buffer Frame {
     vec4 frame[]; // FACSMAP_PLAYER_FRAME_VEC4S per vertex: (x, 0), (n, 0)
 };
@@ -101,8 +101,9 @@ void main() {
     for (uint j = 0; j < pc.shapeCount; ++j) {
         const float s = shapeWeight[j];
         if (s != 0.0) {
-            const uint o = 3 * (j * pc.vertices + v);
-            x += s * vec3(displacements[o], displacements[o + 1], displacements[o + 2]);
+            const int o = int(3 * (j * pc.vertices + v));
+            x += s * vec3(texelFetch(displacements, o).x, texelFetch(displacements, o + 1).x,
+                          texelFetch(displacements, o + 2).x);
         }
     }
     frame[FACSMAP_PLAYER_FRAME_VEC4S * v] = vec4(x, 0.0);

@@ -10,7 +10,7 @@
 layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 
 layout(std430, set = 0, binding = FACSMAP_CORNERS_TRIANGLES) readonly buffer Triangles { uint triangles[]; };
-layout(std430, set = 0, binding = FACSMAP_CORNERS_FRAME) readonly buffer Frame { vec4 frame[]; }; // (x, 0), (n, 0)
+layout(set = 0, binding = FACSMAP_CORNERS_FRAME) uniform samplerBuffer frame; // (x, 0), (n, 0): gathered texels
 layout(std430, set = 0, binding = FACSMAP_CORNERS_CORNERS) writeonly buffer Corners {
     vec4 corners[]; // FACSMAP_PLAYER_CORNER_TEXELS per triangle
 };
@@ -26,8 +26,10 @@ void main() {
     const uint ia = FACSMAP_PLAYER_FRAME_VEC4S * triangles[3 * t];
     const uint ib = FACSMAP_PLAYER_FRAME_VEC4S * triangles[3 * t + 1];
     const uint ic = FACSMAP_PLAYER_FRAME_VEC4S * triangles[3 * t + 2];
-    const vec3 xa = frame[ia].xyz, xb = frame[ib].xyz, xc = frame[ic].xyz;
-    const vec3 na = frame[ia + 1].xyz, nb = frame[ib + 1].xyz, nc = frame[ic + 1].xyz;
+    const vec3 xa = texelFetch(frame, int(ia)).xyz, xb = texelFetch(frame, int(ib)).xyz,
+               xc = texelFetch(frame, int(ic)).xyz;
+    const vec3 na = texelFetch(frame, int(ia + 1)).xyz, nb = texelFetch(frame, int(ib + 1)).xyz,
+               nc = texelFetch(frame, int(ic + 1)).xyz;
     corners[FACSMAP_PLAYER_CORNER_TEXELS * t] = vec4(xa, xb.x);
     corners[FACSMAP_PLAYER_CORNER_TEXELS * t + 1] = vec4(xb.yz, xc.xy);
     corners[FACSMAP_PLAYER_CORNER_TEXELS * t + 2] = vec4(xc.z, na);

@@ -7,14 +7,13 @@
 
 layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 
-layout(std430, set = 0, binding = FACSMAP_NORMALS_TRIANGLES) readonly buffer Triangles { uint triangles[]; };
-layout(std430, set = 0, binding = FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS) readonly buffer VertexTriangleOffsets {
-    uint vertexTriangleOffsets[];
-};
-layout(std430, set = 0, binding = FACSMAP_NORMALS_VERTEX_TRIANGLES) readonly buffer VertexTriangles {
-    uint vertexTriangles[];
-};
-layout(std430, set = 0, binding = FACSMAP_NORMALS_FRAME) buffer Frame { vec4 frame[]; }; // reads x, writes n
+// The gathers go through texel buffers (lavapipe fetches texels for all lanes at once); the normals are stored into
+// the frame, whose positions the texel view reads (the two never overlap).
+layout(set = 0, binding = FACSMAP_NORMALS_TRIANGLES) uniform usamplerBuffer triangles;
+layout(set = 0, binding = FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS) uniform usamplerBuffer vertexTriangleOffsets;
+layout(set = 0, binding = FACSMAP_NORMALS_VERTEX_TRIANGLES) uniform usamplerBuffer vertexTriangles;
+layout(set = 0, binding = FACSMAP_NORMALS_POSITIONS) uniform samplerBuffer positions; // (x, 0), (n, 0) a vertex
+layout(std430, set = 0, binding = FACSMAP_NORMALS_FRAME) writeonly buffer Frame { vec4 frame[]; };
 
 layout(push_constant) uniform Push { FACSMAP_NORMALS_PUSH_MEMBERS } pc;
 
@@ -25,11 +24,15 @@ void main() {
         return;
     }
     vec3 sum = vec3(0.0);
-    for (uint e = vertexTriangleOffsets[v]; e < vertexTriangleOffsets[v + 1]; ++e) {
-        const uint t = 3 * vertexTriangles[e];
-        const vec3 a = frame[FACSMAP_PLAYER_FRAME_VEC4S * triangles[t]].xyz;
-        const vec3 e1 = frame[FACSMAP_PLAYER_FRAME_VEC4S * triangles[t + 1]].xyz - a;
-        const vec3 e2 = frame[FACSMAP_PLAYER_FRAME_VEC4S * triangles[t + 2]].xyz - a;
+    const uint first = texelFetch(vertexTriangleOffsets, int(v)).x;
+    const uint end = texelFetch(vertexTriangleOffsets, int(v + 1)).x;
+    for (uint e = first; e < end; ++e) {
+        const int t = int(3 * texelFetch(vertexTriangles, int(e)).x);
+        const vec3 a = texelFetch(positions, int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t).x)).xyz;
+        const vec3 e1 =
+            texelFetch(positions, int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t + 1).x)).xyz - a;
+        const vec3 e2 =
+            texelFetch(positions, int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t + 2).x)).xyz - a;
         sum += vec3(e1.y * e2.z - e2.y * e1.z, e1.z * e2.x - e2.z * e1.x, e1.x * e2.y - e2.x * e1.y);
     }
     const float lengthSquared = dot(sum, sum);

@@ -54,8 +54,12 @@ std::vector<std::uint32_t> paddedRecords(const PlaybackRig& rig) {
 // DeviceBuffer refuses 0 bytes; an empty table still gets one word so every binding is valid.
 vk::DeviceSize atLeastWord(std::size_t bytes) { return std::max<vk::DeviceSize>(bytes, 4); }
 
-template <class T> DeviceBuffer storageFor(const Context& context, const std::vector<T>& values) {
-    return DeviceBuffer(context, atLeastWord(sizeof(T) * values.size()));
+// `gathered`: also read through a uniform texel buffer (the gathers of the blend, normals and corner steps).
+template <class T>
+DeviceBuffer storageFor(const Context& context, const std::vector<T>& values, bool gathered = false) {
+    return DeviceBuffer(context, atLeastWord(sizeof(T) * values.size()), MemoryPlacement::DeviceLocal,
+                        gathered ? vk::BufferUsageFlags(vk::BufferUsageFlagBits::eUniformTexelBuffer)
+                                 : vk::BufferUsageFlags{});
 }
 
 template <class T> std::span<const std::byte> bytesOf(const std::vector<T>& v) {
@@ -147,10 +151,11 @@ vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffe
 // The rig on the device, uploaded once, and the rest frame every output starts from.
 struct Player::RigBuffers {
     RigBuffers(const Context& context, const PlaybackRig& rig, const PlayerOptions& options)
-        : restTemplate(storageFor(context, rig.restTemplate)), displacements(storageFor(context, rig.displacements)),
-          triangles(storageFor(context, rig.triangles)),
-          vertexTriangleOffsets(storageFor(context, rig.vertexTriangleOffsets)),
-          vertexTriangles(storageFor(context, rig.vertexTriangles)),
+        : restTemplate(storageFor(context, rig.restTemplate)),
+          displacements(storageFor(context, rig.displacements, true)),
+          triangles(storageFor(context, rig.triangles, true)),
+          vertexTriangleOffsets(storageFor(context, rig.vertexTriangleOffsets, true)),
+          vertexTriangles(storageFor(context, rig.vertexTriangles, true)),
           shapeAuOffsets(storageFor(context, rig.shapeAuOffsets)), shapeAus(storageFor(context, rig.shapeAus)),
           shapeAuWeights(storageFor(context, rig.shapeAuWeights)),
           records(context, kRecordBytes * rig.denseVertices, MemoryPlacement::DeviceLocal,
@@ -180,7 +185,8 @@ struct Player::Slot {
     Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize cornerBytes, vk::DeviceSize outputBytes,
          bool readback)
         : params(context, FACSMAP_BLEND_PARAMS_WORDS * sizeof(float), MemoryPlacement::HostStaging),
-          frame(context, frameBytes),
+          frame(context, frameBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
+          frameView(texelView(context, frame, vk::Format::eR32G32B32A32Sfloat, 0, frameBytes)),
           corners(context, cornerBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
           cornersView(texelView(context, corners, vk::Format::eR32G32B32A32Sfloat, 0, cornerBytes)),
           // The output doubles as a vertex buffer so the offscreen renderer draws it without a copy.
@@ -197,11 +203,17 @@ struct Player::Slot {
     std::unique_ptr<DeviceBuffer> curveOffsets;
     std::uint64_t curvesVersion = 0;
     DeviceBuffer frame;
-    DeviceBuffer corners; // kCornerBytes per binding triangle (player_corners.comp)
+    vk::raii::BufferView frameView; // the frame as R32G32B32A32_SFLOAT texels (the normals' and corners' gathers)
+    DeviceBuffer corners;           // kCornerBytes per binding triangle (player_corners.comp)
     vk::raii::BufferView cornersView;
     // Texel views the map step reads (kept per slot, beside its descriptor sets): records of each chunk, block list.
     std::vector<vk::raii::BufferView> recordViews;
     vk::raii::BufferView activeBlocksView{nullptr};
+    // The gathers of the blend and normals steps (views of the rig's buffers, kept beside the slot's sets).
+    vk::raii::BufferView displacementsView{nullptr};
+    vk::raii::BufferView trianglesView{nullptr};
+    vk::raii::BufferView vertexTriangleOffsetsView{nullptr};
+    vk::raii::BufferView vertexTrianglesView{nullptr};
     DeviceBuffer output;
     std::unique_ptr<DeviceBuffer> readbackBuffer;
     GpuTimer timer; // interval 0: the whole frame; 1, 2, 3: blend, normals, map
@@ -217,9 +229,11 @@ Player::Player(const Context& context, const PlaybackRig& rig, const PlayerOptio
       shapeCount_(rig.shapeCount), shapeNames_(rig.shapeNames),
       triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
       tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), rigBytes_(rig.bytes()),
-      blend_(context, player_blend_comp, stepDesc(options, FACSMAP_BLEND_STORAGE_BUFFERS)),
-      normals_(context, player_normals_comp, stepDesc(options, FACSMAP_NORMALS_STORAGE_BUFFERS)),
-      corners_(context, player_corners_comp, stepDesc(options, FACSMAP_CORNERS_STORAGE_BUFFERS)),
+      blend_(context, player_blend_comp, stepDesc(options, FACSMAP_BLEND_STORAGE_BUFFERS, FACSMAP_BLEND_TEXEL_BUFFERS)),
+      normals_(context, player_normals_comp,
+               stepDesc(options, FACSMAP_NORMALS_STORAGE_BUFFERS, FACSMAP_NORMALS_TEXEL_BUFFERS)),
+      corners_(context, player_corners_comp,
+               stepDesc(options, FACSMAP_CORNERS_STORAGE_BUFFERS, FACSMAP_CORNERS_TEXEL_BUFFERS)),
       map_(context, mapShader(options.format),
            stepDesc(options, FACSMAP_MAP_STORAGE_BUFFERS, FACSMAP_MAP_TEXEL_BUFFERS, kMaxChunks)),
       ring_(context, options.framesInFlight, "the player") {
@@ -246,6 +260,15 @@ void Player::checkDeviceLimits(const PlaybackRig& rig) const {
     checkBinding(context, sizeof(std::uint32_t) * rig.vertexTriangles.size(), "the vertex-triangle lists");
     checkBinding(context, kFrameBytesPerVertex * templateVertices_, "the template frame");
     const std::uint32_t maxTexels = context.limits().maxTexelBufferElements;
+    const auto checkTexels = [&](std::uint64_t texels, const char* what) {
+        if (texels > maxTexels) {
+            throw VulkanError("Player: " + std::string(what) + " need " + std::to_string(texels) + " texels; " +
+                              context.deviceName() + " allows " + std::to_string(maxTexels) + " in a texel buffer");
+        }
+    };
+    checkTexels(rig.displacements.size(), "the template displacements");
+    checkTexels(rig.vertexTriangles.size(), "the vertex-triangle lists");
+    checkTexels(std::uint64_t{FACSMAP_PLAYER_FRAME_VEC4S} * templateVertices_, "the template frame");
     if (std::uint64_t{kCornerTexels} * triangleCount_ > maxTexels) {
         throw VulkanError("Player: " + std::to_string(triangleCount_) + " binding triangles need " +
                           std::to_string(std::uint64_t{kCornerTexels} * triangleCount_) + " texels; " +
@@ -336,6 +359,13 @@ void Player::createSlots() {
             }
             slot->activeBlocksView =
                 texelView(context, rig_->activeBlocks, vk::Format::eR32Uint, 0, rig_->activeBlocks.size());
+            const auto whole = [&](const DeviceBuffer& b, vk::Format format) {
+                return texelView(context, b, format, 0, b.size());
+            };
+            slot->displacementsView = whole(rig_->displacements, vk::Format::eR32Sfloat);
+            slot->trianglesView = whole(rig_->triangles, vk::Format::eR32Uint);
+            slot->vertexTriangleOffsetsView = whole(rig_->vertexTriangleOffsets, vk::Format::eR32Uint);
+            slot->vertexTrianglesView = whole(rig_->vertexTriangles, vk::Format::eR32Uint);
             slot->frame.fill(0);
             slot->curves = hostBuffer(context, FACSMAP_CURVE_FLOATS * sizeof(float));
             slot->curveOffsets = hostBuffer(context, sizeof(std::uint32_t) * (std::size_t{auCount_} + 1));
@@ -379,22 +409,28 @@ void Player::updateSlotSets(std::uint32_t s) {
         blend[FACSMAP_BLEND_SHAPE_AUS] = whole(rig.shapeAus);
         blend[FACSMAP_BLEND_SHAPE_AU_WEIGHTS] = whole(rig.shapeAuWeights);
         blend[FACSMAP_BLEND_REST] = whole(rig.restTemplate);
-        blend[FACSMAP_BLEND_DISPLACEMENTS] = whole(rig.displacements);
         blend[FACSMAP_BLEND_FRAME] = whole(slot.frame);
         blend_.updateSet(*slot.blendSet, blend);
+        const vk::BufferView blendViews[FACSMAP_BLEND_TEXEL_BUFFERS] = {*slot.displacementsView};
+        blend_.updateTexelBuffers(*slot.blendSet, blendViews);
 
         BufferRange normals[FACSMAP_NORMALS_STORAGE_BUFFERS];
-        normals[FACSMAP_NORMALS_TRIANGLES] = whole(rig.triangles);
-        normals[FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS] = whole(rig.vertexTriangleOffsets);
-        normals[FACSMAP_NORMALS_VERTEX_TRIANGLES] = whole(rig.vertexTriangles);
         normals[FACSMAP_NORMALS_FRAME] = whole(slot.frame);
         normals_.updateSet(*slot.normalsSet, normals);
+        vk::BufferView normalViews[FACSMAP_NORMALS_TEXEL_BUFFERS];
+        normalViews[FACSMAP_NORMALS_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *slot.trianglesView;
+        normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS - FACSMAP_NORMALS_STORAGE_BUFFERS] =
+            *slot.vertexTriangleOffsetsView;
+        normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *slot.vertexTrianglesView;
+        normalViews[FACSMAP_NORMALS_POSITIONS - FACSMAP_NORMALS_STORAGE_BUFFERS] = *slot.frameView;
+        normals_.updateTexelBuffers(*slot.normalsSet, normalViews);
 
         BufferRange corners[FACSMAP_CORNERS_STORAGE_BUFFERS];
         corners[FACSMAP_CORNERS_TRIANGLES] = whole(rig.triangles);
-        corners[FACSMAP_CORNERS_FRAME] = whole(slot.frame);
         corners[FACSMAP_CORNERS_CORNERS] = whole(slot.corners);
         corners_.updateSet(*slot.cornersSet, corners);
+        const vk::BufferView cornerViews[FACSMAP_CORNERS_TEXEL_BUFFERS] = {*slot.frameView};
+        corners_.updateTexelBuffers(*slot.cornersSet, cornerViews);
 
         for (std::size_t c = 0; c < chunks_.size(); ++c) {
             const Chunk& chunk = chunks_[c];

@@ -108,9 +108,11 @@
 #define FACSMAP_BLEND_SHAPE_AUS 4
 #define FACSMAP_BLEND_SHAPE_AU_WEIGHTS 5
 #define FACSMAP_BLEND_REST 6
-#define FACSMAP_BLEND_DISPLACEMENTS 7
-#define FACSMAP_BLEND_FRAME 8
-#define FACSMAP_BLEND_STORAGE_BUFFERS 9
+#define FACSMAP_BLEND_FRAME 7
+#define FACSMAP_BLEND_STORAGE_BUFFERS 8
+// Uniform texel buffers after the storage buffers: the displacements (R32_SFLOAT), gathered per shape.
+#define FACSMAP_BLEND_DISPLACEMENTS 8
+#define FACSMAP_BLEND_TEXEL_BUFFERS 1
 // A slot's parameters (host-visible, written at each submit/record): time, what drives the frame, two unused words,
 // then the weights of a weights-driven frame (AU or shape weights, in the rig's order).
 #define FACSMAP_BLEND_MODE_CURVES 0u        // AU weights from the curves at `time` (a recipe)
@@ -124,18 +126,22 @@
     FACSMAP_GLSL_UINT shapeCount;
 
 // ---- player_normals.comp -------------------------------------------------------------------------------------------
-#define FACSMAP_NORMALS_TRIANGLES 0
-#define FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS 1
-#define FACSMAP_NORMALS_VERTEX_TRIANGLES 2
-#define FACSMAP_NORMALS_FRAME 3
-#define FACSMAP_NORMALS_STORAGE_BUFFERS 4
+#define FACSMAP_NORMALS_FRAME 0 // storage buffer: the normals are written into it
+#define FACSMAP_NORMALS_STORAGE_BUFFERS 1
+// Uniform texel buffers (gathers): triangles, CSR (R32_UINT) and the frame's positions (R32G32B32A32_SFLOAT).
+#define FACSMAP_NORMALS_TRIANGLES 1
+#define FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS 2
+#define FACSMAP_NORMALS_VERTEX_TRIANGLES 3
+#define FACSMAP_NORMALS_POSITIONS 4
+#define FACSMAP_NORMALS_TEXEL_BUFFERS 4
 #define FACSMAP_NORMALS_PUSH_MEMBERS FACSMAP_GLSL_UINT vertices;
 
 // ---- player_corners.comp -------------------------------------------------------------------------------------------
 #define FACSMAP_CORNERS_TRIANGLES 0
-#define FACSMAP_CORNERS_FRAME 1
-#define FACSMAP_CORNERS_CORNERS 2
-#define FACSMAP_CORNERS_STORAGE_BUFFERS 3
+#define FACSMAP_CORNERS_CORNERS 1
+#define FACSMAP_CORNERS_STORAGE_BUFFERS 2
+#define FACSMAP_CORNERS_FRAME 2 // uniform texel buffer (R32G32B32A32_SFLOAT): the frame, gathered per corner
+#define FACSMAP_CORNERS_TEXEL_BUFFERS 1
 #define FACSMAP_CORNERS_PUSH_MEMBERS FACSMAP_GLSL_UINT triangles;
 
 // ---- player_map.glsl -----------------------------------------------------------------------------------------------
