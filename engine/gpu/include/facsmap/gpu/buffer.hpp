@@ -34,6 +34,7 @@ enum class MemoryPlacement {
 inline constexpr vk::DeviceSize kDefaultStagingBytes = vk::DeviceSize{32} << 20;
 
 /// An untyped buffer with its own memory allocation, usable as storage buffer and transfer source/destination.
+/// Thread safety: as its Context (uploads and downloads submit to the Context's queue).
 class DeviceBuffer {
   public:
     /// @throws InvalidInput when `bytes` is 0; VulkanError when the buffer or its memory cannot be created

@@ -82,7 +82,10 @@ std::vector<std::string> missingRequirements(const AdoptedDevice& device, bool r
 
 /// Owns (or borrows, see AdoptedDevice) the Vulkan instance and device. Engine objects keep a reference to the
 /// Context they were created with, so it must outlive them; it is neither copyable nor movable.
-/// Submissions to queue() are not synchronised: use one Context from one thread at a time.
+/// Thread safety: the const queries (properties, limits, allocatedBytes, deviceLost, validation counts) may be called
+/// from any thread; everything that submits to queue() (every engine object's uploads, frames and waits) is not
+/// synchronised, so one thread at a time uses a Context and the objects made on it. A host that submits to the same
+/// queue from another thread must serialise those submits with facsmap's calls (Vulkan requires it of a VkQueue).
 class Context {
   public:
     /// Creates an instance (API 1.3 where the loader has it, else 1.2 or 1.1) and a device with one compute queue.

@@ -92,6 +92,9 @@ struct PlayerFrame {
     double time = 0.0;
 };
 
+/// Thread safety: not thread-safe; one thread at a time calls a Player (and its Context's other objects). The
+/// weight and recipe setters touch no Vulkan object, so a host may call them from its input thread only if it orders
+/// them with its render thread's submit() / record() itself (e.g. under the same lock).
 class Player {
   public:
     /// Uploads the rig, builds pipelines, descriptor sets and engine-owned outputs (initialised to the rest frame),
