@@ -30,19 +30,26 @@ Rig sampledRig() {
     return makeSyntheticSampledRig(40, options);
 }
 
-// The resident set after `warmUp` calls of `frame` and after all `frames`; the slope per frame between them.
-template <typename Frame> double memorySlope(const char* what, std::size_t frames, std::size_t warmUp, Frame frame) {
+// The resident set after `warmUp` calls of `frame` and after all `frames`; the slope per frame between them. The
+// device memory facsmap holds (Context::allocatedBytes, every allocation counted) must not change at all.
+template <typename Frame>
+double memorySlope(const Context& context, const char* what, std::size_t frames, std::size_t warmUp, Frame frame) {
     double before = 0.0;
+    vk::DeviceSize deviceBefore = 0;
     for (std::size_t k = 0; k < frames; ++k) {
         if (k == warmUp) {
             before = residentBytes();
+            deviceBefore = context.allocatedBytes();
         }
         frame(k);
     }
     const double after = residentBytes();
     const double slope = (after - before) / static_cast<double>(frames - warmUp);
-    std::printf("%s: %zu frames, resident %.1f MiB after %zu, %.1f MiB at the end: %.1f bytes a frame\n", what, frames,
-                before / 1048576.0, warmUp, after / 1048576.0, slope);
+    std::printf("%s: %zu frames, resident %.1f MiB after %zu, %.1f MiB at the end: %.1f bytes a frame; device memory "
+                "%.1f MiB after %zu and at the end %.1f MiB\n",
+                what, frames, before / 1048576.0, warmUp, after / 1048576.0, slope, deviceBefore / 1048576.0, warmUp,
+                context.allocatedBytes() / 1048576.0);
+    EXPECT_EQ(context.allocatedBytes(), deviceBefore) << what << ": device memory grew";
     return slope;
 }
 
@@ -52,8 +59,12 @@ TEST_F(VulkanTest, TenThousandPlayedFramesKeepMemoryFlat) {
     options.framesInFlight = 2;
     options.readback = true;
     Player player(ctx(), rig, options);
-    player.setRecipe(builtinRecipe("happiness"));
-    const double slope = memorySlope("playback", 10'000, 500, [&](std::size_t k) {
+    const Recipe happiness = builtinRecipe("happiness"), surprise = builtinRecipe("surprise");
+    // Warmed up once both recipes have been played (a slot's curve buffer grows to the larger one, once).
+    const double slope = memorySlope(ctx(), "playback", 10'000, 2'500, [&](std::size_t k) {
+        if (k % 1000 == 0) { // a new recipe now and then: each slot takes it at its next frame
+            player.setRecipe(k % 2000 == 0 ? happiness : surprise);
+        }
         const PlayerFrame frame = player.submit(0.004 * static_cast<double>(k % 1000));
         player.wait(frame);
         (void)player.frameBytes(frame);
@@ -71,7 +82,7 @@ TEST_F(VulkanTest, AThousandRenderedFramesKeepMemoryFlat) {
     options.height = 64;
     OffscreenRenderer renderer(ctx(), rig, options);
     const Camera camera = renderer.camera();
-    const double slope = memorySlope("render", 1'000, 100, [&](std::size_t k) {
+    const double slope = memorySlope(ctx(), "render", 1'000, 100, [&](std::size_t k) {
         const vk::Semaphore ready = renderer.nextWaitSemaphore();
         const PlayerFrame frame = player.submit(0.03 * static_cast<double>(k % 100), ready);
         const RenderTicket ticket =
