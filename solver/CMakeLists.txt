@@ -46,6 +46,7 @@ facsmap_module(animation
   PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 facsmap_module(rig
   SOURCES rig/src/rig_file.cpp rig/src/facs_table.cpp rig/src/playback_rig.cpp rig/src/frame_reference.cpp
+          rig/src/named_weights.cpp
   PUBLIC facsmap::binding facsmap::animation
   PRIVATE Threads::Threads)
 facsmap_module(pipeline

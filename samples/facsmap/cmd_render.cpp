@@ -1,6 +1,8 @@
 // facsmap render RIG --recipe NAME|FILE --out DIR [--size 1024x1024] [--view front|three-quarter|profile|turntable]
 //                [--fps 30] [--background R,G,B] [--mp4] [--peak | --at SECONDS] [--landmarks FILE]
 // facsmap render RIG --contact-sheet [--recipe A,B,...] --out DIR [--size 256x256] [--columns N]
+// facsmap render RIG --weights NAME=W[,NAME=W...] --out DIR: one frame with these AU or source-shape weights
+//                (Player::setWeights, as a face tracker drives a host renderer), no recipe.
 //
 // Headless rendering: the Player (facsmap/playback/player.hpp) writes each frame into its own device buffer and the
 // OffscreenRenderer (facsmap/render/offscreen_renderer.hpp) draws straight from that buffer, waiting on a semaphore the
@@ -191,6 +193,33 @@ void encodeMp4(const fs::path& ffmpeg, const fs::path& dir, double fps, const fs
     }
 }
 
+// "jawOpen=0.8,mouthSmile_L=0.4" as named weights. @throws InvalidInput naming the item that is not NAME=NUMBER.
+std::vector<NamedWeight> parseWeights(const std::string& list) {
+    std::vector<NamedWeight> weights;
+    for (const std::string& item : splitList(list)) {
+        const std::size_t eq = item.find('=');
+        std::size_t used = 0;
+        float value = 0.0f;
+        bool ok = eq != std::string::npos && eq > 0 && eq + 1 < item.size();
+        if (ok) {
+            try {
+                value = std::stof(item.substr(eq + 1), &used);
+            } catch (const std::exception&) {
+                ok = false;
+            }
+            ok = ok && used == item.size() - eq - 1 && std::isfinite(value);
+        }
+        if (!ok) {
+            throw InvalidInput("--weights: '" + item + "' is not NAME=WEIGHT (e.g. jawOpen=0.8)");
+        }
+        weights.push_back({item.substr(0, eq), value});
+    }
+    if (weights.empty()) {
+        throw InvalidInput("--weights: no NAME=WEIGHT given");
+    }
+    return weights;
+}
+
 // The time in [0, duration] at which the recipe's AU weights sum highest (earliest such time): "at peak".
 double peakTime(const Recipe& recipe, std::span<const std::string> auOrder) {
     const double duration = recipe.duration();
@@ -239,6 +268,17 @@ std::unique_ptr<Scene> makeScene(const RenderArgs& args, std::uint32_t width, st
     auto scene = std::make_unique<Scene>();
     progress.stage("load rig " + args.rig);
     scene->rig = readRig(args.rig);
+    if (!args.weights.empty()) { // refused before any progress line, naming the rig
+        std::vector<std::string> auNames;
+        for (const ActionUnit& au : scene->rig.actionUnits) {
+            auNames.push_back(au.name);
+        }
+        try {
+            (void)resolveNamedWeights(auNames, scene->rig.shapeNames, parseWeights(args.weights));
+        } catch (const InvalidInput& e) {
+            throw InvalidInput(args.rig + ": --weights: " + e.what());
+        }
+    }
     progress.done();
     progress.stage("set up GPU playback and renderer on " + scene->context.deviceName());
     PlayerOptions playerOptions;
@@ -345,23 +385,33 @@ void renderAnimation(const RenderArgs& args) {
             throw InvalidInput("--mp4: ffmpeg is not on PATH (install ffmpeg, or leave out --mp4 for PNG frames)");
         }
     }
-    const Recipe recipe = loadRecipe(args.recipe);
+    // A still frame of a tracker's weights, or a recipe's frames.
+    const bool byWeights = !args.weights.empty();
+    const std::vector<NamedWeight> weights = byWeights ? parseWeights(args.weights) : std::vector<NamedWeight>{};
+    const Recipe recipe = byWeights ? Recipe{} : loadRecipe(args.recipe);
+    const std::string label = byWeights ? std::string("weights") : recipe.name;
     std::optional<Landmarks> landmarks;
     if (!args.landmarks.empty()) {
         landmarks = readLandmarks(args.landmarks);
     }
     TerminalProgress progress;
     const std::unique_ptr<Scene> scene = makeScene(args, width, height, progress);
-    checkAgainst(recipe, scene->player->auNames());
     if (landmarks) {
         checkLandmarks(*landmarks, scene->rig.target, args.landmarks);
     }
-    scene->player->setRecipe(recipe);
+    if (byWeights) {
+        scene->player->setWeights(weights); // the names were checked against the rig as it was read
+    } else {
+        checkAgainst(recipe, scene->player->auNames());
+        scene->player->setRecipe(recipe);
+    }
     OffscreenRenderer& renderer = *scene->renderer;
     Player& player = *scene->player;
 
     std::vector<double> times;
-    if (args.peak) {
+    if (byWeights) {
+        times.push_back(0.0); // the weights hold whatever the time
+    } else if (args.peak) {
         times.push_back(peakTime(recipe, player.auNames()));
     } else if (args.at >= 0.0) {
         times.push_back(args.at);
@@ -374,9 +424,9 @@ void renderAnimation(const RenderArgs& args) {
     const fs::path& out = staged.path();
     const std::size_t workers = std::clamp<std::size_t>(std::thread::hardware_concurrency() / 2, 1, 4);
     AsyncPngWriter writer(2 * workers + 2, workers);
-    progress.stage("render '" + recipe.name + "' (" + std::to_string(times.size()) + " frames, " +
-                   std::to_string(width) + "x" + std::to_string(height) + ", " + std::to_string(renderer.samples()) +
-                   "x MSAA) on " + scene->context.deviceName());
+    progress.stage("render '" + label + "' (" + std::to_string(times.size()) + " frames, " + std::to_string(width) +
+                   "x" + std::to_string(height) + ", " + std::to_string(renderer.samples()) + "x MSAA) on " +
+                   scene->context.deviceName());
     std::vector<double> drawMs;
     std::vector<Camera> cameras;
     auto collect = [&](const RenderTicket& ticket, std::size_t k) {
@@ -412,7 +462,7 @@ void renderAnimation(const RenderArgs& args) {
     progress.done();
     if (args.mp4) {
         progress.stage("encode mp4 with ffmpeg");
-        encodeMp4(ffmpeg, out, args.fps, out / (recipe.name + ".mp4"));
+        encodeMp4(ffmpeg, out, args.fps, out / (label + ".mp4"));
         progress.done();
     }
     staged.commit();
@@ -423,15 +473,15 @@ void renderAnimation(const RenderArgs& args) {
     std::cout << "wrote " << times.size() << " frames (" << width << "x" << height << ") to " << args.out << " ("
               << drawMs[drawMs.size() / 2] << " ms GPU draw per frame on " << scene->context.deviceName() << ")\n";
     if (args.mp4) {
-        std::cout << "wrote " << (fs::path(args.out) / (recipe.name + ".mp4")).string() << "\n";
+        std::cout << "wrote " << (fs::path(args.out) / (label + ".mp4")).string() << "\n";
     }
 }
 
 void renderContactSheet(const RenderArgs& args) {
     const auto [width, height] =
         args.size.empty() ? std::pair<std::uint32_t, std::uint32_t>{256, 256} : parseSize(args.size);
-    if (args.mp4 || args.peak) {
-        throw InvalidInput("--contact-sheet takes neither --mp4 nor --peak");
+    if (args.mp4 || args.peak || !args.weights.empty()) {
+        throw InvalidInput("--contact-sheet takes no --mp4, --peak or --weights");
     }
     (void)parseBackground(args.background);
     checkOutputDirectory(args.out);
@@ -530,6 +580,9 @@ void addRenderCommand(CLI::App& app) {
         ->capture_default_str();
     cmd->add_flag("--mp4", args->mp4, "also encode DIR/<recipe>.mp4 with ffmpeg (must be on PATH)");
     cmd->add_flag("--peak", args->peak, "render one frame, at the recipe's peak");
+    cmd->add_option("--weights", args->weights,
+                    "NAME=W[,NAME=W...]: one frame with these AU weights (AU12=1) or source-shape weights "
+                    "(jawOpen=0.8,mouthSmile_L=0.4; see export --morphs shapes for the names), instead of a recipe");
     cmd->add_option("--at", args->at, "render one frame, at this time in seconds (0: the neutral)");
     cmd->add_option("--landmarks", args->landmarks, "mark these landmarks (JSON of the target) in every frame");
     cmd->add_flag("--contact-sheet", args->contactSheet,
@@ -542,8 +595,11 @@ void addRenderCommand(CLI::App& app) {
         if (args->contactSheet) {
             renderContactSheet(*args);
         } else {
-            if (args->recipe.empty()) {
-                throw InvalidInput("render: give --recipe NAME|FILE (or --contact-sheet)");
+            if (!args->weights.empty() && (!args->recipe.empty() || args->peak || args->at >= 0.0 || args->mp4)) {
+                throw InvalidInput("render: --weights is one still frame; it takes no --recipe, --peak, --at or --mp4");
+            }
+            if (args->recipe.empty() && args->weights.empty()) {
+                throw InvalidInput("render: give --recipe NAME|FILE or --weights NAME=W,... (or --contact-sheet)");
             }
             renderAnimation(*args);
         }

@@ -9,6 +9,8 @@ namespace facsmap::cli {
 struct RenderArgs {
     std::string rig;
     std::string recipe;
+    /// "jawOpen=0.8,mouthSmile_L=0.4" (AU or source shape names): one still frame with these weights, no recipe.
+    std::string weights;
     std::string out;
     std::string size;
     std::string view = "front";

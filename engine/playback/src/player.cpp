@@ -610,36 +610,16 @@ void Player::setShapeWeights(std::span<const float> weights) {
 }
 
 void Player::setWeights(std::span<const NamedWeight> weights) {
-    std::vector<float> au(auCount_, 0.0f), shape(shapeCount_, 0.0f);
-    std::vector<bool> given(std::size_t{auCount_} + shapeCount_, false);
-    bool aus = false, shapes = false;
-    for (const NamedWeight& w : weights) {
-        const auto a = std::find(auNames_.begin(), auNames_.end(), w.name);
-        const auto j = std::find(shapeNames_.begin(), shapeNames_.end(), w.name);
-        if (a == auNames_.end() && j == shapeNames_.end()) {
-            throw InvalidInput("Player::setWeights: '" + w.name + "' is neither an AU nor a shape of the rig");
-        }
-        if (!std::isfinite(w.weight)) {
-            throw InvalidInput("Player::setWeights: the weight of '" + w.name + "' is not finite");
-        }
-        // A name both an AU and a shape (unlikely) counts as the AU.
-        const bool isAu = a != auNames_.end();
-        const std::size_t k = isAu ? static_cast<std::size_t>(a - auNames_.begin())
-                                   : auCount_ + static_cast<std::size_t>(j - shapeNames_.begin());
-        if (given[k]) {
-            throw InvalidInput("Player::setWeights: '" + w.name + "' is given twice");
-        }
-        given[k] = true;
-        (isAu ? aus : shapes) = true;
-        (isAu ? au[k] : shape[k - auCount_]) = w.weight;
+    ResolvedWeights resolved;
+    try {
+        resolved = resolveNamedWeights(auNames_, shapeNames_, weights);
+    } catch (const InvalidInput& e) {
+        throw InvalidInput(std::string("Player::setWeights: ") + e.what());
     }
-    if (aus && shapes) {
-        throw InvalidInput("Player::setWeights: AU names and shape names are mixed; give one kind per frame");
-    }
-    if (shapes) {
-        setShapeWeights(shape);
+    if (resolved.shapes) {
+        setShapeWeights(resolved.weights);
     } else {
-        setAuWeights(au);
+        setAuWeights(resolved.weights);
     }
 }
 

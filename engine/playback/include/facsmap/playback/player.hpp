@@ -28,6 +28,7 @@
 #include "facsmap/gpu/frame_ring.hpp"
 #include "facsmap/gpu/gpu_timer.hpp"
 #include "facsmap/rig/gpu_interface.h"
+#include "facsmap/rig/named_weights.hpp"
 #include "facsmap/rig/playback_rig.hpp"
 #include "facsmap/animation/recipe.hpp"
 
@@ -79,13 +80,6 @@ struct PlayerStepTimes {
     double map = 0.0;     ///< dense map (and the readback copy when enabled)
 };
 
-/// One weight of a weights-driven frame, by name: an AU of the rig ("AU12") or a shape of its source (ICT-FaceKit's
-/// ARKit-style "jawOpen", "mouthSmile_L").
-struct NamedWeight {
-    std::string name;
-    float weight = 0.0f;
-};
-
 /// A submitted frame.
 struct PlayerFrame {
     std::uint32_t slot = 0;
@@ -127,9 +121,9 @@ class Player {
     /// One weight per source shape, in shapeNames() order; the AU table is bypassed.
     /// @throws InvalidInput on a count other than the rig's shape count or a weight that is not finite.
     void setShapeWeights(std::span<const float> weights);
-    /// Weights by name, either all AU names or all shape names (names not listed weigh 0).
-    /// @throws InvalidInput naming the first name the rig does not have, a name given twice, AU and shape names
-    ///         mixed, or a weight that is not finite.
+    /// Weights by name (facsmap/rig/named_weights.hpp): an AU of the rig ("AU12") or a shape of its source
+    /// (ICT-FaceKit's ARKit-style "jawOpen", "mouthSmile_L"), all of one kind; names not listed weigh 0.
+    /// @throws InvalidInput as resolveNamedWeights, prefixed "Player::setWeights: ".
     void setWeights(std::span<const NamedWeight> weights);
 
     /// Writes frames into caller buffers from now on, one per slot (outputs.size() == framesInFlight); the rest
