@@ -41,6 +41,7 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <span>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -263,18 +264,16 @@ struct Scene {
     std::unique_ptr<OffscreenRenderer> renderer;
 };
 
+// `weights` (render --weights) are checked against the rig as it is read: a bad name is refused before any
+// progress line.
 std::unique_ptr<Scene> makeScene(const RenderArgs& args, std::uint32_t width, std::uint32_t height,
-                                 TerminalProgress& progress) {
+                                 TerminalProgress& progress, std::span<const NamedWeight> weights = {}) {
     auto scene = std::make_unique<Scene>();
     progress.stage("load rig " + args.rig);
     scene->rig = readRig(args.rig);
-    if (!args.weights.empty()) { // refused before any progress line, naming the rig
-        std::vector<std::string> auNames;
-        for (const ActionUnit& au : scene->rig.actionUnits) {
-            auNames.push_back(au.name);
-        }
+    if (!weights.empty()) {
         try {
-            (void)resolveNamedWeights(auNames, scene->rig.shapeNames, parseWeights(args.weights));
+            (void)resolveNamedWeights(actionUnitNames(scene->rig), scene->rig.shapeNames, weights);
         } catch (const InvalidInput& e) {
             throw InvalidInput(args.rig + ": --weights: " + e.what());
         }
@@ -395,7 +394,7 @@ void renderAnimation(const RenderArgs& args) {
         landmarks = readLandmarks(args.landmarks);
     }
     TerminalProgress progress;
-    const std::unique_ptr<Scene> scene = makeScene(args, width, height, progress);
+    const std::unique_ptr<Scene> scene = makeScene(args, width, height, progress, weights);
     if (landmarks) {
         checkLandmarks(*landmarks, scene->rig.target, args.landmarks);
     }

@@ -82,9 +82,7 @@ StimulusSpec specFrom(const StimuliArgs& args) {
     if (!args.aus.empty()) {
         spec.aus = splitCommas(args.aus);
     } else if (!args.rig.empty()) {
-        for (const ActionUnit& au : readRig(args.rig).actionUnits) {
-            spec.aus.push_back(au.name);
-        }
+        spec.aus = actionUnitNames(readRig(args.rig));
     } else {
         spec.aus = ictFacsAuNames();
     }

@@ -16,11 +16,7 @@ PlayToFilesResult playToFiles(const Rig& rig, const Recipe& recipe, const std::f
     if (!(options.fps > 0.0 && options.fps <= 1000.0)) {
         throw InvalidInput("--fps " + std::to_string(options.fps) + ": expected a rate in (0, 1000]");
     }
-    std::vector<std::string> rigAus;
-    for (const ActionUnit& au : rig.actionUnits) {
-        rigAus.push_back(au.name);
-    }
-    checkAgainst(recipe, rigAus);
+    checkAgainst(recipe, actionUnitNames(rig));
 
     const Context context;
     PlayerOptions playerOptions;

@@ -165,7 +165,11 @@ struct Player::RigBuffers {
               atLeastWord(sizeof(std::uint32_t) *
                           ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize)),
               MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
-          restFrame(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices) {}
+          restFrame(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices),
+          displacementsView(wholeView(context, displacements, vk::Format::eR32Sfloat)),
+          trianglesView(wholeView(context, triangles, vk::Format::eR32Uint)),
+          vertexTriangleOffsetsView(wholeView(context, vertexTriangleOffsets, vk::Format::eR32Uint)),
+          vertexTrianglesView(wholeView(context, vertexTriangles, vk::Format::eR32Uint)) {}
 
     DeviceBuffer restTemplate;
     DeviceBuffer displacements;
@@ -178,6 +182,16 @@ struct Player::RigBuffers {
     DeviceBuffer records; // kDeviceRecordWords per dense vertex
     DeviceBuffer activeBlocks;
     DeviceBuffer restFrame;
+    // The gathers of the blend and normals steps, shared by every slot's descriptor sets.
+    vk::raii::BufferView displacementsView;
+    vk::raii::BufferView trianglesView;
+    vk::raii::BufferView vertexTriangleOffsetsView;
+    vk::raii::BufferView vertexTrianglesView;
+
+  private:
+    static vk::raii::BufferView wholeView(const Context& context, const DeviceBuffer& buffer, vk::Format format) {
+        return texelView(context, buffer, format, 0, buffer.size());
+    }
 };
 
 // What a frame slot owns besides the FrameRing's command buffer and fence.
@@ -209,11 +223,6 @@ struct Player::Slot {
     // Texel views the map step reads (kept per slot, beside its descriptor sets): records of each chunk, block list.
     std::vector<vk::raii::BufferView> recordViews;
     vk::raii::BufferView activeBlocksView{nullptr};
-    // The gathers of the blend and normals steps (views of the rig's buffers, kept beside the slot's sets).
-    vk::raii::BufferView displacementsView{nullptr};
-    vk::raii::BufferView trianglesView{nullptr};
-    vk::raii::BufferView vertexTriangleOffsetsView{nullptr};
-    vk::raii::BufferView vertexTrianglesView{nullptr};
     DeviceBuffer output;
     std::unique_ptr<DeviceBuffer> readbackBuffer;
     GpuTimer timer; // interval 0: the whole frame; 1, 2, 3: blend, normals, map
@@ -359,13 +368,6 @@ void Player::createSlots() {
             }
             slot->activeBlocksView =
                 texelView(context, rig_->activeBlocks, vk::Format::eR32Uint, 0, rig_->activeBlocks.size());
-            const auto whole = [&](const DeviceBuffer& b, vk::Format format) {
-                return texelView(context, b, format, 0, b.size());
-            };
-            slot->displacementsView = whole(rig_->displacements, vk::Format::eR32Sfloat);
-            slot->trianglesView = whole(rig_->triangles, vk::Format::eR32Uint);
-            slot->vertexTriangleOffsetsView = whole(rig_->vertexTriangleOffsets, vk::Format::eR32Uint);
-            slot->vertexTrianglesView = whole(rig_->vertexTriangles, vk::Format::eR32Uint);
             slot->frame.fill(0);
             slot->curves = hostBuffer(context, FACSMAP_CURVE_FLOATS * sizeof(float));
             slot->curveOffsets = hostBuffer(context, sizeof(std::uint32_t) * (std::size_t{auCount_} + 1));
@@ -399,52 +401,50 @@ void Player::updateSlotSets(std::uint32_t s) {
     const std::uint32_t stride = vertexStride(options_.format);
     const auto whole = [](const DeviceBuffer& b) { return b.range(0, b.size()); };
     const RigBuffers& rig = *rig_;
-    {
-        Slot& slot = *slots_[s];
-        BufferRange blend[FACSMAP_BLEND_STORAGE_BUFFERS];
-        blend[FACSMAP_BLEND_PARAMS] = whole(slot.params);
-        blend[FACSMAP_BLEND_CURVES] = whole(*slot.curves);
-        blend[FACSMAP_BLEND_CURVE_OFFSETS] = whole(*slot.curveOffsets);
-        blend[FACSMAP_BLEND_SHAPE_AU_OFFSETS] = whole(rig.shapeAuOffsets);
-        blend[FACSMAP_BLEND_SHAPE_AUS] = whole(rig.shapeAus);
-        blend[FACSMAP_BLEND_SHAPE_AU_WEIGHTS] = whole(rig.shapeAuWeights);
-        blend[FACSMAP_BLEND_REST] = whole(rig.restTemplate);
-        blend[FACSMAP_BLEND_FRAME] = whole(slot.frame);
-        blend_.updateSet(*slot.blendSet, blend);
-        const vk::BufferView blendViews[FACSMAP_BLEND_TEXEL_BUFFERS] = {*slot.displacementsView};
-        blend_.updateTexelBuffers(*slot.blendSet, blendViews);
+    Slot& slot = *slots_[s];
+    BufferRange blend[FACSMAP_BLEND_STORAGE_BUFFERS];
+    blend[FACSMAP_BLEND_PARAMS] = whole(slot.params);
+    blend[FACSMAP_BLEND_CURVES] = whole(*slot.curves);
+    blend[FACSMAP_BLEND_CURVE_OFFSETS] = whole(*slot.curveOffsets);
+    blend[FACSMAP_BLEND_SHAPE_AU_OFFSETS] = whole(rig.shapeAuOffsets);
+    blend[FACSMAP_BLEND_SHAPE_AUS] = whole(rig.shapeAus);
+    blend[FACSMAP_BLEND_SHAPE_AU_WEIGHTS] = whole(rig.shapeAuWeights);
+    blend[FACSMAP_BLEND_REST] = whole(rig.restTemplate);
+    blend[FACSMAP_BLEND_FRAME] = whole(slot.frame);
+    blend_.updateSet(*slot.blendSet, blend);
+    const vk::BufferView blendViews[FACSMAP_BLEND_TEXEL_BUFFERS] = {*rig.displacementsView};
+    blend_.updateTexelBuffers(*slot.blendSet, blendViews);
 
-        BufferRange normals[FACSMAP_NORMALS_STORAGE_BUFFERS];
-        normals[FACSMAP_NORMALS_FRAME] = whole(slot.frame);
-        normals_.updateSet(*slot.normalsSet, normals);
-        vk::BufferView normalViews[FACSMAP_NORMALS_TEXEL_BUFFERS];
-        normalViews[FACSMAP_NORMALS_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *slot.trianglesView;
-        normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS - FACSMAP_NORMALS_STORAGE_BUFFERS] =
-            *slot.vertexTriangleOffsetsView;
-        normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *slot.vertexTrianglesView;
-        normalViews[FACSMAP_NORMALS_POSITIONS - FACSMAP_NORMALS_STORAGE_BUFFERS] = *slot.frameView;
-        normals_.updateTexelBuffers(*slot.normalsSet, normalViews);
+    BufferRange normals[FACSMAP_NORMALS_STORAGE_BUFFERS];
+    normals[FACSMAP_NORMALS_FRAME] = whole(slot.frame);
+    normals_.updateSet(*slot.normalsSet, normals);
+    vk::BufferView normalViews[FACSMAP_NORMALS_TEXEL_BUFFERS];
+    normalViews[FACSMAP_NORMALS_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.trianglesView;
+    normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS - FACSMAP_NORMALS_STORAGE_BUFFERS] =
+        *rig.vertexTriangleOffsetsView;
+    normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.vertexTrianglesView;
+    normalViews[FACSMAP_NORMALS_POSITIONS - FACSMAP_NORMALS_STORAGE_BUFFERS] = *slot.frameView;
+    normals_.updateTexelBuffers(*slot.normalsSet, normalViews);
 
-        BufferRange corners[FACSMAP_CORNERS_STORAGE_BUFFERS];
-        corners[FACSMAP_CORNERS_TRIANGLES] = whole(rig.triangles);
-        corners[FACSMAP_CORNERS_CORNERS] = whole(slot.corners);
-        corners_.updateSet(*slot.cornersSet, corners);
-        const vk::BufferView cornerViews[FACSMAP_CORNERS_TEXEL_BUFFERS] = {*slot.frameView};
-        corners_.updateTexelBuffers(*slot.cornersSet, cornerViews);
+    BufferRange corners[FACSMAP_CORNERS_STORAGE_BUFFERS];
+    corners[FACSMAP_CORNERS_TRIANGLES] = whole(rig.triangles);
+    corners[FACSMAP_CORNERS_CORNERS] = whole(slot.corners);
+    corners_.updateSet(*slot.cornersSet, corners);
+    const vk::BufferView cornerViews[FACSMAP_CORNERS_TEXEL_BUFFERS] = {*slot.frameView};
+    corners_.updateTexelBuffers(*slot.cornersSet, cornerViews);
 
-        for (std::size_t c = 0; c < chunks_.size(); ++c) {
-            const Chunk& chunk = chunks_[c];
-            BufferRange map[FACSMAP_MAP_STORAGE_BUFFERS];
-            map[FACSMAP_MAP_OUTPUT] =
-                outputRange(s, vk::DeviceSize{stride} * chunk.firstVertex, vk::DeviceSize{stride} * chunk.vertices);
-            map_.updateSet(*slot.mapSets[c], map);
-            // Texel bindings follow the storage buffers.
-            vk::BufferView views[FACSMAP_MAP_TEXEL_BUFFERS];
-            views[FACSMAP_MAP_RECORDS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.recordViews[c];
-            views[FACSMAP_MAP_CORNERS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.cornersView;
-            views[FACSMAP_MAP_ACTIVE_BLOCKS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.activeBlocksView;
-            map_.updateTexelBuffers(*slot.mapSets[c], views);
-        }
+    for (std::size_t c = 0; c < chunks_.size(); ++c) {
+        const Chunk& chunk = chunks_[c];
+        BufferRange map[FACSMAP_MAP_STORAGE_BUFFERS];
+        map[FACSMAP_MAP_OUTPUT] =
+            outputRange(s, vk::DeviceSize{stride} * chunk.firstVertex, vk::DeviceSize{stride} * chunk.vertices);
+        map_.updateSet(*slot.mapSets[c], map);
+        // Texel bindings follow the storage buffers.
+        vk::BufferView views[FACSMAP_MAP_TEXEL_BUFFERS];
+        views[FACSMAP_MAP_RECORDS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.recordViews[c];
+        views[FACSMAP_MAP_CORNERS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.cornersView;
+        views[FACSMAP_MAP_ACTIVE_BLOCKS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.activeBlocksView;
+        map_.updateTexelBuffers(*slot.mapSets[c], views);
     }
 }
 
@@ -550,12 +550,6 @@ void Player::copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const {
     });
 }
 
-void Player::writeCurves(PlaybackCurves curves) {
-    curveCount_ = static_cast<std::uint32_t>(curves.curves.size() / FACSMAP_CURVE_FLOATS);
-    curves_ = std::move(curves);
-    ++curvesVersion_; // each slot takes them at its next submit or record
-}
-
 void Player::syncSlotCurves(std::uint32_t index) {
     Slot& slot = *slots_[index];
     if (slot.curvesVersion == curvesVersion_) {
@@ -583,7 +577,9 @@ void Player::setRecipe(const Recipe& recipe) {
 }
 
 void Player::setCurves(std::span<const PackedCurve> curves) {
-    writeCurves(sortCurvesByAu(curves, auCount_));
+    curves_ = sortCurvesByAu(curves, auCount_);
+    curveCount_ = static_cast<std::uint32_t>(curves_.curves.size() / FACSMAP_CURVE_FLOATS);
+    ++curvesVersion_; // each slot takes them at its next submit or record
     mode_ = FACSMAP_BLEND_MODE_CURVES;
 }
 

@@ -184,9 +184,7 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
 
     out.shapeNames = rig.shapeNames; // what a host's tracker calls them (Player::setWeights)
     // The AU table transposed: per shape, the AUs that drive it.
-    for (const ActionUnit& au : rig.actionUnits) {
-        out.auNames.push_back(au.name);
-    }
+    out.auNames = actionUnitNames(rig);
     std::vector<std::vector<std::pair<std::uint32_t, float>>> perShape(out.shapeCount);
     for (std::size_t a = 0; a < rig.actionUnits.size(); ++a) {
         for (const AuShapeWeight& sw : rig.actionUnits[a].shapes) {

@@ -226,7 +226,6 @@ class Player {
     void uploadRig(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList);
     void createSlots();
 
-    void writeCurves(PlaybackCurves curves);
     /// Brings slot `index`'s curve buffers to the latest curves (the slot is idle).
     void syncSlotCurves(std::uint32_t index);
     void updateDescriptorSets();

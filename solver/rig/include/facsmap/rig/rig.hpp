@@ -33,4 +33,14 @@ struct Rig {
     std::vector<ActionUnit> actionUnits;       ///< AU -> shapes table (e.g. the ICT FACS table)
 };
 
+/// The names of the rig's AUs, in rig order (what recipes and named weights refer to).
+inline std::vector<std::string> actionUnitNames(const Rig& rig) {
+    std::vector<std::string> names;
+    names.reserve(rig.actionUnits.size());
+    for (const ActionUnit& au : rig.actionUnits) {
+        names.push_back(au.name);
+    }
+    return names;
+}
+
 } // namespace facsmap
