@@ -1,5 +1,5 @@
 // Long runs (issue 21): 10,000 played frames and 1,000 rendered frames keep the process's memory flat. The slope of
-// the resident set between a warmed-up frame and the last one must stay under 1 KiB a frame; a leak of one small
+// the resident set after a warm-up (the median over segments, memorySlope) must stay under 1 KiB a frame; a leak of one small
 // allocation per frame (a descriptor set, a command buffer, a staging vector) shows as a steady climb. The figures
 // are printed for the note; the bound is a correctness property, not a speed.
 
@@ -14,8 +14,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <string>
+#include <vector>
 
 namespace facsmap {
 namespace {
@@ -30,24 +33,40 @@ Rig sampledRig() {
     return makeSyntheticSampledRig(40, options);
 }
 
-// The resident set after `warmUp` calls of `frame` and after all `frames`; the slope per frame between them. The
-// device memory facsmap holds (Context::allocatedBytes, every allocation counted) must not change at all.
+// The resident set's slope per frame after `warmUp` calls of `frame`: the frames after the warm-up are cut into
+// kSegments equal segments and the median of their slopes is returned. A leak climbs in every segment; a one-time
+// step (a malloc arena or a driver thread's stack touched first when the machine is loaded, as seen once in CI) lands
+// in one segment and moves the median by nothing. The device memory facsmap holds (Context::allocatedBytes, every
+// allocation counted) must not change at all.
 template <typename Frame>
 double memorySlope(const Context& context, const char* what, std::size_t frames, std::size_t warmUp, Frame frame) {
-    double before = 0.0;
+    constexpr std::size_t kSegments = 5;
+    const std::size_t segment = (frames - warmUp) / kSegments;
+    std::vector<double> resident; // at the warm-up and at the end of each segment
     vk::DeviceSize deviceBefore = 0;
-    for (std::size_t k = 0; k < frames; ++k) {
+    for (std::size_t k = 0; k < warmUp + kSegments * segment; ++k) {
         if (k == warmUp) {
-            before = residentBytes();
             deviceBefore = context.allocatedBytes();
+        }
+        if (k >= warmUp && (k - warmUp) % segment == 0) {
+            resident.push_back(residentBytes());
         }
         frame(k);
     }
-    const double after = residentBytes();
-    const double slope = (after - before) / static_cast<double>(frames - warmUp);
-    std::printf("%s: %zu frames, resident %.1f MiB after %zu, %.1f MiB at the end: %.1f bytes a frame; device memory "
-                "%.1f MiB after %zu and at the end %.1f MiB\n",
-                what, frames, before / 1048576.0, warmUp, after / 1048576.0, slope, deviceBefore / 1048576.0, warmUp,
+    resident.push_back(residentBytes());
+    std::vector<double> slopes;
+    std::string segments;
+    for (std::size_t s = 0; s < kSegments; ++s) {
+        slopes.push_back((resident[s + 1] - resident[s]) / static_cast<double>(segment));
+        segments += (s ? ", " : "") + std::to_string(static_cast<long long>(slopes.back()));
+    }
+    std::vector<double> sorted = slopes;
+    std::sort(sorted.begin(), sorted.end());
+    const double slope = sorted[kSegments / 2];
+    std::printf("%s: %zu frames, resident %.1f MiB after %zu, %.1f MiB at the end; bytes a frame in %zu segments of "
+                "%zu frames: %s (median %.1f); device memory %.1f MiB after %zu and at the end %.1f MiB\n",
+                what, warmUp + kSegments * segment, resident.front() / 1048576.0, warmUp, resident.back() / 1048576.0,
+                kSegments, segment, segments.c_str(), slope, deviceBefore / 1048576.0, warmUp,
                 context.allocatedBytes() / 1048576.0);
     EXPECT_EQ(context.allocatedBytes(), deviceBefore) << what << ": device memory grew";
     return slope;
