@@ -151,6 +151,8 @@ class Context {
     vk::DeviceSize heapBytesOfType(uint32_t type) const;
     /// Device memory facsmap's objects on this Context hold now (every DeviceMemory).
     vk::DeviceSize allocatedBytes() const { return allocated_.load(); }
+    /// Device memory allocations facsmap's objects on this Context hold now (vkAllocateMemory calls not yet freed).
+    std::size_t allocationCount() const { return allocations_.load(); }
 
     /// True once a submit or wait on this Context's device returned VK_ERROR_DEVICE_LOST: every later frame, upload
     /// or render refuses at once with DeviceLost (facsmap/gpu/vulkan_error.hpp).
@@ -162,7 +164,15 @@ class Context {
 
   private:
     friend class DeviceMemory;
-    void countAllocation(std::int64_t bytes) const { allocated_ += static_cast<vk::DeviceSize>(bytes); }
+    /// `bytes` > 0: one allocation made; < 0: one freed.
+    void countAllocation(std::int64_t bytes) const {
+        allocated_ += static_cast<vk::DeviceSize>(bytes);
+        if (bytes > 0) {
+            ++allocations_;
+        } else if (bytes < 0) {
+            --allocations_;
+        }
+    }
 
     static VKAPI_ATTR VkBool32 VKAPI_CALL onDebugMessage(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                          VkDebugUtilsMessageTypeFlagsEXT types,
@@ -191,6 +201,7 @@ class Context {
     LogCallback log_;
 
     mutable std::atomic<vk::DeviceSize> allocated_{0};
+    mutable std::atomic<std::size_t> allocations_{0};
     mutable std::atomic<bool> lost_{false};
     std::atomic<std::size_t> validationMessages_{0};
     mutable std::mutex messageMutex_;

@@ -27,6 +27,7 @@
 #include "facsmap/gpu/context.hpp"
 #include "facsmap/gpu/frame_ring.hpp"
 #include "facsmap/gpu/gpu_timer.hpp"
+#include "facsmap/playback/rig_asset.hpp"
 #include "facsmap/rig/gpu_interface.h"
 #include "facsmap/rig/named_weights.hpp"
 #include "facsmap/rig/playback_rig.hpp"
@@ -42,14 +43,6 @@
 #include <vector>
 
 namespace facsmap {
-
-enum class PlayerVertexFormat {
-    PositionNormalPacked, ///< 16 bytes a vertex (see the file comment)
-    PositionNormalFloat,  ///< 24 bytes a vertex
-};
-
-/// Bytes per dense vertex of a format.
-std::uint32_t vertexStride(PlayerVertexFormat format);
 
 /// A caller-owned buffer range the player writes frames into (for a host renderer's vertex buffer). The buffer must
 /// have been created on the player's device with STORAGE_BUFFER and TRANSFER_DST usage, hold
@@ -72,6 +65,9 @@ struct PlayerOptions {
     /// Largest binding, 0: the device's maxStorageBufferRange. Smaller values force chunking (tests).
     vk::DeviceSize maxBindingBytes = 0;
 };
+
+/// The asset options a player of these options plays (format, workgroup size, largest binding).
+RigAssetOptions assetOptions(const PlayerOptions& options);
 
 /// GPU milliseconds of each of a frame's three steps (timestamps between the dispatches).
 struct PlayerStepTimes {
@@ -98,6 +94,11 @@ class Player {
     ///         triangle corners (5 texels a binding triangle) exceed maxTexelBufferElements, or on a failed
     ///         allocation or Vulkan call.
     Player(const Context& context, const PlaybackRig& rig, const PlayerOptions& options = {});
+    /// Plays a shared rig asset (facsmap/playback/rig_asset.hpp) on the asset's Context: nothing of the rig is
+    /// uploaded again, the player adds only its frame slots (template frame, corners, parameters, outputs).
+    /// @throws InvalidInput on bad options or an asset uploaded for another format, workgroup size or largest
+    ///         binding (assetOptions(options) must equal the asset's options); VulkanError.
+    Player(std::shared_ptr<const RigAsset> asset, const PlayerOptions& options = {});
     ~Player();
     Player(const Player&) = delete;
     Player& operator=(const Player&) = delete;
@@ -177,17 +178,19 @@ class Player {
     /// The engine-owned output of a slot (undefined while caller outputs are set).
     const DeviceBuffer& output(std::uint32_t slot) const;
 
-    std::uint32_t denseVertices() const { return denseVertices_; }
-    std::uint32_t templateVertices() const { return templateVertices_; }
+    std::uint32_t denseVertices() const { return asset_->denseVertices(); }
+    std::uint32_t templateVertices() const { return asset_->templateVertices(); }
     /// The rig's AUs; PackedCurve::au indexes them.
-    const std::vector<std::string>& auNames() const { return auNames_; }
+    const std::vector<std::string>& auNames() const { return asset_->auNames(); }
     /// The source's shapes (setShapeWeights order).
-    const std::vector<std::string>& shapeNames() const { return shapeNames_; }
+    const std::vector<std::string>& shapeNames() const { return asset_->shapeNames(); }
     std::uint32_t framesInFlight() const { return ring_.size(); }
     PlayerVertexFormat format() const { return options_.format; }
-    std::uint32_t chunkCount() const { return static_cast<std::uint32_t>(chunks_.size()); }
+    std::uint32_t chunkCount() const { return static_cast<std::uint32_t>(asset_->chunks().size()); }
     /// Dense vertices in blocks the map step runs over (the rest are still and skipped).
-    std::uint64_t activeVertices() const { return activeVertices_; }
+    std::uint64_t activeVertices() const { return asset_->activeVertices(); }
+    /// The rig on the device (shared with every player and crowd made from the same asset).
+    const std::shared_ptr<const RigAsset>& asset() const { return asset_; }
     /// Bytes a frame reads and writes at least once (compulsory traffic): curves and tables, the template blend
     /// (rest + displacements + frame), normals (CSR, triangles, frame), the triangle corners (triangles, frame, 80
     /// bytes a triangle written), the map (32-byte device records and output of active blocks, triangle corners,
@@ -195,16 +198,9 @@ class Player {
     /// Gathers that hit a cache again are not counted.
     double bytesPerFrame() const;
     /// Bytes of the rig as uploaded (what a player keeps resident besides its outputs).
-    std::size_t rigBytes() const { return rigBytes_; }
+    std::size_t rigBytes() const { return asset_->rigBytes(); }
 
   private:
-    struct Chunk {
-        std::uint32_t firstVertex = 0;
-        std::uint32_t vertices = 0;
-        std::uint32_t listOffset = 0;
-        std::uint32_t activeBlocks = 0;
-    };
-    struct RigBuffers;
     struct Slot;
     // The push-constant blocks of the four steps (gpu_interface.h).
     struct BlendPush {
@@ -220,10 +216,7 @@ class Player {
         FACSMAP_MAP_PUSH_MEMBERS
     };
 
-    // The constructor's steps, in this order.
-    void checkDeviceLimits(const PlaybackRig& rig) const;
-    std::vector<std::uint32_t> planChunks(const PlaybackRig& rig);
-    void uploadRig(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList);
+    Player(std::shared_ptr<const RigAsset> asset, const PlayerOptions& options, int); // the constructors' common part
     void createSlots();
 
     /// Brings slot `index`'s curve buffers to the latest curves (the slot is idle).
@@ -241,22 +234,11 @@ class Player {
 
     const Context* context_;
     PlayerOptions options_;
-    std::uint32_t denseVertices_;
-    std::uint32_t templateVertices_;
-    std::uint32_t auCount_;
-    std::vector<std::string> auNames_;
-    std::uint32_t shapeCount_;
-    std::vector<std::string> shapeNames_;
+    std::shared_ptr<const RigAsset> asset_;
     std::uint32_t mode_ = FACSMAP_BLEND_MODE_CURVES; // what drives the next frames
     std::vector<float> weights_;                     // their weights in weights modes (AU or shape order)
-    std::uint32_t triangleCount_;
-    std::uint32_t tableEntries_;
     std::uint32_t curveCount_ = 0;
-    std::uint64_t activeVertices_ = 0;
-    std::size_t rigBytes_ = 0;
-    std::vector<Chunk> chunks_;
 
-    std::unique_ptr<RigBuffers> rig_;
     PlaybackCurves curves_;           // the latest recipe's curves, sorted by AU
     std::uint64_t curvesVersion_ = 0; // bumped by every setRecipe / setCurves
 

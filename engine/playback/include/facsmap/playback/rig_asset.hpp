@@ -1,0 +1,114 @@
+#pragma once
+/// @file
+/// RigAsset: a playback rig on the device, uploaded once and never written again, so any number of Players and
+/// Crowd instances on the same Context share it (std::shared_ptr<const RigAsset>). It holds the template (rest
+/// positions, displacements, triangles and their CSR), the AU table, the dense binding records padded to 8 words,
+/// the active-block list and the rest frame every output starts from; what a frame writes (the blended template, the
+/// outputs) belongs to the Player or the Crowd that plays it.
+///
+/// Dense records are planned in chunks that fit one binding and one texel buffer view (1 chunk up to ~4 M dense
+/// vertices on lavapipe); inside each, the blocks of workgroupSize vertices holding a moving vertex are listed, and
+/// only those run (a scanned bust's still neck and back of the head are never touched after the rest frame).
+
+#include "facsmap/gpu/context.hpp"
+#include "facsmap/rig/playback_rig.hpp"
+
+#include <vulkan/vulkan.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace facsmap {
+
+enum class PlayerVertexFormat {
+    PositionNormalPacked, ///< 16 bytes a vertex (facsmap/playback/player.hpp's file comment)
+    PositionNormalFloat,  ///< 24 bytes a vertex
+};
+
+/// Bytes per dense vertex of a format.
+std::uint32_t vertexStride(PlayerVertexFormat format);
+
+/// What the upload depends on besides the rig: the rest frame's format and the block size of the active-block list.
+struct RigAssetOptions {
+    PlayerVertexFormat format = PlayerVertexFormat::PositionNormalPacked;
+    std::uint32_t workgroupSize = 256; ///< divides 256 or is a multiple of it
+    /// Largest binding, 0: the device's maxStorageBufferRange. Smaller values force chunking (tests).
+    vk::DeviceSize maxBindingBytes = 0;
+};
+
+/// Thread safety: immutable after construction; its const members may be called from any thread. The players and
+/// crowds that use it keep it alive through their shared_ptr.
+class RigAsset {
+  public:
+    /// A run of dense vertices the map step binds at once, and its active blocks in the list.
+    struct Chunk {
+        std::uint32_t firstVertex = 0;
+        std::uint32_t vertices = 0;
+        std::uint32_t listOffset = 0;
+        std::uint32_t activeBlocks = 0;
+    };
+    struct Buffers; ///< the device buffers (engine/playback's own header; not installed)
+
+    /// Uploads `rig` (one staging flush, waited for). The rig is not referenced afterwards.
+    /// @throws InvalidInput on bad options, more than 256 AUs or 1024 shapes, or an empty rig; VulkanError when a
+    ///         buffer exceeds maxStorageBufferRange where it cannot be chunked or a texel buffer
+    ///         maxTexelBufferElements; OutOfDeviceMemory naming the rig when it does not fit.
+    RigAsset(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options = {});
+    ~RigAsset();
+    RigAsset(const RigAsset&) = delete;
+    RigAsset& operator=(const RigAsset&) = delete;
+
+    /// The same, shared.
+    static std::shared_ptr<const RigAsset> create(const Context& context, const PlaybackRig& rig,
+                                                  const RigAssetOptions& options = {});
+
+    const Context& context() const { return *context_; }
+    const RigAssetOptions& options() const { return options_; }
+    std::uint32_t denseVertices() const { return denseVertices_; }
+    std::uint32_t templateVertices() const { return templateVertices_; }
+    std::uint32_t auCount() const { return static_cast<std::uint32_t>(auNames_.size()); }
+    std::uint32_t shapeCount() const { return static_cast<std::uint32_t>(shapeNames_.size()); }
+    std::uint32_t triangleCount() const { return triangleCount_; }
+    /// Entries of the AU table (shape <- AU weights).
+    std::uint32_t tableEntries() const { return tableEntries_; }
+    const std::vector<std::string>& auNames() const { return auNames_; }
+    const std::vector<std::string>& shapeNames() const { return shapeNames_; }
+    std::span<const Chunk> chunks() const { return chunks_; }
+    /// Dense vertices in the active blocks (the rest are still and skipped).
+    std::uint64_t activeVertices() const { return activeVertices_; }
+    /// Bytes of the PlaybackRig it was made from (PlaybackRig::bytes()).
+    std::size_t rigBytes() const { return rigBytes_; }
+    /// Device memory the asset holds, exactly: every allocation it made (Context::allocatedBytes before and after).
+    vk::DeviceSize deviceBytes() const { return deviceBytes_; }
+    /// Device memory allocations it holds.
+    std::size_t allocations() const { return allocations_; }
+    const Buffers& buffers() const { return *buffers_; }
+
+  private:
+    friend class Player; // builds its own asset when given a PlaybackRig, naming itself in an out-of-memory refusal
+    RigAsset(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options, bool nameOutOfMemory);
+    void checkDeviceLimits(const PlaybackRig& rig) const;
+    std::vector<std::uint32_t> planChunks(const PlaybackRig& rig);
+    void upload(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList);
+
+    const Context* context_;
+    RigAssetOptions options_;
+    std::uint32_t denseVertices_;
+    std::uint32_t templateVertices_;
+    std::uint32_t triangleCount_;
+    std::uint32_t tableEntries_;
+    std::vector<std::string> auNames_;
+    std::vector<std::string> shapeNames_;
+    std::vector<Chunk> chunks_;
+    std::uint64_t activeVertices_ = 0;
+    std::size_t rigBytes_;
+    vk::DeviceSize deviceBytes_ = 0;
+    std::size_t allocations_ = 0;
+    std::unique_ptr<Buffers> buffers_;
+};
+
+} // namespace facsmap

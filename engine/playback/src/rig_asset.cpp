@@ -1,0 +1,257 @@
+#include "facsmap/playback/rig_asset.hpp"
+
+#include "rig_buffers.hpp"
+
+#include "facsmap/gpu/device_memory.hpp"
+#include "facsmap/gpu/vulkan_error.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <string>
+
+namespace facsmap {
+namespace {
+
+std::vector<std::uint32_t> paddedRecords(const PlaybackRig& rig) {
+    std::vector<std::uint32_t> padded(std::size_t{kDeviceRecordWords} * rig.denseVertices, 0u);
+    for (std::size_t i = 0; i < rig.denseVertices; ++i) {
+        std::copy_n(rig.records.data() + kPlaybackRecordWords * i, kPlaybackRecordWords,
+                    padded.data() + kDeviceRecordWords * i);
+    }
+    return padded;
+}
+
+// `gathered`: also read through a uniform texel buffer (the gathers of the blend, normals and map steps).
+template <class T>
+DeviceBuffer storageFor(const Context& context, const std::vector<T>& values, bool gathered = false) {
+    return DeviceBuffer(context, atLeastWord(sizeof(T) * values.size()), MemoryPlacement::DeviceLocal,
+                        gathered ? vk::BufferUsageFlags(vk::BufferUsageFlagBits::eUniformTexelBuffer)
+                                 : vk::BufferUsageFlags{});
+}
+
+template <class T> std::span<const std::byte> bytesOf(const std::vector<T>& v) {
+    return std::as_bytes(std::span<const T>(v));
+}
+
+void checkBinding(const Context& context, vk::DeviceSize bytes, const char* what) {
+    if (bytes > context.maxStorageBufferRange()) {
+        throw VulkanError(std::string("Player: ") + what + " needs " + std::to_string(bytes) +
+                          " bytes in one binding; " + context.deviceName() + " allows " +
+                          std::to_string(context.maxStorageBufferRange()));
+    }
+}
+
+// The rest frame: what the map step would write for a still vertex (p = c, n = normalize(cn)), so a still vertex
+// reads the same whether or not its block runs.
+std::vector<std::uint32_t> restFrameOf(const PlaybackRig& rig, PlayerVertexFormat format) {
+    const std::uint32_t words = vertexStride(format) / 4;
+    std::vector<std::uint32_t> rest(std::size_t{words} * rig.denseVertices);
+    for (std::uint32_t i = 0; i < rig.denseVertices; ++i) {
+        const std::uint32_t* r = rig.records.data() + std::size_t{kPlaybackRecordWords} * i;
+        float cn[3];
+        unpackSnorm10(r[FACSMAP_RECORD_REST_NORMAL_WORD], cn[0], cn[1], cn[2]);
+        const float ls = 4.0f * (cn[0] * cn[0] + cn[1] * cn[1] + cn[2] * cn[2]);
+        float n[3] = {0.0f, 0.0f, 0.0f};
+        if (ls > 0.0f) {
+            const float l = std::sqrt(ls);
+            for (int c = 0; c < 3; ++c) {
+                n[c] = 2.0f * cn[c] / l;
+            }
+        }
+        std::uint32_t* o = rest.data() + std::size_t{words} * i;
+        std::copy_n(r + FACSMAP_RECORD_REST_WORD, 3, o);
+        if (format == PlayerVertexFormat::PositionNormalFloat) {
+            std::memcpy(o + 3, n, sizeof n);
+        } else {
+            o[3] = packSnorm10(n[0], n[1], n[2]);
+        }
+    }
+    return rest;
+}
+
+const RigAssetOptions& checkedOptions(const RigAssetOptions& options, const PlaybackRig& rig) {
+    if (options.workgroupSize == 0 || (256 % options.workgroupSize != 0 && options.workgroupSize % 256 != 0)) {
+        throw InvalidInput("Player: workgroup size " + std::to_string(options.workgroupSize) +
+                           " must divide 256 or be a multiple of it");
+    }
+    if (rig.auCount() > kMaxAus || rig.shapeCount > kMaxShapes) {
+        throw InvalidInput("Player: " + std::to_string(rig.auCount()) + " AUs and " + std::to_string(rig.shapeCount) +
+                           " shapes; at most " + std::to_string(kMaxAus) + " and " + std::to_string(kMaxShapes));
+    }
+    if (rig.denseVertices == 0 || rig.templateVertices == 0) {
+        throw InvalidInput("Player: empty rig");
+    }
+    return options;
+}
+
+vk::raii::BufferView wholeView(const Context& context, const DeviceBuffer& buffer, vk::Format format) {
+    return texelView(context, buffer, format, 0, buffer.size());
+}
+
+} // namespace
+
+std::uint32_t vertexStride(PlayerVertexFormat format) {
+    return format == PlayerVertexFormat::PositionNormalFloat ? 4u * FACSMAP_FLOAT_VERTEX_WORDS
+                                                             : 4u * FACSMAP_PACKED_VERTEX_WORDS;
+}
+
+vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffer, vk::Format format,
+                               vk::DeviceSize offset, vk::DeviceSize bytes) {
+    return translateVkErrors("creating a texel buffer view", [&] {
+        return vk::raii::BufferView(context.device(),
+                                    vk::BufferViewCreateInfo({}, buffer.handle(), format, offset, bytes));
+    });
+}
+
+std::unique_ptr<DeviceBuffer> hostBuffer(const Context& context, std::size_t bytes) {
+    auto buffer = std::make_unique<DeviceBuffer>(context, bytes, MemoryPlacement::HostStaging);
+    std::memset(buffer->mapped(), 0, bytes);
+    return buffer;
+}
+
+RigAsset::Buffers::Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options)
+    : restTemplate(storageFor(context, rig.restTemplate)), displacements(storageFor(context, rig.displacements, true)),
+      triangles(storageFor(context, rig.triangles, true)),
+      vertexTriangleOffsets(storageFor(context, rig.vertexTriangleOffsets, true)),
+      vertexTriangles(storageFor(context, rig.vertexTriangles, true)),
+      shapeAuOffsets(storageFor(context, rig.shapeAuOffsets)), shapeAus(storageFor(context, rig.shapeAus)),
+      shapeAuWeights(storageFor(context, rig.shapeAuWeights)),
+      records(context, kRecordBytes * rig.denseVertices, MemoryPlacement::DeviceLocal,
+              vk::BufferUsageFlagBits::eUniformTexelBuffer),
+      activeBlocks(context,
+                   atLeastWord(sizeof(std::uint32_t) *
+                               ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize)),
+                   MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
+      restFrame(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices),
+      displacementsView(wholeView(context, displacements, vk::Format::eR32Sfloat)),
+      trianglesView(wholeView(context, triangles, vk::Format::eR32Uint)),
+      vertexTriangleOffsetsView(wholeView(context, vertexTriangleOffsets, vk::Format::eR32Uint)),
+      vertexTrianglesView(wholeView(context, vertexTriangles, vk::Format::eR32Uint)),
+      activeBlocksView(wholeView(context, activeBlocks, vk::Format::eR32Uint)) {}
+
+RigAsset::RigAsset(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options)
+    : RigAsset(context, rig, options, true) {}
+
+RigAsset::RigAsset(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options,
+                   bool nameOutOfMemory) try
+    : context_(&context), options_(checkedOptions(options, rig)), denseVertices_(rig.denseVertices),
+      templateVertices_(rig.templateVertices), triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
+      tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), auNames_(rig.auNames),
+      shapeNames_(rig.shapeNames), rigBytes_(rig.bytes()) {
+    checkDeviceLimits(rig);
+    const std::vector<std::uint32_t> activeBlockList = planChunks(rig);
+    const vk::DeviceSize bytesBefore = context.allocatedBytes();
+    const std::size_t allocationsBefore = context.allocationCount();
+    upload(rig, activeBlockList);
+    deviceBytes_ = context.allocatedBytes() - bytesBefore; // the staging is gone by now
+    allocations_ = context.allocationCount() - allocationsBefore;
+} catch (const OutOfDeviceMemory& e) {
+    if (!nameOutOfMemory) {
+        throw;
+    }
+    throw OutOfDeviceMemory("the rig asset of a rig of " + std::to_string(rig.denseVertices) + " dense and " +
+                                std::to_string(rig.templateVertices) + " template vertices (" +
+                                formatBytes(rig.bytes()) + ") does not fit: " + e.what(),
+                            e.result());
+}
+
+RigAsset::~RigAsset() = default;
+
+std::shared_ptr<const RigAsset> RigAsset::create(const Context& context, const PlaybackRig& rig,
+                                                 const RigAssetOptions& options) {
+    return std::make_shared<const RigAsset>(context, rig, options);
+}
+
+void RigAsset::checkDeviceLimits(const PlaybackRig& rig) const {
+    const Context& context = *context_;
+    checkBinding(context, sizeof(float) * rig.displacements.size(), "the template displacements");
+    checkBinding(context, sizeof(std::uint32_t) * rig.vertexTriangles.size(), "the vertex-triangle lists");
+    checkBinding(context, kFrameBytesPerVertex * templateVertices_, "the template frame");
+    const std::uint32_t maxTexels = context.limits().maxTexelBufferElements;
+    const auto checkTexels = [&](std::uint64_t texels, const char* what) {
+        if (texels > maxTexels) {
+            throw VulkanError("Player: " + std::string(what) + " need " + std::to_string(texels) + " texels; " +
+                              context.deviceName() + " allows " + std::to_string(maxTexels) + " in a texel buffer");
+        }
+    };
+    checkTexels(rig.displacements.size(), "the template displacements");
+    checkTexels(rig.vertexTriangles.size(), "the vertex-triangle lists");
+    checkTexels(std::uint64_t{FACSMAP_PLAYER_FRAME_VEC4S} * templateVertices_, "the template frame");
+    if (std::uint64_t{kCornerTexels} * triangleCount_ > maxTexels) {
+        throw VulkanError("Player: " + std::to_string(triangleCount_) + " binding triangles need " +
+                          std::to_string(std::uint64_t{kCornerTexels} * triangleCount_) + " texels; " +
+                          context.deviceName() + " allows " + std::to_string(maxTexels) + " in a texel buffer");
+    }
+}
+
+// Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding and a
+// texel buffer view; in each, the blocks of workgroupSize vertices that hold a moving vertex. Returns the blocks of
+// all chunks, chunk after chunk (Chunk::listOffset says where each chunk's begin).
+std::vector<std::uint32_t> RigAsset::planChunks(const PlaybackRig& rig) {
+    const std::uint32_t wg = options_.workgroupSize;
+    vk::DeviceSize maxBinding = context_->maxStorageBufferRange();
+    if (options_.maxBindingBytes > 0) {
+        maxBinding = std::min(maxBinding, options_.maxBindingBytes);
+    }
+    const std::uint32_t granule = std::max<std::uint32_t>(wg, 256);
+    const vk::DeviceSize perVertex = std::max<vk::DeviceSize>(kRecordBytes, vertexStride(options_.format));
+    const std::uint32_t maxTexels = context_->limits().maxTexelBufferElements;
+    const vk::DeviceSize fit =
+        std::min<vk::DeviceSize>(maxBinding / perVertex, maxTexels / kRecordTexels) / granule * granule;
+    if (fit == 0) {
+        throw VulkanError("Player: a binding of " + std::to_string(maxBinding) + " bytes cannot hold " +
+                          std::to_string(granule) + " dense vertices");
+    }
+    const auto chunkVertices = static_cast<std::uint32_t>(std::min<vk::DeviceSize>(fit, denseVertices_));
+    std::vector<std::uint32_t> activeList;
+    for (std::uint32_t first = 0; first < denseVertices_; first += chunkVertices) {
+        Chunk chunk;
+        chunk.firstVertex = first;
+        chunk.vertices = std::min(chunkVertices, denseVertices_ - first);
+        chunk.listOffset = static_cast<std::uint32_t>(activeList.size());
+        const std::uint32_t blocks = (chunk.vertices + wg - 1) / wg;
+        for (std::uint32_t b = 0; b < blocks; ++b) {
+            const std::uint32_t begin = first + b * wg;
+            const std::uint32_t end = std::min(begin + wg, first + chunk.vertices);
+            for (std::uint32_t i = begin; i < end; ++i) {
+                if (!rig.isStatic(i)) {
+                    activeList.push_back(b);
+                    activeVertices_ += end - begin;
+                    break;
+                }
+            }
+        }
+        chunk.activeBlocks = static_cast<std::uint32_t>(activeList.size()) - chunk.listOffset;
+        chunks_.push_back(chunk);
+    }
+    if (chunks_.size() > kMaxChunks) {
+        throw VulkanError("Player: " + std::to_string(chunks_.size()) + " chunks of dense vertices; at most " +
+                          std::to_string(kMaxChunks));
+    }
+    return activeList;
+}
+
+void RigAsset::upload(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList) {
+    buffers_ = std::make_unique<Buffers>(*context_, rig, options_);
+    Buffers& b = *buffers_;
+    for (const Chunk& chunk : chunks_) {
+        b.recordViews.push_back(texelView(*context_, b.records, vk::Format::eR32G32B32A32Uint,
+                                          kRecordBytes * chunk.firstVertex, kRecordBytes * chunk.vertices));
+    }
+    StagingUploader uploader(*context_);
+    uploader.write(b.restTemplate, 0, bytesOf(rig.restTemplate));
+    if (!rig.displacements.empty()) uploader.write(b.displacements, 0, bytesOf(rig.displacements));
+    uploader.write(b.triangles, 0, bytesOf(rig.triangles));
+    uploader.write(b.vertexTriangleOffsets, 0, bytesOf(rig.vertexTriangleOffsets));
+    if (!rig.vertexTriangles.empty()) uploader.write(b.vertexTriangles, 0, bytesOf(rig.vertexTriangles));
+    uploader.write(b.shapeAuOffsets, 0, bytesOf(rig.shapeAuOffsets));
+    if (!rig.shapeAus.empty()) uploader.write(b.shapeAus, 0, bytesOf(rig.shapeAus));
+    if (!rig.shapeAuWeights.empty()) uploader.write(b.shapeAuWeights, 0, bytesOf(rig.shapeAuWeights));
+    uploader.write(b.records, 0, bytesOf(paddedRecords(rig)));
+    if (!activeBlockList.empty()) uploader.write(b.activeBlocks, 0, std::as_bytes(activeBlockList));
+    uploader.write(b.restFrame, 0, bytesOf(restFrameOf(rig, options_.format)));
+    uploader.flush();
+}
+
+} // namespace facsmap

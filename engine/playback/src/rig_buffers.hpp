@@ -1,0 +1,66 @@
+#pragma once
+// The device side of a RigAsset and the layout constants the Player and the Crowd share with it (engine/playback's
+// own header: not installed, no host sees these types).
+
+#include "facsmap/gpu/buffer.hpp"
+#include "facsmap/playback/rig_asset.hpp"
+#include "facsmap/rig/gpu_interface.h"
+
+#include <vulkan/vulkan_raii.hpp>
+
+#include <cstdint>
+
+namespace facsmap {
+
+inline constexpr std::uint32_t kMaxAus = FACSMAP_PLAYER_MAX_AUS;
+inline constexpr std::uint32_t kMaxShapes = FACSMAP_PLAYER_MAX_SHAPES;
+// On the device a record is padded to 8 words, two R32G32B32A32_UINT texels: the map step reads records, triangle
+// corners and the active-block list through uniform texel buffers, because lavapipe (Mesa 22.3) loads a storage
+// buffer lane by lane with a branch per load instruction while it fetches texels for all lanes at once
+// (bench playback map_ms); fewer, wider fetches win as well.
+inline constexpr std::uint32_t kDeviceRecordWords = FACSMAP_DEVICE_RECORD_WORDS;
+inline constexpr std::uint32_t kRecordTexels = FACSMAP_DEVICE_RECORD_TEXELS;
+static_assert(4 * kRecordTexels == kDeviceRecordWords && kPlaybackRecordWords <= kDeviceRecordWords);
+inline constexpr std::uint32_t kCornerTexels = FACSMAP_PLAYER_CORNER_TEXELS;
+inline constexpr vk::DeviceSize kRecordBytes = vk::DeviceSize{4} * kDeviceRecordWords;
+inline constexpr vk::DeviceSize kCornerBytes = vk::DeviceSize{16} * kCornerTexels;
+inline constexpr vk::DeviceSize kFrameBytesPerVertex = vk::DeviceSize{16} * FACSMAP_PLAYER_FRAME_VEC4S;
+// Chunks are counted by planChunks; 4 M vertices need one, so 64 map descriptor sets per slot are ample.
+inline constexpr std::uint32_t kMaxChunks = 64;
+
+/// DeviceBuffer refuses 0 bytes; an empty table still gets one word so every binding is valid.
+inline vk::DeviceSize atLeastWord(std::size_t bytes) { return std::max<vk::DeviceSize>(bytes, 4); }
+
+/// A texel view of [offset, offset + bytes) of `buffer`.
+/// @throws VulkanError on a failed Vulkan call.
+vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffer, vk::Format format,
+                               vk::DeviceSize offset, vk::DeviceSize bytes);
+
+/// A persistently mapped buffer the host writes and the device reads, zeroed (a slot's curves and parameters).
+/// @throws VulkanError as DeviceBuffer.
+std::unique_ptr<DeviceBuffer> hostBuffer(const Context& context, std::size_t bytes);
+
+struct RigAsset::Buffers {
+    Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options);
+
+    DeviceBuffer restTemplate;
+    DeviceBuffer displacements;
+    DeviceBuffer triangles;
+    DeviceBuffer vertexTriangleOffsets;
+    DeviceBuffer vertexTriangles;
+    DeviceBuffer shapeAuOffsets;
+    DeviceBuffer shapeAus;
+    DeviceBuffer shapeAuWeights;
+    DeviceBuffer records; // kDeviceRecordWords per dense vertex
+    DeviceBuffer activeBlocks;
+    DeviceBuffer restFrame;
+    // The gathers of the blend, normals and map steps, shared by every descriptor set that reads the asset.
+    vk::raii::BufferView displacementsView;
+    vk::raii::BufferView trianglesView;
+    vk::raii::BufferView vertexTriangleOffsetsView;
+    vk::raii::BufferView vertexTrianglesView;
+    vk::raii::BufferView activeBlocksView;
+    std::vector<vk::raii::BufferView> recordViews; // one per chunk, R32G32B32A32_UINT
+};
+
+} // namespace facsmap
