@@ -3,6 +3,8 @@
 // frame's time into shared memory (or takes the host's AU weights), turns AU weights into shape weights through the
 // AU table (or takes the host's shape weights), then each invocation blends one template vertex:
 // x(t) = x + sum_j s_j D_j. Mirrors frame_reference.cpp (same operation order).
+// Workgroup z is the instance of a crowd (facsmap/playback/crowd.hpp): its parameters are entry pc.firstInstance + z,
+// its frame the z-th of the bound scratch; a Player dispatches z = 1 with one parameter block.
 
 #extension GL_GOOGLE_include_directive : require
 #include "facsmap/rig/gpu_interface.h"
@@ -12,18 +14,21 @@ layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 const uint kMaxAus = FACSMAP_PLAYER_MAX_AUS;
 const uint kMaxShapes = FACSMAP_PLAYER_MAX_SHAPES;
 
-layout(std430, set = 0, binding = FACSMAP_BLEND_PARAMS) readonly buffer Params {
+struct InstanceParams {
     float time;
-    uint mode; // FACSMAP_BLEND_MODE_*
-    uint unused0;
-    uint unused1;
+    uint mode;      // FACSMAP_BLEND_MODE_*
+    uint curveBase; // the instance's first entry in curveOffsets (0 for a Player)
+    uint unused;
     float weights[FACSMAP_PLAYER_MAX_SHAPES]; // AU or shape weights of a weights-driven frame
-} params;
+};
+layout(std430, set = 0, binding = FACSMAP_BLEND_PARAMS) readonly buffer Params {
+    InstanceParams instances[]; // FACSMAP_BLEND_PARAMS_WORDS words each
+};
 layout(std430, set = 0, binding = FACSMAP_BLEND_CURVES) readonly buffer Curves {
     float curves[]; // FACSMAP_CURVE_FLOATS per curve
 };
 layout(std430, set = 0, binding = FACSMAP_BLEND_CURVE_OFFSETS) readonly buffer CurveOffsets {
-    uint curveOffsets[]; // auCount + 1
+    uint curveOffsets[]; // auCount + 1 an instance, indices into curves
 };
 layout(std430, set = 0, binding = FACSMAP_BLEND_SHAPE_AU_OFFSETS) readonly buffer ShapeAuOffsets {
     uint shapeAuOffsets[];
@@ -64,15 +69,17 @@ float evaluateCurve(uint base, float t) {
 }
 
 void main() {
-    const float t = params.time;
-    // The same for the whole dispatch, so the barriers below stay in uniform control flow.
-    const uint mode = params.mode;
+    const uint instance = pc.firstInstance + gl_WorkGroupID.z;
+    const float t = instances[instance].time;
+    // The same for the whole workgroup, so the barriers below stay in uniform control flow.
+    const uint mode = instances[instance].mode;
+    const uint curveBase = instances[instance].curveBase;
     for (uint a = gl_LocalInvocationID.x; a < pc.auCount; a += gl_WorkGroupSize.x) {
         float sum = 0.0;
         if (mode == FACSMAP_BLEND_MODE_AU_WEIGHTS) {
-            sum = params.weights[a];
+            sum = instances[instance].weights[a];
         } else {
-            for (uint c = curveOffsets[a]; c < curveOffsets[a + 1]; ++c) {
+            for (uint c = curveOffsets[curveBase + a]; c < curveOffsets[curveBase + a + 1]; ++c) {
                 sum += evaluateCurve(FACSMAP_CURVE_FLOATS * c, t);
             }
         }
@@ -82,7 +89,7 @@ void main() {
     for (uint j = gl_LocalInvocationID.x; j < pc.shapeCount; j += gl_WorkGroupSize.x) {
         float s = 0.0;
         if (mode == FACSMAP_BLEND_MODE_SHAPE_WEIGHTS) {
-            s = clamp(params.weights[j], 0.0, 1.0);
+            s = clamp(instances[instance].weights[j], 0.0, 1.0);
         } else {
             for (uint e = shapeAuOffsets[j]; e < shapeAuOffsets[j + 1]; ++e) {
                 s += shapeAuWeights[e] * auWeight[shapeAus[e]];
@@ -106,5 +113,5 @@ void main() {
                           texelFetch(displacements, o + 2).x);
         }
     }
-    frame[FACSMAP_PLAYER_FRAME_VEC4S * v] = vec4(x, 0.0);
+    frame[FACSMAP_PLAYER_FRAME_VEC4S * (gl_WorkGroupID.z * pc.vertices + v)] = vec4(x, 0.0);
 }

@@ -3,6 +3,8 @@
 // Records, triangle corners and the active-block list are read through uniform texel buffers: lavapipe loads storage
 // buffers lane by lane with a branch per load instruction but fetches texels for all lanes at once.
 //   q = b0 xa + b1 xb + b2 xc + d m,  m = normalize(b0 na + b1 nb + b2 nc),  p = c + w q,  n = normalize(cn + w m).
+// With FACSMAP_CROWD_MAP (crowd_map_*.comp) workgroup z is a crowd instance: the corners come from its template frame
+// by the rig's triangles (the same values player_corners.comp copies, so the same bits), the output from its range.
 // Workgroups run over the chunk's ACTIVE blocks only (blocks holding a vertex with falloff weight > 0): the output
 // of a block of still vertices holds the rest frame from the start and is never touched again.
 
@@ -22,12 +24,17 @@ layout(std430, set = 0, binding = FACSMAP_MAP_OUTPUT) writeonly buffer Output {
 #endif
 // R32G32B32A32_UINT, FACSMAP_DEVICE_RECORD_TEXELS a vertex of the chunk.
 layout(set = 0, binding = FACSMAP_MAP_RECORDS) uniform usamplerBuffer records;
+layout(set = 0, binding = FACSMAP_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
+#ifdef FACSMAP_CROWD_MAP
+layout(set = 0, binding = FACSMAP_CROWD_MAP_FRAME) uniform samplerBuffer frames; // (x, 0), (n, 0) a vertex
+layout(set = 0, binding = FACSMAP_CROWD_MAP_TRIANGLES) uniform usamplerBuffer triangles;
+layout(push_constant) uniform Push { FACSMAP_CROWD_MAP_PUSH_MEMBERS } pc;
+#else
 // Corner positions and normals of each template triangle (player_corners.comp), FACSMAP_PLAYER_CORNER_TEXELS
 // R32G32B32A32_SFLOAT texels each.
 layout(set = 0, binding = FACSMAP_MAP_CORNERS) uniform samplerBuffer corners;
-layout(set = 0, binding = FACSMAP_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
-
 layout(push_constant) uniform Push { FACSMAP_MAP_PUSH_MEMBERS } pc;
+#endif
 
 vec3 safeNormalize(vec3 v) {
     const float lengthSquared = v.x * v.x + v.y * v.y + v.z * v.z;
@@ -61,15 +68,28 @@ void main() {
     const vec3 c = vec3(uintBitsToFloat(r0.w), uintBitsToFloat(r1.x), uintBitsToFloat(r1.y));
     const uint cnBits = r1.z;
 
-    const int t = FACSMAP_PLAYER_CORNER_TEXELS * int(FACSMAP_RECORD_TRIANGLE(w0));
     const float w = FACSMAP_RECORD_WEIGHT(w0);
     const float b1 = FACSMAP_RECORD_B1(w1);
     const float b2 = FACSMAP_RECORD_B2(w1);
     const float b0 = 1.0 - b1 - b2;
+#ifdef FACSMAP_CROWD_MAP
+    const int tri = 3 * int(FACSMAP_RECORD_TRIANGLE(w0));
+    const int frame = int(FACSMAP_PLAYER_FRAME_VEC4S * (pc.firstInstance + gl_WorkGroupID.z) * pc.templateVertices);
+    const int ia = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, tri).x);
+    const int ib = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, tri + 1).x);
+    const int ic = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, tri + 2).x);
+    const vec3 xa = texelFetch(frames, ia).xyz, xb = texelFetch(frames, ib).xyz, xc = texelFetch(frames, ic).xyz;
+    const vec3 na = texelFetch(frames, ia + 1).xyz, nb = texelFetch(frames, ib + 1).xyz,
+               nc = texelFetch(frames, ic + 1).xyz;
+    const uint outIndex = gl_WorkGroupID.z * pc.outputStride + i;
+#else
+    const int t = FACSMAP_PLAYER_CORNER_TEXELS * int(FACSMAP_RECORD_TRIANGLE(w0));
     const vec4 k0 = texelFetch(corners, t), k1 = texelFetch(corners, t + 1), k2 = texelFetch(corners, t + 2),
                k3 = texelFetch(corners, t + 3), k4 = texelFetch(corners, t + 4);
     const vec3 xa = k0.xyz, xb = vec3(k0.w, k1.xy), xc = vec3(k1.zw, k2.x);
     const vec3 na = k2.yzw, nb = k3.xyz, nc = vec3(k3.w, k4.xy);
+    const uint outIndex = i;
+#endif
 
     const vec3 m = safeNormalize(b0 * na + b1 * nb + b2 * nc);
     const vec3 q = b0 * xa + b1 * xb + b2 * xc + d * m;
@@ -79,11 +99,11 @@ void main() {
                                snorm10Component(FACSMAP_SNORM10_Z_BITS(cnBits)));
     const vec3 n = safeNormalize(cn + w * m);
 #ifdef PLAYER_OUTPUT_FLOAT
-    const uint o = 3 * i;
+    const uint o = 3 * outIndex;
     outputPairs[o] = floatBitsToUint(p.xy);
     outputPairs[o + 1] = floatBitsToUint(vec2(p.z, n.x));
     outputPairs[o + 2] = floatBitsToUint(n.yz);
 #else
-    outputVertices[i] = uvec4(floatBitsToUint(p), packSnorm10(n));
+    outputVertices[outIndex] = uvec4(floatBitsToUint(p), packSnorm10(n));
 #endif
 }

@@ -1,6 +1,7 @@
 #version 450
 // Player, step 2 of 3: area-weighted unit vertex normals of the blended template, gathered over each vertex's
 // incident triangles (CSR, ascending), so no float atomics and the same summation order as frame_reference.cpp.
+// Workgroup z is the instance of a crowd: its frame is the z-th of the bound scratch (a Player dispatches z = 1).
 
 #extension GL_GOOGLE_include_directive : require
 #include "facsmap/rig/gpu_interface.h"
@@ -23,18 +24,19 @@ void main() {
     if (v >= pc.vertices) {
         return;
     }
+    const uint base = FACSMAP_PLAYER_FRAME_VEC4S * gl_WorkGroupID.z * pc.vertices;
     vec3 sum = vec3(0.0);
     const uint first = texelFetch(vertexTriangleOffsets, int(v)).x;
     const uint end = texelFetch(vertexTriangleOffsets, int(v + 1)).x;
     for (uint e = first; e < end; ++e) {
         const int t = int(3 * texelFetch(vertexTriangles, int(e)).x);
-        const vec3 a = texelFetch(positions, int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t).x)).xyz;
+        const vec3 a = texelFetch(positions, int(base + FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t).x)).xyz;
         const vec3 e1 =
-            texelFetch(positions, int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t + 1).x)).xyz - a;
+            texelFetch(positions, int(base + FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t + 1).x)).xyz - a;
         const vec3 e2 =
-            texelFetch(positions, int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t + 2).x)).xyz - a;
+            texelFetch(positions, int(base + FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t + 2).x)).xyz - a;
         sum += vec3(e1.y * e2.z - e2.y * e1.z, e1.z * e2.x - e2.z * e1.x, e1.x * e2.y - e2.x * e1.y);
     }
     const float lengthSquared = dot(sum, sum);
-    frame[FACSMAP_PLAYER_FRAME_VEC4S * v + 1] = vec4(lengthSquared > 0.0 ? sum / sqrt(lengthSquared) : vec3(0.0), 0.0);
+    frame[base + FACSMAP_PLAYER_FRAME_VEC4S * v + 1] = vec4(lengthSquared > 0.0 ? sum / sqrt(lengthSquared) : vec3(0.0), 0.0);
 }

@@ -263,7 +263,7 @@ void Player::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
         slot.timer.start(cmd, 1);
         blend_.bind(cmd);
         blend_.bindSet(cmd, *slot.blendSet);
-        blend_.push(cmd, BlendPush{templateVertices(), asset_->auCount(), asset_->shapeCount()});
+        blend_.push(cmd, BlendPush{templateVertices(), asset_->auCount(), asset_->shapeCount(), 0});
         blend_.dispatchInvocations(cmd, templateVertices());
         computeToComputeBarrier(cmd);
         slot.timer.stop(cmd, 1);
@@ -355,15 +355,7 @@ void Player::setCurves(std::span<const PackedCurve> curves) {
 }
 
 void Player::keepWeights(std::uint32_t mode, std::span<const float> weights, std::size_t expected, const char* what) {
-    if (weights.size() != expected) {
-        throw InvalidInput(std::string("Player::") + what + ": " + std::to_string(weights.size()) +
-                           " weights for a rig of " + std::to_string(expected));
-    }
-    for (std::size_t k = 0; k < weights.size(); ++k) {
-        if (!std::isfinite(weights[k])) {
-            throw InvalidInput(std::string("Player::") + what + ": weight " + std::to_string(k) + " is not finite");
-        }
-    }
+    checkWeights(weights, expected, std::string("Player::") + what);
     weights_.assign(weights.begin(), weights.end());
     mode_ = mode;
 }
@@ -467,19 +459,7 @@ void Player::download(const PlayerFrame& frame, std::vector<float>& positions, s
         slot.output.read(0, copy);
         bytes = copy;
     }
-    positions.resize(std::size_t{3} * denseVertices());
-    normals.resize(std::size_t{3} * denseVertices());
-    for (std::size_t i = 0; i < denseVertices(); ++i) {
-        const std::byte* v = bytes.data() + std::size_t{stride} * i;
-        std::memcpy(&positions[3 * i], v, 12);
-        if (options_.format == PlayerVertexFormat::PositionNormalFloat) {
-            std::memcpy(&normals[3 * i], v + 12, 12);
-        } else {
-            std::uint32_t packed;
-            std::memcpy(&packed, v + 12, 4);
-            unpackSnorm10(packed, normals[3 * i], normals[3 * i + 1], normals[3 * i + 2]);
-        }
-    }
+    unpackVertices(bytes.first(std::size_t{stride} * denseVertices()), options_.format, positions, normals);
 }
 
 const DeviceBuffer& Player::output(std::uint32_t slot) const { return slots_.at(slot)->output; }

@@ -110,6 +110,37 @@ std::unique_ptr<DeviceBuffer> hostBuffer(const Context& context, std::size_t byt
     return buffer;
 }
 
+void checkWeights(std::span<const float> weights, std::size_t expected, const std::string& what) {
+    if (weights.size() != expected) {
+        throw InvalidInput(what + ": " + std::to_string(weights.size()) + " weights for a rig of " +
+                           std::to_string(expected));
+    }
+    for (std::size_t k = 0; k < weights.size(); ++k) {
+        if (!std::isfinite(weights[k])) {
+            throw InvalidInput(what + ": weight " + std::to_string(k) + " is not finite");
+        }
+    }
+}
+
+void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format, std::vector<float>& positions,
+                    std::vector<float>& normals) {
+    const std::uint32_t stride = vertexStride(format);
+    const std::size_t count = bytes.size() / stride;
+    positions.resize(3 * count);
+    normals.resize(3 * count);
+    for (std::size_t i = 0; i < count; ++i) {
+        const std::byte* v = bytes.data() + std::size_t{stride} * i;
+        std::memcpy(&positions[3 * i], v, 12);
+        if (format == PlayerVertexFormat::PositionNormalFloat) {
+            std::memcpy(&normals[3 * i], v + 12, 12);
+        } else {
+            std::uint32_t packed;
+            std::memcpy(&packed, v + 12, 4);
+            unpackSnorm10(packed, normals[3 * i], normals[3 * i + 1], normals[3 * i + 2]);
+        }
+    }
+}
+
 RigAsset::Buffers::Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options)
     : restTemplate(storageFor(context, rig.restTemplate)), displacements(storageFor(context, rig.displacements, true)),
       triangles(storageFor(context, rig.triangles, true)),

@@ -8,7 +8,12 @@
 
 #include <vulkan/vulkan_raii.hpp>
 
+#include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
 
 namespace facsmap {
 
@@ -39,6 +44,14 @@ vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffe
 /// A persistently mapped buffer the host writes and the device reads, zeroed (a slot's curves and parameters).
 /// @throws VulkanError as DeviceBuffer.
 std::unique_ptr<DeviceBuffer> hostBuffer(const Context& context, std::size_t bytes);
+
+/// Refuses `weights` unless there are `expected` of them, all finite ("<what>: ..." in the message).
+/// @throws InvalidInput.
+void checkWeights(std::span<const float> weights, std::size_t expected, const std::string& what);
+
+/// Positions and normals of frame bytes in `format`, unpacked to 3 floats each.
+void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format, std::vector<float>& positions,
+                    std::vector<float>& normals);
 
 struct RigAsset::Buffers {
     Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options);

@@ -113,17 +113,20 @@
 // Uniform texel buffers after the storage buffers: the displacements (R32_SFLOAT), gathered per shape.
 #define FACSMAP_BLEND_DISPLACEMENTS 8
 #define FACSMAP_BLEND_TEXEL_BUFFERS 1
-// A slot's parameters (host-visible, written at each submit/record): time, what drives the frame, two unused words,
-// then the weights of a weights-driven frame (AU or shape weights, in the rig's order).
+// A slot's parameters (host-visible, written at each submit/record), one block an instance (a Player has one): time,
+// what drives the frame, the instance's first entry in the curve offsets, an unused word, then the weights of a
+// weights-driven frame (AU or shape weights, in the rig's order).
 #define FACSMAP_BLEND_MODE_CURVES 0u        // AU weights from the curves at `time` (a recipe)
 #define FACSMAP_BLEND_MODE_AU_WEIGHTS 1u    // AU weights as given, clamped to [0, 1]; shapes through the AU table
 #define FACSMAP_BLEND_MODE_SHAPE_WEIGHTS 2u // shape weights as given, clamped to [0, 1]; no AU table
 #define FACSMAP_BLEND_PARAMS_HEADER_WORDS 4
 #define FACSMAP_BLEND_PARAMS_WORDS (FACSMAP_BLEND_PARAMS_HEADER_WORDS + FACSMAP_PLAYER_MAX_SHAPES)
+// firstInstance: the parameter block of workgroup z = 0 (a crowd's rig group; 0 for a Player).
 #define FACSMAP_BLEND_PUSH_MEMBERS                                                                                     \
     FACSMAP_GLSL_UINT vertices;                                                                                        \
     FACSMAP_GLSL_UINT auCount;                                                                                         \
-    FACSMAP_GLSL_UINT shapeCount;
+    FACSMAP_GLSL_UINT shapeCount;                                                                                      \
+    FACSMAP_GLSL_UINT firstInstance;
 
 // ---- player_normals.comp -------------------------------------------------------------------------------------------
 #define FACSMAP_NORMALS_FRAME 0 // storage buffer: the normals are written into it
@@ -156,6 +159,21 @@
     FACSMAP_GLSL_UINT vertices;                                                                                        \
     FACSMAP_GLSL_UINT listOffset;                                                                                      \
     FACSMAP_GLSL_UINT blockCount;
+
+// ---- crowd_map_*.comp: player_map.glsl with FACSMAP_CROWD_MAP defined (facsmap/playback/crowd.hpp) ---------------
+// No triangle corners (they would cost 80 bytes a triangle per instance): the map gathers the three corners from the
+// group's template frames by the rig's triangles. Bindings 0, 1 and 3 as the Player's map.
+#define FACSMAP_CROWD_MAP_FRAME                                                                                        \
+    2 // uniform texel buffer (R32G32B32A32_SFLOAT): the group's frames, instance after instance
+#define FACSMAP_CROWD_MAP_TRIANGLES 4 // uniform texel buffer (R32_UINT)
+#define FACSMAP_CROWD_MAP_TEXEL_BUFFERS 4
+// The map's members, then: templateVertices (frame entries an instance), firstInstance (the group's instance of
+// workgroup z = 0, whose output starts the bound range), outputStride (vertices from one instance's output to the next).
+#define FACSMAP_CROWD_MAP_PUSH_MEMBERS                                                                                 \
+    FACSMAP_MAP_PUSH_MEMBERS                                                                                           \
+    FACSMAP_GLSL_UINT templateVertices;                                                                                \
+    FACSMAP_GLSL_UINT firstInstance;                                                                                   \
+    FACSMAP_GLSL_UINT outputStride;
 
 // ---- The offscreen renderer (render_common.glsl, splat.vert) -------------------------------------------------------
 #define FACSMAP_SPLAT_POINTS 0 // splat.vert's storage buffer
