@@ -13,6 +13,7 @@ add_executable(facsmap
   facsmap/bench_transfer.cpp
   facsmap/bench_blend.cpp
   facsmap/bench_playback.cpp
+  facsmap/bench_crowd.cpp
   facsmap/bench_dense_target.cpp
   facsmap/bench_render.cpp
   facsmap/cmd_animate.cpp

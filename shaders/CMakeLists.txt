@@ -12,6 +12,8 @@ set(FACSMAP_SHADERS
   player_corners.comp
   player_map_packed.comp
   player_map_float.comp
+  crowd_weights.comp
+  crowd_blend.comp
   crowd_map_packed.comp
   crowd_map_float.comp
   mesh.vert

@@ -73,11 +73,11 @@ void main() {
     const float b2 = FACSMAP_RECORD_B2(w1);
     const float b0 = 1.0 - b1 - b2;
 #ifdef FACSMAP_CROWD_MAP
-    const int tri = 3 * int(FACSMAP_RECORD_TRIANGLE(w0));
+    const uvec4 tri = texelFetch(triangles, int(FACSMAP_RECORD_TRIANGLE(w0))); // a, b, c, 0
     const int frame = int(FACSMAP_PLAYER_FRAME_VEC4S * (pc.firstInstance + gl_WorkGroupID.z) * pc.templateVertices);
-    const int ia = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, tri).x);
-    const int ib = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, tri + 1).x);
-    const int ic = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, tri + 2).x);
+    const int ia = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * tri.x);
+    const int ib = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * tri.y);
+    const int ic = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * tri.z);
     const vec3 xa = texelFetch(frames, ia).xyz, xb = texelFetch(frames, ib).xyz, xc = texelFetch(frames, ic).xyz;
     const vec3 na = texelFetch(frames, ia + 1).xyz, nb = texelFetch(frames, ib + 1).xyz,
                nc = texelFetch(frames, ic + 1).xyz;

@@ -38,5 +38,6 @@ void main() {
         sum += vec3(e1.y * e2.z - e2.y * e1.z, e1.z * e2.x - e2.z * e1.x, e1.x * e2.y - e2.x * e1.y);
     }
     const float lengthSquared = dot(sum, sum);
-    frame[base + FACSMAP_PLAYER_FRAME_VEC4S * v + 1] = vec4(lengthSquared > 0.0 ? sum / sqrt(lengthSquared) : vec3(0.0), 0.0);
+    const vec3 n = lengthSquared > 0.0 ? sum / sqrt(lengthSquared) : vec3(0.0);
+    frame[base + FACSMAP_PLAYER_FRAME_VEC4S * v + 1] = vec4(n, 0.0);
 }

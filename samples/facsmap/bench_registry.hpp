@@ -10,6 +10,7 @@ void benchTransfer(BenchEnv& env);
 void benchConform(BenchEnv& env);
 void benchBlend(BenchEnv& env);
 void benchPlayback(BenchEnv& env);
+void benchCrowd(BenchEnv& env);
 void benchRender(BenchEnv& env);
 void benchStimuli(BenchEnv& env);
 

@@ -224,7 +224,7 @@ TEST_F(CrowdTest, DispatchesAndAllocationsDoNotGrowWithTheInstances) {
     const std::vector<std::shared_ptr<const RigAsset>> one = {a};
     const std::vector<std::shared_ptr<const RigAsset>> many(64, a);
     const Crowd small(one), large(many);
-    EXPECT_EQ(small.dispatchesPerFrame(), 3u); // blend, normals, map
+    EXPECT_EQ(small.dispatchesPerFrame(), 4u); // weights, blend, normals, map
     EXPECT_EQ(large.dispatchesPerFrame(), small.dispatchesPerFrame());
     EXPECT_EQ(large.allocations(), small.allocations());
     EXPECT_EQ(ctx().allocationCount() - heldBefore, small.allocations() + large.allocations());
@@ -241,8 +241,8 @@ TEST_F(CrowdTest, DispatchesAndAllocationsDoNotGrowWithTheInstances) {
     mixed.insert(mixed.begin() + 10, 5, b);
     const Crowd two(mixed);
     EXPECT_EQ(two.groupCount(), 2u);
-    EXPECT_EQ(two.dispatchesPerFrame(), 6u);
-    EXPECT_EQ(two.allocations(), small.allocations() + 1); // one more template scratch
+    EXPECT_EQ(two.dispatchesPerFrame(), 8u);
+    EXPECT_EQ(two.allocations(), small.allocations() + 2); // one more rig group: its template frames and weights
     // Instances of one rig are adjacent in the output, each range aligned.
     const vk::DeviceSize alignment = ctx().limits().minStorageBufferOffsetAlignment;
     for (std::uint32_t k = 0; k < two.instanceCount(); ++k) {

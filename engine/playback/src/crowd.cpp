@@ -11,7 +11,8 @@
 
 #include <facsmap/shaders/crowd_map_float_comp.h>
 #include <facsmap/shaders/crowd_map_packed_comp.h>
-#include <facsmap/shaders/player_blend_comp.h>
+#include <facsmap/shaders/crowd_blend_comp.h>
+#include <facsmap/shaders/crowd_weights_comp.h>
 #include <facsmap/shaders/player_normals_comp.h>
 
 #include <algorithm>
@@ -73,11 +74,15 @@ struct Crowd::Group {
     std::vector<Band> bands;            // members whose outputs one map binding holds
     std::unique_ptr<DeviceBuffer> frames;
     vk::raii::BufferView framesView{nullptr};
+    std::unique_ptr<DeviceBuffer> shapeWeights; // crowd_weights.comp -> crowd_blend.comp, the non-zero ones
+    vk::raii::BufferView shapeWeightsView{nullptr};
+    vk::raii::DescriptorSet blendSet{nullptr}; // group buffers only: one for every slot
+    vk::raii::DescriptorSet normalsSet{nullptr};
 };
 
 struct Crowd::Slot {
     Slot(const Context& context, vk::DeviceSize paramsBytes, vk::DeviceSize outputBytes, bool engineOutput)
-        : params(context, paramsBytes, MemoryPlacement::HostStaging), timer(context, 1) {
+        : params(context, paramsBytes, MemoryPlacement::HostStaging), timer(context, 4) {
         std::memset(params.mapped(), 0, paramsBytes);
         if (engineOutput) {
             output = std::make_unique<DeviceBuffer>(context, outputBytes, MemoryPlacement::DeviceLocal,
@@ -89,24 +94,27 @@ struct Crowd::Slot {
     std::unique_ptr<DeviceBuffer> curveOffsets;
     std::uint64_t curvesVersion = 0;
     std::unique_ptr<DeviceBuffer> output;
-    GpuTimer timer;
-    std::vector<vk::raii::DescriptorSet> blendSets;   // per group
-    std::vector<vk::raii::DescriptorSet> normalsSets; // per group
-    std::vector<vk::raii::DescriptorSet> mapSets;     // per group and band, group after group
+    GpuTimer timer;                                   // interval 0: the whole frame; 1, 2, 3: blend, normals, map
+    std::vector<vk::raii::DescriptorSet> weightsSets; // per group (the slot's parameters and curves)
+    std::vector<vk::raii::DescriptorSet> mapSets;     // per group and band, group after group (the slot's output)
 };
 
 struct Crowd::Pipelines {
     Pipelines(const Context& context, const CrowdOptions& options, std::uint32_t groups, std::uint32_t bands)
-        : blend(context, player_blend_comp,
-                ComputePipelineDesc{.storageBuffers = FACSMAP_BLEND_STORAGE_BUFFERS,
-                                    .uniformTexelBuffers = FACSMAP_BLEND_TEXEL_BUFFERS,
+        : weights(context, crowd_weights_comp,
+                  ComputePipelineDesc{.storageBuffers = FACSMAP_CROWD_WEIGHTS_STORAGE_BUFFERS,
+                                      .localSizeX = FACSMAP_CROWD_WEIGHTS_LOCAL_SIZE,
+                                      .maxDescriptorSets = options.framesInFlight * groups}),
+          blend(context, crowd_blend_comp,
+                ComputePipelineDesc{.storageBuffers = FACSMAP_CROWD_BLEND_STORAGE_BUFFERS,
+                                    .uniformTexelBuffers = FACSMAP_CROWD_BLEND_TEXEL_BUFFERS,
                                     .localSizeX = options.workgroupSize,
-                                    .maxDescriptorSets = options.framesInFlight * groups}),
+                                    .maxDescriptorSets = groups}),
           normals(context, player_normals_comp,
                   ComputePipelineDesc{.storageBuffers = FACSMAP_NORMALS_STORAGE_BUFFERS,
                                       .uniformTexelBuffers = FACSMAP_NORMALS_TEXEL_BUFFERS,
                                       .localSizeX = options.workgroupSize,
-                                      .maxDescriptorSets = options.framesInFlight * groups}),
+                                      .maxDescriptorSets = groups}),
           map(context,
               options.format == PlayerVertexFormat::PositionNormalFloat
                   ? std::span<const std::uint32_t>(crowd_map_float_comp)
@@ -115,6 +123,7 @@ struct Crowd::Pipelines {
                                   .uniformTexelBuffers = FACSMAP_CROWD_MAP_TEXEL_BUFFERS,
                                   .localSizeX = options.workgroupSize,
                                   .maxDescriptorSets = options.framesInFlight * bands}) {}
+    ComputePipeline<BlendPush> weights;
     ComputePipeline<BlendPush> blend;
     ComputePipeline<NormalsPush> normals;
     ComputePipeline<MapPush> map;
@@ -197,16 +206,25 @@ Crowd::Crowd(std::span<const std::shared_ptr<const RigAsset>> instances, const C
                                                        vk::BufferUsageFlagBits::eUniformTexelBuffer);
         group->frames->fill(0);
         group->framesView = texelView(context, *group->frames, vk::Format::eR32G32B32A32Sfloat, 0, scratch);
+        const vk::DeviceSize weightBytes =
+            sizeof(std::uint32_t) * FACSMAP_CROWD_ACTIVE_WORDS(asset.shapeCount()) * members;
+        group->shapeWeights = std::make_unique<DeviceBuffer>(context, weightBytes, MemoryPlacement::DeviceLocal,
+                                                             vk::BufferUsageFlagBits::eUniformTexelBuffer);
+        group->shapeWeightsView = texelView(context, *group->shapeWeights, vk::Format::eR32Uint, 0, weightBytes);
     }
     pipelines_ = std::make_unique<Pipelines>(context, options_, groupCount(), bands);
+    for (const auto& group : groups_) {
+        group->blendSet = pipelines_->blend.allocateSet();
+        group->normalsSet = pipelines_->normals.allocateSet();
+        updateGroupSets(*group);
+    }
     packCurves();
     translateVkErrors("creating the crowd's frame slots", [&] {
         for (std::uint32_t s = 0; s < ring_.size(); ++s) {
             auto slot =
                 std::make_unique<Slot>(context, kParamsBytes * instances_.size(), outputBytes_, options_.engineOutputs);
             for (const auto& group : groups_) {
-                slot->blendSets.push_back(pipelines_->blend.allocateSet());
-                slot->normalsSets.push_back(pipelines_->normals.allocateSet());
+                slot->weightsSets.push_back(pipelines_->weights.allocateSet());
                 for (std::size_t b = 0; b < group->bands.size(); ++b) {
                     slot->mapSets.push_back(pipelines_->map.allocateSet());
                 }
@@ -441,6 +459,30 @@ void Crowd::syncSlot(std::uint32_t index) {
     }
 }
 
+void Crowd::updateGroupSets(Group& group) const {
+    const auto whole = [](const DeviceBuffer& b) { return b.range(0, b.size()); };
+    const RigAsset::Buffers& rig = group.asset->buffers();
+    BufferRange blend[FACSMAP_CROWD_BLEND_STORAGE_BUFFERS];
+    blend[FACSMAP_CROWD_BLEND_REST] = whole(rig.restTemplate);
+    blend[FACSMAP_CROWD_BLEND_FRAME] = whole(*group.frames);
+    pipelines_->blend.updateSet(*group.blendSet, blend);
+    vk::BufferView blendViews[FACSMAP_CROWD_BLEND_TEXEL_BUFFERS];
+    blendViews[FACSMAP_CROWD_BLEND_DISPLACEMENTS - FACSMAP_CROWD_BLEND_STORAGE_BUFFERS] = *rig.displacementsView;
+    blendViews[FACSMAP_CROWD_BLEND_SHAPE_WEIGHTS - FACSMAP_CROWD_BLEND_STORAGE_BUFFERS] = *group.shapeWeightsView;
+    pipelines_->blend.updateTexelBuffers(*group.blendSet, blendViews);
+
+    BufferRange normals[FACSMAP_NORMALS_STORAGE_BUFFERS];
+    normals[FACSMAP_NORMALS_FRAME] = whole(*group.frames);
+    pipelines_->normals.updateSet(*group.normalsSet, normals);
+    vk::BufferView normalViews[FACSMAP_NORMALS_TEXEL_BUFFERS];
+    normalViews[FACSMAP_NORMALS_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.trianglesView;
+    normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS - FACSMAP_NORMALS_STORAGE_BUFFERS] =
+        *rig.vertexTriangleOffsetsView;
+    normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.vertexTrianglesView;
+    normalViews[FACSMAP_NORMALS_POSITIONS - FACSMAP_NORMALS_STORAGE_BUFFERS] = *group.framesView;
+    pipelines_->normals.updateTexelBuffers(*group.normalsSet, normalViews);
+}
+
 void Crowd::updateSlotSets(std::uint32_t s) {
     const auto whole = [](const DeviceBuffer& b) { return b.range(0, b.size()); };
     const std::uint32_t stride = vertexStride(options_.format);
@@ -449,29 +491,15 @@ void Crowd::updateSlotSets(std::uint32_t s) {
     for (std::size_t g = 0; g < groups_.size(); ++g) {
         const Group& group = *groups_[g];
         const RigAsset::Buffers& rig = group.asset->buffers();
-        BufferRange blend[FACSMAP_BLEND_STORAGE_BUFFERS];
-        blend[FACSMAP_BLEND_PARAMS] = whole(slot.params);
-        blend[FACSMAP_BLEND_CURVES] = whole(*slot.curves);
-        blend[FACSMAP_BLEND_CURVE_OFFSETS] = whole(*slot.curveOffsets);
-        blend[FACSMAP_BLEND_SHAPE_AU_OFFSETS] = whole(rig.shapeAuOffsets);
-        blend[FACSMAP_BLEND_SHAPE_AUS] = whole(rig.shapeAus);
-        blend[FACSMAP_BLEND_SHAPE_AU_WEIGHTS] = whole(rig.shapeAuWeights);
-        blend[FACSMAP_BLEND_REST] = whole(rig.restTemplate);
-        blend[FACSMAP_BLEND_FRAME] = whole(*group.frames);
-        pipelines_->blend.updateSet(*slot.blendSets[g], blend);
-        const vk::BufferView blendViews[FACSMAP_BLEND_TEXEL_BUFFERS] = {*rig.displacementsView};
-        pipelines_->blend.updateTexelBuffers(*slot.blendSets[g], blendViews);
-
-        BufferRange normals[FACSMAP_NORMALS_STORAGE_BUFFERS];
-        normals[FACSMAP_NORMALS_FRAME] = whole(*group.frames);
-        pipelines_->normals.updateSet(*slot.normalsSets[g], normals);
-        vk::BufferView normalViews[FACSMAP_NORMALS_TEXEL_BUFFERS];
-        normalViews[FACSMAP_NORMALS_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.trianglesView;
-        normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS - FACSMAP_NORMALS_STORAGE_BUFFERS] =
-            *rig.vertexTriangleOffsetsView;
-        normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.vertexTrianglesView;
-        normalViews[FACSMAP_NORMALS_POSITIONS - FACSMAP_NORMALS_STORAGE_BUFFERS] = *group.framesView;
-        pipelines_->normals.updateTexelBuffers(*slot.normalsSets[g], normalViews);
+        BufferRange weights[FACSMAP_CROWD_WEIGHTS_STORAGE_BUFFERS];
+        weights[FACSMAP_BLEND_PARAMS] = whole(slot.params);
+        weights[FACSMAP_BLEND_CURVES] = whole(*slot.curves);
+        weights[FACSMAP_BLEND_CURVE_OFFSETS] = whole(*slot.curveOffsets);
+        weights[FACSMAP_BLEND_SHAPE_AU_OFFSETS] = whole(rig.shapeAuOffsets);
+        weights[FACSMAP_BLEND_SHAPE_AUS] = whole(rig.shapeAus);
+        weights[FACSMAP_BLEND_SHAPE_AU_WEIGHTS] = whole(rig.shapeAuWeights);
+        weights[FACSMAP_CROWD_WEIGHTS_OUTPUT] = whole(*group.shapeWeights);
+        pipelines_->weights.updateSet(*slot.weightsSets[g], weights);
 
         const vk::DeviceSize frameBytes = vk::DeviceSize{stride} * group.asset->denseVertices();
         for (const Group::Band& band : group.bands) {
@@ -487,7 +515,7 @@ void Crowd::updateSlotSets(std::uint32_t s) {
             views[FACSMAP_MAP_RECORDS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.recordViews[0];
             views[FACSMAP_CROWD_MAP_FRAME - FACSMAP_MAP_STORAGE_BUFFERS] = *group.framesView;
             views[FACSMAP_MAP_ACTIVE_BLOCKS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.activeBlocksView;
-            views[FACSMAP_CROWD_MAP_TRIANGLES - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.trianglesView;
+            views[FACSMAP_CROWD_MAP_TRIANGLES - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.paddedTrianglesView;
             pipelines_->map.updateTexelBuffers(set, views);
         }
     }
@@ -504,28 +532,40 @@ void Crowd::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
         memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader, vk::AccessFlagBits::eShaderWrite,
                       vk::PipelineStageFlagBits::eComputeShader,
                       vk::AccessFlagBits::eShaderRead | vk::AccessFlagBits::eShaderWrite);
-        p.blend.bind(cmd);
+        slot.timer.start(cmd, 1);
+        p.weights.bind(cmd);
         for (std::size_t g = 0; g < groups_.size(); ++g) {
             const Group& group = *groups_[g];
             const RigAsset& rig = *group.asset;
-            p.blend.bindSet(cmd, *slot.blendSets[g]);
-            p.blend.push(cmd, BlendPush{rig.templateVertices(), rig.auCount(), rig.shapeCount(), group.firstBlock});
-            const GroupGrid grid =
-                p.blend.gridFor((rig.templateVertices() + p.blend.localSizeX() - 1) / p.blend.localSizeX());
-            cmd.dispatch(grid.x, grid.y, static_cast<std::uint32_t>(group.members.size()));
+            p.weights.bindSet(cmd, *slot.weightsSets[g]);
+            p.weights.push(cmd, BlendPush{rig.templateVertices(), rig.auCount(), rig.shapeCount(), group.firstBlock});
+            cmd.dispatch(1, 1, static_cast<std::uint32_t>(group.members.size()));
         }
         computeToComputeBarrier(cmd);
+        p.blend.bind(cmd);
+        for (const auto& group : groups_) {
+            const RigAsset& rig = *group->asset;
+            p.blend.bindSet(cmd, *group->blendSet);
+            p.blend.push(cmd, BlendPush{rig.templateVertices(), rig.auCount(), rig.shapeCount(), 0});
+            const GroupGrid grid =
+                p.blend.gridFor((rig.templateVertices() + p.blend.localSizeX() - 1) / p.blend.localSizeX());
+            cmd.dispatch(grid.x, grid.y, static_cast<std::uint32_t>(group->members.size()));
+        }
+        computeToComputeBarrier(cmd);
+        slot.timer.stop(cmd, 1);
+        slot.timer.start(cmd, 2);
         p.normals.bind(cmd);
-        for (std::size_t g = 0; g < groups_.size(); ++g) {
-            const Group& group = *groups_[g];
-            const RigAsset& rig = *group.asset;
-            p.normals.bindSet(cmd, *slot.normalsSets[g]);
+        for (const auto& group : groups_) {
+            const RigAsset& rig = *group->asset;
+            p.normals.bindSet(cmd, *group->normalsSet);
             p.normals.push(cmd, NormalsPush{rig.templateVertices()});
             const GroupGrid grid =
                 p.normals.gridFor((rig.templateVertices() + p.normals.localSizeX() - 1) / p.normals.localSizeX());
-            cmd.dispatch(grid.x, grid.y, static_cast<std::uint32_t>(group.members.size()));
+            cmd.dispatch(grid.x, grid.y, static_cast<std::uint32_t>(group->members.size()));
         }
         computeToComputeBarrier(cmd);
+        slot.timer.stop(cmd, 2);
+        slot.timer.start(cmd, 3);
         p.map.bind(cmd);
         std::size_t mapSet = 0;
         for (const auto& group : groups_) {
@@ -543,6 +583,7 @@ void Crowd::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
                 cmd.dispatch(grid.x, grid.y, band.count);
             }
         }
+        slot.timer.stop(cmd, 3);
         slot.timer.stop(cmd);
     });
 }
@@ -550,7 +591,7 @@ void Crowd::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
 std::uint32_t Crowd::dispatchesPerFrame() const {
     std::uint32_t dispatches = 0;
     for (const auto& group : groups_) {
-        dispatches += 2;
+        dispatches += 3; // weights, blend, normals
         if (group->asset->chunks()[0].activeBlocks > 0) {
             dispatches += static_cast<std::uint32_t>(group->bands.size());
         }
@@ -593,6 +634,11 @@ void Crowd::wait(const PlayerFrame& frame) const { ring_.wait(frame.slot); }
 void Crowd::waitIdle() const { ring_.waitIdle(); }
 
 double Crowd::gpuMilliseconds(const PlayerFrame& frame) const { return slots_.at(frame.slot)->timer.milliseconds(); }
+
+PlayerStepTimes Crowd::stepMilliseconds(const PlayerFrame& frame) const {
+    const GpuTimer& timer = slots_.at(frame.slot)->timer;
+    return PlayerStepTimes{timer.milliseconds(1), timer.milliseconds(2), timer.milliseconds(3)};
+}
 
 void Crowd::download(const PlayerFrame& frame, std::uint32_t instance, std::vector<float>& positions,
                      std::vector<float>& normals) const {

@@ -155,11 +155,15 @@ RigAsset::Buffers::Buffers(const Context& context, const PlaybackRig& rig, const
                                ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize)),
                    MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
       restFrame(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices),
+      paddedTriangles(context, atLeastWord(sizeof(std::uint32_t) * 4 * (rig.triangles.size() / 3)),
+                      MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
       displacementsView(wholeView(context, displacements, vk::Format::eR32Sfloat)),
       trianglesView(wholeView(context, triangles, vk::Format::eR32Uint)),
       vertexTriangleOffsetsView(wholeView(context, vertexTriangleOffsets, vk::Format::eR32Uint)),
       vertexTrianglesView(wholeView(context, vertexTriangles, vk::Format::eR32Uint)),
-      activeBlocksView(wholeView(context, activeBlocks, vk::Format::eR32Uint)) {}
+      activeBlocksView(wholeView(context, activeBlocks, vk::Format::eR32Uint)),
+      paddedTrianglesView(texelView(context, paddedTriangles, vk::Format::eR32G32B32A32Uint, 0,
+                                    std::max<vk::DeviceSize>(16, paddedTriangles.size() / 16 * 16))) {}
 
 RigAsset::RigAsset(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options)
     : RigAsset(context, rig, options, true) {}
@@ -282,6 +286,13 @@ void RigAsset::upload(const PlaybackRig& rig, std::span<const std::uint32_t> act
     uploader.write(b.records, 0, bytesOf(paddedRecords(rig)));
     if (!activeBlockList.empty()) uploader.write(b.activeBlocks, 0, std::as_bytes(activeBlockList));
     uploader.write(b.restFrame, 0, bytesOf(restFrameOf(rig, options_.format)));
+    if (!rig.triangles.empty()) {
+        std::vector<std::uint32_t> padded(4 * (rig.triangles.size() / 3), 0u);
+        for (std::size_t t = 0; t < rig.triangles.size() / 3; ++t) {
+            std::copy_n(rig.triangles.data() + 3 * t, 3, padded.data() + 4 * t);
+        }
+        uploader.write(b.paddedTriangles, 0, bytesOf(padded));
+    }
     uploader.flush();
 }
 

@@ -67,12 +67,14 @@ struct RigAsset::Buffers {
     DeviceBuffer records; // kDeviceRecordWords per dense vertex
     DeviceBuffer activeBlocks;
     DeviceBuffer restFrame;
+    DeviceBuffer paddedTriangles; // a, b, c, 0: one R32G32B32A32_UINT texel a triangle (the crowd's map gathers)
     // The gathers of the blend, normals and map steps, shared by every descriptor set that reads the asset.
     vk::raii::BufferView displacementsView;
     vk::raii::BufferView trianglesView;
     vk::raii::BufferView vertexTriangleOffsetsView;
     vk::raii::BufferView vertexTrianglesView;
     vk::raii::BufferView activeBlocksView;
+    vk::raii::BufferView paddedTrianglesView;
     std::vector<vk::raii::BufferView> recordViews; // one per chunk, R32G32B32A32_UINT
 };
 

@@ -110,6 +110,10 @@ class Crowd {
     /// GPU milliseconds of a finished frame submitted by submit() (timestamps around all its dispatches).
     /// @throws VulkanError when the results are not available.
     double gpuMilliseconds(const PlayerFrame& frame) const;
+    /// GPU milliseconds of each step of a finished frame (PlayerStepTimes::normals is the normals alone: a crowd
+    /// has no corner step).
+    /// @throws VulkanError when the results are not available.
+    PlayerStepTimes stepMilliseconds(const PlayerFrame& frame) const;
     /// Positions and normals of one instance in a finished frame, unpacked to 3 floats each (a slow download of the
     /// engine-owned output).
     /// @throws InvalidInput for caller-provided outputs or an instance out of range; VulkanError.
@@ -148,6 +152,7 @@ class Crowd {
                      const char* what);
     void packCurves();
     void syncSlot(std::uint32_t slot);
+    void updateGroupSets(Group& group) const;
     void updateSlotSets(std::uint32_t slot);
     void recordFrame(vk::CommandBuffer cmd, std::uint32_t slot) const;
     void copyRestFrames(vk::Buffer buffer, vk::DeviceSize offset) const;
@@ -156,6 +161,8 @@ class Crowd {
     const Context* context_;
     CrowdOptions options_;
     std::vector<Instance> instances_;
+    struct Pipelines;
+    std::unique_ptr<Pipelines> pipelines_; // before the groups and slots: their descriptor sets come from its pools
     std::vector<std::unique_ptr<Group>> groups_;
     vk::DeviceSize outputBytes_ = 0;
     // Every instance's curves packed for the device (rebuilt when one changes; slots copy them at their next frame).
@@ -165,8 +172,6 @@ class Crowd {
     std::uint64_t curvesVersion_ = 1;
     bool curvesDirty_ = false;
 
-    struct Pipelines;
-    std::unique_ptr<Pipelines> pipelines_;
     FrameRing ring_;
     std::vector<std::unique_ptr<Slot>> slots_;
     std::vector<PlayerOutput> callerOutputs_;

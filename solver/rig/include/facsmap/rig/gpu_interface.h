@@ -160,15 +160,33 @@
     FACSMAP_GLSL_UINT listOffset;                                                                                      \
     FACSMAP_GLSL_UINT blockCount;
 
+// ---- crowd_weights.comp: the shape weights of each instance, once (bindings 0-5 as player_blend.comp's) ----------
+#define FACSMAP_CROWD_WEIGHTS_OUTPUT 6 // storage buffer: the non-zero shape weights of each instance of the group
+// Words an instance: the count n, then n pairs (shape index, weight as float bits).
+#define FACSMAP_CROWD_ACTIVE_WORDS(shapeCount) (1u + 2u * (shapeCount))
+#define FACSMAP_CROWD_WEIGHTS_STORAGE_BUFFERS 7
+#define FACSMAP_CROWD_WEIGHTS_LOCAL_SIZE 32 // one small workgroup an instance: its barriers are cheap on lavapipe
+// Push: FACSMAP_BLEND_PUSH_MEMBERS (vertices unused).
+
+// ---- crowd_blend.comp: the template blend of each instance, by the weights above (no barriers) --------------------
+#define FACSMAP_CROWD_BLEND_REST 0
+#define FACSMAP_CROWD_BLEND_FRAME 1
+#define FACSMAP_CROWD_BLEND_STORAGE_BUFFERS 2
+#define FACSMAP_CROWD_BLEND_DISPLACEMENTS 2 // uniform texel buffers from here on (R32_SFLOAT)
+#define FACSMAP_CROWD_BLEND_SHAPE_WEIGHTS 3 // R32_UINT: crowd_weights.comp's output
+#define FACSMAP_CROWD_BLEND_TEXEL_BUFFERS 2
+// Push: FACSMAP_BLEND_PUSH_MEMBERS (auCount and firstInstance unused).
+
 // ---- crowd_map_*.comp: player_map.glsl with FACSMAP_CROWD_MAP defined (facsmap/playback/crowd.hpp) ---------------
 // No triangle corners (they would cost 80 bytes a triangle per instance): the map gathers the three corners from the
 // group's template frames by the rig's triangles. Bindings 0, 1 and 3 as the Player's map.
 #define FACSMAP_CROWD_MAP_FRAME                                                                                        \
     2 // uniform texel buffer (R32G32B32A32_SFLOAT): the group's frames, instance after instance
-#define FACSMAP_CROWD_MAP_TRIANGLES 4 // uniform texel buffer (R32_UINT)
+#define FACSMAP_CROWD_MAP_TRIANGLES 4 // uniform texel buffer (R32G32B32A32_UINT): a, b, c, 0 a triangle
 #define FACSMAP_CROWD_MAP_TEXEL_BUFFERS 4
 // The map's members, then: templateVertices (frame entries an instance), firstInstance (the group's instance of
-// workgroup z = 0, whose output starts the bound range), outputStride (vertices from one instance's output to the next).
+// workgroup z = 0, whose output starts the bound range), outputStride (vertices from one instance's output to the
+// next).
 #define FACSMAP_CROWD_MAP_PUSH_MEMBERS                                                                                 \
     FACSMAP_MAP_PUSH_MEMBERS                                                                                           \
     FACSMAP_GLSL_UINT templateVertices;                                                                                \
