@@ -4,6 +4,8 @@
 #include <face_frag.h>
 #include <face_vert.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
@@ -241,7 +243,7 @@ void HostRenderer::createRenderPass() {
 }
 
 void HostRenderer::createPipeline(std::uint32_t stride) {
-    VkPushConstantRange push{VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof push_};
+    VkPushConstantRange push{VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof(std::array<float, 8>)};
     VkPipelineLayoutCreateInfo layoutInfo{};
     layoutInfo.sType = VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO;
     layoutInfo.pushConstantRangeCount = 1;
@@ -406,11 +408,20 @@ void HostRenderer::createMesh(VkDeviceSize vertexBytes, const MeshView& view) {
     indices_ = makeBuffer(view.indices.size() * sizeof(std::uint32_t), VK_BUFFER_USAGE_INDEX_BUFFER_BIT,
                           VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
     std::memcpy(indices_.mapped, view.indices.data(), view.indices.size() * sizeof(std::uint32_t));
-    const float scale = 1.0f / (1.2f * view.halfExtent); // room for the turn and the expressions
-    push_ = {view.centre[0], view.centre[1],
-             view.centre[2], 0.0f,
-             scale,          float(options_.height) / float(options_.width),
-             0.0f,           0.0f};
+    faceOffsets_ = view.faceOffsets.empty() ? std::vector<VkDeviceSize>{0} : view.faceOffsets;
+    // Faces on a grid of cells in clip space, each framed as one face alone would be in the whole image.
+    const auto faces = static_cast<std::uint32_t>(faceOffsets_.size());
+    const auto columns = static_cast<std::uint32_t>(std::ceil(std::sqrt(double(faces))));
+    const std::uint32_t rows = (faces + columns - 1) / columns;
+    const std::uint32_t cells = std::max(columns, rows);
+    const float scale = 1.0f / (1.2f * view.halfExtent * float(cells)); // room for the turn and the expressions
+    push_.clear();
+    for (std::uint32_t f = 0; f < faces; ++f) {
+        const float x = cells > 1 ? -1.0f + (2.0f * float(f % columns) + 1.0f) / float(cells) : 0.0f;
+        const float y = cells > 1 ? -1.0f + (2.0f * float(f / columns) + 1.0f) / float(cells) : 0.0f;
+        push_.push_back({view.centre[0], view.centre[1], view.centre[2], 0.0f, scale,
+                         float(options_.height) / float(options_.width), x, y});
+    }
 
     slots_.resize(options_.slots);
     const VkDeviceSize imageBytes = VkDeviceSize{options_.width} * options_.height * 4;
@@ -480,11 +491,12 @@ void HostRenderer::drawAndSubmit(std::uint32_t slot) {
     // facsmap's record() ended with its barrier: compute writes -> vertex attribute reads.
     vkCmdBeginRenderPass(s.cmd, &pass, VK_SUBPASS_CONTENTS_INLINE);
     vkCmdBindPipeline(s.cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_);
-    vkCmdPushConstants(s.cmd, layout_, VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof push_, push_.data());
-    const VkDeviceSize offset = 0;
-    vkCmdBindVertexBuffers(s.cmd, 0, 1, &s.vertices.buffer, &offset);
     vkCmdBindIndexBuffer(s.cmd, indices_.buffer, 0, VK_INDEX_TYPE_UINT32);
-    vkCmdDrawIndexed(s.cmd, indexCount_, 1, 0, 0, 0);
+    for (std::size_t f = 0; f < faceOffsets_.size(); ++f) {
+        vkCmdPushConstants(s.cmd, layout_, VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof push_[f], push_[f].data());
+        vkCmdBindVertexBuffers(s.cmd, 0, 1, &s.vertices.buffer, &faceOffsets_[f]);
+        vkCmdDrawIndexed(s.cmd, indexCount_, 1, 0, 0, 0);
+    }
     vkCmdEndRenderPass(s.cmd);
 
     // Readbacks for the PNG and for the check against facsmap's CPU reference. facsmap's barrier covered vertex

@@ -31,6 +31,9 @@ struct MeshView {
     std::array<float, 3> centre{};
     float halfExtent = 1.0f;
     std::uint32_t vertexStride = 16; ///< 16: position + A2B10G10R10 normal; 24: position + float normal
+    /// Where each face's vertices start in a slot's vertex buffer (a crowd's outputOffset); empty: one face at 0.
+    /// Several faces are drawn side by side on a grid, one draw each.
+    std::vector<VkDeviceSize> faceOffsets;
 };
 
 class HostRenderer {
@@ -119,7 +122,8 @@ class HostRenderer {
     Buffer indices_;
     std::uint32_t indexCount_ = 0;
     VkDeviceSize vertexBytes_ = 0;
-    std::array<float, 8> push_{}; // centre (vec4), scale (vec4)
+    std::vector<std::array<float, 8>> push_; // per face: centre (vec4), scale (vec4: scale, aspect, offset x, y)
+    std::vector<VkDeviceSize> faceOffsets_;
     std::vector<Slot> slots_;
     std::atomic<int> validationMessages_{0};
     std::string lastMessage_;

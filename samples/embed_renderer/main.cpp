@@ -1,11 +1,12 @@
-// embed_renderer [RIG] --out DIR [--frames N] [--size PIXELS] [--recipe NAME] [--live] [--no-validation]
+// embed_renderer [RIG] --out DIR [--frames N] [--size PIXELS] [--recipe NAME] [--live] [--crowd N] [--no-validation]
 // A host renderer playing a facsmap rig in its own frame (README "Embedding"). Per frame: the host waits for the
 // slot's fence and begins its command buffer, facsmap records the frame's dispatches into it (Player::record), the
 // host records its draw and submits once; the frame is read back, written as DIR/frame_NNN.png and checked against
 // facsmap's CPU reference of the same frame. Exits 1 when a frame is off, when facsmap submitted anything in the frame
 // loop (counted through the loader the host hands it), or on any validation / synchronization validation message.
 // Without RIG it plays a built-in synthetic rig; --live drives it by a tracker's blendshape weights instead of the
-// recipe (Player::setWeights, by the source's shape names).
+// recipe (Player::setWeights, by the source's shape names). --crowd N plays N faces of one shared rig asset as one
+// facsmap::Crowd (each at its own phase, drawn side by side from one vertex buffer) instead of a Player.
 
 #include "counting_loader.hpp"
 #include "demo_rig.hpp"
@@ -14,7 +15,9 @@
 #include <facsmap/animation/recipe.hpp>
 #include <facsmap/gpu/context.hpp>
 #include <facsmap/imaging/image_io.hpp>
+#include <facsmap/playback/crowd.hpp>
 #include <facsmap/playback/player.hpp>
+#include <facsmap/playback/rig_asset.hpp>
 #include <facsmap/rig/frame_reference.hpp>
 #include <facsmap/rig/playback_rig.hpp>
 #include <facsmap/rig/rig_file.hpp>
@@ -38,6 +41,7 @@ struct Args {
     std::uint32_t size = 256;
     std::string recipe = "happiness";
     bool live = false;
+    int crowd = 0; ///< > 0: a Crowd of this many faces instead of a Player
     bool validation = true;
 };
 
@@ -61,6 +65,8 @@ Args parse(int argc, char** argv) {
             args.recipe = value();
         } else if (a == "--live") {
             args.live = true;
+        } else if (a == "--crowd") {
+            args.crowd = std::stoi(value());
         } else if (a == "--no-validation") {
             args.validation = false;
         } else if (!a.empty() && a[0] != '-' && args.rig.empty()) {
@@ -68,11 +74,13 @@ Args parse(int argc, char** argv) {
         } else {
             throw std::runtime_error("unknown argument '" + a +
                                      "'; usage: embed_renderer [RIG] --out DIR [--frames N] [--size PIXELS] "
-                                     "[--recipe NAME] [--live] [--no-validation]");
+                                     "[--recipe NAME] [--live] [--crowd N] [--no-validation]");
         }
     }
-    if (args.out.empty() || args.frames < 1 || args.size < 16 || args.size > 4096) {
-        throw std::runtime_error("usage: embed_renderer [RIG] --out DIR [--frames N >= 1] [--size 16..4096]");
+    if (args.out.empty() || args.frames < 1 || args.size < 16 || args.size > 4096 || args.crowd < 0 ||
+        args.crowd > 256) {
+        throw std::runtime_error(
+            "usage: embed_renderer [RIG] --out DIR [--frames N >= 1] [--size 16..4096] [--crowd 1..256]");
     }
     return args;
 }
@@ -147,12 +155,22 @@ int run(const Args& args) {
     }
     const facsmap::Context context(adopted);
 
-    facsmap::PlayerOptions playerOptions;
-    playerOptions.framesInFlight = hostOptions.slots;
-    playerOptions.format = host.packedNormals() ? facsmap::PlayerVertexFormat::PositionNormalPacked
-                                                : facsmap::PlayerVertexFormat::PositionNormalFloat;
-    facsmap::Player player(context, playback, playerOptions);
-    const std::uint32_t stride = facsmap::vertexStride(playerOptions.format);
+    const facsmap::PlayerVertexFormat format = host.packedNormals() ? facsmap::PlayerVertexFormat::PositionNormalPacked
+                                                                    : facsmap::PlayerVertexFormat::PositionNormalFloat;
+    const std::uint32_t stride = facsmap::vertexStride(format);
+    // A Player, or a Crowd of args.crowd faces sharing one rig asset (uploaded once).
+    std::optional<facsmap::Player> player;
+    std::optional<facsmap::Crowd> crowd;
+    const auto faces = static_cast<std::uint32_t>(std::max(args.crowd, 1));
+    if (args.crowd > 0) {
+        const auto asset = facsmap::RigAsset::create(context, playback, {.format = format});
+        const std::vector<std::shared_ptr<const facsmap::RigAsset>> instances(faces, asset);
+        crowd.emplace(instances, facsmap::CrowdOptions{
+                                     .framesInFlight = hostOptions.slots, .format = format, .engineOutputs = false});
+    } else {
+        player.emplace(context, playback,
+                       facsmap::PlayerOptions{.framesInFlight = hostOptions.slots, .format = format});
+    }
 
     // The host's vertex buffers, the target's triangles, a view of its bounds.
     embed::MeshView view;
@@ -165,17 +183,31 @@ int run(const Args& args) {
     const Eigen::RowVector3d centre = 0.5 * (lo + hi);
     view.centre = {float(centre.x()), float(centre.y()), float(centre.z())};
     view.halfExtent = float(0.5 * (hi - lo).maxCoeff());
-    host.createMesh(VkDeviceSize{stride} * player.denseVertices(), view);
+    std::vector<VkDeviceSize> faceOffsets(1, 0);
+    if (crowd) {
+        faceOffsets.clear();
+        for (std::uint32_t k = 0; k < faces; ++k) {
+            faceOffsets.push_back(crowd->outputOffset(k));
+        }
+        view.faceOffsets = faceOffsets;
+    }
+    host.createMesh(crowd ? crowd->outputBytes() : VkDeviceSize{stride} * playback.denseVertices, view);
     std::vector<facsmap::PlayerOutput> outputs;
     for (std::uint32_t s = 0; s < hostOptions.slots; ++s) {
         outputs.push_back({host.vertexBuffer(s), 0, host.vertexBytes()});
     }
-    player.setOutputs(outputs);
+    if (crowd) {
+        crowd->setOutputs(outputs);
+    } else {
+        player->setOutputs(outputs);
+    }
 
     const facsmap::Recipe recipe = facsmap::loadRecipe(args.recipe);
     std::optional<facsmap::PlaybackCurves> curves;
     if (!args.live) {
-        player.setRecipe(recipe);
+        for (std::uint32_t k = 0; k < faces; ++k) {
+            crowd ? crowd->setRecipe(k, recipe) : player->setRecipe(recipe);
+        }
         curves = facsmap::sortCurvesByAu(facsmap::packRecipe(recipe, playback.auNames), playback.auCount());
     }
     const int initialisationSubmits = embed::countedSubmits();
@@ -183,17 +215,21 @@ int run(const Args& args) {
     fs::create_directories(args.out);
     const double diagonal = (hi - lo).norm();
     FrameCheck worst;
-    std::vector<std::optional<std::pair<int, std::vector<float>>>> inFlight(hostOptions.slots); // frame, shape weights
+    // Per slot: the frame in flight and each face's shape weights.
+    std::vector<std::optional<std::pair<int, std::vector<std::vector<float>>>>> inFlight(hostOptions.slots);
     const auto collect = [&](std::uint32_t slot) {
         if (!inFlight[slot]) {
             return;
         }
         host.waitSlot(slot);
-        const auto& [frame, shapeWeights] = *inFlight[slot];
-        const facsmap::DenseFrame reference = facsmap::referenceFrame(playback, shapeWeights);
-        const FrameCheck c = compare(host.vertexReadback(slot), stride, reference);
-        worst.position = std::max(worst.position, c.position);
-        worst.normal = std::max(worst.normal, c.normal);
+        const auto& [frame, faceWeights] = *inFlight[slot];
+        const std::span<const std::byte> vertices = host.vertexReadback(slot);
+        for (std::uint32_t k = 0; k < faces; ++k) {
+            const facsmap::DenseFrame reference = facsmap::referenceFrame(playback, faceWeights[k]);
+            const FrameCheck c = compare(vertices.subspan(faceOffsets[k]), stride, reference);
+            worst.position = std::max(worst.position, c.position);
+            worst.normal = std::max(worst.normal, c.normal);
+        }
         char name[32];
         std::snprintf(name, sizeof name, "frame_%03d.png", frame);
         facsmap::writePng(fs::path(args.out) / name,
@@ -203,25 +239,42 @@ int run(const Args& args) {
     for (int k = 0; k < args.frames; ++k) {
         const std::uint32_t slot = static_cast<std::uint32_t>(k) % hostOptions.slots;
         collect(slot);
-        const double phase = args.frames > 1 ? double(k) / (args.frames - 1) : 0.0;
-        const float t = static_cast<float>(phase * recipe.duration());
-        std::vector<float> shapeWeights;
-        if (args.live) {
-            const std::vector<facsmap::NamedWeight> weights = trackerWeights(playback, phase);
-            player.setWeights(weights); // no wait: kept until this slot is recorded
-            shapeWeights.assign(playback.shapeCount, 0.0f);
-            for (const facsmap::NamedWeight& w : weights) {
-                const auto j = std::find(playback.shapeNames.begin(), playback.shapeNames.end(), w.name);
-                shapeWeights[static_cast<std::size_t>(j - playback.shapeNames.begin())] = w.weight;
+        std::vector<std::vector<float>> faceWeights;
+        float firstTime = 0.0f; // the first face's (the Player's)
+        for (std::uint32_t f = 0; f < faces; ++f) {
+            // Each face of a crowd at its own phase of the clip.
+            double phase = args.frames > 1 ? double(k) / (args.frames - 1) : 0.0;
+            phase = std::fmod(phase + double(f) / faces, 1.0 + 1e-9);
+            const float t = static_cast<float>(phase * recipe.duration());
+            if (f == 0) {
+                firstTime = t;
             }
-            shapeWeights = facsmap::clampedWeights(shapeWeights);
-        } else {
-            shapeWeights = facsmap::shapeWeightsFromAus(playback, facsmap::auWeightsFromCurves(*curves, t));
+            std::vector<float> shapeWeights;
+            if (args.live) {
+                const std::vector<facsmap::NamedWeight> weights = trackerWeights(playback, phase);
+                crowd ? crowd->setWeights(f, weights) : player->setWeights(weights); // no wait
+                shapeWeights.assign(playback.shapeCount, 0.0f);
+                for (const facsmap::NamedWeight& w : weights) {
+                    const auto j = std::find(playback.shapeNames.begin(), playback.shapeNames.end(), w.name);
+                    shapeWeights[static_cast<std::size_t>(j - playback.shapeNames.begin())] = w.weight;
+                }
+                shapeWeights = facsmap::clampedWeights(shapeWeights);
+            } else {
+                if (crowd) {
+                    crowd->setTime(f, t);
+                }
+                shapeWeights = facsmap::shapeWeightsFromAus(playback, facsmap::auWeightsFromCurves(*curves, t));
+            }
+            faceWeights.push_back(std::move(shapeWeights));
         }
         const VkCommandBuffer cmd = host.beginFrame(slot);
-        (void)player.record(cmd, slot, t);
+        if (crowd) {
+            (void)crowd->record(cmd, slot);
+        } else {
+            (void)player->record(cmd, slot, firstTime);
+        }
         host.drawAndSubmit(slot);
-        inFlight[slot] = std::make_pair(k, std::move(shapeWeights));
+        inFlight[slot] = std::make_pair(k, std::move(faceWeights));
     }
     for (std::uint32_t s = 0; s < hostOptions.slots; ++s) {
         collect(s);
@@ -231,8 +284,10 @@ int run(const Args& args) {
     // The player tests' tolerances: positions to 1e-5 of the face, normals to one 10-bit step (or float rounding).
     const double positionTolerance = 1e-5 * diagonal;
     const double normalTolerance = stride == 16 ? 1.5 / 511.0 + 1e-6 : 1e-5;
-    std::printf("embed_renderer: %d frames of a %u-vertex rig (%s) on %s, drawn by the host, %s\n", args.frames,
-                player.denseVertices(), args.rig.empty() ? "built-in" : args.rig.c_str(), host.deviceName().c_str(),
+    std::printf("embed_renderer: %d frames of %u face%s of a %u-vertex rig (%s) on %s, %s, drawn by the host, %s\n",
+                args.frames, faces, faces > 1 ? "s" : "", playback.denseVertices,
+                args.rig.empty() ? "built-in" : args.rig.c_str(), host.deviceName().c_str(),
+                crowd ? "one facsmap::Crowd" : "a facsmap::Player",
                 args.live ? "driven by tracker weights (setWeights)" : ("playing " + recipe.name).c_str());
     std::printf("  facsmap queue submits: %d while initialising, %d in the frame loop; host submits: %d\n",
                 initialisationSubmits, loopSubmits, host.hostSubmits());

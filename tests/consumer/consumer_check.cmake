@@ -22,16 +22,20 @@ run(${CMAKE_COMMAND} -S "${SOURCE}" -B "${WORK}/build" -G "${GENERATOR}" -DCMAKE
 run(${CMAKE_COMMAND} --build "${WORK}/build" --parallel 2)
 run("${WORK}/build/consumer" "${WORK}")
 
-# The sample host: built against the same moved prefix, run on its built-in rig by a recipe and by tracker weights.
+# The sample host: built against the same moved prefix, run on its built-in rig by a recipe and by tracker weights, and
+# as a crowd of 9 faces (one facsmap::Crowd) by a recipe and by tracker weights.
 # It exits non-zero when a frame differs from facsmap's CPU reference, when facsmap submitted anything in its frame
 # loop, or on any validation or synchronization validation message.
 run(${CMAKE_COMMAND} -S "${EMBED_SOURCE}" -B "${WORK}/embed-build" -G "${GENERATOR}" -DCMAKE_BUILD_TYPE=Release
     "-DCMAKE_PREFIX_PATH=${WORK}/moved/prefix")
 run(${CMAKE_COMMAND} --build "${WORK}/embed-build" --parallel 2)
-foreach(mode recipe live)
+foreach(mode recipe live crowd crowd-live)
   set(extra "")
-  if(mode STREQUAL "live")
-    set(extra --live)
+  if(mode MATCHES "live")
+    list(APPEND extra --live)
+  endif()
+  if(mode MATCHES "crowd")
+    list(APPEND extra --crowd 9)
   endif()
   run("${WORK}/embed-build/embed_renderer" --out "${WORK}/embed/${mode}" --frames 12 ${extra})
   file(GLOB frames "${WORK}/embed/${mode}/frame_*.png")

@@ -5,7 +5,7 @@ layout(location = 0) in vec3 position;
 layout(location = 1) in vec4 normal;
 layout(push_constant) uniform Push {
     vec4 centre; // xyz: centre of the target's bounds
-    vec4 scale;  // x: 1 / half the largest extent (with a margin), y: height / width
+    vec4 scale;  // x: 1 / half the largest extent (with a margin), y: height / width, zw: the face's place (clip)
 } pc;
 layout(location = 0) out vec3 viewNormal;
 
@@ -16,6 +16,6 @@ const mat3 view = mat3(cy, sx * sy, -cx * sy, 0.0, cx, sx, sy, -sx * cy, cx * cy
 void main() {
     const vec3 p = view * (position - pc.centre.xyz) * pc.scale.x;
     // Vulkan's clip space has y down and depth in [0, 1]: nearer (larger z) is smaller depth.
-    gl_Position = vec4(p.x * pc.scale.y, -p.y, 0.5 - 0.45 * p.z, 1.0);
+    gl_Position = vec4(p.x * pc.scale.y + pc.scale.z, -p.y + pc.scale.w, 0.5 - 0.45 * p.z, 1.0);
     viewNormal = view * normal.xyz;
 }
