@@ -213,6 +213,35 @@ TEST_F(CrowdTest, HostRecordedFramesAndHostOutputsEqualSubmittedOnes) {
     EXPECT_THROW((void)bare.submit(), InvalidInput);
     EXPECT_THROW((void)bare.output(0), InvalidInput);
     EXPECT_LT(bare.deviceBytes() + 2 * crowd.outputBytes(), crowd.deviceBytes() + 1);
+
+    // The same for a Player: no engine outputs allocated, frames refused until the host's buffers come, then the
+    // same frame as an engine-output player's.
+    PlayerOptions engine, bring;
+    bring.engineOutputs = false;
+    const vk::DeviceSize before = ctx().allocatedBytes();
+    Player withOutputs(a, engine);
+    const vk::DeviceSize engineBytes = ctx().allocatedBytes() - before;
+    Player withoutOutputs(a, bring);
+    const vk::DeviceSize playerFrame = vk::DeviceSize{vertexStride(engine.format)} * a->denseVertices();
+    EXPECT_LE(ctx().allocatedBytes() - before - engineBytes + 2 * playerFrame, engineBytes);
+    EXPECT_THROW((void)withoutOutputs.submit(0.5), InvalidInput);
+    EXPECT_THROW((void)withoutOutputs.output(0), InvalidInput);
+    std::vector<std::unique_ptr<DeviceBuffer>> playerBuffers;
+    std::vector<PlayerOutput> playerOutputs;
+    for (int s = 0; s < 2; ++s) {
+        playerBuffers.push_back(std::make_unique<DeviceBuffer>(ctx(), playerFrame));
+        playerOutputs.push_back(PlayerOutput{playerBuffers.back()->handle(), 0, playerFrame});
+    }
+    withoutOutputs.setOutputs(playerOutputs);
+    withOutputs.setRecipe(builtinRecipe("anger"));
+    withoutOutputs.setRecipe(builtinRecipe("anger"));
+    const PlayerFrame want = withOutputs.submit(0.8), got = withoutOutputs.submit(0.8);
+    withOutputs.wait(want);
+    withoutOutputs.wait(got);
+    std::vector<std::byte> wantBytes(playerFrame), gotBytes(playerFrame);
+    withOutputs.output(want.slot).read(0, wantBytes);
+    playerBuffers[got.slot]->read(0, gotBytes);
+    EXPECT_EQ(gotBytes, wantBytes);
 }
 
 // What the batch costs as it grows: dispatches and allocations fixed, each further instance of one rig its outputs,

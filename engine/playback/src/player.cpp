@@ -56,15 +56,17 @@ RigAssetOptions assetOptions(const PlayerOptions& options) {
 // What a frame slot owns besides the FrameRing's command buffer and fence.
 struct Player::Slot {
     Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize cornerBytes, vk::DeviceSize outputBytes,
-         bool readback)
+         bool engineOutput, bool readback)
         : params(context, FACSMAP_BLEND_PARAMS_WORDS * sizeof(float), MemoryPlacement::HostStaging),
           frame(context, frameBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
           frameView(texelView(context, frame, vk::Format::eR32G32B32A32Sfloat, 0, frameBytes)),
           corners(context, cornerBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
-          cornersView(texelView(context, corners, vk::Format::eR32G32B32A32Sfloat, 0, cornerBytes)),
-          // The output doubles as a vertex buffer so the offscreen renderer draws it without a copy.
-          output(context, outputBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eVertexBuffer),
-          timer(context, 4) {
+          cornersView(texelView(context, corners, vk::Format::eR32G32B32A32Sfloat, 0, cornerBytes)), timer(context, 4) {
+        if (engineOutput) {
+            // The output doubles as a vertex buffer so the offscreen renderer draws it without a copy.
+            output = std::make_unique<DeviceBuffer>(context, outputBytes, MemoryPlacement::DeviceLocal,
+                                                    vk::BufferUsageFlagBits::eVertexBuffer);
+        }
         if (readback) {
             readbackBuffer = std::make_unique<DeviceBuffer>(context, outputBytes, MemoryPlacement::HostStaging);
         }
@@ -79,7 +81,7 @@ struct Player::Slot {
     vk::raii::BufferView frameView; // the frame as R32G32B32A32_SFLOAT texels (the normals' and corners' gathers)
     DeviceBuffer corners;           // kCornerBytes per binding triangle (player_corners.comp)
     vk::raii::BufferView cornersView;
-    DeviceBuffer output;
+    std::unique_ptr<DeviceBuffer> output; // none when the options say the host brings its own
     std::unique_ptr<DeviceBuffer> readbackBuffer;
     GpuTimer timer; // interval 0: the whole frame; 1, 2, 3: blend, normals, map
     vk::raii::DescriptorSet blendSet{nullptr};
@@ -117,11 +119,22 @@ Player::Player(std::shared_ptr<const RigAsset> asset, const PlayerOptions& optio
       ring_(*context_, options.framesInFlight, "the player") {
     curves_.offsets.assign(std::size_t{asset_->auCount()} + 1, 0); // no curves: every AU at 0 until a recipe is set
     createSlots();
-    for (std::uint32_t s = 0; s < ring_.size(); ++s) {
-        copyRestFrameInto(slots_[s]->output.handle(), 0);
-    }
     updateDescriptorSets();
-    recordAll();
+    if (options_.engineOutputs) {
+        for (std::uint32_t s = 0; s < ring_.size(); ++s) {
+            copyRestFrameInto(slots_[s]->output->handle(), 0);
+        }
+        recordAll();
+    } // else recorded by setOutputs, once the frames have somewhere to go
+}
+
+bool Player::hasOutputs() const { return options_.engineOutputs || !callerOutputs_.empty(); }
+
+void Player::checkOutputs(const char* what) const {
+    if (!hasOutputs()) {
+        throw InvalidInput(std::string("Player::") + what +
+                           ": no outputs (made without engine outputs and no setOutputs yet)");
+    }
 }
 
 void Player::createSlots() {
@@ -131,7 +144,7 @@ void Player::createSlots() {
         for (std::uint32_t s = 0; s < ring_.size(); ++s) {
             auto slot = std::make_unique<Slot>(context, kFrameBytesPerVertex * templateVertices(),
                                                atLeastWord(kCornerBytes * asset_->triangleCount()), outputBytes,
-                                               options_.readback);
+                                               options_.engineOutputs, options_.readback);
             slot->blendSet = blend_.allocateSet();
             slot->normalsSet = normals_.allocateSet();
             slot->cornersSet = corners_.allocateSet();
@@ -156,7 +169,7 @@ Player::~Player() {
 
 BufferRange Player::outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const {
     if (callerOutputs_.empty()) {
-        return slots_[slot]->output.range(offset, bytes);
+        return slots_[slot]->output->range(offset, bytes);
     }
     return BufferRange{callerOutputs_[slot].buffer, callerOutputs_[slot].offset + offset, bytes};
 }
@@ -203,7 +216,7 @@ void Player::updateSlotSets(std::uint32_t s) {
     const vk::BufferView cornerViews[FACSMAP_CORNERS_TEXEL_BUFFERS] = {*slot.frameView};
     corners_.updateTexelBuffers(*slot.cornersSet, cornerViews);
 
-    for (std::size_t c = 0; c < asset_->chunks().size(); ++c) {
+    for (std::size_t c = 0; c < asset_->chunks().size() && hasOutputs(); ++c) {
         const RigAsset::Chunk& chunk = asset_->chunks()[c];
         BufferRange map[FACSMAP_MAP_STORAGE_BUFFERS];
         map[FACSMAP_MAP_OUTPUT] =
@@ -229,6 +242,7 @@ PlayerFrame Player::record(vk::CommandBuffer cmd, std::uint32_t slot, double t) 
         throw InvalidInput("Player::record: slot " + std::to_string(slot) + " of " + std::to_string(slots_.size()));
     }
     context_->throwIfLost("recording a frame of the player");
+    checkOutputs("record");
     writeSlotParams(slot, t); // visible to the device at the host's submit
     recordFrame(cmd, slot);
     translateVkErrors("recording a player frame", [&] {
@@ -419,6 +433,7 @@ PlayerFrame Player::submit(double t, vk::Semaphore signal) {
 }
 
 PlayerFrame Player::submit(double t, const SubmitSync& sync) {
+    checkOutputs("submit");
     const std::uint32_t index = ring_.acquire();
     writeSlotParams(index, t);
     ring_.submit(index, sync);
@@ -452,17 +467,22 @@ void Player::download(const PlayerFrame& frame, std::vector<float>& positions, s
     if (slot.readbackBuffer) {
         bytes = frameBytes(frame);
     } else {
-        if (!callerOutputs_.empty()) {
+        if (!callerOutputs_.empty() || !slot.output) {
             throw InvalidInput("Player::download: outputs are the caller's and the player has no readback");
         }
-        copy.resize(slot.output.size());
-        slot.output.read(0, copy);
+        copy.resize(slot.output->size());
+        slot.output->read(0, copy);
         bytes = copy;
     }
     unpackVertices(bytes.first(std::size_t{stride} * denseVertices()), options_.format, positions, normals);
 }
 
-const DeviceBuffer& Player::output(std::uint32_t slot) const { return slots_.at(slot)->output; }
+const DeviceBuffer& Player::output(std::uint32_t slot) const {
+    if (!slots_.at(slot)->output) {
+        throw InvalidInput("Player::output: the player was made without engine outputs");
+    }
+    return *slots_[slot]->output;
+}
 
 double Player::bytesPerFrame() const {
     const double n = templateVertices();

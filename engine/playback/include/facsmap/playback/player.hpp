@@ -61,6 +61,9 @@ struct PlayerOptions {
     PlayerVertexFormat format = PlayerVertexFormat::PositionNormalPacked;
     /// Copy every frame into a host-visible buffer of its slot (frame()), e.g. to write files.
     bool readback = false;
+    /// Allocate an output per slot (a vertex buffer, output()); false: none, for a host that writes frames into its
+    /// own buffers: submit() and record() refuse until setOutputs gave them.
+    bool engineOutputs = true;
     std::uint32_t workgroupSize = 256;
     /// Largest binding, 0: the device's maxStorageBufferRange. Smaller values force chunking (tests).
     vk::DeviceSize maxBindingBytes = 0;
@@ -134,7 +137,7 @@ class Player {
 
     /// Starts the frame at time t (seconds on the recipe's clock) in the next slot: waits for that slot's previous
     /// frame, writes t, submits. `signal`, if given, is signalled when the frame is done (for a host renderer).
-    /// @throws VulkanError on a failed submit.
+    /// @throws InvalidInput with no outputs (engineOutputs false, no setOutputs); VulkanError on a failed submit.
     PlayerFrame submit(double t, vk::Semaphore signal = {});
     /// The same, waiting for and signalling the host's binary or timeline semaphores (SubmitSync,
     /// facsmap/gpu/frame_ring.hpp): e.g. wait for the host's draw of this slot's previous frame at value n, signal
@@ -153,7 +156,8 @@ class Player {
     /// queueFamily()) and acquire of the output buffer itself. Do not mix record() and submit() on one slot in
     /// flight. GPU times and frameBytes() of the returned frame work as for submit() once the host's submission
     /// finished.
-    /// @throws InvalidInput on a slot out of range; DeviceLost after a loss; VulkanError.
+    /// @throws InvalidInput on a slot out of range or no outputs (engineOutputs false, no setOutputs); DeviceLost
+    ///         after a loss; VulkanError.
     PlayerFrame record(vk::CommandBuffer cmd, std::uint32_t slot, double t);
     /// Blocks until the frame has finished on the device.
     /// @throws VulkanError on a failed wait (device lost).
@@ -176,6 +180,7 @@ class Player {
     void download(const PlayerFrame& frame, std::vector<float>& positions, std::vector<float>& normals) const;
 
     /// The engine-owned output of a slot (undefined while caller outputs are set).
+    /// @throws InvalidInput when the player was made without engine outputs.
     const DeviceBuffer& output(std::uint32_t slot) const;
 
     std::uint32_t denseVertices() const { return asset_->denseVertices(); }
@@ -228,6 +233,8 @@ class Player {
     void recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const;
     /// Writes the frame's time, what drives it and its weights into the parameter buffer of slot `slot`.
     void writeSlotParams(std::uint32_t slot, double t);
+    bool hasOutputs() const;
+    void checkOutputs(const char* what) const;
     void keepWeights(std::uint32_t mode, std::span<const float> weights, std::size_t expected, const char* what);
     void copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const;
     BufferRange outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const;
