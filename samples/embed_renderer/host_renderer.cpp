@@ -460,6 +460,33 @@ void HostRenderer::createMesh(VkDeviceSize vertexBytes, const MeshView& view) {
     }
 }
 
+VkCommandBuffer HostRenderer::beginSetup() {
+    if (setup_ == VK_NULL_HANDLE) {
+        VkCommandBufferAllocateInfo alloc{};
+        alloc.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
+        alloc.commandPool = pool_;
+        alloc.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+        alloc.commandBufferCount = 1;
+        check(vkAllocateCommandBuffers(device_, &alloc, &setup_), "vkAllocateCommandBuffers");
+    }
+    VkCommandBufferBeginInfo begin{};
+    begin.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
+    begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+    check(vkBeginCommandBuffer(setup_, &begin), "vkBeginCommandBuffer");
+    return setup_;
+}
+
+void HostRenderer::submitSetup() {
+    check(vkEndCommandBuffer(setup_), "vkEndCommandBuffer");
+    VkSubmitInfo submit{};
+    submit.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
+    submit.commandBufferCount = 1;
+    submit.pCommandBuffers = &setup_;
+    check(vkQueueSubmit(queue_, 1, &submit, VK_NULL_HANDLE), "vkQueueSubmit");
+    ++hostSubmits_;
+    check(vkQueueWaitIdle(queue_), "vkQueueWaitIdle");
+}
+
 VkCommandBuffer HostRenderer::beginFrame(std::uint32_t slot) {
     Slot& s = slots_.at(slot);
     waitSlot(slot);

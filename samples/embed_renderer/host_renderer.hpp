@@ -55,6 +55,11 @@ class HostRenderer {
     VkBuffer vertexBuffer(std::uint32_t slot) const { return slots_.at(slot).vertices.buffer; }
     VkDeviceSize vertexBytes() const { return vertexBytes_; }
 
+    /// A command buffer for the host's setup work (here: facsmap's uploads, recorded into it), begun.
+    VkCommandBuffer beginSetup();
+    /// Ends, submits and waits for the setup command buffer (one host submit).
+    void submitSetup();
+
     /// Waits for the slot's previous frame (its fence), then begins its command buffer with the host's own
     /// start-of-frame barrier: the previous frame's reads of the slot's vertex buffer (vertex input, copy) before
     /// anything writes it again.
@@ -119,6 +124,7 @@ class HostRenderer {
     VkRenderPass renderPass_ = VK_NULL_HANDLE;
     VkPipelineLayout layout_ = VK_NULL_HANDLE;
     VkPipeline pipeline_ = VK_NULL_HANDLE;
+    VkCommandBuffer setup_ = VK_NULL_HANDLE;
     Buffer indices_;
     std::uint32_t indexCount_ = 0;
     VkDeviceSize vertexBytes_ = 0;

@@ -2,8 +2,9 @@
 // A host renderer playing a facsmap rig in its own frame (README "Embedding"). Per frame: the host waits for the
 // slot's fence and begins its command buffer, facsmap records the frame's dispatches into it (Player::record), the
 // host records its draw and submits once; the frame is read back, written as DIR/frame_NNN.png and checked against
-// facsmap's CPU reference of the same frame. Exits 1 when a frame is off, when facsmap submitted anything in the frame
-// loop (counted through the loader the host hands it), or on any validation / synchronization validation message.
+// facsmap's CPU reference of the same frame. facsmap's uploads are recorded into the host's setup command buffer.
+// Exits 1 when a frame is off, when facsmap submitted anything at all (counted through the loader the host hands
+// it), or on any validation / synchronization validation message.
 // Without RIG it plays a built-in synthetic rig; --live drives it by a tracker's blendshape weights instead of the
 // recipe (Player::setWeights, by the source's shape names). --crowd N plays N faces of one shared rig asset as one
 // facsmap::Crowd (each at its own phase, drawn side by side from one vertex buffer) instead of a Player.
@@ -158,18 +159,23 @@ int run(const Args& args) {
     const facsmap::PlayerVertexFormat format = host.packedNormals() ? facsmap::PlayerVertexFormat::PositionNormalPacked
                                                                     : facsmap::PlayerVertexFormat::PositionNormalFloat;
     const std::uint32_t stride = facsmap::vertexStride(format);
-    // A Player, or a Crowd of args.crowd faces sharing one rig asset (uploaded once).
+    // A Player, or a Crowd of args.crowd faces sharing one rig asset (uploaded once). facsmap's uploads are
+    // recorded into the host's setup command buffer: facsmap submits nothing, not even while initialising.
+    const VkCommandBuffer setup = host.beginSetup();
+    facsmap::RecordedUploads uploads(context, setup); // kept until the setup submission finished
     std::optional<facsmap::Player> player;
     std::optional<facsmap::Crowd> crowd;
     const auto faces = static_cast<std::uint32_t>(std::max(args.crowd, 1));
     if (args.crowd > 0) {
-        const auto asset = facsmap::RigAsset::create(context, playback, {.format = format});
+        const auto asset = facsmap::RigAsset::create(context, playback, {.format = format, .uploads = &uploads});
         const std::vector<std::shared_ptr<const facsmap::RigAsset>> instances(faces, asset);
         crowd.emplace(instances, facsmap::CrowdOptions{
                                      .framesInFlight = hostOptions.slots, .format = format, .engineOutputs = false});
     } else {
-        player.emplace(context, playback,
-                       facsmap::PlayerOptions{.framesInFlight = hostOptions.slots, .format = format});
+        player.emplace(
+            context, playback,
+            facsmap::PlayerOptions{
+                .framesInFlight = hostOptions.slots, .format = format, .engineOutputs = false, .uploads = &uploads});
     }
 
     // The host's vertex buffers, the target's triangles, a view of its bounds.
@@ -197,10 +203,11 @@ int run(const Args& args) {
         outputs.push_back({host.vertexBuffer(s), 0, host.vertexBytes()});
     }
     if (crowd) {
-        crowd->setOutputs(outputs);
+        crowd->setOutputs(outputs, setup); // the rest frames, copied by the setup submission
     } else {
-        player->setOutputs(outputs);
+        player->setOutputs(outputs, setup);
     }
+    host.submitSetup();
 
     const facsmap::Recipe recipe = facsmap::loadRecipe(args.recipe);
     std::optional<facsmap::PlaybackCurves> curves;
@@ -297,8 +304,8 @@ int run(const Args& args) {
     std::printf("  validation%s messages: %d\n", args.validation ? " + synchronization validation" : " (off)",
                 host.validationMessages());
     std::printf("  wrote %s/frame_000.png .. frame_%03d.png\n", args.out.c_str(), args.frames - 1);
-    const bool ok = loopSubmits == 0 && worst.position <= positionTolerance && worst.normal <= normalTolerance &&
-                    host.validationMessages() == 0;
+    const bool ok = initialisationSubmits == 0 && loopSubmits == 0 && worst.position <= positionTolerance &&
+                    worst.normal <= normalTolerance && host.validationMessages() == 0;
     if (!ok) {
         std::fprintf(stderr, "embed_renderer: FAILED%s\n",
                      host.validationMessages() > 0 ? (": " + host.lastValidationMessage()).c_str() : "");

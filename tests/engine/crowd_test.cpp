@@ -244,6 +244,50 @@ TEST_F(CrowdTest, HostRecordedFramesAndHostOutputsEqualSubmittedOnes) {
     EXPECT_EQ(gotBytes, wantBytes);
 }
 
+// Uploads recorded into the host's command buffer (RecordedUploads): the asset's upload, a player's and a crowd's
+// rest frames; once the host submitted them, the frames equal those of objects that uploaded by themselves.
+TEST_F(CrowdTest, UploadsRecordedIntoTheHostsCommandBufferGiveTheSameFrames) {
+    const vk::raii::CommandPool pool(ctx().device(), vk::CommandPoolCreateInfo({}, ctx().queueFamily()));
+    vk::raii::CommandBuffers buffers(ctx().device(),
+                                     vk::CommandBufferAllocateInfo(*pool, vk::CommandBufferLevel::ePrimary, 1));
+    const vk::CommandBuffer cmd = *buffers[0];
+    cmd.begin(vk::CommandBufferBeginInfo(vk::CommandBufferUsageFlagBits::eOneTimeSubmit));
+    RecordedUploads uploads(ctx(), cmd);
+    const auto recorded = RigAsset::create(ctx(), rigA(), RigAssetOptions{.uploads = &uploads});
+    EXPECT_GT(uploads.stagingBytes(), 0u);
+    PlayerOptions playerOptions;
+    playerOptions.uploads = &uploads;
+    Player player(recorded, playerOptions);
+    const std::vector<std::shared_ptr<const RigAsset>> two = {recorded, recorded};
+    CrowdOptions crowdOptions;
+    crowdOptions.uploads = &uploads;
+    Crowd crowd(two, crowdOptions);
+    cmd.end();
+    const vk::raii::Fence fence(ctx().device(), vk::FenceCreateInfo());
+    ctx().queue().submit(vk::SubmitInfo({}, {}, cmd), *fence);
+    ASSERT_EQ(ctx().device().waitForFences(*fence, VK_TRUE, UINT64_MAX), vk::Result::eSuccess);
+
+    const auto own = RigAsset::create(ctx(), rigA());
+    EXPECT_EQ(recorded->deviceBytes(), own->deviceBytes());
+    const Drive drive{Drive::Recipe, "surprise", 0.6};
+    const Positions want = playerFrame(own, drive, PlayerVertexFormat::PositionNormalPacked);
+    apply(player, drive, *recorded);
+    const PlayerFrame f = player.submit(drive.time);
+    player.wait(f);
+    Positions got;
+    player.download(f, got.positions, got.normals);
+    EXPECT_EQ(got.positions, want.positions);
+    EXPECT_EQ(got.normals, want.normals);
+    // Still vertices of the crowd's outputs hold the rest frame the recorded copies wrote.
+    const PlayerFrame c = crowd.submit();
+    crowd.wait(c);
+    Positions rest;
+    crowd.download(c, 1, rest.positions, rest.normals);
+    const Positions atRest =
+        playerFrame(own, Drive{Drive::Recipe, "surprise", 0.0}, PlayerVertexFormat::PositionNormalPacked);
+    EXPECT_EQ(rest.positions, atRest.positions);
+}
+
 // What the batch costs as it grows: dispatches and allocations fixed, each further instance of one rig its outputs,
 // its parameters and its template frame.
 TEST_F(CrowdTest, DispatchesAndAllocationsDoNotGrowWithTheInstances) {

@@ -9,13 +9,6 @@
 namespace facsmap {
 namespace {
 
-// Copies end with their writes made visible to whatever the queue runs next (kernels, other copies).
-void transferToAllBarrier(vk::CommandBuffer cmd) {
-    memoryBarrier(cmd, vk::PipelineStageFlagBits::eTransfer, vk::AccessFlagBits::eTransferWrite,
-                  vk::PipelineStageFlagBits::eAllCommands,
-                  vk::AccessFlagBits::eMemoryRead | vk::AccessFlagBits::eMemoryWrite);
-}
-
 // A staging chunk takes at most an eighth of the host-visible heap: on a small heap the chunks get smaller (more
 // copies), not an allocation that cannot succeed.
 vk::DeviceSize stagingChunk(const Context& context, vk::DeviceSize stagingBytes) {
@@ -123,8 +116,22 @@ void DeviceBuffer::fill(uint32_t word) const {
     });
 }
 
+vk::DeviceSize RecordedUploads::stagingBytes() const {
+    vk::DeviceSize bytes = 0;
+    for (const auto& b : staging_) {
+        bytes += b->size();
+    }
+    return bytes;
+}
+
 StagingUploader::StagingUploader(const Context& context, vk::DeviceSize stagingBytes)
-    : context_(&context), staging_(context, stagingChunk(context, stagingBytes), MemoryPlacement::HostStaging) {}
+    : context_(&context), stagingBytes_(stagingChunk(context, stagingBytes)),
+      staging_(std::make_unique<DeviceBuffer>(context, stagingBytes_, MemoryPlacement::HostStaging)) {}
+
+StagingUploader::StagingUploader(RecordedUploads& recorded, vk::DeviceSize stagingBytes)
+    : StagingUploader(recorded.context(), stagingBytes) {
+    recorded_ = &recorded;
+}
 
 void StagingUploader::write(const DeviceBuffer& destination, vk::DeviceSize offset, std::span<const std::byte> bytes) {
     if (offset > destination.size() || bytes.size() > destination.size() - offset) {
@@ -134,11 +141,14 @@ void StagingUploader::write(const DeviceBuffer& destination, vk::DeviceSize offs
     }
     vk::DeviceSize done = 0;
     while (done < bytes.size()) {
-        if (used_ == staging_.size()) {
+        if (staging_ && used_ == staging_->size()) {
             flush();
         }
-        const vk::DeviceSize n = std::min<vk::DeviceSize>(bytes.size() - done, staging_.size() - used_);
-        std::memcpy(staging_.mapped() + used_, bytes.data() + done, n);
+        if (!staging_) { // handed to RecordedUploads by the last flush
+            staging_ = std::make_unique<DeviceBuffer>(*context_, stagingBytes_, MemoryPlacement::HostStaging);
+        }
+        const vk::DeviceSize n = std::min<vk::DeviceSize>(bytes.size() - done, staging_->size() - used_);
+        std::memcpy(staging_->mapped() + used_, bytes.data() + done, n);
         // Writes in destination order merge into one region: copies with thousands of regions are slow to
         // validate and to execute.
         Pending* last = pending_.empty() ? nullptr : &pending_.back();
@@ -154,26 +164,33 @@ void StagingUploader::write(const DeviceBuffer& destination, vk::DeviceSize offs
     }
 }
 
+void StagingUploader::recordCopies(vk::CommandBuffer cmd) const {
+    // Earlier submissions may still read the destinations in flight only if the caller broke the contract; the
+    // barrier orders this copy after all previous work on the queue anyway.
+    memoryBarrier(cmd, vk::PipelineStageFlagBits::eAllCommands, vk::AccessFlagBits::eMemoryWrite,
+                  vk::PipelineStageFlagBits::eTransfer, vk::AccessFlagBits::eTransferWrite);
+    std::vector<vk::BufferCopy> regions;
+    for (std::size_t i = 0; i < pending_.size(); ++i) {
+        regions.push_back(pending_[i].region);
+        if (i + 1 == pending_.size() || pending_[i + 1].destination != pending_[i].destination) {
+            cmd.copyBuffer(staging_->handle(), pending_[i].destination, regions);
+            regions.clear();
+        }
+    }
+    transferToAllBarrier(cmd);
+}
+
 void StagingUploader::flush() {
     if (pending_.empty()) {
         return;
     }
-    CommandRunner runner(*context_);
-    runner.run([&](vk::CommandBuffer cmd) {
-        // Earlier submissions may still read the destinations in flight only if the caller broke the contract;
-        // the barrier orders this copy after all previous work on the queue anyway.
-        memoryBarrier(cmd, vk::PipelineStageFlagBits::eAllCommands, vk::AccessFlagBits::eMemoryWrite,
-                      vk::PipelineStageFlagBits::eTransfer, vk::AccessFlagBits::eTransferWrite);
-        std::vector<vk::BufferCopy> regions;
-        for (std::size_t i = 0; i < pending_.size(); ++i) {
-            regions.push_back(pending_[i].region);
-            if (i + 1 == pending_.size() || pending_[i + 1].destination != pending_[i].destination) {
-                cmd.copyBuffer(staging_.handle(), pending_[i].destination, regions);
-                regions.clear();
-            }
-        }
-        transferToAllBarrier(cmd);
-    });
+    if (recorded_ != nullptr) {
+        translateVkErrors("recording an upload", [&] { recordCopies(recorded_->commandBuffer()); });
+        recorded_->keep(std::move(staging_)); // read by the host's submission; further writes get a new chunk
+    } else {
+        CommandRunner runner(*context_);
+        runner.run([&](vk::CommandBuffer cmd) { recordCopies(cmd); });
+    }
     pending_.clear();
     used_ = 0;
 }

@@ -62,6 +62,12 @@ void transferToComputeBarrier(vk::CommandBuffer cmd) {
                   vk::AccessFlagBits::eShaderRead | vk::AccessFlagBits::eShaderWrite);
 }
 
+void transferToAllBarrier(vk::CommandBuffer cmd) {
+    memoryBarrier(cmd, vk::PipelineStageFlagBits::eTransfer, vk::AccessFlagBits::eTransferWrite,
+                  vk::PipelineStageFlagBits::eAllCommands,
+                  vk::AccessFlagBits::eMemoryRead | vk::AccessFlagBits::eMemoryWrite);
+}
+
 void computeToTransferBarrier(vk::CommandBuffer cmd) {
     // Reads need only the execution dependency (write-after-read); writes need to be made visible.
     memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader, vk::AccessFlagBits::eShaderWrite,

@@ -137,6 +137,9 @@ Crowd::Crowd(std::span<const std::shared_ptr<const RigAsset>> instances, const C
     : context_(&contextOf(instances)), options_(checkedOptions(options)),
       ring_(*context_, options.framesInFlight, "the crowd") {
     const Context& context = *context_;
+    if (options_.uploads != nullptr && &options_.uploads->context() != context_) {
+        throw InvalidInput("Crowd: the recorded uploads belong to another Context");
+    }
     const vk::DeviceSize bytesBefore = context.allocatedBytes();
     const std::size_t allocationsBefore = context.allocationCount();
     const std::uint32_t stride = vertexStride(options_.format);
@@ -204,7 +207,6 @@ Crowd::Crowd(std::span<const std::shared_ptr<const RigAsset>> instances, const C
         }
         group->frames = std::make_unique<DeviceBuffer>(context, scratch, MemoryPlacement::DeviceLocal,
                                                        vk::BufferUsageFlagBits::eUniformTexelBuffer);
-        group->frames->fill(0);
         group->framesView = texelView(context, *group->frames, vk::Format::eR32G32B32A32Sfloat, 0, scratch);
         const vk::DeviceSize weightBytes =
             sizeof(std::uint32_t) * FACSMAP_CROWD_ACTIVE_WORDS(asset.shapeCount()) * members;
@@ -235,9 +237,11 @@ Crowd::Crowd(std::span<const std::shared_ptr<const RigAsset>> instances, const C
     for (std::uint32_t s = 0; s < ring_.size(); ++s) {
         syncSlot(s); // curve buffers made, sets written
         if (options_.engineOutputs) {
-            copyRestFrames(slots_[s]->output->handle(), 0);
+            copyRestFrames(slots_[s]->output->handle(), 0,
+                           options_.uploads ? options_.uploads->commandBuffer() : vk::CommandBuffer{});
         }
     }
+    options_.uploads = nullptr; // the host's, not kept
     createdBytes_ = context.allocatedBytes() - bytesBefore;
     createdAllocations_ = context.allocationCount() - allocationsBefore;
 } catch (const OutOfDeviceMemory& e) {
@@ -372,19 +376,26 @@ void Crowd::checkOutputs(const char* what) const {
     }
 }
 
-void Crowd::copyRestFrames(vk::Buffer buffer, vk::DeviceSize offset) const {
-    CommandRunner runner(*context_);
-    translateVkErrors("initialising a crowd output", [&] {
-        const vk::CommandBuffer cmd = runner.begin();
+void Crowd::copyRestFrames(vk::Buffer buffer, vk::DeviceSize offset, vk::CommandBuffer record) const {
+    const auto copy = [&](vk::CommandBuffer cmd) {
         for (const Instance& instance : instances_) {
             const DeviceBuffer& rest = groups_[instance.group]->asset->buffers().restFrame;
             cmd.copyBuffer(rest.handle(), buffer, vk::BufferCopy(0, offset + instance.outputOffset, rest.size()));
         }
+        transferToAllBarrier(cmd);
+    };
+    if (record) {
+        translateVkErrors("recording a crowd output's rest frames", [&] { copy(record); });
+        return;
+    }
+    CommandRunner runner(*context_);
+    translateVkErrors("initialising a crowd output", [&] {
+        copy(runner.begin());
         runner.submitAndWait();
     });
 }
 
-void Crowd::setOutputs(std::span<const PlayerOutput> outputs) {
+void Crowd::setOutputs(std::span<const PlayerOutput> outputs, vk::CommandBuffer record) {
     if (!outputs.empty() && outputs.size() != slots_.size()) {
         throw InvalidInput("Crowd::setOutputs: " + std::to_string(outputs.size()) + " outputs for " +
                            std::to_string(slots_.size()) + " frames in flight");
@@ -402,10 +413,12 @@ void Crowd::setOutputs(std::span<const PlayerOutput> outputs) {
                                std::to_string(outputBytes_));
         }
     }
-    waitIdle();
+    if (!record) {
+        waitIdle();
+    }
     callerOutputs_.assign(outputs.begin(), outputs.end());
     for (const PlayerOutput& o : callerOutputs_) {
-        copyRestFrames(o.buffer, o.offset);
+        copyRestFrames(o.buffer, o.offset, record);
     }
     for (std::uint32_t s = 0; s < slots_.size(); ++s) {
         updateSlotSets(s);

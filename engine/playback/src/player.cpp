@@ -50,7 +50,7 @@ const PlayerOptions& checkedOptions(const PlayerOptions& options, const RigAsset
 } // namespace
 
 RigAssetOptions assetOptions(const PlayerOptions& options) {
-    return RigAssetOptions{options.format, options.workgroupSize, options.maxBindingBytes};
+    return RigAssetOptions{options.format, options.workgroupSize, options.maxBindingBytes, options.uploads};
 }
 
 // What a frame slot owns besides the FrameRing's command buffer and fence.
@@ -121,11 +121,13 @@ Player::Player(std::shared_ptr<const RigAsset> asset, const PlayerOptions& optio
     createSlots();
     updateDescriptorSets();
     if (options_.engineOutputs) {
+        const vk::CommandBuffer record = options_.uploads ? options_.uploads->commandBuffer() : vk::CommandBuffer{};
         for (std::uint32_t s = 0; s < ring_.size(); ++s) {
-            copyRestFrameInto(slots_[s]->output->handle(), 0);
+            copyRestFrameInto(slots_[s]->output->handle(), 0, record);
         }
         recordAll();
-    } // else recorded by setOutputs, once the frames have somewhere to go
+    }                           // else recorded by setOutputs, once the frames have somewhere to go
+    options_.uploads = nullptr; // the host's, not kept
 }
 
 bool Player::hasOutputs() const { return options_.engineOutputs || !callerOutputs_.empty(); }
@@ -151,7 +153,6 @@ void Player::createSlots() {
             for (std::size_t c = 0; c < asset_->chunks().size(); ++c) {
                 slot->mapSets.push_back(map_.allocateSet());
             }
-            slot->frame.fill(0);
             slot->curves = hostBuffer(context, FACSMAP_CURVE_FLOATS * sizeof(float));
             slot->curveOffsets = hostBuffer(context, sizeof(std::uint32_t) * (std::size_t{asset_->auCount()} + 1));
             slots_.push_back(std::move(slot));
@@ -325,12 +326,19 @@ void Player::recordAll() {
     }
 }
 
-void Player::copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const {
+void Player::copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset, vk::CommandBuffer record) const {
+    const DeviceBuffer& rest = asset_->buffers().restFrame;
+    const auto copy = [&](vk::CommandBuffer cmd) {
+        cmd.copyBuffer(rest.handle(), buffer, vk::BufferCopy(0, offset, rest.size()));
+        transferToAllBarrier(cmd);
+    };
+    if (record) {
+        translateVkErrors("recording a player output's rest frame", [&] { copy(record); });
+        return;
+    }
     CommandRunner runner(*context_);
     translateVkErrors("initialising a player output", [&] {
-        const vk::CommandBuffer cmd = runner.begin();
-        cmd.copyBuffer(asset_->buffers().restFrame.handle(), buffer,
-                       vk::BufferCopy(0, offset, asset_->buffers().restFrame.size()));
+        copy(runner.begin());
         runner.submitAndWait();
     });
 }
@@ -396,7 +404,7 @@ void Player::setWeights(std::span<const NamedWeight> weights) {
     }
 }
 
-void Player::setOutputs(std::span<const PlayerOutput> outputs) {
+void Player::setOutputs(std::span<const PlayerOutput> outputs, vk::CommandBuffer record) {
     if (!outputs.empty() && outputs.size() != slots_.size()) {
         throw InvalidInput("Player::setOutputs: " + std::to_string(outputs.size()) + " outputs for " +
                            std::to_string(slots_.size()) + " frames in flight");
@@ -415,10 +423,12 @@ void Player::setOutputs(std::span<const PlayerOutput> outputs) {
                                std::to_string(denseVertices()) + " vertices writes " + std::to_string(frameBytes));
         }
     }
-    waitIdle();
+    if (!record) {
+        waitIdle();
+    }
     callerOutputs_.assign(outputs.begin(), outputs.end());
     for (const PlayerOutput& o : callerOutputs_) {
-        copyRestFrameInto(o.buffer, o.offset);
+        copyRestFrameInto(o.buffer, o.offset, record);
     }
     updateDescriptorSets();
     recordAll();

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <string>
 
 namespace facsmap {
@@ -70,7 +71,10 @@ std::vector<std::uint32_t> restFrameOf(const PlaybackRig& rig, PlayerVertexForma
     return rest;
 }
 
-const RigAssetOptions& checkedOptions(const RigAssetOptions& options, const PlaybackRig& rig) {
+const RigAssetOptions& checkedOptions(const RigAssetOptions& options, const PlaybackRig& rig, const Context& context) {
+    if (options.uploads != nullptr && &options.uploads->context() != &context) {
+        throw InvalidInput("RigAsset: the recorded uploads belong to another Context");
+    }
     if (options.workgroupSize == 0 || (256 % options.workgroupSize != 0 && options.workgroupSize % 256 != 0)) {
         throw InvalidInput("Player: workgroup size " + std::to_string(options.workgroupSize) +
                            " must divide 256 or be a multiple of it");
@@ -170,17 +174,14 @@ RigAsset::RigAsset(const Context& context, const PlaybackRig& rig, const RigAsse
 
 RigAsset::RigAsset(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options,
                    bool nameOutOfMemory) try
-    : context_(&context), options_(checkedOptions(options, rig)), denseVertices_(rig.denseVertices),
+    : context_(&context), options_(checkedOptions(options, rig, context)), denseVertices_(rig.denseVertices),
       templateVertices_(rig.templateVertices), triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
       tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), auNames_(rig.auNames),
       shapeNames_(rig.shapeNames), rigBytes_(rig.bytes()) {
     checkDeviceLimits(rig);
     const std::vector<std::uint32_t> activeBlockList = planChunks(rig);
-    const vk::DeviceSize bytesBefore = context.allocatedBytes();
-    const std::size_t allocationsBefore = context.allocationCount();
     upload(rig, activeBlockList);
-    deviceBytes_ = context.allocatedBytes() - bytesBefore; // the staging is gone by now
-    allocations_ = context.allocationCount() - allocationsBefore;
+    options_.uploads = nullptr; // the host's, not kept
 } catch (const OutOfDeviceMemory& e) {
     if (!nameOutOfMemory) {
         throw;
@@ -268,13 +269,23 @@ std::vector<std::uint32_t> RigAsset::planChunks(const PlaybackRig& rig) {
 }
 
 void RigAsset::upload(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList) {
+    const vk::DeviceSize bytesBefore = context_->allocatedBytes();
+    const std::size_t allocationsBefore = context_->allocationCount();
     buffers_ = std::make_unique<Buffers>(*context_, rig, options_);
+    deviceBytes_ = context_->allocatedBytes() - bytesBefore; // what the asset keeps; the staging comes after
+    allocations_ = context_->allocationCount() - allocationsBefore;
     Buffers& b = *buffers_;
     for (const Chunk& chunk : chunks_) {
         b.recordViews.push_back(texelView(*context_, b.records, vk::Format::eR32G32B32A32Uint,
                                           kRecordBytes * chunk.firstVertex, kRecordBytes * chunk.vertices));
     }
-    StagingUploader uploader(*context_);
+    std::optional<StagingUploader> uploads;
+    if (options_.uploads != nullptr) {
+        uploads.emplace(*options_.uploads);
+    } else {
+        uploads.emplace(*context_);
+    }
+    StagingUploader& uploader = *uploads;
     uploader.write(b.restTemplate, 0, bytesOf(rig.restTemplate));
     if (!rig.displacements.empty()) uploader.write(b.displacements, 0, bytesOf(rig.displacements));
     uploader.write(b.triangles, 0, bytesOf(rig.triangles));

@@ -10,6 +10,7 @@
 #include <vulkan/vulkan_raii.hpp>
 
 #include <cstddef>
+#include <memory>
 #include <optional>
 #include <span>
 #include <type_traits>
@@ -77,13 +78,44 @@ class DeviceBuffer {
     std::byte* mapped_ = nullptr;
 };
 
+/// Uploads recorded into a host's command buffer instead of submitted by facsmap (a rig asset, a player's or a
+/// crowd's initial outputs): the copies go into `commandBuffer()` (in the recording state, from a pool of the
+/// Context's queue family, outside a render pass), each batch followed by a transfer -> all-commands barrier, and
+/// the staging memory they read is kept here. Keep this object until the host's submission of that command buffer
+/// has finished on the device, then destroy it; submit the command buffer before any frame that reads what it
+/// uploads.
+/// Thread safety: as its Context.
+class RecordedUploads {
+  public:
+    RecordedUploads(const Context& context, vk::CommandBuffer commandBuffer)
+        : context_(&context), commandBuffer_(commandBuffer) {}
+    RecordedUploads(const RecordedUploads&) = delete;
+    RecordedUploads& operator=(const RecordedUploads&) = delete;
+
+    const Context& context() const { return *context_; }
+    vk::CommandBuffer commandBuffer() const { return commandBuffer_; }
+    /// Keeps a staging buffer the recorded copies read.
+    void keep(std::unique_ptr<DeviceBuffer> staging) { staging_.push_back(std::move(staging)); }
+    /// Bytes of staging held.
+    vk::DeviceSize stagingBytes() const;
+
+  private:
+    const Context* context_;
+    vk::CommandBuffer commandBuffer_;
+    std::vector<std::unique_ptr<DeviceBuffer>> staging_;
+};
+
 /// Many writes into device buffers gathered into staging chunks: one copy submission per full chunk instead of
 /// one per write, and writes that continue the previous one in the same buffer merge into one copy region.
-/// Nothing reaches the device before flush() (or a chunk filling up).
+/// Nothing reaches the device before flush() (or a chunk filling up). With RecordedUploads, flush() records the
+/// copies into its command buffer and hands the staging chunk to it instead of submitting and waiting.
 class StagingUploader {
   public:
     /// @throws VulkanError when the staging buffer cannot be created.
     explicit StagingUploader(const Context& context, vk::DeviceSize stagingBytes = kDefaultStagingBytes);
+    /// Records instead of submitting (see RecordedUploads).
+    /// @throws VulkanError when the staging buffer cannot be created.
+    explicit StagingUploader(RecordedUploads& recorded, vk::DeviceSize stagingBytes = kDefaultStagingBytes);
 
     /// Queues a copy of `bytes` to `destination` at `offset` (split over chunks when larger than one).
     /// @throws InvalidInput on a range outside `destination`; VulkanError on a failed Vulkan call.
@@ -97,8 +129,12 @@ class StagingUploader {
         vk::Buffer destination;
         vk::BufferCopy region;
     };
+    void recordCopies(vk::CommandBuffer cmd) const;
+
     const Context* context_;
-    DeviceBuffer staging_;
+    RecordedUploads* recorded_ = nullptr;
+    vk::DeviceSize stagingBytes_;
+    std::unique_ptr<DeviceBuffer> staging_;
     vk::DeviceSize used_ = 0;
     std::vector<Pending> pending_;
 };

@@ -52,6 +52,8 @@ void computeToComputeBarrier(vk::CommandBuffer cmd);
 void transferToComputeBarrier(vk::CommandBuffer cmd);
 /// Compute shader reads and writes -> transfer reads and writes (readback, or overwriting an input).
 void computeToTransferBarrier(vk::CommandBuffer cmd);
+/// Transfer writes -> everything after (an upload or a copy before whatever reads it).
+void transferToAllBarrier(vk::CommandBuffer cmd);
 /// Transfer writes -> host reads (a readback copy the CPU maps after the fence).
 void transferToHostBarrier(vk::CommandBuffer cmd);
 /// Compute shader and transfer writes -> vertex input and vertex shader reads (a draw of a kernel's output).

@@ -45,6 +45,9 @@ struct CrowdOptions {
     /// Allocate an output per slot (a vertex buffer, output()); false: none, and frames are refused until the host
     /// gives its own with setOutputs.
     bool engineOutputs = true;
+    /// Record the rest frames' copies into engine outputs into the host's command buffer instead of submitting them
+    /// (facsmap/gpu/buffer.hpp); not kept after construction.
+    RecordedUploads* uploads = nullptr;
 };
 
 /// Thread safety: as the Player (one thread at a time; the setters touch no Vulkan object).
@@ -89,9 +92,10 @@ class Crowd {
     vk::DeviceSize outputOffset(std::uint32_t instance) const;
     /// Writes frames into caller buffers, one range per slot of at least outputBytes() (the rest frames are copied in
     /// at once); an empty span returns to engine-owned outputs. Requirements on the buffers as Player::setOutputs.
-    /// Waits for the crowd's frames in flight.
+    /// Waits for the crowd's frames in flight; with `record`, the copies are recorded into that host command buffer
+    /// instead, with no wait (as Player::setOutputs).
     /// @throws InvalidInput on a wrong count, a misaligned offset or a range smaller than outputBytes(); VulkanError.
-    void setOutputs(std::span<const PlayerOutput> outputs);
+    void setOutputs(std::span<const PlayerOutput> outputs, vk::CommandBuffer record = {});
     /// The engine-owned output of a slot (undefined while caller outputs are set).
     /// @throws InvalidInput when the crowd was made without engine outputs.
     const DeviceBuffer& output(std::uint32_t slot) const;
@@ -155,7 +159,7 @@ class Crowd {
     void updateGroupSets(Group& group) const;
     void updateSlotSets(std::uint32_t slot);
     void recordFrame(vk::CommandBuffer cmd, std::uint32_t slot) const;
-    void copyRestFrames(vk::Buffer buffer, vk::DeviceSize offset) const;
+    void copyRestFrames(vk::Buffer buffer, vk::DeviceSize offset, vk::CommandBuffer record) const;
     BufferRange outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const;
 
     const Context* context_;

@@ -67,6 +67,10 @@ struct PlayerOptions {
     std::uint32_t workgroupSize = 256;
     /// Largest binding, 0: the device's maxStorageBufferRange. Smaller values force chunking (tests).
     vk::DeviceSize maxBindingBytes = 0;
+    /// Record the initialisation's copies (the rig's upload when the player makes its own asset, the rest frame
+    /// into engine outputs) into the host's command buffer (facsmap/gpu/buffer.hpp) instead of submitting them;
+    /// the host submits it before the first frame. Not kept after construction.
+    RecordedUploads* uploads = nullptr;
 };
 
 /// The asset options a player of these options plays (format, workgroup size, largest binding).
@@ -131,9 +135,12 @@ class Player {
     void setWeights(std::span<const NamedWeight> weights);
 
     /// Writes frames into caller buffers from now on, one per slot (outputs.size() == framesInFlight); the rest
-    /// frame is copied into each at once. An empty span returns to engine-owned outputs.
+    /// frame is copied into each at once (waiting for the frames in flight first). An empty span returns to
+    /// engine-owned outputs. With `record`, a host command buffer in the recording state: the copies (and a
+    /// transfer -> all-commands barrier) are recorded into it instead, with no wait and no submit; the host has no
+    /// frame of this player in flight and submits `record` before the next one.
     /// @throws InvalidInput on a wrong count, a misaligned offset or a range smaller than a frame; VulkanError.
-    void setOutputs(std::span<const PlayerOutput> outputs);
+    void setOutputs(std::span<const PlayerOutput> outputs, vk::CommandBuffer record = {});
 
     /// Starts the frame at time t (seconds on the recipe's clock) in the next slot: waits for that slot's previous
     /// frame, writes t, submits. `signal`, if given, is signalled when the frame is done (for a host renderer).
@@ -236,7 +243,8 @@ class Player {
     bool hasOutputs() const;
     void checkOutputs(const char* what) const;
     void keepWeights(std::uint32_t mode, std::span<const float> weights, std::size_t expected, const char* what);
-    void copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset) const;
+    /// Copies the rest frame into [offset, ...) of `buffer`: recorded into `record` when given, else submitted.
+    void copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset, vk::CommandBuffer record = {}) const;
     BufferRange outputRange(std::uint32_t slot, vk::DeviceSize offset, vk::DeviceSize bytes) const;
 
     const Context* context_;

@@ -10,6 +10,7 @@
 /// vertices on lavapipe); inside each, the blocks of workgroupSize vertices holding a moving vertex are listed, and
 /// only those run (a scanned bust's still neck and back of the head are never touched after the rest frame).
 
+#include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/context.hpp"
 #include "facsmap/rig/playback_rig.hpp"
 
@@ -38,6 +39,9 @@ struct RigAssetOptions {
     std::uint32_t workgroupSize = 256; ///< divides 256 or is a multiple of it
     /// Largest binding, 0: the device's maxStorageBufferRange. Smaller values force chunking (tests).
     vk::DeviceSize maxBindingBytes = 0;
+    /// Record the upload into the host's command buffer (facsmap/gpu/buffer.hpp) instead of submitting it and
+    /// waiting; the host submits it before the first frame that plays the asset. Not kept after construction.
+    RecordedUploads* uploads = nullptr;
 };
 
 /// Thread safety: immutable after construction; its const members may be called from any thread. The players and
@@ -53,7 +57,8 @@ class RigAsset {
     };
     struct Buffers; ///< the device buffers (engine/playback's own header; not installed)
 
-    /// Uploads `rig` (one staging flush, waited for). The rig is not referenced afterwards.
+    /// Uploads `rig` (one staging flush, waited for; or recorded, options.uploads). The rig is not referenced
+    /// afterwards.
     /// @throws InvalidInput on bad options, more than 256 AUs or 1024 shapes, or an empty rig; VulkanError when a
     ///         buffer exceeds maxStorageBufferRange where it cannot be chunked or a texel buffer
     ///         maxTexelBufferElements; OutOfDeviceMemory naming the rig when it does not fit.
@@ -82,7 +87,8 @@ class RigAsset {
     std::uint64_t activeVertices() const { return activeVertices_; }
     /// Bytes of the PlaybackRig it was made from (PlaybackRig::bytes()).
     std::size_t rigBytes() const { return rigBytes_; }
-    /// Device memory the asset holds, exactly: every allocation it made (Context::allocatedBytes before and after).
+    /// Device memory the asset holds, exactly: every allocation it keeps (Context::allocatedBytes before and after
+    /// its buffers were made; staging not included).
     vk::DeviceSize deviceBytes() const { return deviceBytes_; }
     /// Device memory allocations it holds.
     std::size_t allocations() const { return allocations_; }
