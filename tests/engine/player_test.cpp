@@ -8,6 +8,7 @@
 
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/playback/player.hpp"
+#include "facsmap/playback/rig_asset.hpp"
 #include "facsmap/core/error.hpp"
 #include "facsmap/rig/facs_table.hpp"
 #include "facsmap/rig/frame_reference.hpp"
@@ -26,6 +27,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <malloc.h>
+#include <cstdlib>
+#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <cstdio>
@@ -526,6 +530,61 @@ TEST(PlayerEmbedding, TheHostsLoaderSeesEverySubmitAndRecordedFramesMakeNone) {
         vkDestroyCommandPool(host.device, pool, nullptr);
     }
     vkDestroyPipelineCache(host.device, cache, nullptr); // still the host's: facsmap did not destroy it
+    EXPECT_EQ(host.validationMessages.load(), 0) << host.lastMessage;
+}
+
+// The host's allocation callbacks: every object facsmap creates on the adopted device goes through them, and every
+// one is freed again when the player, the crowd and the Context are gone.
+namespace counted {
+std::atomic<long> allocations{0};
+std::atomic<long> live{0};
+void* VKAPI_CALL allocate(void*, size_t size, size_t alignment, VkSystemAllocationScope) {
+    ++allocations;
+    ++live;
+    return std::aligned_alloc(alignment, (size + alignment - 1) / alignment * alignment);
+}
+void* VKAPI_CALL reallocate(void*, void* original, size_t size, size_t alignment, VkSystemAllocationScope scope) {
+    if (original == nullptr) {
+        return allocate(nullptr, size, alignment, scope);
+    }
+    // The old block's size is unknown here: a fresh block of `size` with the old bytes up to what malloc kept.
+    void* fresh = std::aligned_alloc(alignment, (size + alignment - 1) / alignment * alignment);
+    std::memcpy(fresh, original, std::min(size, malloc_usable_size(original)));
+    std::free(original);
+    return fresh;
+}
+void VKAPI_CALL release(void*, void* memory) {
+    if (memory != nullptr) {
+        --live;
+        std::free(memory);
+    }
+}
+} // namespace counted
+
+TEST(PlayerEmbedding, EveryObjectGoesThroughTheHostsAllocationCallbacks) {
+    SampledRigOptions sampling;
+    sampling.densePoints = 5'000;
+    const PlaybackRig rig = buildPlaybackRig(makeSyntheticSampledRig(30, sampling));
+    test::HostDevice host;
+    VkAllocationCallbacks callbacks{};
+    callbacks.pfnAllocation = &counted::allocate;
+    callbacks.pfnReallocation = &counted::reallocate;
+    callbacks.pfnFree = &counted::release;
+    counted::allocations = 0;
+    counted::live = 0;
+    {
+        AdoptedDevice adopted = host.adopted();
+        adopted.allocator = &callbacks;
+        const Context context(adopted);
+        const auto asset = RigAsset::create(context, rig);
+        Player player(asset);
+        player.setRecipe(builtinRecipe("happiness"));
+        const PlayerFrame frame = player.submit(0.5);
+        player.wait(frame);
+        EXPECT_GT(counted::allocations.load(), 50) << "buffers, memory, views, pipelines, pools, fences";
+        EXPECT_GT(counted::live.load(), 0);
+    }
+    EXPECT_EQ(counted::live.load(), 0) << "facsmap left objects of the host's allocator behind";
     EXPECT_EQ(host.validationMessages.load(), 0) << host.lastMessage;
 }
 

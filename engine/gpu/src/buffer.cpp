@@ -30,8 +30,8 @@ DeviceBuffer::DeviceBuffer(const Context& context, vk::DeviceSize bytes, MemoryP
         const vk::BufferUsageFlags usage = vk::BufferUsageFlagBits::eStorageBuffer |
                                            vk::BufferUsageFlagBits::eTransferSrc |
                                            vk::BufferUsageFlagBits::eTransferDst | extraUsage;
-        buffer_ =
-            vk::raii::Buffer(context.device(), vk::BufferCreateInfo({}, bytes, usage, vk::SharingMode::eExclusive));
+        buffer_ = vk::raii::Buffer(
+            context.device(), vk::BufferCreateInfo({}, bytes, usage, vk::SharingMode::eExclusive), context.allocator());
         const vk::MemoryRequirements req = buffer_.getMemoryRequirements();
         uint32_t type = 0;
         if (placement == MemoryPlacement::DeviceLocal) {

@@ -9,13 +9,14 @@ namespace facsmap {
 CommandRunner::CommandRunner(const Context& context) : context_(&context) {
     translateVkErrors("creating a command buffer", [&] {
         const vk::raii::Device& device = context.device();
-        pool_ =
-            vk::raii::CommandPool(device, vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer,
-                                                                    context.queueFamily()));
+        pool_ = vk::raii::CommandPool(
+            device,
+            vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer, context.queueFamily()),
+            context.allocator());
         vk::raii::CommandBuffers buffers(device,
                                          vk::CommandBufferAllocateInfo(*pool_, vk::CommandBufferLevel::ePrimary, 1));
         buffer_ = std::move(buffers.front());
-        fence_ = vk::raii::Fence(device, vk::FenceCreateInfo());
+        fence_ = vk::raii::Fence(device, vk::FenceCreateInfo(), context.allocator());
     });
 }
 

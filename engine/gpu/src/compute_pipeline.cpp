@@ -54,7 +54,8 @@ ComputePipelineBase::ComputePipelineBase(const Context& context, std::span<const
             bindings.emplace_back(firstTexel + i, vk::DescriptorType::eUniformTexelBuffer, 1,
                                   vk::ShaderStageFlagBits::eCompute);
         }
-        setLayout_ = vk::raii::DescriptorSetLayout(device, vk::DescriptorSetLayoutCreateInfo({}, bindings));
+        setLayout_ =
+            vk::raii::DescriptorSetLayout(device, vk::DescriptorSetLayoutCreateInfo({}, bindings), context.allocator());
 
         const vk::PushConstantRange pushRange(vk::ShaderStageFlagBits::eCompute, 0, desc.pushConstantBytes);
         const vk::DescriptorSetLayout setLayout = *setLayout_;
@@ -62,15 +63,16 @@ ComputePipelineBase::ComputePipelineBase(const Context& context, std::span<const
         if (desc.pushConstantBytes > 0) {
             layoutInfo.setPushConstantRanges(pushRange);
         }
-        layout_ = vk::raii::PipelineLayout(device, layoutInfo);
+        layout_ = vk::raii::PipelineLayout(device, layoutInfo, context.allocator());
 
-        const vk::raii::ShaderModule module(device, vk::ShaderModuleCreateInfo({}, spirv.size_bytes(), spirv.data()));
+        const vk::raii::ShaderModule module(device, vk::ShaderModuleCreateInfo({}, spirv.size_bytes(), spirv.data()),
+                                            context.allocator());
         const vk::SpecializationMapEntry entry(0, 0, sizeof(uint32_t));
         const vk::SpecializationInfo specialization(1, &entry, sizeof(uint32_t), &desc_.localSizeX);
         const vk::PipelineShaderStageCreateInfo stage({}, vk::ShaderStageFlagBits::eCompute, *module, "main",
                                                       &specialization);
-        pipeline_ =
-            vk::raii::Pipeline(device, context.pipelineCache(), vk::ComputePipelineCreateInfo({}, stage, *layout_));
+        pipeline_ = vk::raii::Pipeline(device, context.pipelineCache(),
+                                       vk::ComputePipelineCreateInfo({}, stage, *layout_), context.allocator());
 
         std::vector<vk::DescriptorPoolSize> sizes;
         if (desc.storageBuffers > 0) {
@@ -83,9 +85,11 @@ ComputePipelineBase::ComputePipelineBase(const Context& context, std::span<const
             sizes.emplace_back(vk::DescriptorType::eUniformTexelBuffer,
                                desc.uniformTexelBuffers * desc.maxDescriptorSets);
         }
-        pool_ = vk::raii::DescriptorPool(
-            device, vk::DescriptorPoolCreateInfo(vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet,
-                                                 desc.maxDescriptorSets, sizes));
+        pool_ =
+            vk::raii::DescriptorPool(device,
+                                     vk::DescriptorPoolCreateInfo(vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet,
+                                                                  desc.maxDescriptorSets, sizes),
+                                     context.allocator());
     });
 }
 

@@ -298,6 +298,7 @@ Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
         }
         queueFamily_ = adopted.queueFamily;
         timelineSemaphores_ = adopted.timelineSemaphores;
+        allocator_ = reinterpret_cast<const vk::AllocationCallbacks*>(adopted.allocator);
         finishSetup();
     });
 }

@@ -30,7 +30,7 @@ DeviceMemory::DeviceMemory(const Context& context, const vk::MemoryRequirements&
                                 vk::Result::eErrorOutOfDeviceMemory);
     }
     try {
-        memory_ = vk::raii::DeviceMemory(context.device(), vk::MemoryAllocateInfo(bytes_, type));
+        memory_ = vk::raii::DeviceMemory(context.device(), vk::MemoryAllocateInfo(bytes_, type), context.allocator());
     } catch (const vk::SystemError& error) {
         const auto result = static_cast<vk::Result>(error.code().value());
         if (result == vk::Result::eErrorOutOfDeviceMemory || result == vk::Result::eErrorOutOfHostMemory) {

@@ -16,13 +16,15 @@ FrameRing::FrameRing(const Context& context, std::uint32_t slots, std::string ow
     translateVkErrors(("creating the frames in flight of " + owner_).c_str(), [&] {
         pool_ = vk::raii::CommandPool(
             context.device(),
-            vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer, context.queueFamily()));
+            vk::CommandPoolCreateInfo(vk::CommandPoolCreateFlagBits::eResetCommandBuffer, context.queueFamily()),
+            context.allocator());
         vk::raii::CommandBuffers buffers(
             context.device(), vk::CommandBufferAllocateInfo(*pool_, vk::CommandBufferLevel::ePrimary, slots));
         for (std::uint32_t s = 0; s < slots; ++s) {
             Slot slot;
             slot.commandBuffer = std::move(buffers[s]);
-            slot.fence = vk::raii::Fence(context.device(), vk::FenceCreateInfo(vk::FenceCreateFlagBits::eSignaled));
+            slot.fence = vk::raii::Fence(context.device(), vk::FenceCreateInfo(vk::FenceCreateFlagBits::eSignaled),
+                                         context.allocator());
             slots_.push_back(std::move(slot));
         }
     });

@@ -15,8 +15,9 @@ GpuTimer::GpuTimer(const Context& context, uint32_t intervals) : context_(&conte
         return; // a queue without timestamps: nothing is recorded, milliseconds() is NaN
     }
     translateVkErrors("creating a timestamp query pool", [&] {
-        pool_ = vk::raii::QueryPool(context.device(),
-                                    vk::QueryPoolCreateInfo({}, vk::QueryType::eTimestamp, 2 * intervals));
+        pool_ =
+            vk::raii::QueryPool(context.device(), vk::QueryPoolCreateInfo({}, vk::QueryType::eTimestamp, 2 * intervals),
+                                context.allocator());
     });
 }
 

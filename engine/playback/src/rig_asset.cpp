@@ -104,7 +104,8 @@ vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffe
                                vk::DeviceSize offset, vk::DeviceSize bytes) {
     return translateVkErrors("creating a texel buffer view", [&] {
         return vk::raii::BufferView(context.device(),
-                                    vk::BufferViewCreateInfo({}, buffer.handle(), format, offset, bytes));
+                                    vk::BufferViewCreateInfo({}, buffer.handle(), format, offset, bytes),
+                                    context.allocator());
     });
 }
 

@@ -108,14 +108,16 @@ struct Image {
         image = vk::raii::Image(context.device(),
                                 vk::ImageCreateInfo({}, vk::ImageType::e2D, format, vk::Extent3D(extent, 1), 1, 1,
                                                     samples, vk::ImageTiling::eOptimal, usage,
-                                                    vk::SharingMode::eExclusive, {}, vk::ImageLayout::eUndefined));
+                                                    vk::SharingMode::eExclusive, {}, vk::ImageLayout::eUndefined),
+                                context.allocator());
         const vk::MemoryRequirements req = image.getMemoryRequirements();
         memory.emplace(context, req,
                        context.findMemoryType(req.memoryTypeBits, {}, vk::MemoryPropertyFlagBits::eDeviceLocal));
         image.bindMemory(**memory, 0);
         view = vk::raii::ImageView(context.device(),
                                    vk::ImageViewCreateInfo({}, *image, vk::ImageViewType::e2D, format, {},
-                                                           vk::ImageSubresourceRange(aspect, 0, 1, 0, 1)));
+                                                           vk::ImageSubresourceRange(aspect, 0, 1, 0, 1)),
+                                   context.allocator());
     }
 };
 
@@ -229,7 +231,8 @@ vk::raii::RenderPass makeRenderPass(const Context& context, vk::Format colour, v
                               vk::PipelineStageFlagBits::eTransfer, vk::AccessFlagBits::eColorAttachmentWrite,
                               vk::AccessFlagBits::eTransferRead),
     };
-    return vk::raii::RenderPass(context.device(), vk::RenderPassCreateInfo({}, attachments, subpass, dependencies));
+    return vk::raii::RenderPass(context.device(), vk::RenderPassCreateInfo({}, attachments, subpass, dependencies),
+                                context.allocator());
 }
 
 vk::raii::Pipeline makePipeline(const Context& context, vk::PipelineLayout layout, vk::RenderPass renderPass,
@@ -237,10 +240,12 @@ vk::raii::Pipeline makePipeline(const Context& context, vk::PipelineLayout layou
                                 vk::Extent2D extent, const FragmentConstants& constants, bool cullBackfacing) {
     const vk::raii::ShaderModule vert(context.device(),
                                       splats ? vk::ShaderModuleCreateInfo({}, sizeof(splat_vert), splat_vert)
-                                             : vk::ShaderModuleCreateInfo({}, sizeof(mesh_vert), mesh_vert));
+                                             : vk::ShaderModuleCreateInfo({}, sizeof(mesh_vert), mesh_vert),
+                                      context.allocator());
     const vk::raii::ShaderModule frag(context.device(),
                                       splats ? vk::ShaderModuleCreateInfo({}, sizeof(splat_frag), splat_frag)
-                                             : vk::ShaderModuleCreateInfo({}, sizeof(mesh_frag), mesh_frag));
+                                             : vk::ShaderModuleCreateInfo({}, sizeof(mesh_frag), mesh_frag),
+                                      context.allocator());
     const std::array<std::int32_t, 2> vertexConstants = {format == PlayerVertexFormat::PositionNormalFloat ? 1 : 0,
                                                          cullBackfacing ? 1 : 0};
     const std::array<vk::SpecializationMapEntry, 2> vertexEntries = {
@@ -289,7 +294,7 @@ vk::raii::Pipeline makePipeline(const Context& context, vk::PipelineLayout layou
     const vk::PipelineColorBlendStateCreateInfo blend({}, VK_FALSE, vk::LogicOp::eCopy, blendAttachment);
     const vk::GraphicsPipelineCreateInfo info({}, stages, &vertexInput, &assembly, nullptr, &viewportState, &raster,
                                               &multisample, &depth, &blend, nullptr, layout, renderPass, 0);
-    return vk::raii::Pipeline(context.device(), context.pipelineCache(), info);
+    return vk::raii::Pipeline(context.device(), context.pipelineCache(), info, context.allocator());
 }
 
 } // namespace
@@ -353,16 +358,19 @@ OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, con
         if (splats_) {
             const vk::DescriptorSetLayoutBinding binding(FACSMAP_SPLAT_POINTS, vk::DescriptorType::eStorageBuffer, 1,
                                                          vk::ShaderStageFlagBits::eVertex);
-            pipelines_->setLayout =
-                vk::raii::DescriptorSetLayout(context.device(), vk::DescriptorSetLayoutCreateInfo({}, binding));
+            pipelines_->setLayout = vk::raii::DescriptorSetLayout(
+                context.device(), vk::DescriptorSetLayoutCreateInfo({}, binding), context.allocator());
             const vk::DescriptorPoolSize size(vk::DescriptorType::eStorageBuffer, options.framesInFlight);
             pipelines_->pool = vk::raii::DescriptorPool(
-                context.device(), vk::DescriptorPoolCreateInfo(vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet,
-                                                               options.framesInFlight, size));
+                context.device(),
+                vk::DescriptorPoolCreateInfo(vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet,
+                                             options.framesInFlight, size),
+                context.allocator());
             pipelines_->layout = vk::raii::PipelineLayout(
-                context.device(), vk::PipelineLayoutCreateInfo({}, *pipelines_->setLayout, push));
+                context.device(), vk::PipelineLayoutCreateInfo({}, *pipelines_->setLayout, push), context.allocator());
         } else {
-            pipelines_->layout = vk::raii::PipelineLayout(context.device(), vk::PipelineLayoutCreateInfo({}, {}, push));
+            pipelines_->layout = vk::raii::PipelineLayout(context.device(), vk::PipelineLayoutCreateInfo({}, {}, push),
+                                                          context.allocator());
         }
         const FragmentConstants constants{{options.albedo[0], options.albedo[1], options.albedo[2]},
                                           srgbInShader_ ? 1 : 0};
@@ -396,11 +404,12 @@ OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, con
                 views.push_back(*slot->resolve->view);
             }
             slot->framebuffer = vk::raii::Framebuffer(
-                context.device(), vk::FramebufferCreateInfo({}, *renderPass_, views, extent.width, extent.height, 1));
+                context.device(), vk::FramebufferCreateInfo({}, *renderPass_, views, extent.width, extent.height, 1),
+                context.allocator());
             slot->readback = std::make_unique<DeviceBuffer>(context, vk::DeviceSize{4} * extent.width * extent.height,
                                                             MemoryPlacement::HostStaging);
             slot->timer = std::make_unique<GpuTimer>(context, 2);
-            slot->ready = vk::raii::Semaphore(context.device(), vk::SemaphoreCreateInfo());
+            slot->ready = vk::raii::Semaphore(context.device(), vk::SemaphoreCreateInfo(), context.allocator());
             if (splats_) {
                 vk::raii::DescriptorSets sets(context.device(),
                                               vk::DescriptorSetAllocateInfo(*pipelines_->pool, *pipelines_->setLayout));

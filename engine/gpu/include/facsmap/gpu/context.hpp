@@ -71,6 +71,10 @@ struct AdoptedDevice {
     /// A pipeline cache of the host's on `device` that facsmap's pipelines are created with (never destroyed by
     /// facsmap; the host saves its data as it does its own). Null: none.
     VkPipelineCache pipelineCache = VK_NULL_HANDLE;
+    /// The host's host-memory allocation callbacks: every Vulkan object facsmap creates (and destroys) on the
+    /// device, device memory included, is created with them. Must outlive the Context and everything made on it.
+    /// Null: the driver's own.
+    const VkAllocationCallbacks* allocator = nullptr;
 };
 
 /// Every requirement facsmap has of `device` (instance, physical device and queue family; the device and queue
@@ -149,6 +153,9 @@ class Context {
                             vk::MemoryPropertyFlags preferred = {}) const;
     /// Size of the heap memory type `type` lives in, as the device reports it.
     vk::DeviceSize heapBytesOfType(uint32_t type) const;
+    /// The allocation callbacks every Vulkan object of facsmap's on this device is created with (AdoptedDevice's;
+    /// null for a Context that made its own device).
+    const vk::AllocationCallbacks* allocator() const { return allocator_; }
     /// Device memory facsmap's objects on this Context hold now (every DeviceMemory).
     vk::DeviceSize allocatedBytes() const { return allocated_.load(); }
     /// Device memory allocations facsmap's objects on this Context hold now (vkAllocateMemory calls not yet freed).
@@ -189,6 +196,7 @@ class Context {
     vk::raii::Device device_{nullptr};
     vk::raii::Queue queue_{nullptr};
     vk::raii::PipelineCache pipelineCache_{nullptr}; // borrowed from the host, released unowned
+    const vk::AllocationCallbacks* allocator_ = nullptr;
     uint32_t queueFamily_ = 0;
     vk::QueueFlags queueFlags_{};
     uint32_t timestampValidBits_ = 0;
