@@ -21,7 +21,6 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
@@ -29,27 +28,12 @@
 namespace facsmap::cli {
 namespace {
 
-double median(std::vector<double> v) {
-    if (v.empty()) return 0.0;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    return v[v.size() / 2];
-}
-
 std::shared_ptr<const RigAsset> crowdAsset(const Context& context, int resolution, std::size_t dense,
                                            std::uint64_t seed) {
     SampledRigOptions options;
     options.densePoints = dense;
     options.seed = seed;
     return RigAsset::create(context, buildPlaybackRig(makeSyntheticSampledRig(resolution, options)));
-}
-
-bool selected(const std::string& name) {
-    const char* only = std::getenv("FACSMAP_CROWD_CASES");
-    if (only == nullptr || *only == '\0') return true;
-    std::string list = ",";
-    list += only;
-    list += ',';
-    return list.find(',' + name + ',') != std::string::npos;
 }
 
 } // namespace
@@ -92,7 +76,7 @@ void benchCrowd(BenchEnv& env) {
                 if (mixed && n < 4) continue;
                 const std::string name =
                     "crowd-" + std::to_string(n) + "x" + std::to_string(dense / 1000) + "k" + (mixed ? "-4rigs" : "");
-                if (!selected(name)) continue;
+                if (!caseSelected("FACSMAP_CROWD_CASES", name)) continue;
                 std::vector<std::shared_ptr<const RigAsset>> instances;
                 for (std::uint32_t k = 0; k < n; ++k) {
                     instances.push_back(rigs[mixed ? k % 4 : 0]);

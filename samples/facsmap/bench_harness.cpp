@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <numeric>
@@ -31,6 +32,22 @@ class CollectingReporter final : public benchmark::BenchmarkReporter {
 };
 
 } // namespace
+
+double median(std::vector<double> values) {
+    if (values.empty()) return 0.0;
+    std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2), values.end());
+    return values[values.size() / 2];
+}
+
+bool caseSelected(const char* variable, const std::string& name) {
+    const char* only = std::getenv(variable);
+    if (only == nullptr || *only == '\0') return true;
+    // Built by appending: GCC 12 reports a false -Wrestrict inside `"," + std::string&&` (its PR 105329).
+    std::string list = ",";
+    list += only;
+    list += ',';
+    return list.find(',' + name + ',') != std::string::npos;
+}
 
 void FigureReport::add(Figure figure) {
     if (json_) {

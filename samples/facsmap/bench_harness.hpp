@@ -62,6 +62,13 @@ struct BenchEnv {
     bool quick = false;
 };
 
+/// The median of `values` (0 for none).
+double median(std::vector<double> values);
+
+/// Whether case `name` runs: always, unless the environment variable `variable` lists case names (comma-separated),
+/// e.g. FACSMAP_PLAYBACK_CASES=dense-1M,dense-4M for A/B runs of one size.
+bool caseSelected(const char* variable, const std::string& name);
+
 /// Measured memcpy bandwidth of this machine in bytes per second (large buffers, median of repetitions);
 /// the physical bound that bandwidth figures are reported against.
 double memcpyBandwidth(std::size_t bytes = std::size_t{256} << 20);

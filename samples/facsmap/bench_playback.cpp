@@ -71,13 +71,7 @@ void benchPlayback(BenchEnv& env) {
         env.quick ? std::vector<Spec>{{"dense-100k", 100'000}}
                   : std::vector<Spec>{{"dense-100k", 100'000}, {"dense-1M", 1'000'000}, {"dense-4M", 4'000'000}};
     // FACSMAP_PLAYBACK_CASES=dense-1M,dense-4M runs only the cases named (for A/B runs of one size).
-    if (const char* only = std::getenv("FACSMAP_PLAYBACK_CASES"); only != nullptr && *only != '\0') {
-        // Built by appending: GCC 12 reports a false -Wrestrict inside `"," + std::string&&` (its PR 105329).
-        std::string list = ",";
-        list += only;
-        list += ',';
-        std::erase_if(specs, [&](const Spec& s) { return list.find(',' + s.name + ',') == std::string::npos; });
-    }
+    std::erase_if(specs, [](const Spec& s) { return !caseSelected("FACSMAP_PLAYBACK_CASES", s.name); });
     for (const Spec& spec : specs) {
         const PlaybackRig rig = buildPlaybackRig(denseBenchRig(templ, spec.vertices));
 

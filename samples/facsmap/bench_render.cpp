@@ -22,16 +22,6 @@
 #include <vector>
 
 namespace facsmap::cli {
-namespace {
-
-double median(std::vector<double> v) {
-    if (v.empty()) return 0.0;
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-    return v[v.size() / 2];
-}
-
-} // namespace
-
 void benchRender(BenchEnv& env) {
     const Context context;
     const std::string device = context.deviceName();

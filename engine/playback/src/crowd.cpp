@@ -377,42 +377,17 @@ void Crowd::checkOutputs(const char* what) const {
 }
 
 void Crowd::copyRestFrames(vk::Buffer buffer, vk::DeviceSize offset, vk::CommandBuffer record) const {
-    const auto copy = [&](vk::CommandBuffer cmd) {
+    recordOrRun(*context_, record, "copying the rest frames into a crowd output", [&](vk::CommandBuffer cmd) {
         for (const Instance& instance : instances_) {
             const DeviceBuffer& rest = groups_[instance.group]->asset->buffers().restFrame;
             cmd.copyBuffer(rest.handle(), buffer, vk::BufferCopy(0, offset + instance.outputOffset, rest.size()));
         }
         transferToAllBarrier(cmd);
-    };
-    if (record) {
-        translateVkErrors("recording a crowd output's rest frames", [&] { copy(record); });
-        return;
-    }
-    CommandRunner runner(*context_);
-    translateVkErrors("initialising a crowd output", [&] {
-        copy(runner.begin());
-        runner.submitAndWait();
     });
 }
 
 void Crowd::setOutputs(std::span<const PlayerOutput> outputs, vk::CommandBuffer record) {
-    if (!outputs.empty() && outputs.size() != slots_.size()) {
-        throw InvalidInput("Crowd::setOutputs: " + std::to_string(outputs.size()) + " outputs for " +
-                           std::to_string(slots_.size()) + " frames in flight");
-    }
-    const auto alignment = context_->limits().minStorageBufferOffsetAlignment;
-    for (std::size_t k = 0; k < outputs.size(); ++k) {
-        const PlayerOutput& o = outputs[k];
-        if (!o.buffer || o.offset % alignment != 0) {
-            throw InvalidInput("Crowd::setOutputs: a null buffer or an offset not a multiple of " +
-                               std::to_string(alignment));
-        }
-        if (o.size != VK_WHOLE_SIZE && o.size < outputBytes_) {
-            throw InvalidInput("Crowd::setOutputs: output " + std::to_string(k) + " holds " + std::to_string(o.size) +
-                               " bytes from offset " + std::to_string(o.offset) + "; a frame of the crowd writes " +
-                               std::to_string(outputBytes_));
-        }
-    }
+    checkCallerOutputs(*context_, outputs, ring_.size(), outputBytes_, "Crowd::setOutputs", "a frame of the crowd");
     if (!record) {
         waitIdle();
     }
@@ -555,27 +530,28 @@ void Crowd::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
             cmd.dispatch(1, 1, static_cast<std::uint32_t>(group.members.size()));
         }
         computeToComputeBarrier(cmd);
-        p.blend.bind(cmd);
-        for (const auto& group : groups_) {
-            const RigAsset& rig = *group->asset;
-            p.blend.bindSet(cmd, *group->blendSet);
-            p.blend.push(cmd, BlendPush{rig.templateVertices(), rig.auCount(), rig.shapeCount(), 0});
-            const GroupGrid grid =
-                p.blend.gridFor((rig.templateVertices() + p.blend.localSizeX() - 1) / p.blend.localSizeX());
-            cmd.dispatch(grid.x, grid.y, static_cast<std::uint32_t>(group->members.size()));
-        }
+        // A step of every template vertex of every instance: workgroup z is the instance.
+        const auto overTemplates = [&](const auto& pipeline, auto setOf, auto pushOf) {
+            pipeline.bind(cmd);
+            for (const auto& group : groups_) {
+                const std::uint32_t vertices = group->asset->templateVertices();
+                pipeline.bindSet(cmd, setOf(*group));
+                pipeline.push(cmd, pushOf(*group->asset));
+                const GroupGrid grid = pipeline.gridFor((vertices + pipeline.localSizeX() - 1) / pipeline.localSizeX());
+                cmd.dispatch(grid.x, grid.y, static_cast<std::uint32_t>(group->members.size()));
+            }
+        };
+        overTemplates(
+            p.blend, [](const Group& g) { return *g.blendSet; },
+            [](const RigAsset& rig) {
+                return BlendPush{rig.templateVertices(), rig.auCount(), rig.shapeCount(), 0};
+            });
         computeToComputeBarrier(cmd);
         slot.timer.stop(cmd, 1);
         slot.timer.start(cmd, 2);
-        p.normals.bind(cmd);
-        for (const auto& group : groups_) {
-            const RigAsset& rig = *group->asset;
-            p.normals.bindSet(cmd, *group->normalsSet);
-            p.normals.push(cmd, NormalsPush{rig.templateVertices()});
-            const GroupGrid grid =
-                p.normals.gridFor((rig.templateVertices() + p.normals.localSizeX() - 1) / p.normals.localSizeX());
-            cmd.dispatch(grid.x, grid.y, static_cast<std::uint32_t>(group->members.size()));
-        }
+        overTemplates(
+            p.normals, [](const Group& g) { return *g.normalsSet; },
+            [](const RigAsset& rig) { return NormalsPush{rig.templateVertices()}; });
         computeToComputeBarrier(cmd);
         slot.timer.stop(cmd, 2);
         slot.timer.start(cmd, 3);

@@ -328,18 +328,9 @@ void Player::recordAll() {
 
 void Player::copyRestFrameInto(vk::Buffer buffer, vk::DeviceSize offset, vk::CommandBuffer record) const {
     const DeviceBuffer& rest = asset_->buffers().restFrame;
-    const auto copy = [&](vk::CommandBuffer cmd) {
+    recordOrRun(*context_, record, "copying the rest frame into a player output", [&](vk::CommandBuffer cmd) {
         cmd.copyBuffer(rest.handle(), buffer, vk::BufferCopy(0, offset, rest.size()));
         transferToAllBarrier(cmd);
-    };
-    if (record) {
-        translateVkErrors("recording a player output's rest frame", [&] { copy(record); });
-        return;
-    }
-    CommandRunner runner(*context_);
-    translateVkErrors("initialising a player output", [&] {
-        copy(runner.begin());
-        runner.submitAndWait();
     });
 }
 
@@ -405,24 +396,9 @@ void Player::setWeights(std::span<const NamedWeight> weights) {
 }
 
 void Player::setOutputs(std::span<const PlayerOutput> outputs, vk::CommandBuffer record) {
-    if (!outputs.empty() && outputs.size() != slots_.size()) {
-        throw InvalidInput("Player::setOutputs: " + std::to_string(outputs.size()) + " outputs for " +
-                           std::to_string(slots_.size()) + " frames in flight");
-    }
-    const auto alignment = context_->limits().minStorageBufferOffsetAlignment;
     const vk::DeviceSize frameBytes = vk::DeviceSize{vertexStride(options_.format)} * denseVertices();
-    for (std::size_t k = 0; k < outputs.size(); ++k) {
-        const PlayerOutput& o = outputs[k];
-        if (!o.buffer || o.offset % alignment != 0) {
-            throw InvalidInput("Player::setOutputs: a null buffer or an offset not a multiple of " +
-                               std::to_string(alignment));
-        }
-        if (o.size != VK_WHOLE_SIZE && o.size < frameBytes) {
-            throw InvalidInput("Player::setOutputs: output " + std::to_string(k) + " holds " + std::to_string(o.size) +
-                               " bytes from offset " + std::to_string(o.offset) + "; a frame of " +
-                               std::to_string(denseVertices()) + " vertices writes " + std::to_string(frameBytes));
-        }
-    }
+    checkCallerOutputs(*context_, outputs, ring_.size(), frameBytes, "Player::setOutputs",
+                       "a frame of " + std::to_string(denseVertices()) + " vertices");
     if (!record) {
         waitIdle();
     }

@@ -127,6 +127,27 @@ void checkWeights(std::span<const float> weights, std::size_t expected, const st
     }
 }
 
+void checkCallerOutputs(const Context& context, std::span<const PlayerOutput> outputs, std::uint32_t slots,
+                        vk::DeviceSize frameBytes, const char* what, const std::string& frame) {
+    if (!outputs.empty() && outputs.size() != slots) {
+        throw InvalidInput(std::string(what) + ": " + std::to_string(outputs.size()) + " outputs for " +
+                           std::to_string(slots) + " frames in flight");
+    }
+    const auto alignment = context.limits().minStorageBufferOffsetAlignment;
+    for (std::size_t k = 0; k < outputs.size(); ++k) {
+        const PlayerOutput& o = outputs[k];
+        if (!o.buffer || o.offset % alignment != 0) {
+            throw InvalidInput(std::string(what) + ": a null buffer or an offset not a multiple of " +
+                               std::to_string(alignment));
+        }
+        if (o.size != VK_WHOLE_SIZE && o.size < frameBytes) {
+            throw InvalidInput(std::string(what) + ": output " + std::to_string(k) + " holds " +
+                               std::to_string(o.size) + " bytes from offset " + std::to_string(o.offset) + "; " +
+                               frame + " writes " + std::to_string(frameBytes));
+        }
+    }
+}
+
 void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format, std::vector<float>& positions,
                     std::vector<float>& normals) {
     const std::uint32_t stride = vertexStride(format);

@@ -49,6 +49,12 @@ std::unique_ptr<DeviceBuffer> hostBuffer(const Context& context, std::size_t byt
 /// @throws InvalidInput.
 void checkWeights(std::span<const float> weights, std::size_t expected, const std::string& what);
 
+/// Refuses caller outputs (Player/Crowd::setOutputs) unless there is none or one per slot, each a buffer at an
+/// offset that is a multiple of minStorageBufferOffsetAlignment with room for `frameBytes` (`frame` names them).
+/// @throws InvalidInput naming `what`.
+void checkCallerOutputs(const Context& context, std::span<const PlayerOutput> outputs, std::uint32_t slots,
+                        vk::DeviceSize frameBytes, const char* what, const std::string& frame);
+
 /// Positions and normals of frame bytes in `format`, unpacked to 3 floats each.
 void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format, std::vector<float>& positions,
                     std::vector<float>& normals);

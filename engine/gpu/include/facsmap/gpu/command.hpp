@@ -4,6 +4,7 @@
 /// pipeline barriers the engine's kernels put between their steps.
 
 #include "facsmap/gpu/context.hpp"
+#include "facsmap/gpu/vulkan_error.hpp"
 
 #include <vulkan/vulkan_raii.hpp>
 
@@ -52,6 +53,22 @@ void computeToComputeBarrier(vk::CommandBuffer cmd);
 void transferToComputeBarrier(vk::CommandBuffer cmd);
 /// Compute shader reads and writes -> transfer reads and writes (readback, or overwriting an input).
 void computeToTransferBarrier(vk::CommandBuffer cmd);
+/// `record(cmd)` recorded into the host's `into` when it is given (nothing submitted, nothing waited for), else into a
+/// CommandRunner's command buffer that is submitted and waited for. `what` names the work in errors.
+/// @throws VulkanError (or DeviceLost) on a failed Vulkan call.
+template <class Record>
+void recordOrRun(const Context& context, vk::CommandBuffer into, const char* what, Record&& record) {
+    if (into) {
+        translateVkErrors(what, [&] { record(into); });
+        return;
+    }
+    CommandRunner runner(context);
+    translateVkErrors(what, [&] {
+        record(runner.begin());
+        runner.submitAndWait();
+    });
+}
+
 /// Transfer writes -> everything after (an upload or a copy before whatever reads it).
 void transferToAllBarrier(vk::CommandBuffer cmd);
 /// Transfer writes -> host reads (a readback copy the CPU maps after the fence).

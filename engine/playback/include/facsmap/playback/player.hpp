@@ -44,18 +44,6 @@
 
 namespace facsmap {
 
-/// A caller-owned buffer range the player writes frames into (for a host renderer's vertex buffer). The buffer must
-/// have been created on the player's device with STORAGE_BUFFER and TRANSFER_DST usage, hold
-/// denseVertices * vertexStride(format) bytes from `offset`, and `offset` must be a multiple of the device's
-/// minStorageBufferOffsetAlignment. It must outlive the player (or the next setOutputs).
-struct PlayerOutput {
-    vk::Buffer buffer;
-    vk::DeviceSize offset = 0;
-    /// Bytes of the range from `offset`, checked against what a frame writes; VK_WHOLE_SIZE: not told (unchecked:
-    /// facsmap cannot see the buffer's size).
-    vk::DeviceSize size = VK_WHOLE_SIZE;
-};
-
 struct PlayerOptions {
     std::uint32_t framesInFlight = 2; ///< 1 to 4 frame slots
     PlayerVertexFormat format = PlayerVertexFormat::PositionNormalPacked;

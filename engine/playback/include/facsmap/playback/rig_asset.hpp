@@ -33,6 +33,18 @@ enum class PlayerVertexFormat {
 /// Bytes per dense vertex of a format.
 std::uint32_t vertexStride(PlayerVertexFormat format);
 
+/// A caller-owned buffer range the player writes frames into (for a host renderer's vertex buffer). The buffer must
+/// have been created on the player's device with STORAGE_BUFFER and TRANSFER_DST usage, hold
+/// denseVertices * vertexStride(format) bytes from `offset`, and `offset` must be a multiple of the device's
+/// minStorageBufferOffsetAlignment. It must outlive the player (or the next setOutputs).
+struct PlayerOutput {
+    vk::Buffer buffer;
+    vk::DeviceSize offset = 0;
+    /// Bytes of the range from `offset`, checked against what a frame writes; VK_WHOLE_SIZE: not told (unchecked:
+    /// facsmap cannot see the buffer's size).
+    vk::DeviceSize size = VK_WHOLE_SIZE;
+};
+
 /// What the upload depends on besides the rig: the rest frame's format and the block size of the active-block list.
 struct RigAssetOptions {
     PlayerVertexFormat format = PlayerVertexFormat::PositionNormalPacked;
