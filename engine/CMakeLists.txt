@@ -7,7 +7,7 @@ facsmap_module(gpu
   PUBLIC facsmap::core Vulkan::Vulkan
   PRIVATE Threads::Threads)
 facsmap_module(playback
-  SOURCES playback/src/rig_asset.cpp playback/src/player.cpp playback/src/crowd.cpp
+  SOURCES playback/src/rig_asset.cpp playback/src/player.cpp playback/src/crowd.cpp playback/src/embed.cpp
   PUBLIC facsmap::gpu facsmap::rig facsmap::animation
   PRIVATE $<BUILD_INTERFACE:facsmap_shaders> Threads::Threads)
 # GLM (header-only) spells the renderer's push-constant block as GLSL does; no public header includes it.

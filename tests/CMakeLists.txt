@@ -75,6 +75,8 @@ if(FACSMAP_BUILD_ENGINE)
   target_compile_definitions(engine_player_tests PRIVATE FACSMAP_PLAYER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   facsmap_add_test(engine_crowd_tests engine/crowd_test.cpp ENGINE)
   target_precompile_headers(engine_crowd_tests PRIVATE <vulkan/vulkan_raii.hpp>)
+  # No precompiled header here: the test checks that the embedding header alone brings no Vulkan-Hpp and no Eigen.
+  facsmap_add_test(engine_embed_tests engine/embed_test.cpp ENGINE)
   facsmap_add_test(engine_long_run_tests engine/long_run_test.cpp ENGINE)
   target_precompile_headers(engine_long_run_tests PRIVATE <vulkan/vulkan_raii.hpp>)
   facsmap_add_test(engine_render_tests engine/render_test.cpp ENGINE)
