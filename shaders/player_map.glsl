@@ -13,6 +13,25 @@
 
 layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 
+#ifdef FACSMAP_CROWD_MAP
+// Up to four bands' output ranges (gpu_interface.h), written one of them by workgroup z / pc.bandInstances.
+#ifdef PLAYER_OUTPUT_FLOAT
+layout(std430, set = 0, binding = 0) writeonly buffer Output0 { uvec2 pairs0[]; };
+layout(std430, set = 0, binding = 1) writeonly buffer Output1 { uvec2 pairs1[]; };
+layout(std430, set = 0, binding = 2) writeonly buffer Output2 { uvec2 pairs2[]; };
+layout(std430, set = 0, binding = 3) writeonly buffer Output3 { uvec2 pairs3[]; };
+#else
+layout(std430, set = 0, binding = 0) writeonly buffer Output0 { uvec4 vertices0[]; };
+layout(std430, set = 0, binding = 1) writeonly buffer Output1 { uvec4 vertices1[]; };
+layout(std430, set = 0, binding = 2) writeonly buffer Output2 { uvec4 vertices2[]; };
+layout(std430, set = 0, binding = 3) writeonly buffer Output3 { uvec4 vertices3[]; };
+#endif
+layout(set = 0, binding = FACSMAP_CROWD_MAP_RECORDS) uniform usamplerBuffer records;
+layout(set = 0, binding = FACSMAP_CROWD_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
+layout(set = 0, binding = FACSMAP_CROWD_MAP_FRAME) uniform samplerBuffer frames; // (x, 0), (n, 0) a vertex
+layout(set = 0, binding = FACSMAP_CROWD_MAP_TRIANGLES) uniform usamplerBuffer triangles;
+layout(push_constant) uniform Push { FACSMAP_CROWD_MAP_PUSH_MEMBERS } pc;
+#else
 #ifdef PLAYER_OUTPUT_FLOAT
 layout(std430, set = 0, binding = FACSMAP_MAP_OUTPUT) writeonly buffer Output {
     uvec2 outputPairs[]; // three a vertex
@@ -25,11 +44,6 @@ layout(std430, set = 0, binding = FACSMAP_MAP_OUTPUT) writeonly buffer Output {
 // R32G32B32A32_UINT, FACSMAP_DEVICE_RECORD_TEXELS a vertex of the chunk.
 layout(set = 0, binding = FACSMAP_MAP_RECORDS) uniform usamplerBuffer records;
 layout(set = 0, binding = FACSMAP_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
-#ifdef FACSMAP_CROWD_MAP
-layout(set = 0, binding = FACSMAP_CROWD_MAP_FRAME) uniform samplerBuffer frames; // (x, 0), (n, 0) a vertex
-layout(set = 0, binding = FACSMAP_CROWD_MAP_TRIANGLES) uniform usamplerBuffer triangles;
-layout(push_constant) uniform Push { FACSMAP_CROWD_MAP_PUSH_MEMBERS } pc;
-#else
 // Corner positions and normals of each template triangle (player_corners.comp), FACSMAP_PLAYER_CORNER_TEXELS
 // R32G32B32A32_SFLOAT texels each.
 layout(set = 0, binding = FACSMAP_MAP_CORNERS) uniform samplerBuffer corners;
@@ -81,7 +95,8 @@ void main() {
     const vec3 xa = texelFetch(frames, ia).xyz, xb = texelFetch(frames, ib).xyz, xc = texelFetch(frames, ic).xyz;
     const vec3 na = texelFetch(frames, ia + 1).xyz, nb = texelFetch(frames, ib + 1).xyz,
                nc = texelFetch(frames, ic + 1).xyz;
-    const uint outIndex = gl_WorkGroupID.z * pc.outputStride + i;
+    const uint band = gl_WorkGroupID.z / pc.bandInstances;
+    const uint outIndex = (gl_WorkGroupID.z - band * pc.bandInstances) * pc.outputStride + i;
 #else
     const int t = FACSMAP_PLAYER_CORNER_TEXELS * int(FACSMAP_RECORD_TRIANGLE(w0));
     const vec4 k0 = texelFetch(corners, t), k1 = texelFetch(corners, t + 1), k2 = texelFetch(corners, t + 2),
@@ -98,7 +113,40 @@ void main() {
                                snorm10Component(FACSMAP_SNORM10_Y_BITS(cnBits)),
                                snorm10Component(FACSMAP_SNORM10_Z_BITS(cnBits)));
     const vec3 n = safeNormalize(cn + w * m);
+#ifdef FACSMAP_CROWD_MAP
 #ifdef PLAYER_OUTPUT_FLOAT
+    const uint o = 3 * outIndex;
+    const uvec2 a = floatBitsToUint(p.xy), b = floatBitsToUint(vec2(p.z, n.x)), e = floatBitsToUint(n.yz);
+    if (band == 0) {
+        pairs0[o] = a;
+        pairs0[o + 1] = b;
+        pairs0[o + 2] = e;
+    } else if (band == 1) {
+        pairs1[o] = a;
+        pairs1[o + 1] = b;
+        pairs1[o + 2] = e;
+    } else if (band == 2) {
+        pairs2[o] = a;
+        pairs2[o + 1] = b;
+        pairs2[o + 2] = e;
+    } else {
+        pairs3[o] = a;
+        pairs3[o + 1] = b;
+        pairs3[o + 2] = e;
+    }
+#else
+    const uvec4 v = uvec4(floatBitsToUint(p), packSnorm10(n));
+    if (band == 0) {
+        vertices0[outIndex] = v;
+    } else if (band == 1) {
+        vertices1[outIndex] = v;
+    } else if (band == 2) {
+        vertices2[outIndex] = v;
+    } else {
+        vertices3[outIndex] = v;
+    }
+#endif
+#elif defined(PLAYER_OUTPUT_FLOAT)
     const uint o = 3 * outIndex;
     outputPairs[o] = floatBitsToUint(p.xy);
     outputPairs[o + 1] = floatBitsToUint(vec2(p.z, n.x));

@@ -150,6 +150,33 @@ TEST_F(CrowdTest, EveryInstanceIsBitIdenticalToAPlayerOfItsRig) {
     }
 }
 
+// Outputs beyond one binding: bands of instances, four to a map dispatch; every instance still a Player's frame.
+TEST_F(CrowdTest, OutputsBeyondOneBindingAreBandsOfOneDispatch) {
+    const auto a = RigAsset::create(ctx(), rigB());
+    const vk::DeviceSize frameBytes =
+        vk::DeviceSize{vertexStride(PlayerVertexFormat::PositionNormalPacked)} * a->denseVertices();
+    CrowdOptions options;
+    options.maxBindingBytes = 3 * frameBytes + 1024; // three instances a band
+    const std::vector<std::shared_ptr<const RigAsset>> twelve(12, a), fourteen(14, a);
+    EXPECT_EQ(Crowd(twelve, options).dispatchesPerFrame(), 4u) << "4 bands: one map dispatch";
+    Crowd crowd(fourteen, options);
+    EXPECT_EQ(crowd.dispatchesPerFrame(), 5u) << "5 bands: two map dispatches";
+    for (std::uint32_t k = 0; k < crowd.instanceCount(); ++k) {
+        crowd.setRecipe(k, builtinRecipe("happiness"));
+        crowd.setTime(k, 0.1 * k);
+    }
+    const PlayerFrame frame = crowd.submit();
+    crowd.wait(frame);
+    for (std::uint32_t k = 0; k < crowd.instanceCount(); ++k) {
+        Positions got;
+        crowd.download(frame, k, got.positions, got.normals);
+        const Positions want =
+            playerFrame(a, Drive{Drive::Recipe, "happiness", 0.1 * k}, PlayerVertexFormat::PositionNormalPacked);
+        EXPECT_EQ(got.positions, want.positions) << "instance " << k;
+        EXPECT_EQ(got.normals, want.normals) << "instance " << k;
+    }
+}
+
 TEST_F(CrowdTest, HostRecordedFramesAndHostOutputsEqualSubmittedOnes) {
     const auto a = RigAsset::create(ctx(), rigA());
     const auto b = RigAsset::create(ctx(), rigB());

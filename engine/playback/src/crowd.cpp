@@ -72,6 +72,10 @@ struct Crowd::Group {
     vk::DeviceSize outputOffset = 0;    // member 0's output
     vk::DeviceSize outputStride = 0;    // bytes from one member's output to the next
     std::vector<Band> bands;            // members whose outputs one map binding holds
+    /// Map dispatches: FACSMAP_CROWD_MAP_OUTPUTS bands each (their output ranges bound at once).
+    std::uint32_t mapDispatches() const {
+        return static_cast<std::uint32_t>((bands.size() + FACSMAP_CROWD_MAP_OUTPUTS - 1) / FACSMAP_CROWD_MAP_OUTPUTS);
+    }
     std::unique_ptr<DeviceBuffer> frames;
     vk::raii::BufferView framesView{nullptr};
     std::unique_ptr<DeviceBuffer> shapeWeights; // crowd_weights.comp -> crowd_blend.comp, the non-zero ones
@@ -96,11 +100,11 @@ struct Crowd::Slot {
     std::unique_ptr<DeviceBuffer> output;
     GpuTimer timer;                                   // interval 0: the whole frame; 1, 2, 3: blend, normals, map
     std::vector<vk::raii::DescriptorSet> weightsSets; // per group (the slot's parameters and curves)
-    std::vector<vk::raii::DescriptorSet> mapSets;     // per group and band, group after group (the slot's output)
+    std::vector<vk::raii::DescriptorSet> mapSets; // per group and map dispatch, group after group (the slot's output)
 };
 
 struct Crowd::Pipelines {
-    Pipelines(const Context& context, const CrowdOptions& options, std::uint32_t groups, std::uint32_t bands)
+    Pipelines(const Context& context, const CrowdOptions& options, std::uint32_t groups, std::uint32_t mapDispatches)
         : weights(context, crowd_weights_comp,
                   ComputePipelineDesc{.storageBuffers = FACSMAP_CROWD_WEIGHTS_STORAGE_BUFFERS,
                                       .localSizeX = FACSMAP_CROWD_WEIGHTS_LOCAL_SIZE,
@@ -119,10 +123,10 @@ struct Crowd::Pipelines {
               options.format == PlayerVertexFormat::PositionNormalFloat
                   ? std::span<const std::uint32_t>(crowd_map_float_comp)
                   : std::span<const std::uint32_t>(crowd_map_packed_comp),
-              ComputePipelineDesc{.storageBuffers = FACSMAP_MAP_STORAGE_BUFFERS,
+              ComputePipelineDesc{.storageBuffers = FACSMAP_CROWD_MAP_OUTPUTS,
                                   .uniformTexelBuffers = FACSMAP_CROWD_MAP_TEXEL_BUFFERS,
                                   .localSizeX = options.workgroupSize,
-                                  .maxDescriptorSets = options.framesInFlight * bands}) {}
+                                  .maxDescriptorSets = options.framesInFlight * mapDispatches}) {}
     ComputePipeline<BlendPush> weights;
     ComputePipeline<BlendPush> blend;
     ComputePipeline<NormalsPush> normals;
@@ -176,7 +180,9 @@ Crowd::Crowd(std::span<const std::shared_ptr<const RigAsset>> instances, const C
         instances_[k].curves.offsets.assign(std::size_t{asset->auCount()} + 1, 0); // the rest frame until told
     }
     // Groups one after another: parameter blocks, outputs and bands.
-    const vk::DeviceSize maxBinding = context.maxStorageBufferRange();
+    const vk::DeviceSize maxBinding = options_.maxBindingBytes > 0
+                                          ? std::min(options_.maxBindingBytes, context.maxStorageBufferRange())
+                                          : context.maxStorageBufferRange();
     const std::uint32_t maxTexels = context.limits().maxTexelBufferElements;
     std::uint32_t block = 0, bands = 0;
     for (const auto& group : groups_) {
@@ -196,14 +202,15 @@ Crowd::Crowd(std::span<const std::shared_ptr<const RigAsset>> instances, const C
         for (std::uint32_t first = 0; first < members; first += perBand) {
             group->bands.push_back({first, std::min(perBand, members - first)});
         }
-        bands += static_cast<std::uint32_t>(group->bands.size());
+        bands += group->mapDispatches();
         const vk::DeviceSize scratch = scratchBytesPerInstance(asset) * members;
-        if (scratch > maxBinding ||
+        if (scratch > context.maxStorageBufferRange() ||
             std::uint64_t{FACSMAP_PLAYER_FRAME_VEC4S} * asset.templateVertices() * members > maxTexels) {
             throw VulkanError("Crowd: " + std::to_string(members) + " instances of a rig of " +
                               std::to_string(asset.templateVertices()) + " template vertices need " +
                               formatBytes(scratch) + " of template frames in one binding; " + context.deviceName() +
-                              " allows " + formatBytes(maxBinding) + " and " + std::to_string(maxTexels) + " texels");
+                              " allows " + formatBytes(context.maxStorageBufferRange()) + " and " +
+                              std::to_string(maxTexels) + " texels");
         }
         group->frames = std::make_unique<DeviceBuffer>(context, scratch, MemoryPlacement::DeviceLocal,
                                                        vk::BufferUsageFlagBits::eUniformTexelBuffer);
@@ -227,7 +234,7 @@ Crowd::Crowd(std::span<const std::shared_ptr<const RigAsset>> instances, const C
                 std::make_unique<Slot>(context, kParamsBytes * instances_.size(), outputBytes_, options_.engineOutputs);
             for (const auto& group : groups_) {
                 slot->weightsSets.push_back(pipelines_->weights.allocateSet());
-                for (std::size_t b = 0; b < group->bands.size(); ++b) {
+                for (std::uint32_t d = 0; d < group->mapDispatches(); ++d) {
                     slot->mapSets.push_back(pipelines_->map.allocateSet());
                 }
             }
@@ -490,20 +497,22 @@ void Crowd::updateSlotSets(std::uint32_t s) {
         pipelines_->weights.updateSet(*slot.weightsSets[g], weights);
 
         const vk::DeviceSize frameBytes = vk::DeviceSize{stride} * group.asset->denseVertices();
-        for (const Group::Band& band : group.bands) {
-            if (!hasOutputs()) {
-                break; // written by setOutputs
+        for (std::uint32_t d = 0; d < group.mapDispatches() && hasOutputs(); ++d) {
+            // Up to four bands' ranges; slots past the last band repeat it (bound, never written).
+            BufferRange map[FACSMAP_CROWD_MAP_OUTPUTS];
+            for (std::uint32_t j = 0; j < FACSMAP_CROWD_MAP_OUTPUTS; ++j) {
+                const std::size_t b = std::min<std::size_t>(d * FACSMAP_CROWD_MAP_OUTPUTS + j, group.bands.size() - 1);
+                const Group::Band& band = group.bands[b];
+                map[j] = outputRange(s, group.outputOffset + group.outputStride * band.first,
+                                     group.outputStride * (band.count - 1) + frameBytes);
             }
-            BufferRange map[FACSMAP_MAP_STORAGE_BUFFERS];
-            map[FACSMAP_MAP_OUTPUT] = outputRange(s, group.outputOffset + group.outputStride * band.first,
-                                                  group.outputStride * (band.count - 1) + frameBytes);
             const vk::DescriptorSet set = *slot.mapSets[mapSet++];
             pipelines_->map.updateSet(set, map);
             vk::BufferView views[FACSMAP_CROWD_MAP_TEXEL_BUFFERS];
-            views[FACSMAP_MAP_RECORDS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.recordViews[0];
-            views[FACSMAP_CROWD_MAP_FRAME - FACSMAP_MAP_STORAGE_BUFFERS] = *group.framesView;
-            views[FACSMAP_MAP_ACTIVE_BLOCKS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.activeBlocksView;
-            views[FACSMAP_CROWD_MAP_TRIANGLES - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.paddedTrianglesView;
+            views[FACSMAP_CROWD_MAP_RECORDS - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.recordViews[0];
+            views[FACSMAP_CROWD_MAP_FRAME - FACSMAP_CROWD_MAP_OUTPUTS] = *group.framesView;
+            views[FACSMAP_CROWD_MAP_ACTIVE_BLOCKS - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.activeBlocksView;
+            views[FACSMAP_CROWD_MAP_TRIANGLES - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.paddedTrianglesView;
             pipelines_->map.updateTexelBuffers(set, views);
         }
     }
@@ -560,16 +569,24 @@ void Crowd::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
         for (const auto& group : groups_) {
             const RigAsset& rig = *group->asset;
             const RigAsset::Chunk& chunk = rig.chunks()[0];
-            for (const Group::Band& band : group->bands) {
+            for (std::uint32_t d = 0; d < group->mapDispatches(); ++d) {
                 const vk::DescriptorSet set = *slot.mapSets[mapSet++];
                 if (chunk.activeBlocks == 0) {
                     continue;
                 }
+                const std::size_t firstBand = std::size_t{d} * FACSMAP_CROWD_MAP_OUTPUTS;
+                const std::size_t endBand = std::min(firstBand + FACSMAP_CROWD_MAP_OUTPUTS, group->bands.size());
+                std::uint32_t instances = 0;
+                for (std::size_t b = firstBand; b < endBand; ++b) {
+                    instances += group->bands[b].count;
+                }
                 p.map.bindSet(cmd, set);
                 p.map.push(cmd, MapPush{chunk.vertices, chunk.listOffset, chunk.activeBlocks, rig.templateVertices(),
-                                        band.first, static_cast<std::uint32_t>(group->outputStride / stride)});
+                                        group->bands[firstBand].first,
+                                        static_cast<std::uint32_t>(group->outputStride / stride),
+                                        group->bands[firstBand].count});
                 const GroupGrid grid = p.map.gridFor(chunk.activeBlocks);
-                cmd.dispatch(grid.x, grid.y, band.count);
+                cmd.dispatch(grid.x, grid.y, instances);
             }
         }
         slot.timer.stop(cmd, 3);
@@ -582,7 +599,7 @@ std::uint32_t Crowd::dispatchesPerFrame() const {
     for (const auto& group : groups_) {
         dispatches += 3; // weights, blend, normals
         if (group->asset->chunks()[0].activeBlocks > 0) {
-            dispatches += static_cast<std::uint32_t>(group->bands.size());
+            dispatches += group->mapDispatches();
         }
     }
     return dispatches;

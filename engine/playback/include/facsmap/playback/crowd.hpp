@@ -2,10 +2,10 @@
 /// @file
 /// Crowd: many faces played in one batch. Each instance is a shared RigAsset (facsmap/playback/rig_asset.hpp) with
 /// its own time, recipe or live weights and its own output range; a frame of the whole crowd is a fixed number of
-/// dispatches whatever the number of instances: per rig (instances of one asset form a group) one blend dispatch and
-/// one normals dispatch over all its instances (workgroup z = instance), and one map dispatch per band of instances
-/// whose outputs fit one binding (maxStorageBufferRange; 128 MiB on lavapipe holds 8 M packed vertices, so one band
-/// up to 83 instances of 100k vertices). One set of pipelines per crowd, one parameter buffer, one curve buffer and
+/// dispatches whatever the number of instances: per rig (instances of one asset form a group) one weights, one blend
+/// and one normals dispatch over all its instances (workgroup z = instance), and one map dispatch for up to four
+/// bands of instances whose outputs fit one binding each (maxStorageBufferRange; 128 MiB on lavapipe holds 8 M packed
+/// vertices, so one map dispatch up to 4 x 83 instances of 100k vertices). One set of pipelines per crowd, one parameter buffer, one curve buffer and
 /// one output per slot, one template scratch per rig group: the number of device allocations does not depend on the
 /// number of instances.
 ///
@@ -45,6 +45,8 @@ struct CrowdOptions {
     /// Allocate an output per slot (a vertex buffer, output()); false: none, and frames are refused until the host
     /// gives its own with setOutputs.
     bool engineOutputs = true;
+    /// Largest output binding, 0: the device's maxStorageBufferRange. Smaller values force bands (tests).
+    vk::DeviceSize maxBindingBytes = 0;
     /// Record the rest frames' copies into engine outputs into the host's command buffer instead of submitting them
     /// (facsmap/gpu/buffer.hpp); not kept after construction.
     RecordedUploads* uploads = nullptr;

@@ -179,19 +179,23 @@
 
 // ---- crowd_map_*.comp: player_map.glsl with FACSMAP_CROWD_MAP defined (facsmap/playback/crowd.hpp) ---------------
 // No triangle corners (they would cost 80 bytes a triangle per instance): the map gathers the three corners from the
-// group's template frames by the rig's triangles. Bindings 0, 1 and 3 as the Player's map.
-#define FACSMAP_CROWD_MAP_FRAME                                                                                        \
-    2 // uniform texel buffer (R32G32B32A32_SFLOAT): the group's frames, instance after instance
-#define FACSMAP_CROWD_MAP_TRIANGLES 4 // uniform texel buffer (R32G32B32A32_UINT): a, b, c, 0 a triangle
+// group's template frames by the rig's triangles. The outputs of up to FACSMAP_CROWD_MAP_OUTPUTS bands of instances
+// (each band's outputs fit one binding, maxStorageBufferRange) are bound at once, so one dispatch writes them all.
+#define FACSMAP_CROWD_MAP_OUTPUTS 4 // storage buffers 0 .. 3
+#define FACSMAP_CROWD_MAP_RECORDS 4 // uniform texel buffers from here on
+#define FACSMAP_CROWD_MAP_FRAME 5   // R32G32B32A32_SFLOAT: the group's frames, instance after instance
+#define FACSMAP_CROWD_MAP_ACTIVE_BLOCKS 6
+#define FACSMAP_CROWD_MAP_TRIANGLES 7 // R32G32B32A32_UINT: a, b, c, 0 a triangle
 #define FACSMAP_CROWD_MAP_TEXEL_BUFFERS 4
 // The map's members, then: templateVertices (frame entries an instance), firstInstance (the group's instance of
-// workgroup z = 0, whose output starts the bound range), outputStride (vertices from one instance's output to the
-// next).
+// workgroup z = 0, whose output starts the first bound range), outputStride (vertices from one instance's output to
+// the next), bandInstances (instances a bound range holds: workgroup z writes range z / bandInstances).
 #define FACSMAP_CROWD_MAP_PUSH_MEMBERS                                                                                 \
     FACSMAP_MAP_PUSH_MEMBERS                                                                                           \
     FACSMAP_GLSL_UINT templateVertices;                                                                                \
     FACSMAP_GLSL_UINT firstInstance;                                                                                   \
-    FACSMAP_GLSL_UINT outputStride;
+    FACSMAP_GLSL_UINT outputStride;                                                                                    \
+    FACSMAP_GLSL_UINT bandInstances;
 
 // ---- The offscreen renderer (render_common.glsl, splat.vert) -------------------------------------------------------
 #define FACSMAP_SPLAT_POINTS 0 // splat.vert's storage buffer
