@@ -1,7 +1,7 @@
 // Long runs (issue 21): 10,000 played frames and 1,000 rendered frames keep the process's memory flat. The slope of
-// the resident set after a warm-up (the median over segments, memorySlope) must stay under 1 KiB a frame; a leak of one small
-// allocation per frame (a descriptor set, a command buffer, a staging vector) shows as a steady climb. The figures
-// are printed for the note; the bound is a correctness property, not a speed.
+// the resident set after a warm-up (the median over segments, memorySlope) must stay under 1 KiB a frame; a leak of
+// one small allocation per frame (a descriptor set, a command buffer, a staging vector) shows as a steady climb. The
+// figures are printed for the note; the bound is a correctness property, not a speed.
 
 #include "process_memory.hpp"
 #include "vulkan_fixture.hpp"

@@ -5,9 +5,9 @@
 /// dispatches whatever the number of instances: per rig (instances of one asset form a group) one weights, one blend
 /// and one normals dispatch over all its instances (workgroup z = instance), and one map dispatch for up to four
 /// bands of instances whose outputs fit one binding each (maxStorageBufferRange; 128 MiB on lavapipe holds 8 M packed
-/// vertices, so one map dispatch up to 4 x 83 instances of 100k vertices). One set of pipelines per crowd, one parameter buffer, one curve buffer and
-/// one output per slot, one template scratch per rig group: the number of device allocations does not depend on the
-/// number of instances.
+/// vertices, so one map dispatch up to 4 x 83 instances of 100k vertices). One set of pipelines per crowd, one
+/// parameter buffer, one curve buffer and one output per slot, one template scratch per rig group: the number of
+/// device allocations does not depend on the number of instances.
 ///
 /// Per instance the device holds its parameters (4,112 bytes a slot), its curve offsets, its template frame
 /// (32 bytes a template vertex, one copy for all slots: every crowd frame starts with a barrier after the previous
