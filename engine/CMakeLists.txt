@@ -12,7 +12,7 @@ facsmap_module(playback
   PRIVATE $<BUILD_INTERFACE:facsmap_shaders> Threads::Threads)
 # GLM (header-only) spells the renderer's push-constant block as GLSL does; no public header includes it.
 facsmap_module(render
-  SOURCES render/src/camera.cpp render/src/offscreen_renderer.cpp
+  SOURCES render/src/camera.cpp render/src/compute_raster.cpp render/src/offscreen_renderer.cpp
   PUBLIC facsmap::playback
   PRIVATE $<BUILD_INTERFACE:facsmap_shaders> $<BUILD_INTERFACE:glm::glm>)
 facsmap_module(baselines NOT_INSTALLED

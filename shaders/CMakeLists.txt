@@ -20,6 +20,10 @@ set(FACSMAP_SHADERS
   mesh.frag
   splat.vert
   splat.frag
+  raster_points.comp
+  raster_triangles.comp
+  raster_resolve_points.comp
+  raster_resolve_triangles.comp
 )
 
 set(_gen_dir "${CMAKE_CURRENT_BINARY_DIR}/generated")

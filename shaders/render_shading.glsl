@@ -1,11 +1,7 @@
 // Skin-like shading in linear light with two camera-fixed lights (offscreen_renderer.hpp documents the choices).
-// Needs render_common.glsl first.
-
-layout(constant_id = FACSMAP_SPEC_ALBEDO_R) const float kAlbedoR = 0.62;
-layout(constant_id = FACSMAP_SPEC_ALBEDO_G) const float kAlbedoG = 0.42;
-layout(constant_id = FACSMAP_SPEC_ALBEDO_B) const float kAlbedoB = 0.33;
-// 1: the attachment is UNORM and the shader encodes sRGB; 0: the attachment's sRGB format encodes.
-layout(constant_id = FACSMAP_SPEC_ENCODE_SRGB) const int kEncodeSrgb = 0;
+// Needs a block `pc` with the FACSMAP_RENDER_PUSH_MEMBERS first (render_common.glsl, raster_common.glsl). No
+// specialization constants here: the compute rasteriser's constant 0 is its workgroup size
+// (render_fragment.glsl has the fragment shaders' constants).
 
 vec3 encodeSrgb(vec3 linear) {
     vec3 c = clamp(linear, 0.0, 1.0);
@@ -27,8 +23,8 @@ vec3 skinLight(vec3 n, vec3 v, vec3 l, vec3 lightColour, vec3 albedo) {
     return lightColour * (diffuse + vec3(specular));
 }
 
-vec4 shadeSkin(vec3 worldPosition, vec3 worldNormal) {
-    const vec3 albedo = vec3(kAlbedoR, kAlbedoG, kAlbedoB);
+// The colour of a surface point in linear light.
+vec3 shadeSkinLinear(vec3 worldPosition, vec3 worldNormal, vec3 albedo) {
     const vec3 right = pc.cameraRight.xyz;
     const vec3 up = pc.cameraUp.xyz;
     const vec3 toCamera = cross(right, up);
@@ -42,5 +38,5 @@ vec4 shadeSkin(vec3 worldPosition, vec3 worldNormal) {
     colour += skinLight(n, v, fill, vec3(0.55, 0.62, 0.75) * 0.45, albedo);
     const float sky = 0.5 + 0.5 * dot(n, up);
     colour += albedo * mix(vec3(0.05, 0.04, 0.035), vec3(0.09, 0.10, 0.12), sky);
-    return vec4(kEncodeSrgb != 0 ? encodeSrgb(colour) : colour, 1.0);
+    return colour;
 }

@@ -10,13 +10,16 @@
 
 #include "facsmap/core/stopwatch.hpp"
 #include "facsmap/gpu/context.hpp"
+#include "facsmap/imaging/image_io.hpp"
 #include "facsmap/render/offscreen_renderer.hpp"
 #include "facsmap/playback/player.hpp"
 #include "facsmap/rig/playback_rig.hpp"
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -38,10 +41,24 @@ void benchRender(BenchEnv& env) {
         std::size_t vertices;
         std::uint32_t size;
         bool mesh; ///< the template subdivided (triangles), else points sampled on it (splats)
+        Rasterizer rasterizer = Rasterizer::Automatic;
     };
+    // The Automatic cases draw as a user's render does; the "-graphics" and "-compute" ones force a rasteriser, so
+    // both are measured on the same target in the same run.
     std::vector<Spec> specs = {{"dense-1M-1024", 1'000'000, 1024, false}, {"mesh-1M-1024", 1'000'000, 1024, true}};
-    if (!env.quick) specs.insert(specs.begin(), Spec{"dense-100k-1024", 100'000, 1024, false});
+    if (!env.quick) {
+        specs = {{"dense-100k-1024", 100'000, 1024, false},
+                 {"dense-100k-1024-graphics", 100'000, 1024, false, Rasterizer::Graphics},
+                 {"dense-1M-1024", 1'000'000, 1024, false},
+                 {"dense-1M-1024-graphics", 1'000'000, 1024, false, Rasterizer::Graphics},
+                 {"mesh-1M-1024", 1'000'000, 1024, true},
+                 {"mesh-1M-1024-graphics", 1'000'000, 1024, true, Rasterizer::Graphics},
+                 {"mesh-ict-1024", 0, 1024, true},
+                 {"mesh-ict-1024-compute", 0, 1024, true, Rasterizer::Compute}};
+    }
     for (const Spec& spec : specs) {
+        if (!caseSelected("FACSMAP_RENDER_CASES", spec.name)) continue;
+        // vertices 0: the template itself as the target mesh (its own resolution, ~11k vertices for ICT).
         const Rig rig = spec.mesh ? meshBenchRig(templ, spec.vertices) : denseBenchRig(templ, spec.vertices);
         const PlaybackRig playback = buildPlaybackRig(rig);
         Player player(context, playback);
@@ -49,6 +66,7 @@ void benchRender(BenchEnv& env) {
         RendererOptions options;
         options.width = spec.size;
         options.height = spec.size;
+        options.rasterizer = spec.rasterizer;
         OffscreenRenderer renderer(context, rig, options);
         const Camera camera = renderer.camera(CameraOptions{CameraView::ThreeQuarter});
         std::vector<std::uint8_t> image(std::size_t{4} * spec.size * spec.size);
@@ -88,6 +106,10 @@ void benchRender(BenchEnv& env) {
         drain();
         const double seconds = wall.seconds();
 
+        // FACSMAP_BENCH_RENDER_PNG=DIR: the last frame of each case as DIR/<case>.png, to look at what was timed.
+        if (const char* dir = std::getenv("FACSMAP_BENCH_RENDER_PNG")) {
+            writePng(std::filesystem::path(dir) / (spec.name + ".png"), Image(spec.size, spec.size, image));
+        }
         add(spec.name, "fps", frames / seconds, "1/s");
         add(spec.name, "frame_ms", 1e3 * seconds / frames, "ms");
         add(spec.name, "playback_gpu_ms", median(playMs), "ms");
@@ -95,6 +117,7 @@ void benchRender(BenchEnv& env) {
         add(spec.name, "readback_gpu_ms", median(readMs), "ms");
         add(spec.name, "gpu_ms", median(playMs) + median(drawMs) + median(readMs), "ms");
         add(spec.name, "samples", renderer.samples(), "1");
+        add(spec.name, "compute_rasterizer", renderer.rasterizer() == Rasterizer::Compute ? 1.0 : 0.0, "1");
         add(spec.name, "vertices", static_cast<double>(rig.target.vertexCount()), "1");
         add(spec.name, "triangles", static_cast<double>(rig.target.faces.size()), "1");
     }

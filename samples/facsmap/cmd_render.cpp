@@ -84,6 +84,13 @@ std::pair<std::uint32_t, std::uint32_t> parseSize(const std::string& text) {
     return {w, h};
 }
 
+Rasterizer parseRasterizer(const std::string& text) {
+    if (text == "auto") return Rasterizer::Automatic;
+    if (text == "graphics") return Rasterizer::Graphics;
+    if (text == "compute") return Rasterizer::Compute;
+    throw InvalidInput("--rasterizer " + text + ": expected auto, graphics or compute");
+}
+
 std::array<float, 3> parseBackground(const std::string& text) {
     std::array<float, 3> rgb{};
     std::size_t start = 0;
@@ -291,6 +298,7 @@ std::unique_ptr<Scene> makeScene(const RenderArgs& args, std::uint32_t width, st
     rendererOptions.samples = args.samples;
     rendererOptions.framesInFlight = 2;
     rendererOptions.background = parseBackground(args.background);
+    rendererOptions.rasterizer = parseRasterizer(args.rasterizer);
     scene->renderer = std::make_unique<OffscreenRenderer>(scene->context, scene->rig, rendererOptions);
     progress.done();
     return scene;
@@ -589,8 +597,13 @@ void addRenderCommand(CLI::App& app) {
     cmd->add_option("--framing", args->framing,
                     "face: frame the transferred face (the conformed template); target: every vertex the rig moves")
         ->capture_default_str();
+    cmd->add_option("--rasterizer", args->rasterizer,
+                    "auto (compute for dense targets where the device has 64-bit atomics), graphics (the graphics "
+                    "pipeline, MSAA) or compute (the compute rasteriser)")
+        ->capture_default_str();
     cmd->add_option("--columns", args->columns, "tiles per row of the contact sheet (default: a square grid)");
     cmd->callback([args] {
+        parseRasterizer(args->rasterizer); // refused before the rig is read
         if (args->contactSheet) {
             renderContactSheet(*args);
         } else {

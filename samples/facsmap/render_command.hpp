@@ -25,6 +25,8 @@ struct RenderArgs {
     double at = -1.0;
     bool contactSheet = false;
     std::string framing = "face";
+    /// auto, graphics or compute (RendererOptions::rasterizer).
+    std::string rasterizer = "auto";
     /// No "wrote ..." lines on stdout (the demo renders into its staging folder and says where things are itself).
     bool quiet = false;
 };

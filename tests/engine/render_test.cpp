@@ -1,13 +1,14 @@
 // OffscreenRenderer: a synthetic face rig drawn straight from Player outputs. Coverage and centring of the face,
 // neutral vs smile differing at the mouth and not on the forehead (regions found by projecting template landmarks
 // with the same camera), bit-identical renders, the semaphore and barrier paths agreeing, point clouds drawn as
-// splats, bad input refused; an ICT identity rig framed and drawn when the shared data is there.
+// splats, the compute rasteriser against the graphics pipeline, bad input refused; an ICT identity rig framed and drawn when the shared data is there.
 
 #include "vulkan_fixture.hpp"
 
 #include "facsmap/render/offscreen_renderer.hpp"
 #include "facsmap/playback/player.hpp"
 #include "facsmap/core/error.hpp"
+#include "facsmap/gpu/vulkan_error.hpp"
 #include "facsmap/rig/facs_table.hpp"
 #include "facsmap/io/mesh_io.hpp"
 #include "facsmap/rig/playback_rig.hpp"
@@ -155,6 +156,16 @@ class RenderTest : public VulkanTest {
     static const SyntheticFace& face() { return *face_; }
     static const Rig& rig() { return *rig_; }
     static const PlaybackRig& playback() { return *playback_; }
+
+    // Points sampled on the synthetic face, bound to it (a point-cloud target).
+    static Rig sampledCloud(std::size_t points, std::uint64_t seed) {
+        std::vector<Positions> deltas;
+        for (const Positions& s : face().shapes) deltas.push_back(s - face().neutral.positions);
+        SampledRigOptions sampled;
+        sampled.densePoints = points;
+        sampled.seed = seed;
+        return makeSampledRig(face().neutral, face().shapeNames, deltas, ictFacsTable(face().shapeNames), sampled);
+    }
 
     static RendererOptions smallOptions() {
         RendererOptions options;
@@ -352,13 +363,7 @@ TEST_F(RenderTest, EveryViewShowsTheFace) {
 }
 
 TEST_F(RenderTest, PointCloudTargetsAreDrawnAsSplats) {
-    std::vector<Positions> deltas;
-    for (const Positions& s : face().shapes) deltas.push_back(s - face().neutral.positions);
-    SampledRigOptions sampled;
-    sampled.densePoints = 60'000;
-    sampled.seed = 3;
-    const Rig cloud =
-        makeSampledRig(face().neutral, face().shapeNames, deltas, ictFacsTable(face().shapeNames), sampled);
+    const Rig cloud = sampledCloud(60'000, 3);
     ASSERT_TRUE(cloud.target.isPointCloud());
     const PlaybackRig cloudPlayback = buildPlaybackRig(cloud);
     Player player(ctx(), cloudPlayback);
@@ -376,6 +381,115 @@ TEST_F(RenderTest, PointCloudTargetsAreDrawnAsSplats) {
     OffscreenRenderer meshRenderer(ctx(), rig(), smallOptions());
     const Coverage meshCover = coverageOf(renderAt(meshPlayer, meshRenderer, meshRenderer.camera(), 0.0), kSize, kSize);
     EXPECT_NEAR(cover.fraction, meshCover.fraction, 0.25 * meshCover.fraction);
+}
+
+// Mean absolute RGB difference over the pixels either image covers, and the share of those covered by only one.
+struct ImageComparison {
+    double meanDifference = 0.0;
+    double coverageMismatch = 0.0;
+};
+
+ImageComparison compareCovered(std::span<const std::uint8_t> a, std::span<const std::uint8_t> b) {
+    const auto covered = [](std::span<const std::uint8_t> img, std::size_t i) {
+        return std::abs(img[i] - img[0]) + std::abs(img[i + 1] - img[1]) + std::abs(img[i + 2] - img[2]) > 3;
+    };
+    double sum = 0.0;
+    std::size_t both = 0, either = 0, one = 0;
+    for (std::size_t i = 0; i < a.size(); i += 4) {
+        const bool ca = covered(a, i), cb = covered(b, i);
+        if (!ca && !cb) continue;
+        ++either;
+        if (ca != cb) {
+            ++one;
+            continue;
+        }
+        ++both;
+        for (std::size_t c = 0; c < 3; ++c) sum += std::abs(int{a[i + c]} - int{b[i + c]});
+    }
+    return ImageComparison{both > 0 ? sum / (3.0 * static_cast<double>(both)) : 255.0,
+                           either > 0 ? static_cast<double>(one) / static_cast<double>(either) : 1.0};
+}
+
+// The compute rasteriser draws what the graphics pipeline draws: the same coverage up to the silhouette (no MSAA
+// there) and the same shading inside; bit-identical from render to render (the atomicMin keeps the nearest
+// primitive whatever order the invocations run in), and through frames in flight.
+TEST_F(RenderTest, ComputeRasterizerMatchesTheGraphicsPipeline) {
+    ASSERT_TRUE(ctx().int64Atomics()) << "lavapipe has shaderBufferInt64Atomics; the headless Context enables it";
+    const Rig cloud = sampledCloud(60'000, 3);
+    const PlaybackRig cloudPlayback = buildPlaybackRig(cloud);
+    struct Case {
+        const char* name;
+        const Rig& rig;
+        const PlaybackRig& playback;
+        double maxMeanDifference, maxCoverageMismatch;
+    };
+    // Measured at 256^2: mesh 0.53 levels apart, 1.5 % of the covered pixels covered by one only (the silhouette);
+    // cloud 0.95 levels, 1.5 %. Both formats alike.
+    for (const Case& c : {Case{"mesh", rig(), playback(), 2.0, 0.05}, Case{"cloud", cloud, cloudPlayback, 2.5, 0.05}}) {
+        SCOPED_TRACE(c.name);
+        for (const PlayerVertexFormat format :
+             {PlayerVertexFormat::PositionNormalPacked, PlayerVertexFormat::PositionNormalFloat}) {
+            PlayerOptions playerOptions;
+            playerOptions.format = format;
+            Player player(ctx(), c.playback, playerOptions);
+            player.setRecipe(builtinRecipe("surprise"));
+            RendererOptions options = smallOptions();
+            options.rasterizer = Rasterizer::Graphics;
+            OffscreenRenderer graphics(ctx(), c.rig, options);
+            options.rasterizer = Rasterizer::Compute;
+            OffscreenRenderer compute(ctx(), c.rig, options);
+            ASSERT_EQ(graphics.rasterizer(), Rasterizer::Graphics);
+            ASSERT_EQ(compute.rasterizer(), Rasterizer::Compute);
+            const Camera camera = compute.camera(CameraOptions{CameraView::ThreeQuarter});
+            const std::vector<std::uint8_t> g = renderAt(player, graphics, camera, 0.8);
+            const std::vector<std::uint8_t> a = renderAt(player, compute, camera, 0.8);
+            const ImageComparison cmp = compareCovered(a, g);
+            EXPECT_LT(cmp.meanDifference, c.maxMeanDifference);
+            EXPECT_LT(cmp.coverageMismatch, c.maxCoverageMismatch);
+            const Coverage cover = coverageOf(a, kSize, kSize);
+            EXPECT_GT(cover.fraction, 0.1);
+            EXPECT_TRUE(a == renderAt(player, compute, camera, 0.8, false)) << "barrier and semaphore paths differ";
+            OffscreenRenderer again(ctx(), c.rig, options);
+            EXPECT_TRUE(a == renderAt(player, again, camera, 0.8)) << "two compute renderers differ";
+            const std::vector<std::uint8_t> neutral = renderAt(player, compute, camera, 0.0);
+            EXPECT_FALSE(a == neutral); // the expression shows, so the equalities above can fail
+            // Two renders in flight keep their own pixels.
+            std::vector<RenderTicket> tickets;
+            for (const double t : {0.8, 0.0}) {
+                const vk::Semaphore ready = compute.nextWaitSemaphore();
+                const PlayerFrame frame = player.submit(t, ready);
+                tickets.push_back(
+                    compute.render(player.output(frame.slot).handle(), 0, player.format(), camera, ready));
+            }
+            const auto p0 = compute.pixels(tickets[0]);
+            const auto p1 = compute.pixels(tickets[1]);
+            EXPECT_TRUE(std::equal(p0.begin(), p0.end(), a.begin(), a.end()));
+            EXPECT_TRUE(std::equal(p1.begin(), p1.end(), neutral.begin(), neutral.end()));
+            EXPECT_GT(compute.milliseconds(tickets[1]).draw, 0.0);
+        }
+    }
+}
+
+TEST_F(RenderTest, AutomaticRasterizerDrawsDenseTargetsInComputeAndSmallMeshesWithGraphics) {
+    OffscreenRenderer mesh(ctx(), rig(), smallOptions());
+    EXPECT_EQ(mesh.rasterizer(), Rasterizer::Graphics);
+    EXPECT_EQ(mesh.samples(), 4u);
+    const Rig cloud = sampledCloud(kComputeRasterPoints, 1);
+    EXPECT_EQ(OffscreenRenderer(ctx(), cloud, smallOptions()).rasterizer(), Rasterizer::Compute);
+    RendererOptions graphics = smallOptions();
+    graphics.rasterizer = Rasterizer::Graphics;
+    EXPECT_EQ(OffscreenRenderer(ctx(), cloud, graphics).rasterizer(), Rasterizer::Graphics);
+    // An image beyond one visibility binding (8 bytes a pixel) is refused before anything is allocated.
+    RendererOptions huge = smallOptions();
+    huge.rasterizer = Rasterizer::Compute;
+    huge.width = 4608;
+    huge.height = 4608;
+    try {
+        OffscreenRenderer refused(ctx(), rig(), huge);
+        ADD_FAILURE() << "a 4608 x 4608 compute raster was accepted";
+    } catch (const VulkanError& e) {
+        EXPECT_NE(std::string(e.what()).find("21233664 asked for"), std::string::npos) << e.what();
+    }
 }
 
 TEST_F(RenderTest, BadInputIsRefused) {

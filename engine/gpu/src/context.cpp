@@ -248,16 +248,24 @@ Context::Context(const ContextOptions& options) : log_(options.log) {
 
         const float priority = 1.0f;
         const vk::DeviceQueueCreateInfo queueInfo({}, queueFamily_, 1, &priority);
-        // Timeline semaphores where the device has them (a host's frame sync; nothing facsmap computes depends on it).
+        // Timeline semaphores where the device has them (a host's frame sync; nothing facsmap computes depends on
+        // it), and 64-bit integers with 64-bit buffer atomics (the renderer's compute rasteriser: depth | index
+        // packed into one atomicMin).
         vk::PhysicalDeviceVulkan12Features vulkan12;
+        vk::PhysicalDeviceFeatures core;
         if (physicalDevice_.getProperties().apiVersion >= VK_API_VERSION_1_2 && apiVersion >= VK_API_VERSION_1_2) {
             const auto features =
                 physicalDevice_.getFeatures2<vk::PhysicalDeviceFeatures2, vk::PhysicalDeviceVulkan12Features>();
-            timelineSemaphores_ = features.get<vk::PhysicalDeviceVulkan12Features>().timelineSemaphore == VK_TRUE;
+            const auto& has12 = features.get<vk::PhysicalDeviceVulkan12Features>();
+            timelineSemaphores_ = has12.timelineSemaphore == VK_TRUE;
             vulkan12.timelineSemaphore = timelineSemaphores_ ? VK_TRUE : VK_FALSE;
+            int64Atomics_ = has12.shaderBufferInt64Atomics == VK_TRUE &&
+                            features.get<vk::PhysicalDeviceFeatures2>().features.shaderInt64 == VK_TRUE;
+            vulkan12.shaderBufferInt64Atomics = int64Atomics_ ? VK_TRUE : VK_FALSE;
+            core.shaderInt64 = int64Atomics_ ? VK_TRUE : VK_FALSE;
         }
-        vk::DeviceCreateInfo deviceInfo({}, queueInfo, {}, {}, nullptr);
-        if (timelineSemaphores_) {
+        vk::DeviceCreateInfo deviceInfo({}, queueInfo, {}, {}, &core);
+        if (timelineSemaphores_ || int64Atomics_) {
             deviceInfo.setPNext(&vulkan12);
         }
         device_ = vk::raii::Device(physicalDevice_, deviceInfo);
@@ -298,6 +306,7 @@ Context::Context(const AdoptedDevice& adopted) : adopted_(true) {
         }
         queueFamily_ = adopted.queueFamily;
         timelineSemaphores_ = adopted.timelineSemaphores;
+        int64Atomics_ = adopted.int64Atomics;
         allocator_ = reinterpret_cast<const vk::AllocationCallbacks*>(adopted.allocator);
         finishSetup();
     });

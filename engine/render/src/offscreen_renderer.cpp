@@ -1,5 +1,7 @@
 #include "facsmap/render/offscreen_renderer.hpp"
 
+#include "compute_raster.hpp"
+
 #include "facsmap/gpu/command.hpp"
 #include "facsmap/gpu/device_memory.hpp"
 #include "facsmap/gpu/gpu_timer.hpp"
@@ -182,6 +184,52 @@ const RendererOptions& checkedOptions(const Context& context, const Rig& rig, co
     return options;
 }
 
+// Rasterizer::Automatic's choice (offscreen_renderer.hpp); Compute asked for where it cannot run is refused here.
+bool pickCompute(const Context& context, const RendererOptions& options, std::uint32_t primitives, bool points) {
+    const std::uint64_t pixels = std::uint64_t{options.width} * options.height;
+    const bool possible = context.int64Atomics() && pixels <= ComputeRaster::maxPixels(context);
+    if (options.rasterizer == Rasterizer::Compute && !possible) {
+        throw VulkanError("OffscreenRenderer: the compute rasteriser needs 64-bit buffer atomics (" +
+                          context.deviceName() + (context.int64Atomics() ? " has them" : " was not created with them") +
+                          ") and at most " + std::to_string(ComputeRaster::maxPixels(context)) + " pixels (" +
+                          std::to_string(pixels) + " asked for)");
+    }
+    if (options.rasterizer != Rasterizer::Automatic) {
+        return options.rasterizer == Rasterizer::Compute;
+    }
+    if (!possible) {
+        return false;
+    }
+    return primitives >= (points ? kComputeRasterPoints : kComputeRasterTriangles);
+}
+
+// The camera as the shaders take it (render_common.glsl, raster_common.glsl).
+RenderPush cameraPush(const Camera& camera, double splatRadius) {
+    RenderPush push{};
+    const std::array<float, 16> vp = camera.viewProjection();
+    push.viewProjection = glm::make_mat4(vp.data()); // both column-major
+    const Eigen::Vector3d forward = (camera.target - camera.eye).normalized();
+    const Eigen::Vector3d right = forward.cross(camera.up).normalized();
+    const Eigen::Vector3d up = right.cross(forward);
+    const auto vec4Of = [](const Eigen::Vector3d& v, double w) {
+        return glm::vec4(static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z()),
+                         static_cast<float>(w));
+    };
+    push.eye = vec4Of(camera.eye, splatRadius);
+    push.cameraRight = vec4Of(right, 0.0);
+    push.cameraUp = vec4Of(up, 0.0);
+    return push;
+}
+
+// The background as the resolve pass writes it: sRGB-encoded RGBA8, opaque.
+std::uint32_t packedBackground(const std::array<float, 3>& srgb) {
+    std::uint32_t word = 255u << 24;
+    for (int c = 0; c < 3; ++c) {
+        word |= static_cast<std::uint32_t>(std::lround(srgb[static_cast<std::size_t>(c)] * 255.0f)) << (8 * c);
+    }
+    return word;
+}
+
 void checkGraphicsQueue(const Context& context) {
     if (!(context.queueFlags() & vk::QueueFlagBits::eGraphics)) {
         throw VulkanError("OffscreenRenderer: the context's queue family " + std::to_string(context.queueFamily()) +
@@ -299,15 +347,99 @@ vk::raii::Pipeline makePipeline(const Context& context, vk::PipelineLayout layou
 
 } // namespace
 
-OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, const RendererOptions& options) try
-    : context_(&context), options_(checkedOptions(context, rig, options)), faceFrame_(faceFrameOf(rig)),
-      vertexCount_(static_cast<std::uint32_t>(rig.target.vertexCount())),
-      ring_(context, options_.framesInFlight, "the offscreen renderer") {
+void OffscreenRenderer::makeGraphics(const Context& context) {
     checkGraphicsQueue(context);
     if (!supportsVertexFormat(context, kPositionFormat)) {
         throw VulkanError("OffscreenRenderer: " + context.deviceName() +
                           " cannot read R32G32B32_SFLOAT vertex attributes");
     }
+    const vk::Extent2D extent(options_.width, options_.height);
+    depthFormat_ = pickDepthFormat(context);
+    const auto requestedBits = pickSamples(context, options_.samples, vk::Format::eR8G8B8A8Srgb, depthFormat_);
+    vk::SampleCountFlagBits samples = requestedBits;
+    colorFormat_ = vk::Format::eR8G8B8A8Srgb;
+    if (!colourFormatUsable(context, colorFormat_, vk::SampleCountFlagBits::e1) ||
+        !(imageSampleCounts(context, colorFormat_, vk::ImageUsageFlagBits::eColorAttachment) & samples)) {
+        colorFormat_ = vk::Format::eR8G8B8A8Unorm;
+        srgbInShader_ = true;
+        samples = pickSamples(context, options_.samples, colorFormat_, depthFormat_);
+        if (!colourFormatUsable(context, colorFormat_, vk::SampleCountFlagBits::e1)) {
+            throw VulkanError("OffscreenRenderer: " + context.deviceName() +
+                              " can render to neither R8G8B8A8_SRGB nor R8G8B8A8_UNORM");
+        }
+    }
+    samples_ = static_cast<std::uint32_t>(samples);
+
+    renderPass_ = makeRenderPass(context, colorFormat_, depthFormat_, samples);
+    pipelines_ = std::make_unique<Pipelines>();
+    const vk::PushConstantRange push(vk::ShaderStageFlagBits::eVertex | vk::ShaderStageFlagBits::eFragment, 0,
+                                     sizeof(RenderPush));
+    if (splats_) {
+        const vk::DescriptorSetLayoutBinding binding(FACSMAP_SPLAT_POINTS, vk::DescriptorType::eStorageBuffer, 1,
+                                                     vk::ShaderStageFlagBits::eVertex);
+        pipelines_->setLayout = vk::raii::DescriptorSetLayout(
+            context.device(), vk::DescriptorSetLayoutCreateInfo({}, binding), context.allocator());
+        const vk::DescriptorPoolSize size(vk::DescriptorType::eStorageBuffer, options_.framesInFlight);
+        pipelines_->pool =
+            vk::raii::DescriptorPool(context.device(),
+                                     vk::DescriptorPoolCreateInfo(vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet,
+                                                                  options_.framesInFlight, size),
+                                     context.allocator());
+        pipelines_->layout = vk::raii::PipelineLayout(
+            context.device(), vk::PipelineLayoutCreateInfo({}, *pipelines_->setLayout, push), context.allocator());
+    } else {
+        pipelines_->layout =
+            vk::raii::PipelineLayout(context.device(), vk::PipelineLayoutCreateInfo({}, {}, push), context.allocator());
+    }
+    const FragmentConstants constants{{options_.albedo[0], options_.albedo[1], options_.albedo[2]},
+                                      srgbInShader_ ? 1 : 0};
+    if (splats_ || supportsVertexFormat(context, kPackedNormalFormat)) {
+        pipelines_->packed =
+            makePipeline(context, *pipelines_->layout, *renderPass_, splats_, PlayerVertexFormat::PositionNormalPacked,
+                         samples, extent, constants, options_.cullBackfacingSplats);
+    }
+    pipelines_->floats =
+        makePipeline(context, *pipelines_->layout, *renderPass_, splats_, PlayerVertexFormat::PositionNormalFloat,
+                     samples, extent, constants, options_.cullBackfacingSplats);
+}
+
+std::unique_ptr<OffscreenRenderer::Slot> OffscreenRenderer::makeGraphicsSlot(const Context& context) const {
+    const vk::Extent2D extent(options_.width, options_.height);
+    const auto samples = static_cast<vk::SampleCountFlagBits>(samples_);
+    const bool resolve = samples != vk::SampleCountFlagBits::e1;
+    auto slot = std::make_unique<Slot>();
+    slot->colour = std::make_unique<Image>(
+        context, colorFormat_, extent, samples,
+        resolve ? vk::ImageUsageFlagBits::eColorAttachment | vk::ImageUsageFlagBits::eTransientAttachment
+                : vk::ImageUsageFlagBits::eColorAttachment | vk::ImageUsageFlagBits::eTransferSrc,
+        vk::ImageAspectFlagBits::eColor);
+    slot->depth = std::make_unique<Image>(context, depthFormat_, extent, samples,
+                                          vk::ImageUsageFlagBits::eDepthStencilAttachment |
+                                              vk::ImageUsageFlagBits::eTransientAttachment,
+                                          vk::ImageAspectFlagBits::eDepth);
+    std::vector<vk::ImageView> views = {*slot->colour->view, *slot->depth->view};
+    if (resolve) {
+        slot->resolve =
+            std::make_unique<Image>(context, colorFormat_, extent, vk::SampleCountFlagBits::e1,
+                                    vk::ImageUsageFlagBits::eColorAttachment | vk::ImageUsageFlagBits::eTransferSrc,
+                                    vk::ImageAspectFlagBits::eColor);
+        views.push_back(*slot->resolve->view);
+    }
+    slot->framebuffer = vk::raii::Framebuffer(
+        context.device(), vk::FramebufferCreateInfo({}, *renderPass_, views, extent.width, extent.height, 1),
+        context.allocator());
+    if (splats_) {
+        vk::raii::DescriptorSets sets(context.device(),
+                                      vk::DescriptorSetAllocateInfo(*pipelines_->pool, *pipelines_->setLayout));
+        slot->points = std::move(sets[0]);
+    }
+    return slot;
+}
+
+OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, const RendererOptions& options) try
+    : context_(&context), options_(checkedOptions(context, rig, options)), faceFrame_(faceFrameOf(rig)),
+      vertexCount_(static_cast<std::uint32_t>(rig.target.vertexCount())),
+      ring_(context, options_.framesInFlight, "the offscreen renderer") {
     splats_ = rig.target.isPointCloud() || options.forceSplats;
     splatRadius_ = options.splatScale * faceFrame_.pointSpacing;
 
@@ -328,93 +460,34 @@ OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, con
             throw InvalidInput("OffscreenRenderer: the target's faces give no triangles");
         }
         indexCount_ = static_cast<std::uint32_t>(indices.size());
+        // Storage usage too (DeviceBuffer's default): the compute rasteriser reads the indices as words.
         indices_ = std::make_unique<DeviceBuffer>(context, vk::DeviceSize{4} * indices.size(),
                                                   MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eIndexBuffer);
         indices_->write(0, std::as_bytes(std::span<const std::uint32_t>(indices)));
     }
 
-    const vk::Extent2D extent(options.width, options.height);
-    depthFormat_ = pickDepthFormat(context);
-    const auto requestedBits = pickSamples(context, options.samples, vk::Format::eR8G8B8A8Srgb, depthFormat_);
-    vk::SampleCountFlagBits samples = requestedBits;
-    colorFormat_ = vk::Format::eR8G8B8A8Srgb;
-    if (!colourFormatUsable(context, colorFormat_, vk::SampleCountFlagBits::e1) ||
-        !(imageSampleCounts(context, colorFormat_, vk::ImageUsageFlagBits::eColorAttachment) & samples)) {
-        colorFormat_ = vk::Format::eR8G8B8A8Unorm;
-        srgbInShader_ = true;
-        samples = pickSamples(context, options.samples, colorFormat_, depthFormat_);
-        if (!colourFormatUsable(context, colorFormat_, vk::SampleCountFlagBits::e1)) {
-            throw VulkanError("OffscreenRenderer: " + context.deviceName() +
-                              " can render to neither R8G8B8A8_SRGB nor R8G8B8A8_UNORM");
-        }
-    }
-    samples_ = static_cast<std::uint32_t>(samples);
-
     translateVkErrors("creating the offscreen renderer", [&] {
-        renderPass_ = makeRenderPass(context, colorFormat_, depthFormat_, samples);
-        pipelines_ = std::make_unique<Pipelines>();
-        const vk::PushConstantRange push(vk::ShaderStageFlagBits::eVertex | vk::ShaderStageFlagBits::eFragment, 0,
-                                         sizeof(RenderPush));
-        if (splats_) {
-            const vk::DescriptorSetLayoutBinding binding(FACSMAP_SPLAT_POINTS, vk::DescriptorType::eStorageBuffer, 1,
-                                                         vk::ShaderStageFlagBits::eVertex);
-            pipelines_->setLayout = vk::raii::DescriptorSetLayout(
-                context.device(), vk::DescriptorSetLayoutCreateInfo({}, binding), context.allocator());
-            const vk::DescriptorPoolSize size(vk::DescriptorType::eStorageBuffer, options.framesInFlight);
-            pipelines_->pool = vk::raii::DescriptorPool(
-                context.device(),
-                vk::DescriptorPoolCreateInfo(vk::DescriptorPoolCreateFlagBits::eFreeDescriptorSet,
-                                             options.framesInFlight, size),
-                context.allocator());
-            pipelines_->layout = vk::raii::PipelineLayout(
-                context.device(), vk::PipelineLayoutCreateInfo({}, *pipelines_->setLayout, push), context.allocator());
+        if (pickCompute(context, options_, splats_ ? vertexCount_ : indexCount_ / 3, splats_)) {
+            ComputeRasterSetup setup;
+            setup.width = options_.width;
+            setup.height = options_.height;
+            setup.slots = options_.framesInFlight;
+            setup.primitives = splats_ ? vertexCount_ : indexCount_ / 3;
+            setup.indices = splats_ ? nullptr : indices_.get();
+            setup.albedo = options_.albedo;
+            setup.background = packedBackground(options_.background);
+            setup.cullBackfacing = options_.cullBackfacingSplats;
+            compute_ = std::make_unique<ComputeRaster>(context, setup);
+            srgbInShader_ = true;
         } else {
-            pipelines_->layout = vk::raii::PipelineLayout(context.device(), vk::PipelineLayoutCreateInfo({}, {}, push),
-                                                          context.allocator());
+            makeGraphics(context);
         }
-        const FragmentConstants constants{{options.albedo[0], options.albedo[1], options.albedo[2]},
-                                          srgbInShader_ ? 1 : 0};
-        if (splats_ || supportsVertexFormat(context, kPackedNormalFormat)) {
-            pipelines_->packed = makePipeline(context, *pipelines_->layout, *renderPass_, splats_,
-                                              PlayerVertexFormat::PositionNormalPacked, samples, extent, constants,
-                                              options.cullBackfacingSplats);
-        }
-        pipelines_->floats =
-            makePipeline(context, *pipelines_->layout, *renderPass_, splats_, PlayerVertexFormat::PositionNormalFloat,
-                         samples, extent, constants, options.cullBackfacingSplats);
-
-        const bool resolve = samples != vk::SampleCountFlagBits::e1;
-        for (std::uint32_t s = 0; s < options.framesInFlight; ++s) {
-            auto slot = std::make_unique<Slot>();
-            slot->colour = std::make_unique<Image>(
-                context, colorFormat_, extent, samples,
-                resolve ? vk::ImageUsageFlagBits::eColorAttachment | vk::ImageUsageFlagBits::eTransientAttachment
-                        : vk::ImageUsageFlagBits::eColorAttachment | vk::ImageUsageFlagBits::eTransferSrc,
-                vk::ImageAspectFlagBits::eColor);
-            slot->depth = std::make_unique<Image>(context, depthFormat_, extent, samples,
-                                                  vk::ImageUsageFlagBits::eDepthStencilAttachment |
-                                                      vk::ImageUsageFlagBits::eTransientAttachment,
-                                                  vk::ImageAspectFlagBits::eDepth);
-            std::vector<vk::ImageView> views = {*slot->colour->view, *slot->depth->view};
-            if (resolve) {
-                slot->resolve = std::make_unique<Image>(context, colorFormat_, extent, vk::SampleCountFlagBits::e1,
-                                                        vk::ImageUsageFlagBits::eColorAttachment |
-                                                            vk::ImageUsageFlagBits::eTransferSrc,
-                                                        vk::ImageAspectFlagBits::eColor);
-                views.push_back(*slot->resolve->view);
-            }
-            slot->framebuffer = vk::raii::Framebuffer(
-                context.device(), vk::FramebufferCreateInfo({}, *renderPass_, views, extent.width, extent.height, 1),
-                context.allocator());
-            slot->readback = std::make_unique<DeviceBuffer>(context, vk::DeviceSize{4} * extent.width * extent.height,
-                                                            MemoryPlacement::HostStaging);
+        for (std::uint32_t s = 0; s < options_.framesInFlight; ++s) {
+            auto slot = compute_ ? std::make_unique<Slot>() : makeGraphicsSlot(context);
+            slot->readback = std::make_unique<DeviceBuffer>(
+                context, vk::DeviceSize{4} * options_.width * options_.height, MemoryPlacement::HostStaging);
             slot->timer = std::make_unique<GpuTimer>(context, 2);
             slot->ready = vk::raii::Semaphore(context.device(), vk::SemaphoreCreateInfo(), context.allocator());
-            if (splats_) {
-                vk::raii::DescriptorSets sets(context.device(),
-                                              vk::DescriptorSetAllocateInfo(*pipelines_->pool, *pipelines_->setLayout));
-                slot->points = std::move(sets[0]);
-            }
             slots_.push_back(std::move(slot));
         }
     });
@@ -439,6 +512,35 @@ Camera OffscreenRenderer::camera(const CameraOptions& options) const {
 }
 
 vk::Semaphore OffscreenRenderer::nextWaitSemaphore() const { return *slots_[ring_.next()]->ready; }
+
+void OffscreenRenderer::recordCompute(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset,
+                                      PlayerVertexFormat format, const Camera& camera, bool waited) {
+    Slot& slot = *slots_[index];
+    const vk::CommandBuffer cmd = ring_.begin(index, vk::CommandBufferUsageFlagBits::eOneTimeSubmit);
+    slot.timer->reset(cmd);
+    if (!waited) {
+        // Same-queue producers (the player's map step, a copy) finished before the raster pass reads their output.
+        memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer,
+                      vk::AccessFlagBits::eShaderWrite | vk::AccessFlagBits::eTransferWrite,
+                      vk::PipelineStageFlagBits::eComputeShader, vk::AccessFlagBits::eShaderRead);
+    }
+    slot.timer->start(cmd, 0);
+    const RenderPush camera4 = cameraPush(camera, splatRadius_);
+    RasterPush push{};
+    push.viewProjection = camera4.viewProjection;
+    push.eye = camera4.eye;
+    push.cameraRight = camera4.cameraRight;
+    push.cameraUp = camera4.cameraUp;
+    compute_->record(cmd, index, BufferRange{vertices, offset, vk::DeviceSize{vertexStride(format)} * vertexCount_},
+                     format, push, slot.readback->range(0, slot.readback->size()));
+    slot.timer->stop(cmd, 0);
+    slot.timer->start(cmd, 1); // nothing to copy: the resolve wrote the readback buffer
+    slot.timer->stop(cmd, 1);
+    // Write-after-read: the player's next frame into the same buffer waits for the raster and resolve passes.
+    executionBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader,
+                     vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer);
+    cmd.end();
+}
 
 void OffscreenRenderer::record(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset,
                                PlayerVertexFormat format, const Camera& camera, bool waited) {
@@ -467,19 +569,7 @@ void OffscreenRenderer::record(std::uint32_t index, vk::Buffer vertices, vk::Dev
     const vk::raii::Pipeline& pipeline =
         format == PlayerVertexFormat::PositionNormalPacked ? pipelines_->packed : pipelines_->floats;
     cmd.bindPipeline(vk::PipelineBindPoint::eGraphics, *pipeline);
-    RenderPush push{};
-    const std::array<float, 16> vp = camera.viewProjection();
-    push.viewProjection = glm::make_mat4(vp.data()); // both column-major
-    const Eigen::Vector3d forward = (camera.target - camera.eye).normalized();
-    const Eigen::Vector3d right = forward.cross(camera.up).normalized();
-    const Eigen::Vector3d up = right.cross(forward);
-    const auto vec4Of = [](const Eigen::Vector3d& v, double w) {
-        return glm::vec4(static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z()),
-                         static_cast<float>(w));
-    };
-    push.eye = vec4Of(camera.eye, splatRadius_);
-    push.cameraRight = vec4Of(right, 0.0);
-    push.cameraUp = vec4Of(up, 0.0);
+    const RenderPush push = cameraPush(camera, splatRadius_);
     cmd.pushConstants(*pipelines_->layout, vk::ShaderStageFlagBits::eVertex | vk::ShaderStageFlagBits::eFragment, 0,
                       sizeof push, &push);
     if (splats_) {
@@ -516,27 +606,35 @@ RenderTicket OffscreenRenderer::render(vk::Buffer vertices, vk::DeviceSize offse
         throw InvalidInput("OffscreenRenderer::render: vertex buffer offset " + std::to_string(offset) +
                            " is not a multiple of 4");
     }
-    if (format == PlayerVertexFormat::PositionNormalPacked && !*pipelines_->packed) {
+    if (!compute_ && format == PlayerVertexFormat::PositionNormalPacked && !*pipelines_->packed) {
         throw VulkanError("OffscreenRenderer: " + context_->deviceName() +
                           " cannot read A2B10G10R10_SNORM_PACK32 vertex attributes; use PositionNormalFloat");
     }
-    if (splats_) {
+    if (splats_ || compute_) {
         const vk::DeviceSize alignment = context_->limits().minStorageBufferOffsetAlignment;
         if (offset % alignment != 0) {
-            throw InvalidInput("OffscreenRenderer::render: splats read the vertex buffer as a storage buffer; offset " +
-                               std::to_string(offset) + " is not a multiple of " + std::to_string(alignment));
+            throw InvalidInput(
+                "OffscreenRenderer::render: splats and the compute rasteriser read the vertex buffer as a "
+                "storage buffer; offset " +
+                std::to_string(offset) + " is not a multiple of " + std::to_string(alignment));
         }
         if (vk::DeviceSize{vertexStride(format)} * vertexCount_ > context_->maxStorageBufferRange()) {
-            throw VulkanError("OffscreenRenderer: " + std::to_string(vertexCount_) + " splats of " +
+            throw VulkanError("OffscreenRenderer: " + std::to_string(vertexCount_) + " vertices of " +
                               std::to_string(vertexStride(format)) + " bytes exceed maxStorageBufferRange of " +
                               context_->deviceName());
         }
     }
     const std::uint32_t index = ring_.acquire();
-    translateVkErrors("recording an offscreen render",
-                      [&] { record(index, vertices, offset, format, camera, static_cast<bool>(waitFor)); });
+    translateVkErrors("recording an offscreen render", [&] {
+        if (compute_) {
+            recordCompute(index, vertices, offset, format, camera, static_cast<bool>(waitFor));
+        } else {
+            record(index, vertices, offset, format, camera, static_cast<bool>(waitFor));
+        }
+    });
     ring_.submit(index, {}, waitFor,
-                 vk::PipelineStageFlagBits::eVertexInput | vk::PipelineStageFlagBits::eVertexShader);
+                 compute_ ? vk::PipelineStageFlags(vk::PipelineStageFlagBits::eComputeShader)
+                          : vk::PipelineStageFlagBits::eVertexInput | vk::PipelineStageFlagBits::eVertexShader);
     Slot& slot = *slots_[index];
     slot.serial = ++serial_;
     return RenderTicket{index, slot.serial};

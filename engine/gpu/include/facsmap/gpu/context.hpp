@@ -61,6 +61,9 @@ struct AdoptedDevice {
     /// The host created the device with VkPhysicalDeviceVulkan12Features::timelineSemaphore (or the extension's):
     /// then submit() takes timeline values.
     bool timelineSemaphores = false;
+    /// The host enabled VkPhysicalDeviceFeatures::shaderInt64 and VkPhysicalDeviceVulkan12Features::
+    /// shaderBufferInt64Atomics (or VK_KHR_shader_atomic_int64's): then the renderer may rasterise in compute.
+    bool int64Atomics = false;
     /// The host's loader entry point (a volk-style loader, or a layer of its own): every instance and device function
     /// facsmap calls through its Context (queue submits, allocations, pipelines, waits) is loaded through it.
     /// Null: the system loader's (libvulkan.so.1). Command-buffer recording (vkCmd*) goes through the system
@@ -136,6 +139,10 @@ class Context {
     /// Whether the device was created with timeline semaphores (a headless Context enables them where the device
     /// has Vulkan 1.2; an adopted one as AdoptedDevice says).
     bool timelineSemaphores() const { return timelineSemaphores_; }
+    /// Whether shaders may use 64-bit integers and 64-bit atomics on storage buffers (the renderer's compute
+    /// rasteriser; a headless Context enables both where the device has Vulkan 1.2 and them; an adopted one as
+    /// AdoptedDevice says).
+    bool int64Atomics() const { return int64Atomics_; }
 
     /// Devices that were not chosen, each as "name: reason" (empty when adopted).
     const std::vector<std::string>& rejectionReasons() const { return rejections_; }
@@ -201,6 +208,7 @@ class Context {
     vk::QueueFlags queueFlags_{};
     uint32_t timestampValidBits_ = 0;
     bool timelineSemaphores_ = false;
+    bool int64Atomics_ = false;
     int deviceIndex_ = -1;
     bool adopted_ = false;
     vk::PhysicalDeviceProperties properties_{};

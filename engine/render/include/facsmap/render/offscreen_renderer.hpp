@@ -46,12 +46,29 @@
 #include <vulkan/vulkan_raii.hpp>
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <span>
 #include <vector>
 
 namespace facsmap {
+
+class ComputeRaster;
+
+/// How the renderer draws (RendererOptions::rasterizer).
+enum class Rasterizer {
+    Automatic, ///< compute for dense targets on a device with 64-bit atomics (kComputeRasterPoints...), else graphics
+    Graphics,  ///< the graphics pipeline: triangles or splat triangles, 4x MSAA
+    Compute,   ///< the compute rasteriser (compute_raster.hpp): 64-bit atomicMin visibility, then a resolve pass
+};
+
+/// The rasteriser Automatic picks: Compute when the device has 64-bit buffer atomics, the image fits one visibility
+/// binding and the target is dense (at least kComputeRasterPoints points, or kComputeRasterTriangles triangles),
+/// else Graphics, which keeps 4x MSAA where it is fast anyway. Measured on lavapipe (`facsmap bench render`,
+/// README): 1M points 0.6 -> 10 fps, a 2.2M-triangle mesh 0.8 -> 12 fps, an 11k-vertex mesh alike either way.
+inline constexpr std::size_t kComputeRasterPoints = 50'000;
+inline constexpr std::size_t kComputeRasterTriangles = 250'000;
 
 struct RendererOptions {
     std::uint32_t width = 1024;
@@ -70,6 +87,7 @@ struct RendererOptions {
     /// Drop splats whose normal faces away from the camera (a closed scan's far side is hidden anyway; lavapipe's
     /// cost is per triangle). Turn off to see an open point cloud from behind.
     bool cullBackfacingSplats = true;
+    Rasterizer rasterizer = Rasterizer::Automatic;
 };
 
 /// A submitted render: pixels() and milliseconds() take it back.
@@ -80,8 +98,8 @@ struct RenderTicket {
 
 /// GPU milliseconds of a finished render (timestamps).
 struct RenderTimes {
-    double draw = 0.0;     ///< the render pass: clear, draw, MSAA resolve
-    double readback = 0.0; ///< the copy of the resolved image into the host-visible buffer
+    double draw = 0.0;     ///< the render pass: clear, draw, MSAA resolve (compute: clear, raster and resolve passes)
+    double readback = 0.0; ///< the copy of the resolved image into the host-visible buffer (compute: none, 0)
 };
 
 class OffscreenRenderer {
@@ -132,8 +150,10 @@ class OffscreenRenderer {
     std::uint32_t vertexCount() const { return vertexCount_; }
     /// Indices of the triangulated target (0 when drawn as splats).
     std::uint32_t indexCount() const { return indexCount_; }
-    /// True when the target is drawn as splats.
+    /// True when the target is drawn as splats (points).
     bool drawsSplats() const { return splats_; }
+    /// The rasteriser in use (Graphics or Compute; Automatic resolved).
+    Rasterizer rasterizer() const { return compute_ ? Rasterizer::Compute : Rasterizer::Graphics; }
     /// True when sRGB is encoded by the fragment shader (UNORM attachment) rather than by the attachment format.
     bool srgbEncodedInShader() const { return srgbInShader_; }
     /// Splat radius in target units.
@@ -143,6 +163,10 @@ class OffscreenRenderer {
   private:
     struct Slot;
     struct Pipelines;
+    void makeGraphics(const Context& context);
+    std::unique_ptr<Slot> makeGraphicsSlot(const Context& context) const;
+    void recordCompute(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset, PlayerVertexFormat format,
+                       const Camera& camera, bool waited);
     const Slot& checkedSlot(const RenderTicket& ticket) const;
     void record(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset, PlayerVertexFormat format,
                 const Camera& camera, bool waited);
@@ -161,6 +185,7 @@ class OffscreenRenderer {
     std::unique_ptr<DeviceBuffer> indices_;
     vk::raii::RenderPass renderPass_{nullptr};
     std::unique_ptr<Pipelines> pipelines_;
+    std::unique_ptr<ComputeRaster> compute_; ///< set when the compute rasteriser draws
     FrameRing ring_;
     std::vector<std::unique_ptr<Slot>> slots_; ///< what each slot of ring_ owns besides its command buffer and fence
     std::uint64_t serial_ = 0;

@@ -208,4 +208,29 @@
     FACSMAP_GLSL_VEC4 cameraRight;                                                                                     \
     FACSMAP_GLSL_VEC4 cameraUp;
 
+// ---- The renderer's compute rasteriser (raster_common.glsl, raster_*.comp) ----------------------------------------
+// Bindings of all three pipelines (storage buffers, then the uniform block). A point cloud has no indices: its
+// binding 1 is given the visibility buffer again and never read.
+#define FACSMAP_RASTER_VERTICES 0   // the drawn vertex buffer as words (PlayerVertexFormat)
+#define FACSMAP_RASTER_INDICES 1    // triangles: 3 uint vertex indices each
+#define FACSMAP_RASTER_VISIBILITY 2 // uint64 a pixel: depth (float bits) << 32 | primitive; all ones = empty
+#define FACSMAP_RASTER_IMAGE 3      // the resolved pixels, RGBA8 (sRGB) a uint, rows top-down
+#define FACSMAP_RASTER_PARAMS 4     // uniform block FACSMAP_RASTER_PARAMS_MEMBERS
+#define FACSMAP_RASTER_EMPTY_WORD 0xFFFFFFFFu
+// Per render: the renderer's push block, then primitives (points or triangles), floatNormals (1:
+// PositionNormalFloat), the image size in pixels.
+#define FACSMAP_RASTER_PUSH_MEMBERS                                                                                    \
+    FACSMAP_RENDER_PUSH_MEMBERS                                                                                        \
+    FACSMAP_GLSL_UINT primitives;                                                                                      \
+    FACSMAP_GLSL_UINT floatNormals;                                                                                    \
+    FACSMAP_GLSL_UINT width;                                                                                           \
+    FACSMAP_GLSL_UINT height;
+// Per renderer (std140): albedo.rgb in linear light; background: the sRGB-encoded RGBA8 of an empty pixel;
+// cullBackfacing: 1 drops points facing away; maxRadius: the largest splat radius in pixels.
+#define FACSMAP_RASTER_PARAMS_MEMBERS                                                                                  \
+    FACSMAP_GLSL_VEC4 albedo;                                                                                          \
+    FACSMAP_GLSL_UINT background;                                                                                      \
+    FACSMAP_GLSL_UINT cullBackfacing;                                                                                  \
+    float maxRadius;
+
 #endif // FACSMAP_RIG_GPU_INTERFACE_H

@@ -1,0 +1,103 @@
+#include "compute_raster.hpp"
+
+#include "facsmap/core/error.hpp"
+#include "facsmap/gpu/command.hpp"
+
+#include <facsmap/shaders/raster_points_comp.h>
+#include <facsmap/shaders/raster_resolve_points_comp.h>
+#include <facsmap/shaders/raster_resolve_triangles_comp.h>
+#include <facsmap/shaders/raster_triangles_comp.h>
+
+#include <algorithm>
+#include <cstring>
+#include <string>
+
+namespace facsmap {
+namespace {
+
+ComputePipelineDesc rasterDesc(std::uint32_t slots) {
+    return ComputePipelineDesc{
+        .storageBuffers = 4, .uniformBuffer = true, .localSizeX = 256, .maxDescriptorSets = slots};
+}
+
+std::span<const std::uint32_t> rasterShader(bool triangles) {
+    if (triangles) return raster_triangles_comp;
+    return raster_points_comp;
+}
+
+std::span<const std::uint32_t> resolveShader(bool triangles) {
+    if (triangles) return raster_resolve_triangles_comp;
+    return raster_resolve_points_comp;
+}
+
+} // namespace
+
+std::uint64_t ComputeRaster::maxPixels(const Context& context) { return context.maxStorageBufferRange() / 8; }
+
+ComputeRaster::ComputeRaster(const Context& context, const ComputeRasterSetup& setup)
+    : context_(&context), setup_(setup),
+      raster_(context, rasterShader(setup.indices != nullptr), rasterDesc(setup.slots)),
+      resolve_(context, resolveShader(setup.indices != nullptr), rasterDesc(setup.slots)) {
+    if (!context.int64Atomics()) {
+        throw VulkanError("the compute rasteriser needs 64-bit buffer atomics, which " + context.deviceName() +
+                          " was not created with");
+    }
+    const std::uint64_t pixels = std::uint64_t{setup.width} * setup.height;
+    if (pixels == 0 || pixels > maxPixels(context)) {
+        throw InvalidInput("the compute rasteriser: " + std::to_string(setup.width) + " x " +
+                           std::to_string(setup.height) + " pixels; at most " + std::to_string(maxPixels(context)) +
+                           " on " + context.deviceName() + " (one storage binding of 8 bytes a pixel)");
+    }
+    const RasterParams params{glm::vec4(setup.albedo[0], setup.albedo[1], setup.albedo[2], 1.0f), setup.background,
+                              setup.cullBackfacing ? 1u : 0u, setup.maxRadius};
+    params_ = std::make_unique<DeviceBuffer>(context, sizeof params, MemoryPlacement::DeviceLocal,
+                                             vk::BufferUsageFlagBits::eUniformBuffer);
+    params_->write(0, std::as_bytes(std::span<const RasterParams>(&params, 1)));
+    for (std::uint32_t s = 0; s < setup.slots; ++s) {
+        Slot slot;
+        slot.visibility = std::make_unique<DeviceBuffer>(context, pixels * 8);
+        slot.raster = raster_.allocateSet();
+        slot.resolve = resolve_.allocateSet();
+        slots_.push_back(std::move(slot));
+    }
+}
+
+void ComputeRaster::record(vk::CommandBuffer cmd, std::uint32_t slot, const BufferRange& vertices,
+                           PlayerVertexFormat format, RasterPush push, const BufferRange& image) const {
+    const Slot& s = slots_.at(slot);
+    const DeviceBuffer& visibility = *s.visibility;
+    // A point cloud has no indices: the visibility buffer stands in (never read through that binding).
+    const BufferRange indices = setup_.indices != nullptr ? setup_.indices->range(0, setup_.indices->size())
+                                                          : visibility.range(0, visibility.size());
+    const BufferRange ranges[] = {vertices, indices, visibility.range(0, visibility.size()), image};
+    const BufferRange params = params_->range(0, params_->size());
+    raster_.updateSet(*s.raster, ranges, params);
+    resolve_.updateSet(*s.resolve, ranges, params);
+
+    push.primitives = setup_.primitives;
+    push.floatNormals = format == PlayerVertexFormat::PositionNormalFloat ? 1u : 0u;
+    push.width = setup_.width;
+    push.height = setup_.height;
+
+    cmd.fillBuffer(visibility.handle(), 0, VK_WHOLE_SIZE, FACSMAP_RASTER_EMPTY_WORD);
+    transferToComputeBarrier(cmd);
+    raster_.bind(cmd);
+    raster_.bindSet(cmd, *s.raster);
+    raster_.push(cmd, push);
+    raster_.dispatchInvocations(cmd, setup_.primitives);
+    computeToComputeBarrier(cmd);
+    resolve_.bind(cmd);
+    resolve_.bindSet(cmd, *s.resolve);
+    resolve_.push(cmd, push);
+    resolve_.dispatchInvocations(cmd, std::uint64_t{setup_.width} * setup_.height);
+    memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader, vk::AccessFlagBits::eShaderWrite,
+                  vk::PipelineStageFlagBits::eHost, vk::AccessFlagBits::eHostRead);
+}
+
+vk::DeviceSize ComputeRaster::deviceBytes() const {
+    vk::DeviceSize bytes = params_->size();
+    for (const Slot& s : slots_) bytes += s.visibility->size();
+    return bytes;
+}
+
+} // namespace facsmap

@@ -1,0 +1,64 @@
+// Shared by the compute rasteriser's passes (raster_points.comp, raster_triangles.comp, raster_resolve.glsl;
+// engine/render/src/compute_raster.cpp records them). Every pixel holds one 64-bit word, depth << 32 | primitive:
+// the depth is NDC z in [0, 1], whose float bits order as the floats do, so one atomicMin keeps the nearest
+// primitive, and the lower index among equal depths. The result does not depend on the order the invocations run in.
+#extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
+#extension GL_EXT_shader_atomic_int64 : require
+#include "facsmap/rig/gpu_interface.h"
+
+layout(local_size_x_id = 0) in;
+
+layout(push_constant) uniform RasterPush { FACSMAP_RASTER_PUSH_MEMBERS } pc;
+
+layout(std430, set = 0, binding = FACSMAP_RASTER_VERTICES) readonly buffer Vertices { uint words[]; } vertices;
+layout(std430, set = 0, binding = FACSMAP_RASTER_INDICES) readonly buffer Indices { uint indices[]; } triangles;
+layout(std430, set = 0, binding = FACSMAP_RASTER_VISIBILITY) buffer Visibility { uint64_t pixels[]; } visibility;
+layout(std430, set = 0, binding = FACSMAP_RASTER_IMAGE) writeonly buffer Image { uint pixels[]; } image;
+layout(std140, set = 0, binding = FACSMAP_RASTER_PARAMS) uniform Params { FACSMAP_RASTER_PARAMS_MEMBERS } params;
+
+uint invocationIndex() {
+    return (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
+}
+
+uint vertexStride() {
+    return pc.floatNormals != 0u ? uint(FACSMAP_FLOAT_VERTEX_WORDS) : uint(FACSMAP_PACKED_VERTEX_WORDS);
+}
+
+vec3 vertexPosition(uint v) {
+    const uint base = v * vertexStride();
+    return vec3(uintBitsToFloat(vertices.words[base]), uintBitsToFloat(vertices.words[base + 1u]),
+                uintBitsToFloat(vertices.words[base + 2u]));
+}
+
+vec3 vertexNormal(uint v) {
+    const uint base = v * vertexStride();
+    if (pc.floatNormals != 0u) {
+        return vec3(uintBitsToFloat(vertices.words[base + 3u]), uintBitsToFloat(vertices.words[base + 4u]),
+                    uintBitsToFloat(vertices.words[base + 5u]));
+    }
+    const uint packed = vertices.words[base + 3u];
+    return vec3(FACSMAP_SNORM10_DECODE(FACSMAP_SNORM10_X_BITS(packed)),
+                FACSMAP_SNORM10_DECODE(FACSMAP_SNORM10_Y_BITS(packed)),
+                FACSMAP_SNORM10_DECODE(FACSMAP_SNORM10_Z_BITS(packed)));
+}
+
+// Clip-space position -> (pixel x, pixel y, NDC z): pixel (i, j) covers [i, i + 1) x [j, j + 1), row 0 at the top
+// (NDC y = -1, as the graphics pipeline's viewport maps it).
+vec3 toScreen(vec4 clip) {
+    const vec3 ndc = clip.xyz / clip.w;
+    return vec3((ndc.xy * 0.5 + 0.5) * vec2(pc.width, pc.height), ndc.z);
+}
+
+uint64_t visibilityWord(float depth, uint primitive) {
+    return (uint64_t(floatBitsToUint(depth)) << 32) | uint64_t(primitive);
+}
+
+// Keeps `word` at pixel (x, y) when it is nearer. The plain read first skips most atomics (occluded and repeated
+// writes); a stale read only costs an atomic that then changes nothing.
+void depthTest(int x, int y, uint64_t word) {
+    const uint p = uint(y) * pc.width + uint(x);
+    if (visibility.pixels[p] > word) {
+        atomicMin(visibility.pixels[p], word);
+    }
+}

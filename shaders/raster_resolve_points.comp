@@ -1,0 +1,9 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// Compute rasteriser, resolve of points: a point is shaded at its own position and normal (as splat.frag).
+#include "raster_resolve.glsl"
+
+void surfaceAt(uint point, uint pixel, out vec3 position, out vec3 normal) {
+    position = vertexPosition(point);
+    normal = vertexNormal(point);
+}
