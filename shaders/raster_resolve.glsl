@@ -13,13 +13,43 @@ uint packRgba8(vec3 srgb) {
 
 void surfaceAt(uint primitive, uint pixel, out vec3 position, out vec3 normal);
 
+bool isEmpty(uint64_t word) { return uint(word >> 32) == FACSMAP_RASTER_EMPTY_WORD; }
+
+#ifdef FACSMAP_RASTER_FILL_HOLES
+// An empty pixel that at least 5 of its 8 neighbours cover is a hole between splats, not the background beside the
+// silhouette: it takes the nearest of those neighbours (the front surface where two show through).
+uint64_t filledHole(uint pixel) {
+    const int x = int(pixel % pc.width), y = int(pixel / pc.width);
+    uint64_t nearest = ~0ul;
+    uint covered = 0u;
+    for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+            const int nx = x + dx, ny = y + dy;
+            if ((dx != 0 || dy != 0) && nx >= 0 && ny >= 0 && nx < int(pc.width) && ny < int(pc.height)) {
+                const uint64_t neighbour = visibility.pixels[uint(ny) * pc.width + uint(nx)];
+                if (!isEmpty(neighbour)) {
+                    ++covered;
+                    nearest = min(nearest, neighbour);
+                }
+            }
+        }
+    }
+    return covered >= 5u ? nearest : ~0ul;
+}
+#endif
+
 void main() {
     const uint pixel = invocationIndex();
     if (pixel >= pc.width * pc.height) {
         return;
     }
-    const uint64_t word = visibility.pixels[pixel];
-    if (uint(word >> 32) == FACSMAP_RASTER_EMPTY_WORD) {
+    uint64_t word = visibility.pixels[pixel];
+#ifdef FACSMAP_RASTER_FILL_HOLES
+    if (isEmpty(word)) {
+        word = filledHole(pixel);
+    }
+#endif
+    if (isEmpty(word)) {
         image.pixels[pixel] = params.background;
         return;
     }

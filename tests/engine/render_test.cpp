@@ -410,6 +410,25 @@ ImageComparison compareCovered(std::span<const std::uint8_t> a, std::span<const 
                            either > 0 ? static_cast<double>(one) / static_cast<double>(either) : 1.0};
 }
 
+// Background pixels that at least 5 of their 8 neighbours cover: holes between splats.
+std::size_t pinholes(std::span<const std::uint8_t> rgba, std::uint32_t w, std::uint32_t h) {
+    const auto covered = [&](std::uint32_t x, std::uint32_t y) {
+        const std::uint8_t* p = rgba.data() + 4 * (std::size_t{y} * w + x);
+        return std::abs(p[0] - rgba[0]) + std::abs(p[1] - rgba[1]) + std::abs(p[2] - rgba[2]) > 3;
+    };
+    std::size_t holes = 0;
+    for (std::uint32_t y = 1; y + 1 < h; ++y) {
+        for (std::uint32_t x = 1; x + 1 < w; ++x) {
+            if (covered(x, y)) continue;
+            int around = 0;
+            for (int dy = -1; dy <= 1; ++dy)
+                for (int dx = -1; dx <= 1; ++dx) around += (dx || dy) && covered(x + dx, y + dy) ? 1 : 0;
+            holes += around >= 5 ? 1 : 0;
+        }
+    }
+    return holes;
+}
+
 // The compute rasteriser draws what the graphics pipeline draws: the same coverage up to the silhouette (no MSAA
 // there) and the same shading inside; bit-identical from render to render (the atomicMin keeps the nearest
 // primitive whatever order the invocations run in), and through frames in flight.
@@ -424,7 +443,7 @@ TEST_F(RenderTest, ComputeRasterizerMatchesTheGraphicsPipeline) {
         double maxMeanDifference, maxCoverageMismatch;
     };
     // Measured at 256^2: mesh 0.53 levels apart, 1.5 % of the covered pixels covered by one only (the silhouette);
-    // cloud 0.95 levels, 1.5 %. Both formats alike.
+    // cloud 0.96 levels, 1.7 % (the holes between splats that the compute resolve fills). Both formats alike.
     for (const Case& c : {Case{"mesh", rig(), playback(), 2.0, 0.05}, Case{"cloud", cloud, cloudPlayback, 2.5, 0.05}}) {
         SCOPED_TRACE(c.name);
         for (const PlayerVertexFormat format :
@@ -448,6 +467,10 @@ TEST_F(RenderTest, ComputeRasterizerMatchesTheGraphicsPipeline) {
             EXPECT_LT(cmp.coverageMismatch, c.maxCoverageMismatch);
             const Coverage cover = coverageOf(a, kSize, kSize);
             EXPECT_GT(cover.fraction, 0.1);
+            if (c.rig.target.isPointCloud()) {
+                // The resolve fills holes of a pixel between splats: measured 7 pinholes left against 41.
+                EXPECT_LT(3 * pinholes(a, kSize, kSize), pinholes(g, kSize, kSize));
+            }
             EXPECT_TRUE(a == renderAt(player, compute, camera, 0.8, false)) << "barrier and semaphore paths differ";
             OffscreenRenderer again(ctx(), c.rig, options);
             EXPECT_TRUE(a == renderAt(player, again, camera, 0.8)) << "two compute renderers differ";
