@@ -16,25 +16,18 @@ void surfaceAt(uint primitive, uint pixel, out vec3 position, out vec3 normal);
 bool isEmpty(uint64_t word) { return uint(word >> 32) == FACSMAP_RASTER_EMPTY_WORD; }
 
 #ifdef FACSMAP_RASTER_FILL_HOLES
-// An empty pixel that at least 5 of its 8 neighbours cover is a hole between splats, not the background beside the
-// silhouette: it takes the nearest of those neighbours (the front surface where two show through).
+// An empty pixel that at least 3 of its 4 edge neighbours cover is a hole between splats, not the background beside
+// the silhouette: it takes the nearest of them (the front surface where two show through). Four neighbours, not
+// eight: every background pixel pays for the test (lavapipe runs the branch for all lanes), 2.5 ms at 1024^2.
 uint64_t filledHole(uint pixel) {
-    const int x = int(pixel % pc.width), y = int(pixel / pc.width);
-    uint64_t nearest = ~0ul;
-    uint covered = 0u;
-    for (int dy = -1; dy <= 1; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
-            const int nx = x + dx, ny = y + dy;
-            if ((dx != 0 || dy != 0) && nx >= 0 && ny >= 0 && nx < int(pc.width) && ny < int(pc.height)) {
-                const uint64_t neighbour = visibility.pixels[uint(ny) * pc.width + uint(nx)];
-                if (!isEmpty(neighbour)) {
-                    ++covered;
-                    nearest = min(nearest, neighbour);
-                }
-            }
-        }
-    }
-    return covered >= 5u ? nearest : ~0ul;
+    const uint x = pixel % pc.width, y = pixel / pc.width;
+    const uint64_t empty = ~0ul;
+    const uint64_t left = x > 0u ? visibility.pixels[pixel - 1u] : empty;
+    const uint64_t right = x + 1u < pc.width ? visibility.pixels[pixel + 1u] : empty;
+    const uint64_t up = y > 0u ? visibility.pixels[pixel - pc.width] : empty;
+    const uint64_t down = y + 1u < pc.height ? visibility.pixels[pixel + pc.width] : empty;
+    const uint covered = uint(!isEmpty(left)) + uint(!isEmpty(right)) + uint(!isEmpty(up)) + uint(!isEmpty(down));
+    return covered >= 3u ? min(min(left, right), min(up, down)) : empty;
 }
 #endif
 
