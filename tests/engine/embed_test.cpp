@@ -44,42 +44,6 @@ std::vector<std::byte> fullApiFrame(const Context& context, const PlaybackRig& r
     return {bytes.begin(), bytes.end()};
 }
 
-struct HostCommands {
-    explicit HostCommands(const test::HostDevice& on) : host(on) {
-        VkCommandPoolCreateInfo poolInfo{};
-        poolInfo.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
-        poolInfo.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-        poolInfo.queueFamilyIndex = host.family;
-        EXPECT_EQ(vkCreateCommandPool(host.device, &poolInfo, nullptr, &pool), VK_SUCCESS);
-        VkCommandBufferAllocateInfo allocInfo{};
-        allocInfo.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
-        allocInfo.commandPool = pool;
-        allocInfo.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-        allocInfo.commandBufferCount = 1;
-        EXPECT_EQ(vkAllocateCommandBuffers(host.device, &allocInfo, &cmd), VK_SUCCESS);
-    }
-    ~HostCommands() { vkDestroyCommandPool(host.device, pool, nullptr); }
-    VkCommandBuffer begin() {
-        VkCommandBufferBeginInfo info{};
-        info.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
-        info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
-        EXPECT_EQ(vkBeginCommandBuffer(cmd, &info), VK_SUCCESS);
-        return cmd;
-    }
-    void submitAndWait() {
-        EXPECT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
-        VkSubmitInfo submit{};
-        submit.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
-        submit.commandBufferCount = 1;
-        submit.pCommandBuffers = &cmd;
-        EXPECT_EQ(vkQueueSubmit(host.queue, 1, &submit, VK_NULL_HANDLE), VK_SUCCESS);
-        EXPECT_EQ(vkQueueWaitIdle(host.queue), VK_SUCCESS);
-    }
-    const test::HostDevice& host;
-    VkCommandPool pool = VK_NULL_HANDLE;
-    VkCommandBuffer cmd = VK_NULL_HANDLE;
-};
-
 TEST(EmbedSurface, AHostOfTheSmallHeaderGetsTheFullApisFrames) {
     SampledRigOptions sampling;
     sampling.densePoints = 8'000;
@@ -99,7 +63,7 @@ TEST(EmbedSurface, AHostOfTheSmallHeaderGetsTheFullApisFrames) {
     {
         const Context verify(host.adopted()); // the full API on the same device: buffers and the reference
         embed::Engine engine(device);
-        HostCommands commands(host);
+        test::HostCommands commands(host);
         // Setup: the rig's upload and the outputs' rest frames recorded into the host's command buffer.
         const VkCommandBuffer setup = commands.begin();
         engine.beginUploads(setup);

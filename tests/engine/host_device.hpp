@@ -97,4 +97,42 @@ class HostDevice {
     }
 };
 
+// A command pool and one primary command buffer on the host's device, recorded and submitted by the host (its own
+// vkQueueSubmit through the system loader) as a host's frame loop does.
+struct HostCommands {
+    explicit HostCommands(const HostDevice& on) : host(on) {
+        VkCommandPoolCreateInfo poolInfo{};
+        poolInfo.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
+        poolInfo.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+        poolInfo.queueFamilyIndex = host.family;
+        EXPECT_EQ(vkCreateCommandPool(host.device, &poolInfo, nullptr, &pool), VK_SUCCESS);
+        VkCommandBufferAllocateInfo allocInfo{};
+        allocInfo.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
+        allocInfo.commandPool = pool;
+        allocInfo.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+        allocInfo.commandBufferCount = 1;
+        EXPECT_EQ(vkAllocateCommandBuffers(host.device, &allocInfo, &cmd), VK_SUCCESS);
+    }
+    ~HostCommands() { vkDestroyCommandPool(host.device, pool, nullptr); }
+    VkCommandBuffer begin() {
+        VkCommandBufferBeginInfo info{};
+        info.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
+        info.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+        EXPECT_EQ(vkBeginCommandBuffer(cmd, &info), VK_SUCCESS);
+        return cmd;
+    }
+    void submitAndWait() {
+        EXPECT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
+        VkSubmitInfo submit{};
+        submit.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
+        submit.commandBufferCount = 1;
+        submit.pCommandBuffers = &cmd;
+        EXPECT_EQ(vkQueueSubmit(host.queue, 1, &submit, VK_NULL_HANDLE), VK_SUCCESS);
+        EXPECT_EQ(vkQueueWaitIdle(host.queue), VK_SUCCESS);
+    }
+    const HostDevice& host;
+    VkCommandPool pool = VK_NULL_HANDLE;
+    VkCommandBuffer cmd = VK_NULL_HANDLE;
+};
+
 } // namespace facsmap::test

@@ -496,38 +496,15 @@ TEST(PlayerEmbedding, TheHostsLoaderSeesEverySubmitAndRecordedFramesMakeNone) {
         const std::vector<std::byte> expected(player.frameBytes(submitted).begin(), player.frameBytes(submitted).end());
 
         // The host's frame loop: facsmap records, the host submits (its own vkQueueSubmit, not counted).
-        VkCommandPoolCreateInfo poolInfo{};
-        poolInfo.sType = VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO;
-        poolInfo.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-        poolInfo.queueFamilyIndex = host.family;
-        VkCommandPool pool = VK_NULL_HANDLE;
-        ASSERT_EQ(vkCreateCommandPool(host.device, &poolInfo, nullptr, &pool), VK_SUCCESS);
-        VkCommandBufferAllocateInfo allocInfo{};
-        allocInfo.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO;
-        allocInfo.commandPool = pool;
-        allocInfo.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-        allocInfo.commandBufferCount = 1;
-        VkCommandBuffer cmd = VK_NULL_HANDLE;
-        ASSERT_EQ(vkAllocateCommandBuffers(host.device, &allocInfo, &cmd), VK_SUCCESS);
+        test::HostCommands commands(host);
         const int beforeLoop = counting::submits.load();
         for (int k = 0; k < 5; ++k) {
-            VkCommandBufferBeginInfo begin{};
-            begin.sType = VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO;
-            begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
-            ASSERT_EQ(vkBeginCommandBuffer(cmd, &begin), VK_SUCCESS);
-            const PlayerFrame frame = player.record(cmd, static_cast<std::uint32_t>(k % 2), 0.7);
-            ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
-            VkSubmitInfo submit{};
-            submit.sType = VK_STRUCTURE_TYPE_SUBMIT_INFO;
-            submit.commandBufferCount = 1;
-            submit.pCommandBuffers = &cmd;
-            ASSERT_EQ(vkQueueSubmit(host.queue, 1, &submit, VK_NULL_HANDLE), VK_SUCCESS);
-            ASSERT_EQ(vkQueueWaitIdle(host.queue), VK_SUCCESS);
+            const PlayerFrame frame = player.record(commands.begin(), static_cast<std::uint32_t>(k % 2), 0.7);
+            commands.submitAndWait();
             const std::span<const std::byte> bytes = player.frameBytes(frame);
             EXPECT_TRUE(std::equal(expected.begin(), expected.end(), bytes.begin(), bytes.end())) << "frame " << k;
         }
         EXPECT_EQ(counting::submits.load(), beforeLoop) << "facsmap submitted in the host's frame loop";
-        vkDestroyCommandPool(host.device, pool, nullptr);
     }
     vkDestroyPipelineCache(host.device, cache, nullptr); // still the host's: facsmap did not destroy it
     EXPECT_EQ(host.validationMessages.load(), 0) << host.lastMessage;

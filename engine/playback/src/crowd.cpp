@@ -308,21 +308,19 @@ void Crowd::setCurves(std::uint32_t instance, std::span<const PackedCurve> curve
 }
 
 void Crowd::keepWeights(std::uint32_t instance, std::uint32_t mode, std::span<const float> weights,
-                        std::size_t expected, const char* what) {
+                        std::uint32_t (RigAsset::*expected)() const, const char* what) {
     checkInstance(instance, what);
-    checkWeights(weights, expected, std::string("Crowd::") + what);
+    checkWeights(weights, (asset(instance).*expected)(), std::string("Crowd::") + what);
     instances_[instance].weights.assign(weights.begin(), weights.end());
     instances_[instance].mode = mode;
 }
 
 void Crowd::setAuWeights(std::uint32_t instance, std::span<const float> weights) {
-    checkInstance(instance, "setAuWeights");
-    keepWeights(instance, FACSMAP_BLEND_MODE_AU_WEIGHTS, weights, asset(instance).auCount(), "setAuWeights");
+    keepWeights(instance, FACSMAP_BLEND_MODE_AU_WEIGHTS, weights, &RigAsset::auCount, "setAuWeights");
 }
 
 void Crowd::setShapeWeights(std::uint32_t instance, std::span<const float> weights) {
-    checkInstance(instance, "setShapeWeights");
-    keepWeights(instance, FACSMAP_BLEND_MODE_SHAPE_WEIGHTS, weights, asset(instance).shapeCount(), "setShapeWeights");
+    keepWeights(instance, FACSMAP_BLEND_MODE_SHAPE_WEIGHTS, weights, &RigAsset::shapeCount, "setShapeWeights");
 }
 
 void Crowd::setWeights(std::uint32_t instance, std::span<const NamedWeight> weights) {
@@ -642,8 +640,7 @@ void Crowd::waitIdle() const { ring_.waitIdle(); }
 double Crowd::gpuMilliseconds(const PlayerFrame& frame) const { return slots_.at(frame.slot)->timer.milliseconds(); }
 
 PlayerStepTimes Crowd::stepMilliseconds(const PlayerFrame& frame) const {
-    const GpuTimer& timer = slots_.at(frame.slot)->timer;
-    return PlayerStepTimes{timer.milliseconds(1), timer.milliseconds(2), timer.milliseconds(3)};
+    return stepTimesOf(slots_.at(frame.slot)->timer);
 }
 
 void Crowd::download(const PlayerFrame& frame, std::uint32_t instance, std::vector<float>& positions,

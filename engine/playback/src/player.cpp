@@ -433,8 +433,7 @@ void Player::waitIdle() const { ring_.waitIdle(); }
 double Player::gpuMilliseconds(const PlayerFrame& frame) const { return slots_.at(frame.slot)->timer.milliseconds(); }
 
 PlayerStepTimes Player::stepMilliseconds(const PlayerFrame& frame) const {
-    const GpuTimer& timer = slots_.at(frame.slot)->timer;
-    return PlayerStepTimes{timer.milliseconds(1), timer.milliseconds(2), timer.milliseconds(3)};
+    return stepTimesOf(slots_.at(frame.slot)->timer);
 }
 
 std::span<const std::byte> Player::frameBytes(const PlayerFrame& frame) const {

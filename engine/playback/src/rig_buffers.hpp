@@ -3,6 +3,8 @@
 // own header: not installed, no host sees these types).
 
 #include "facsmap/gpu/buffer.hpp"
+#include "facsmap/gpu/gpu_timer.hpp"
+#include "facsmap/playback/player.hpp"
 #include "facsmap/playback/rig_asset.hpp"
 #include "facsmap/rig/gpu_interface.h"
 
@@ -83,5 +85,10 @@ struct RigAsset::Buffers {
     vk::raii::BufferView paddedTrianglesView;
     std::vector<vk::raii::BufferView> recordViews; // one per chunk, R32G32B32A32_UINT
 };
+
+/// The step times of a frame whose timer has the Player's and the Crowd's intervals (1 blend, 2 normals, 3 map).
+inline PlayerStepTimes stepTimesOf(const GpuTimer& timer) {
+    return PlayerStepTimes{timer.milliseconds(1), timer.milliseconds(2), timer.milliseconds(3)};
+}
 
 } // namespace facsmap

@@ -154,8 +154,9 @@ class Crowd {
     void checkInstance(std::uint32_t instance, const char* what) const;
     bool hasOutputs() const { return options_.engineOutputs || !callerOutputs_.empty(); }
     void checkOutputs(const char* what) const;
-    void keepWeights(std::uint32_t instance, std::uint32_t mode, std::span<const float> weights, std::size_t expected,
-                     const char* what);
+    /// Checks the instance, then that `weights` has (asset(instance).*expected)() entries, and keeps them.
+    void keepWeights(std::uint32_t instance, std::uint32_t mode, std::span<const float> weights,
+                     std::uint32_t (RigAsset::*expected)() const, const char* what);
     void packCurves();
     void syncSlot(std::uint32_t slot);
     void updateGroupSets(Group& group) const;
