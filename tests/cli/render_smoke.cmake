@@ -58,6 +58,22 @@ endif()
 if(shape_md5 STREQUAL rest_md5)
   message(FATAL_ERROR "--weights jawOpen=0.5 renders the rest pose")
 endif()
+# Both rasterisers from the CLI (what they draw is compared in tests/engine/render_test.cpp): the compute one writes a
+# frame of the asked size that differs from the graphics pipeline's (no MSAA at the silhouette); graphics is what
+# auto picks for the small demo rig.
+run("${FACSMAP}" render "${WORK}/demo/rig.facsrig" --weights jawOpen=0.5 --size 64x64 --rasterizer compute
+    --out "${WORK}/w_compute")
+check_png("${WORK}/w_compute/frame_00000.png" 64 64)
+file(MD5 "${WORK}/w_compute/frame_00000.png" compute_md5)
+if(compute_md5 STREQUAL shape_md5)
+  message(FATAL_ERROR "--rasterizer compute drew what the graphics pipeline drew, bit for bit: was it used?")
+endif()
+run("${FACSMAP}" render "${WORK}/demo/rig.facsrig" --weights jawOpen=0.5 --size 64x64 --rasterizer graphics
+    --out "${WORK}/w_graphics")
+file(MD5 "${WORK}/w_graphics/frame_00000.png" graphics_md5)
+if(NOT graphics_md5 STREQUAL shape_md5)
+  message(FATAL_ERROR "--rasterizer graphics differs from auto on the small demo rig")
+endif()
 run("${FACSMAP}" render "${WORK}/demo/rig.facsrig" --contact-sheet --size 48x48 --out "${WORK}/sheet")
 check_png("${WORK}/sheet/contact_sheet.png" "" "")
 file(GLOB temporaries "${WORK}/frames/*.tmp-*" "${WORK}/sheet/*.tmp-*")
