@@ -12,6 +12,7 @@
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/vulkan_error.hpp"
 #include "facsmap/playback/player.hpp"
+#include "facsmap/render/offscreen_renderer.hpp"
 #include "facsmap/rig/playback_rig.hpp"
 
 #include <gtest/gtest.h>
@@ -32,11 +33,13 @@ const bool layerLoaded = [] {
     return true;
 }();
 
-PlaybackRig sampledPlaybackRig(std::size_t densePoints) {
+Rig sampledRig(std::size_t densePoints) {
     SampledRigOptions options;
     options.densePoints = densePoints;
-    return buildPlaybackRig(makeSyntheticSampledRig(30, options));
+    return makeSyntheticSampledRig(30, options);
 }
+
+PlaybackRig sampledPlaybackRig(std::size_t densePoints) { return buildPlaybackRig(sampledRig(densePoints)); }
 
 // The device-local heap as the device reports it: the layer clamps it when its memory fault is on.
 vk::DeviceSize deviceLocalHeap(const Context& context) {
@@ -153,6 +156,28 @@ TEST(GpuFaults, AQueueWithoutTimestampsStillPlays) {
     const PlayerFrame frame = player.submit(1.0);
     player.wait(frame);
     EXPECT_TRUE(std::isnan(player.gpuMilliseconds(frame)));
+    EXPECT_EQ(context.validationMessageCount(), 0u) << context.lastValidationMessage();
+}
+
+// A device without 64-bit atomics (many mobile and older GPUs): the Context does not enable them, Automatic draws a
+// dense cloud with the graphics pipeline instead, and asking for the compute rasteriser is refused by name.
+TEST(GpuFaults, ADeviceWithoutInt64AtomicsRendersWithTheGraphicsPipeline) {
+    const ScopedEnv noAtomics("FACSMAP_FAULT_NO_INT64_ATOMICS", "1");
+    const Context context(validatedOptions());
+    ASSERT_FALSE(context.int64Atomics()) << "VK_LAYER_FACSMAP_fault is not loaded";
+    const Rig rig = sampledRig(kComputeRasterPoints);
+    RendererOptions options;
+    options.width = 128;
+    options.height = 128;
+    const OffscreenRenderer renderer(context, rig, options);
+    EXPECT_EQ(renderer.rasterizer(), Rasterizer::Graphics);
+    options.rasterizer = Rasterizer::Compute;
+    try {
+        const OffscreenRenderer refused(context, rig, options);
+        ADD_FAILURE() << "the compute rasteriser was made without 64-bit atomics";
+    } catch (const VulkanError& e) {
+        EXPECT_NE(std::string(e.what()).find("64-bit buffer atomics"), std::string::npos) << e.what();
+    }
     EXPECT_EQ(context.validationMessageCount(), 0u) << context.lastValidationMessage();
 }
 

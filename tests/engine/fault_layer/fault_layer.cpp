@@ -9,6 +9,8 @@
 //    Read at every submit, so a test in the same process can lose a device it has already used by setting 0.
 //  - FACSMAP_FAULT_NO_TIMESTAMPS=1: every queue family reports timestampValidBits 0, as some compute-only and
 //    mobile queues do (read at vkCreateInstance).
+//  - FACSMAP_FAULT_NO_INT64_ATOMICS=1: the device reports neither shaderInt64 nor shaderBufferInt64Atomics, as
+//    many mobile and older GPUs do (read at vkCreateInstance).
 // Everything else passes through to the next layer or the driver untouched. Enabled by the tests through
 // VK_ADD_LAYER_PATH (the folder of its manifest) and VK_INSTANCE_LAYERS=VK_LAYER_FACSMAP_fault.
 #include <vulkan/vk_layer.h>
@@ -33,8 +35,12 @@ struct InstanceData {
     PFN_vkGetPhysicalDeviceQueueFamilyProperties queueFamilies = nullptr;
     PFN_vkGetPhysicalDeviceQueueFamilyProperties2 queueFamilies2 = nullptr;
     PFN_vkGetPhysicalDeviceQueueFamilyProperties2 queueFamilies2Khr = nullptr;
+    PFN_vkGetPhysicalDeviceFeatures features = nullptr;
+    PFN_vkGetPhysicalDeviceFeatures2 features2 = nullptr;
+    PFN_vkGetPhysicalDeviceFeatures2 features2Khr = nullptr;
     std::optional<VkDeviceSize> memoryLimit;
     bool noTimestamps = false;
+    bool noInt64Atomics = false;
 };
 
 struct DeviceData {
@@ -111,8 +117,14 @@ VKAPI_ATTR VkResult VKAPI_CALL CreateInstance(const VkInstanceCreateInfo* info, 
         next(*instance, "vkGetPhysicalDeviceQueueFamilyProperties2"));
     data.queueFamilies2Khr = reinterpret_cast<PFN_vkGetPhysicalDeviceQueueFamilyProperties2>(
         next(*instance, "vkGetPhysicalDeviceQueueFamilyProperties2KHR"));
+    data.features = reinterpret_cast<PFN_vkGetPhysicalDeviceFeatures>(next(*instance, "vkGetPhysicalDeviceFeatures"));
+    data.features2 =
+        reinterpret_cast<PFN_vkGetPhysicalDeviceFeatures2>(next(*instance, "vkGetPhysicalDeviceFeatures2"));
+    data.features2Khr =
+        reinterpret_cast<PFN_vkGetPhysicalDeviceFeatures2>(next(*instance, "vkGetPhysicalDeviceFeatures2KHR"));
     data.memoryLimit = envNumber("FACSMAP_FAULT_DEVICE_MEMORY_BYTES");
     data.noTimestamps = envNumber("FACSMAP_FAULT_NO_TIMESTAMPS").value_or(0) != 0;
+    data.noInt64Atomics = envNumber("FACSMAP_FAULT_NO_INT64_ATOMICS").value_or(0) != 0;
     const std::lock_guard<std::mutex> lock(mutex);
     instances[key(*instance)] = data;
     return VK_SUCCESS;
@@ -184,6 +196,40 @@ VKAPI_ATTR void VKAPI_CALL GetPhysicalDeviceQueueFamilyProperties2(VkPhysicalDev
     (data.queueFamilies2 != nullptr ? data.queueFamilies2 : data.queueFamilies2Khr)(physical, count, families);
     for (uint32_t f = 0; families != nullptr && data.noTimestamps && f < *count; ++f) {
         families[f].queueFamilyProperties.timestampValidBits = 0;
+    }
+}
+
+VKAPI_ATTR void VKAPI_CALL GetPhysicalDeviceFeatures(VkPhysicalDevice physical, VkPhysicalDeviceFeatures* features) {
+    InstanceData data;
+    {
+        const std::lock_guard<std::mutex> lock(mutex);
+        data = instanceOf(physical);
+    }
+    data.features(physical, features);
+    if (data.noInt64Atomics) {
+        features->shaderInt64 = VK_FALSE;
+    }
+}
+
+VKAPI_ATTR void VKAPI_CALL GetPhysicalDeviceFeatures2(VkPhysicalDevice physical, VkPhysicalDeviceFeatures2* features) {
+    InstanceData data;
+    {
+        const std::lock_guard<std::mutex> lock(mutex);
+        data = instanceOf(physical);
+    }
+    (data.features2 != nullptr ? data.features2 : data.features2Khr)(physical, features);
+    if (!data.noInt64Atomics) {
+        return;
+    }
+    features->features.shaderInt64 = VK_FALSE;
+    for (auto* s = static_cast<VkBaseOutStructure*>(features->pNext); s != nullptr; s = s->pNext) {
+        if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES) {
+            reinterpret_cast<VkPhysicalDeviceVulkan12Features*>(s)->shaderBufferInt64Atomics = VK_FALSE;
+            reinterpret_cast<VkPhysicalDeviceVulkan12Features*>(s)->shaderSharedInt64Atomics = VK_FALSE;
+        } else if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SHADER_ATOMIC_INT64_FEATURES) {
+            reinterpret_cast<VkPhysicalDeviceShaderAtomicInt64Features*>(s)->shaderBufferInt64Atomics = VK_FALSE;
+            reinterpret_cast<VkPhysicalDeviceShaderAtomicInt64Features*>(s)->shaderSharedInt64Atomics = VK_FALSE;
+        }
     }
 }
 
@@ -412,6 +458,12 @@ VKAPI_ATTR PFN_vkVoidFunction VKAPI_CALL GetInstanceProcAddr(VkInstance instance
     }
     if (n == "vkGetPhysicalDeviceMemoryProperties2" || n == "vkGetPhysicalDeviceMemoryProperties2KHR") {
         return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceMemoryProperties2);
+    }
+    if (n == "vkGetPhysicalDeviceFeatures") {
+        return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceFeatures);
+    }
+    if (n == "vkGetPhysicalDeviceFeatures2" || n == "vkGetPhysicalDeviceFeatures2KHR") {
+        return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceFeatures2);
     }
     if (n == "vkGetPhysicalDeviceQueueFamilyProperties") {
         return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceQueueFamilyProperties);
