@@ -4,7 +4,6 @@
 
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/gpu_timer.hpp"
-#include "facsmap/playback/player.hpp"
 #include "facsmap/playback/rig_asset.hpp"
 #include "facsmap/rig/gpu_interface.h"
 

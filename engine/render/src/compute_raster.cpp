@@ -8,8 +8,6 @@
 #include <facsmap/shaders/raster_resolve_triangles_comp.h>
 #include <facsmap/shaders/raster_triangles_comp.h>
 
-#include <algorithm>
-#include <cstring>
 #include <string>
 
 namespace facsmap {
@@ -34,10 +32,8 @@ std::span<const std::uint32_t> resolveShader(bool triangles) {
 
 std::uint64_t ComputeRaster::maxPixels(const Context& context) { return context.maxStorageBufferRange() / 8; }
 
-ComputeRaster::ComputeRaster(const Context& context, const ComputeRasterSetup& setup)
-    : context_(&context), setup_(setup),
-      raster_(context, rasterShader(setup.indices != nullptr), rasterDesc(setup.slots)),
-      resolve_(context, resolveShader(setup.indices != nullptr), rasterDesc(setup.slots)) {
+// Before the pipelines are made: their shaders declare Int64Atomics, which a device without the feature must not see.
+const ComputeRasterSetup& ComputeRaster::checked(const Context& context, const ComputeRasterSetup& setup) {
     if (!context.int64Atomics()) {
         throw VulkanError("the compute rasteriser needs 64-bit buffer atomics, which " + context.deviceName() +
                           " was not created with");
@@ -48,6 +44,14 @@ ComputeRaster::ComputeRaster(const Context& context, const ComputeRasterSetup& s
                            std::to_string(setup.height) + " pixels; at most " + std::to_string(maxPixels(context)) +
                            " on " + context.deviceName() + " (one storage binding of 8 bytes a pixel)");
     }
+    return setup;
+}
+
+ComputeRaster::ComputeRaster(const Context& context, const ComputeRasterSetup& setup)
+    : context_(&context), setup_(checked(context, setup)),
+      raster_(context, rasterShader(setup.indices != nullptr), rasterDesc(setup.slots)),
+      resolve_(context, resolveShader(setup.indices != nullptr), rasterDesc(setup.slots)) {
+    const std::uint64_t pixels = std::uint64_t{setup.width} * setup.height;
     const RasterParams params{glm::vec4(setup.albedo[0], setup.albedo[1], setup.albedo[2], 1.0f), setup.background,
                               setup.cullBackfacing ? 1u : 0u, setup.maxRadius};
     params_ = std::make_unique<DeviceBuffer>(context, sizeof params, MemoryPlacement::DeviceLocal,

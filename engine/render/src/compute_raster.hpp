@@ -57,7 +57,9 @@ class ComputeRaster {
     /// The largest image the visibility buffer can be one storage binding for on `context`.
     static std::uint64_t maxPixels(const Context& context);
 
-    /// @throws VulkanError when the pipelines or buffers cannot be made (OutOfDeviceMemory among them).
+    /// @throws VulkanError when the device lacks 64-bit buffer atomics (Context::int64Atomics) or the pipelines or
+    ///         buffers cannot be made (OutOfDeviceMemory among them); InvalidInput when the image has no pixels or
+    ///         more than maxPixels().
     ComputeRaster(const Context& context, const ComputeRasterSetup& setup);
 
     /// Records clear, raster and resolve of slot `slot` into `cmd`: the vertices at `vertices` (whole vertex buffer
@@ -70,6 +72,7 @@ class ComputeRaster {
     vk::DeviceSize deviceBytes() const;
 
   private:
+    static const ComputeRasterSetup& checked(const Context& context, const ComputeRasterSetup& setup);
     struct Slot {
         std::unique_ptr<DeviceBuffer> visibility;
         vk::raii::DescriptorSet raster{nullptr};

@@ -64,13 +64,6 @@ struct PlayerOptions {
 /// The asset options a player of these options plays (format, workgroup size, largest binding).
 RigAssetOptions assetOptions(const PlayerOptions& options);
 
-/// GPU milliseconds of each of a frame's three steps (timestamps between the dispatches).
-struct PlayerStepTimes {
-    double blend = 0.0;   ///< curves, AU table and template blend
-    double normals = 0.0; ///< template normals and the triangle-corner gather
-    double map = 0.0;     ///< dense map (and the readback copy when enabled)
-};
-
 /// A submitted frame.
 struct PlayerFrame {
     std::uint32_t slot = 0;

@@ -33,6 +33,13 @@ enum class PlayerVertexFormat {
 /// Bytes per dense vertex of a format.
 std::uint32_t vertexStride(PlayerVertexFormat format);
 
+/// GPU milliseconds of each of a Player's or a Crowd's frame's three steps (timestamps between the dispatches).
+struct PlayerStepTimes {
+    double blend = 0.0;   ///< curves, AU table and template blend
+    double normals = 0.0; ///< template normals and the triangle-corner gather
+    double map = 0.0;     ///< dense map (and the readback copy when enabled)
+};
+
 /// A caller-owned buffer range the player writes frames into (for a host renderer's vertex buffer). The buffer must
 /// have been created on the player's device with STORAGE_BUFFER and TRANSFER_DST usage, hold
 /// denseVertices * vertexStride(format) bytes from `offset`, and `offset` must be a multiple of the device's
