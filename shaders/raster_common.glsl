@@ -16,6 +16,10 @@ layout(std430, set = 0, binding = FACSMAP_RASTER_INDICES) readonly buffer Indice
 layout(std430, set = 0, binding = FACSMAP_RASTER_VISIBILITY) buffer Visibility { uint64_t pixels[]; } visibility;
 layout(std430, set = 0, binding = FACSMAP_RASTER_IMAGE) writeonly buffer Image { uint pixels[]; } image;
 layout(std140, set = 0, binding = FACSMAP_RASTER_PARAMS) uniform Params { FACSMAP_RASTER_PARAMS_MEMBERS } params;
+// The same words for plain reads: lavapipe fetches a texel for all 8 lanes at once but loads a storage buffer lane by
+// lane. A read may be stale while the raster pass runs (another invocation's atomicMin not yet seen); words only
+// decrease, so a stale word is never below the current one and at worst costs an atomic that changes nothing.
+layout(set = 0, binding = FACSMAP_RASTER_VISIBILITY_TEXELS) uniform usamplerBuffer visibilityTexels;
 
 uint invocationIndex() {
     return (gl_WorkGroupID.y * gl_NumWorkGroups.x + gl_WorkGroupID.x) * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
@@ -50,15 +54,20 @@ vec3 toScreen(vec4 clip) {
     return vec3((ndc.xy * 0.5 + 0.5) * vec2(pc.width, pc.height), ndc.z);
 }
 
+uint64_t visibilityAt(uint pixel) {
+    const uvec2 halves = texelFetch(visibilityTexels, int(pixel)).xy; // low word first
+    return (uint64_t(halves.y) << 32) | uint64_t(halves.x);
+}
+
 uint64_t visibilityWord(float depth, uint primitive) {
     return (uint64_t(floatBitsToUint(depth)) << 32) | uint64_t(primitive);
 }
 
 // Keeps `word` at pixel (x, y) when it is nearer. The plain read first skips most atomics (occluded and repeated
-// writes); a stale read only costs an atomic that then changes nothing.
+// writes).
 void depthTest(int x, int y, uint64_t word) {
     const uint p = uint(y) * pc.width + uint(x);
-    if (visibility.pixels[p] > word) {
+    if (visibilityAt(p) > word) {
         atomicMin(visibility.pixels[p], word);
     }
 }

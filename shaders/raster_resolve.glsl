@@ -22,10 +22,10 @@ bool isEmpty(uint64_t word) { return uint(word >> 32) == FACSMAP_RASTER_EMPTY_WO
 uint64_t filledHole(uint pixel) {
     const uint x = pixel % pc.width, y = pixel / pc.width;
     const uint64_t empty = ~0ul;
-    const uint64_t left = x > 0u ? visibility.pixels[pixel - 1u] : empty;
-    const uint64_t right = x + 1u < pc.width ? visibility.pixels[pixel + 1u] : empty;
-    const uint64_t up = y > 0u ? visibility.pixels[pixel - pc.width] : empty;
-    const uint64_t down = y + 1u < pc.height ? visibility.pixels[pixel + pc.width] : empty;
+    const uint64_t left = x > 0u ? visibilityAt(pixel - 1u) : empty;
+    const uint64_t right = x + 1u < pc.width ? visibilityAt(pixel + 1u) : empty;
+    const uint64_t up = y > 0u ? visibilityAt(pixel - pc.width) : empty;
+    const uint64_t down = y + 1u < pc.height ? visibilityAt(pixel + pc.width) : empty;
     const uint covered = uint(!isEmpty(left)) + uint(!isEmpty(right)) + uint(!isEmpty(up)) + uint(!isEmpty(down));
     return covered >= 3u ? min(min(left, right), min(up, down)) : empty;
 }
@@ -36,7 +36,7 @@ void main() {
     if (pixel >= pc.width * pc.height) {
         return;
     }
-    uint64_t word = visibility.pixels[pixel];
+    uint64_t word = visibilityAt(pixel);
 #ifdef FACSMAP_RASTER_FILL_HOLES
     if (isEmpty(word)) {
         word = filledHole(pixel);

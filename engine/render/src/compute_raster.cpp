@@ -8,14 +8,19 @@
 #include <facsmap/shaders/raster_resolve_triangles_comp.h>
 #include <facsmap/shaders/raster_triangles_comp.h>
 
+#include <algorithm>
+#include <array>
 #include <string>
 
 namespace facsmap {
 namespace {
 
 ComputePipelineDesc rasterDesc(std::uint32_t slots) {
-    return ComputePipelineDesc{
-        .storageBuffers = 4, .uniformBuffer = true, .localSizeX = 256, .maxDescriptorSets = slots};
+    return ComputePipelineDesc{.storageBuffers = 4,
+                               .uniformBuffer = true,
+                               .uniformTexelBuffers = 1,
+                               .localSizeX = 256,
+                               .maxDescriptorSets = slots};
 }
 
 std::span<const std::uint32_t> rasterShader(bool triangles) {
@@ -30,7 +35,9 @@ std::span<const std::uint32_t> resolveShader(bool triangles) {
 
 } // namespace
 
-std::uint64_t ComputeRaster::maxPixels(const Context& context) { return context.maxStorageBufferRange() / 8; }
+std::uint64_t ComputeRaster::maxPixels(const Context& context) {
+    return std::min<std::uint64_t>(context.maxStorageBufferRange() / 8, context.limits().maxTexelBufferElements);
+}
 
 // Before the pipelines are made: their shaders declare Int64Atomics, which a device without the feature must not see.
 const ComputeRasterSetup& ComputeRaster::checked(const Context& context, const ComputeRasterSetup& setup) {
@@ -59,9 +66,16 @@ ComputeRaster::ComputeRaster(const Context& context, const ComputeRasterSetup& s
     params_->write(0, std::as_bytes(std::span<const RasterParams>(&params, 1)));
     for (std::uint32_t s = 0; s < setup.slots; ++s) {
         Slot slot;
-        slot.visibility = std::make_unique<DeviceBuffer>(context, pixels * 8);
+        slot.visibility = std::make_unique<DeviceBuffer>(context, pixels * 8, MemoryPlacement::DeviceLocal,
+                                                         vk::BufferUsageFlagBits::eUniformTexelBuffer);
+        slot.texels = vk::raii::BufferView(
+            context.device(),
+            vk::BufferViewCreateInfo({}, slot.visibility->handle(), vk::Format::eR32G32Uint, 0, VK_WHOLE_SIZE),
+            context.allocator());
         slot.raster = raster_.allocateSet();
         slot.resolve = resolve_.allocateSet();
+        raster_.updateTexelBuffers(*slot.raster, std::array{*slot.texels});
+        resolve_.updateTexelBuffers(*slot.resolve, std::array{*slot.texels});
         slots_.push_back(std::move(slot));
     }
 }

@@ -75,6 +75,7 @@ class ComputeRaster {
     static const ComputeRasterSetup& checked(const Context& context, const ComputeRasterSetup& setup);
     struct Slot {
         std::unique_ptr<DeviceBuffer> visibility;
+        vk::raii::BufferView texels{nullptr}; ///< the visibility words as R32G32_UINT texels
         vk::raii::DescriptorSet raster{nullptr};
         vk::raii::DescriptorSet resolve{nullptr};
     };

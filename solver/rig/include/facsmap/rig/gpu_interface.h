@@ -211,11 +211,12 @@
 // ---- The renderer's compute rasteriser (raster_common.glsl, raster_*.comp) ----------------------------------------
 // Bindings of all three pipelines (storage buffers, then the uniform block). A point cloud has no indices: its
 // binding 1 is given the visibility buffer again and never read.
-#define FACSMAP_RASTER_VERTICES 0   // the drawn vertex buffer as words (PlayerVertexFormat)
-#define FACSMAP_RASTER_INDICES 1    // triangles: 3 uint vertex indices each
-#define FACSMAP_RASTER_VISIBILITY 2 // uint64 a pixel: depth (float bits) << 32 | primitive; all ones = empty
-#define FACSMAP_RASTER_IMAGE 3      // the resolved pixels, RGBA8 (sRGB) a uint, rows top-down
-#define FACSMAP_RASTER_PARAMS 4     // uniform block FACSMAP_RASTER_PARAMS_MEMBERS
+#define FACSMAP_RASTER_VERTICES 0          // the drawn vertex buffer as words (PlayerVertexFormat)
+#define FACSMAP_RASTER_INDICES 1           // triangles: 3 uint vertex indices each
+#define FACSMAP_RASTER_VISIBILITY 2        // uint64 a pixel: depth (float bits) << 32 | primitive; all ones = empty
+#define FACSMAP_RASTER_IMAGE 3             // the resolved pixels, RGBA8 (sRGB) a uint, rows top-down
+#define FACSMAP_RASTER_PARAMS 4            // uniform block FACSMAP_RASTER_PARAMS_MEMBERS
+#define FACSMAP_RASTER_VISIBILITY_TEXELS 5 // the visibility buffer again, as an R32G32_UINT uniform texel buffer
 #define FACSMAP_RASTER_EMPTY_WORD 0xFFFFFFFFu
 // Per render: the renderer's push block, then primitives (points or triangles), floatNormals (1:
 // PositionNormalFloat), the image size in pixels.
