@@ -525,12 +525,12 @@ void OffscreenRenderer::recordCompute(std::uint32_t index, vk::Buffer vertices, 
                       vk::PipelineStageFlagBits::eComputeShader, vk::AccessFlagBits::eShaderRead);
     }
     slot.timer->start(cmd, 0);
-    const RenderPush camera4 = cameraPush(camera, splatRadius_);
+    const RenderPush view = cameraPush(camera, splatRadius_);
     RasterPush push{};
-    push.viewProjection = camera4.viewProjection;
-    push.eye = camera4.eye;
-    push.cameraRight = camera4.cameraRight;
-    push.cameraUp = camera4.cameraUp;
+    push.viewProjection = view.viewProjection;
+    push.eye = view.eye;
+    push.cameraRight = view.cameraRight;
+    push.cameraUp = view.cameraUp;
     compute_->record(cmd, index, BufferRange{vertices, offset, vk::DeviceSize{vertexStride(format)} * vertexCount_},
                      format, push, slot.readback->range(0, slot.readback->size()));
     slot.timer->stop(cmd, 0);

@@ -9,6 +9,12 @@
 ///   from the same buffer bound as a storage buffer (no instancing: lavapipe runs an instanced draw one instance at
 ///   a time, ~13 s a frame for 1M points; no gl_PointSize: its range is limited). The buffer then needs
 ///   STORAGE_BUFFER usage (Player outputs have it) and an offset that is a multiple of minStorageBufferOffsetAlignment.
+/// - Dense targets (RendererOptions::rasterizer, Automatic: >= kComputeRasterPoints points or
+///   >= kComputeRasterTriangles triangles on a device with 64-bit buffer atomics) are drawn by a compute rasteriser
+///   instead (engine/render/src/compute_raster.hpp): the same discs and triangles and the same shading, kept per pixel
+///   by a 64-bit atomicMin of depth and primitive and shaded by a resolve pass straight into the readback buffer, with
+///   one-pixel holes between splats filled; no MSAA there. It reads the vertex buffer as a storage buffer (the
+///   splats' rules for usage and offset apply), needs no graphics queue, and waits on `waitFor` at the compute stage.
 /// - Colour: shading is done in linear light and written to an R8G8B8A8_SRGB attachment, so the hardware encodes
 ///   sRGB (and the MSAA resolve averages in linear where the implementation does so); pixels() therefore returns
 ///   sRGB-encoded RGBA8. Where R8G8B8A8_SRGB cannot be a multisampled colour attachment, R8G8B8A8_UNORM is used
