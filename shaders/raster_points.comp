@@ -28,7 +28,9 @@ void main() {
         return; // no pixel of the image within reach (and pixel numbers stay small integers)
     }
     const vec4 clipUp = pc.viewProjection * vec4(position + pc.eye.w * pc.cameraUp.xyz, 1.0);
-    const float radius = min(distance(toScreen(clipUp).xy, centre.xy), params.maxRadius);
+    // A point closer to the eye than its own splat radius projects the offset behind the eye: the largest disc then.
+    const float radius = clipUp.w > 0.0 ? min(distance(toScreen(clipUp).xy, centre.xy), params.maxRadius)
+                                        : params.maxRadius;
     // The disc is centred on the point's pixel, not on its sub-pixel position: a square loop of fixed size for a
     // given radius (lavapipe runs 8 points in lock step, each loop as long as the longest), at most half a pixel off.
     const int px = int(floor(centre.x)), py = int(floor(centre.y));
