@@ -107,6 +107,10 @@ if(TARGET facsmap)
            COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_render_smoke
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/render_smoke.cmake)
   set_tests_properties(cli_render_smoke PROPERTIES TIMEOUT 600)
+  add_test(NAME cli_raster_threads
+           COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_raster_threads
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/raster_threads.cmake)
+  set_tests_properties(cli_raster_threads PROPERTIES TIMEOUT 600)
   # `facsmap transfer --source-region`: bad ranges and landmarks outside are refused, naming the file.
   add_test(NAME cli_transfer_source_region
            COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap>
