@@ -1,9 +1,12 @@
 // facsmap bench render: the OffscreenRenderer (facsmap/render/offscreen_renderer.hpp) drawing Player frames of a dense
-// target straight from the player's output buffer, 1024 x 1024, 4x MSAA, readback included (PNG writing is not). The
-// target is a sampled point cloud (bench_dense_target.hpp: ICT skin template with 35 AUs when the data is there, else
-// the synthetic face), drawn as splats. Frames are pipelined as an application would run them: frame i+1 is played and
-// drawn while the CPU copies frame i's pixels out. Reported: wall-clock fps of that loop and the GPU milliseconds
-// (timestamps, medians) of playback, draw (render pass with the MSAA resolve) and readback (the copy).
+// target straight from the player's output buffer, 1024 x 1024, readback included (PNG writing is not). Targets
+// (bench_dense_target.hpp: the ICT skin template with 35 AUs when the data is there, else the synthetic face): points
+// sampled on it, the template subdivided to a 1M-vertex mesh, and the template itself; each drawn as Automatic picks
+// (the compute rasteriser for the dense ones) and, in a case of its own, by the other rasteriser (the graphics
+// pipeline with 4x MSAA, or compute), so both are measured in one run. Frames are pipelined as an application would
+// run them: frame i+1 is played and drawn while the CPU copies frame i's pixels out. Reported: wall-clock fps of that
+// loop and the GPU milliseconds (timestamps, medians) of playback, draw (render pass with the MSAA resolve, or the
+// compute passes) and readback (the copy; none in compute, whose resolve writes the readback buffer).
 
 #include "bench_dense_target.hpp"
 #include "bench_registry.hpp"
