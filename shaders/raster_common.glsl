@@ -59,6 +59,9 @@ uint64_t visibilityAt(uint pixel) {
     return (uint64_t(halves.y) << 32) | uint64_t(halves.x);
 }
 
+// Twice the signed area of (a, b, p): the edge function of a triangle's edge a -> b at p.
+float edge(vec2 a, vec2 b, vec2 p) { return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x); }
+
 uint64_t visibilityWord(float depth, uint primitive) {
     return (uint64_t(floatBitsToUint(depth)) << 32) | uint64_t(primitive);
 }

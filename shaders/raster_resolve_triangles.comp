@@ -4,8 +4,6 @@
 // perspective-correct barycentrics (as the graphics pipeline interpolates).
 #include "raster_resolve.glsl"
 
-float edge(vec2 a, vec2 b, vec2 p) { return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x); }
-
 void surfaceAt(uint triangle, uint pixel, out vec3 position, out vec3 normal) {
     const uvec3 v = uvec3(triangles.indices[3u * triangle], triangles.indices[3u * triangle + 1u],
                           triangles.indices[3u * triangle + 2u]);

@@ -7,8 +7,6 @@
 // camera frames the face from outside it). No culling: scans do not agree on a winding (as the graphics pipeline).
 #include "raster_common.glsl"
 
-float edge(vec2 a, vec2 b, vec2 p) { return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x); }
-
 void main() {
     const uint triangle = invocationIndex();
     if (triangle >= pc.primitives) {

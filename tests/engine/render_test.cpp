@@ -64,14 +64,18 @@ struct Coverage {
     double cx = 0.0, cy = 0.0; ///< their centroid, as fractions of the image size
 };
 
+// Whether the pixel whose red byte is rgba[i] differs from the background (the top-left corner is background in
+// every view used here) by more than 3 levels summed over R, G, B.
+bool isCovered(std::span<const std::uint8_t> rgba, std::size_t i) {
+    return std::abs(rgba[i] - rgba[0]) + std::abs(rgba[i + 1] - rgba[1]) + std::abs(rgba[i + 2] - rgba[2]) > 3;
+}
+
 Coverage coverageOf(std::span<const std::uint8_t> rgba, std::uint32_t w, std::uint32_t h) {
-    const std::uint8_t* bg = rgba.data(); // the top-left corner is background in every view used here
     Coverage c;
     std::size_t count = 0;
     for (std::uint32_t y = 0; y < h; ++y) {
         for (std::uint32_t x = 0; x < w; ++x) {
-            const std::uint8_t* p = rgba.data() + 4 * (std::size_t{y} * w + x);
-            if (std::abs(p[0] - bg[0]) + std::abs(p[1] - bg[1]) + std::abs(p[2] - bg[2]) > 3) {
+            if (isCovered(rgba, 4 * (std::size_t{y} * w + x))) {
                 ++count;
                 c.cx += x + 0.5;
                 c.cy += y + 0.5;
@@ -390,13 +394,10 @@ struct ImageComparison {
 };
 
 ImageComparison compareCovered(std::span<const std::uint8_t> a, std::span<const std::uint8_t> b) {
-    const auto covered = [](std::span<const std::uint8_t> img, std::size_t i) {
-        return std::abs(img[i] - img[0]) + std::abs(img[i + 1] - img[1]) + std::abs(img[i + 2] - img[2]) > 3;
-    };
     double sum = 0.0;
     std::size_t both = 0, either = 0, one = 0;
     for (std::size_t i = 0; i < a.size(); i += 4) {
-        const bool ca = covered(a, i), cb = covered(b, i);
+        const bool ca = isCovered(a, i), cb = isCovered(b, i);
         if (!ca && !cb) continue;
         ++either;
         if (ca != cb) {
@@ -413,8 +414,7 @@ ImageComparison compareCovered(std::span<const std::uint8_t> a, std::span<const 
 // Background pixels that at least 5 of their 8 neighbours cover: holes between splats.
 std::size_t pinholes(std::span<const std::uint8_t> rgba, std::uint32_t w, std::uint32_t h) {
     const auto covered = [&](std::uint32_t x, std::uint32_t y) {
-        const std::uint8_t* p = rgba.data() + 4 * (std::size_t{y} * w + x);
-        return std::abs(p[0] - rgba[0]) + std::abs(p[1] - rgba[1]) + std::abs(p[2] - rgba[2]) > 3;
+        return isCovered(rgba, 4 * (std::size_t{y} * w + x));
     };
     std::size_t holes = 0;
     for (std::uint32_t y = 1; y + 1 < h; ++y) {

@@ -39,17 +39,20 @@ std::uint64_t ComputeRaster::maxPixels(const Context& context) {
     return std::min<std::uint64_t>(context.maxStorageBufferRange() / 8, context.limits().maxTexelBufferElements);
 }
 
+std::string ComputeRaster::unsupported(const Context& context, std::uint32_t width, std::uint32_t height) {
+    const std::uint64_t pixels = std::uint64_t{width} * height;
+    if (context.int64Atomics() && pixels <= maxPixels(context)) {
+        return {};
+    }
+    return "the compute rasteriser needs 64-bit buffer atomics (" + context.deviceName() +
+           (context.int64Atomics() ? " has them" : " was not created with them") + ") and at most " +
+           std::to_string(maxPixels(context)) + " pixels (" + std::to_string(pixels) + " asked for)";
+}
+
 // Before the pipelines are made: their shaders declare Int64Atomics, which a device without the feature must not see.
 const ComputeRasterSetup& ComputeRaster::checked(const Context& context, const ComputeRasterSetup& setup) {
-    if (!context.int64Atomics()) {
-        throw VulkanError("the compute rasteriser needs 64-bit buffer atomics, which " + context.deviceName() +
-                          " was not created with");
-    }
-    const std::uint64_t pixels = std::uint64_t{setup.width} * setup.height;
-    if (pixels == 0 || pixels > maxPixels(context)) {
-        throw InvalidInput("the compute rasteriser: " + std::to_string(setup.width) + " x " +
-                           std::to_string(setup.height) + " pixels; at most " + std::to_string(maxPixels(context)) +
-                           " on " + context.deviceName() + " (one storage binding of 8 bytes a pixel)");
+    if (const std::string reason = unsupported(context, setup.width, setup.height); !reason.empty()) {
+        throw VulkanError(reason);
     }
     return setup;
 }

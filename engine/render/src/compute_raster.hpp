@@ -25,6 +25,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace facsmap {
@@ -54,12 +55,12 @@ struct ComputeRasterSetup {
 
 class ComputeRaster {
   public:
-    /// The largest image the visibility buffer can be one storage binding for on `context`.
-    static std::uint64_t maxPixels(const Context& context);
+    /// Why the rasteriser cannot draw width x height images on `context` (no 64-bit buffer atomics, or more pixels
+    /// than one visibility binding of 8 bytes a pixel or one texel view holds), or empty when it can.
+    static std::string unsupported(const Context& context, std::uint32_t width, std::uint32_t height);
 
-    /// @throws VulkanError when the device lacks 64-bit buffer atomics (Context::int64Atomics) or the pipelines or
-    ///         buffers cannot be made (OutOfDeviceMemory among them); InvalidInput when the image has no pixels or
-    ///         more than maxPixels().
+    /// @throws VulkanError with unsupported()'s reason, or when the pipelines or buffers cannot be made
+    ///         (OutOfDeviceMemory among them).
     ComputeRaster(const Context& context, const ComputeRasterSetup& setup);
 
     /// Records clear, raster and resolve of slot `slot` into `cmd`: the vertices at `vertices` (whole vertex buffer
@@ -72,6 +73,7 @@ class ComputeRaster {
     vk::DeviceSize deviceBytes() const;
 
   private:
+    static std::uint64_t maxPixels(const Context& context);
     static const ComputeRasterSetup& checked(const Context& context, const ComputeRasterSetup& setup);
     struct Slot {
         std::unique_ptr<DeviceBuffer> visibility;

@@ -186,26 +186,20 @@ const RendererOptions& checkedOptions(const Context& context, const Rig& rig, co
 
 // Rasterizer::Automatic's choice (offscreen_renderer.hpp); Compute asked for where it cannot run is refused here.
 bool pickCompute(const Context& context, const RendererOptions& options, std::uint32_t primitives, bool points) {
-    const std::uint64_t pixels = std::uint64_t{options.width} * options.height;
-    const bool possible = context.int64Atomics() && pixels <= ComputeRaster::maxPixels(context);
-    if (options.rasterizer == Rasterizer::Compute && !possible) {
-        throw VulkanError("OffscreenRenderer: the compute rasteriser needs 64-bit buffer atomics (" +
-                          context.deviceName() + (context.int64Atomics() ? " has them" : " was not created with them") +
-                          ") and at most " + std::to_string(ComputeRaster::maxPixels(context)) + " pixels (" +
-                          std::to_string(pixels) + " asked for)");
+    const std::string unsupported = ComputeRaster::unsupported(context, options.width, options.height);
+    if (options.rasterizer == Rasterizer::Compute && !unsupported.empty()) {
+        throw VulkanError("OffscreenRenderer: " + unsupported);
     }
     if (options.rasterizer != Rasterizer::Automatic) {
         return options.rasterizer == Rasterizer::Compute;
     }
-    if (!possible) {
-        return false;
-    }
-    return primitives >= (points ? kComputeRasterPoints : kComputeRasterTriangles);
+    return unsupported.empty() && primitives >= (points ? kComputeRasterPoints : kComputeRasterTriangles);
 }
 
-// The camera as the shaders take it (render_common.glsl, raster_common.glsl).
-RenderPush cameraPush(const Camera& camera, double splatRadius) {
-    RenderPush push{};
+// The camera as the shaders take it: the FACSMAP_RENDER_PUSH_MEMBERS of Push (RenderPush for render_common.glsl,
+// RasterPush for raster_common.glsl, whose other members are left 0).
+template <class Push> Push cameraPush(const Camera& camera, double splatRadius) {
+    Push push{};
     const std::array<float, 16> vp = camera.viewProjection();
     push.viewProjection = glm::make_mat4(vp.data()); // both column-major
     const Eigen::Vector3d forward = (camera.target - camera.eye).normalized();
@@ -513,45 +507,8 @@ Camera OffscreenRenderer::camera(const CameraOptions& options) const {
 
 vk::Semaphore OffscreenRenderer::nextWaitSemaphore() const { return *slots_[ring_.next()]->ready; }
 
-void OffscreenRenderer::recordCompute(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset,
-                                      PlayerVertexFormat format, const Camera& camera, bool waited) {
-    Slot& slot = *slots_[index];
-    const vk::CommandBuffer cmd = ring_.begin(index, vk::CommandBufferUsageFlagBits::eOneTimeSubmit);
-    slot.timer->reset(cmd);
-    if (!waited) {
-        // Same-queue producers (the player's map step, a copy) finished before the raster pass reads their output.
-        memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer,
-                      vk::AccessFlagBits::eShaderWrite | vk::AccessFlagBits::eTransferWrite,
-                      vk::PipelineStageFlagBits::eComputeShader, vk::AccessFlagBits::eShaderRead);
-    }
-    slot.timer->start(cmd, 0);
-    const RenderPush view = cameraPush(camera, splatRadius_);
-    RasterPush push{};
-    push.viewProjection = view.viewProjection;
-    push.eye = view.eye;
-    push.cameraRight = view.cameraRight;
-    push.cameraUp = view.cameraUp;
-    compute_->record(cmd, index, BufferRange{vertices, offset, vk::DeviceSize{vertexStride(format)} * vertexCount_},
-                     format, push, slot.readback->range(0, slot.readback->size()));
-    slot.timer->stop(cmd, 0);
-    slot.timer->start(cmd, 1); // nothing to copy: the resolve wrote the readback buffer
-    slot.timer->stop(cmd, 1);
-    // Write-after-read: the player's next frame into the same buffer waits for the raster and resolve passes.
-    executionBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader,
-                     vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer);
-    cmd.end();
-}
-
-void OffscreenRenderer::record(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset,
-                               PlayerVertexFormat format, const Camera& camera, bool waited) {
-    Slot& slot = *slots_[index];
-    const vk::CommandBuffer cmd = ring_.begin(index, vk::CommandBufferUsageFlagBits::eOneTimeSubmit);
-    slot.timer->reset(cmd);
-    if (!waited) {
-        // Same-queue producers (the player's map step, a copy) finished before this draw reads their output.
-        computeToVertexBarrier(cmd);
-    }
-    slot.timer->start(cmd, 0);
+void OffscreenRenderer::recordRenderPass(vk::CommandBuffer cmd, const Slot& slot, vk::Buffer vertices,
+                                         vk::DeviceSize offset, PlayerVertexFormat format, const Camera& camera) const {
     const vk::Extent2D extent(options_.width, options_.height);
     std::array<vk::ClearValue, 3> clears{};
     std::array<float, 4> background = {options_.background[0], options_.background[1], options_.background[2], 1.0f};
@@ -569,7 +526,7 @@ void OffscreenRenderer::record(std::uint32_t index, vk::Buffer vertices, vk::Dev
     const vk::raii::Pipeline& pipeline =
         format == PlayerVertexFormat::PositionNormalPacked ? pipelines_->packed : pipelines_->floats;
     cmd.bindPipeline(vk::PipelineBindPoint::eGraphics, *pipeline);
-    const RenderPush push = cameraPush(camera, splatRadius_);
+    const RenderPush push = cameraPush<RenderPush>(camera, splatRadius_);
     cmd.pushConstants(*pipelines_->layout, vk::ShaderStageFlagBits::eVertex | vk::ShaderStageFlagBits::eFragment, 0,
                       sizeof push, &push);
     if (splats_) {
@@ -584,16 +541,47 @@ void OffscreenRenderer::record(std::uint32_t index, vk::Buffer vertices, vk::Dev
         cmd.drawIndexed(indexCount_, 1, 0, 0, 0);
     }
     cmd.endRenderPass();
+}
+
+void OffscreenRenderer::record(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset,
+                               PlayerVertexFormat format, const Camera& camera, bool waited) {
+    Slot& slot = *slots_[index];
+    const vk::CommandBuffer cmd = ring_.begin(index, vk::CommandBufferUsageFlagBits::eOneTimeSubmit);
+    slot.timer->reset(cmd);
+    if (!waited && compute_) {
+        // Same-queue producers (the player's map step, a copy) finished before the raster pass reads their output.
+        memoryBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer,
+                      vk::AccessFlagBits::eShaderWrite | vk::AccessFlagBits::eTransferWrite,
+                      vk::PipelineStageFlagBits::eComputeShader, vk::AccessFlagBits::eShaderRead);
+    } else if (!waited) {
+        // The same before this draw reads their output.
+        computeToVertexBarrier(cmd);
+    }
+    slot.timer->start(cmd, 0);
+    if (compute_) {
+        compute_->record(cmd, index, BufferRange{vertices, offset, vk::DeviceSize{vertexStride(format)} * vertexCount_},
+                         format, cameraPush<RasterPush>(camera, splatRadius_),
+                         slot.readback->range(0, slot.readback->size()));
+    } else {
+        recordRenderPass(cmd, slot, vertices, offset, format, camera);
+    }
     slot.timer->stop(cmd, 0);
     slot.timer->start(cmd, 1);
-    const vk::BufferImageCopy region(0, 0, 0, vk::ImageSubresourceLayers(vk::ImageAspectFlagBits::eColor, 0, 0, 1),
-                                     {0, 0, 0}, vk::Extent3D(extent, 1));
-    cmd.copyImageToBuffer(slot.copySource(), vk::ImageLayout::eTransferSrcOptimal, slot.readback->handle(), region);
-    transferToHostBarrier(cmd);
+    if (!compute_) { // the compute resolve wrote the readback buffer itself: nothing to copy
+        const vk::BufferImageCopy region(0, 0, 0, vk::ImageSubresourceLayers(vk::ImageAspectFlagBits::eColor, 0, 0, 1),
+                                         {0, 0, 0}, vk::Extent3D(vk::Extent2D(options_.width, options_.height), 1));
+        cmd.copyImageToBuffer(slot.copySource(), vk::ImageLayout::eTransferSrcOptimal, slot.readback->handle(), region);
+        transferToHostBarrier(cmd);
+    }
     slot.timer->stop(cmd, 1);
     // Write-after-read: later compute or transfer writes on this queue (the player's next frame into the same
-    // buffer) wait until this draw has read its vertices.
-    vertexToComputeBarrier(cmd);
+    // buffer) wait until this frame has read its vertices.
+    if (compute_) {
+        executionBarrier(cmd, vk::PipelineStageFlagBits::eComputeShader,
+                         vk::PipelineStageFlagBits::eComputeShader | vk::PipelineStageFlagBits::eTransfer);
+    } else {
+        vertexToComputeBarrier(cmd);
+    }
     cmd.end();
 }
 
@@ -625,13 +613,8 @@ RenderTicket OffscreenRenderer::render(vk::Buffer vertices, vk::DeviceSize offse
         }
     }
     const std::uint32_t index = ring_.acquire();
-    translateVkErrors("recording an offscreen render", [&] {
-        if (compute_) {
-            recordCompute(index, vertices, offset, format, camera, static_cast<bool>(waitFor));
-        } else {
-            record(index, vertices, offset, format, camera, static_cast<bool>(waitFor));
-        }
-    });
+    translateVkErrors("recording an offscreen render",
+                      [&] { record(index, vertices, offset, format, camera, static_cast<bool>(waitFor)); });
     ring_.submit(index, {}, waitFor,
                  compute_ ? vk::PipelineStageFlags(vk::PipelineStageFlagBits::eComputeShader)
                           : vk::PipelineStageFlagBits::eVertexInput | vk::PipelineStageFlagBits::eVertexShader);

@@ -171,8 +171,8 @@ class OffscreenRenderer {
     struct Pipelines;
     void makeGraphics(const Context& context);
     std::unique_ptr<Slot> makeGraphicsSlot(const Context& context) const;
-    void recordCompute(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset, PlayerVertexFormat format,
-                       const Camera& camera, bool waited);
+    void recordRenderPass(vk::CommandBuffer cmd, const Slot& slot, vk::Buffer vertices, vk::DeviceSize offset,
+                          PlayerVertexFormat format, const Camera& camera) const;
     const Slot& checkedSlot(const RenderTicket& ticket) const;
     void record(std::uint32_t index, vk::Buffer vertices, vk::DeviceSize offset, PlayerVertexFormat format,
                 const Camera& camera, bool waited);
