@@ -13,6 +13,7 @@ layout(std430, set = 0, binding = FACSMAP_CROWD_BLEND_FRAME) writeonly buffer Fr
     vec4 frame[]; // FACSMAP_PLAYER_FRAME_VEC4S per vertex and instance: (x, 0), (n, 0)
 };
 layout(set = 0, binding = FACSMAP_CROWD_BLEND_DISPLACEMENTS) uniform samplerBuffer displacements; // shape-major
+layout(constant_id = FACSMAP_SPEC_RGB_DISPLACEMENTS) const bool rgbDisplacements = false; // as player_blend.comp
 // crowd_weights.comp's non-zero weights of each instance
 layout(set = 0, binding = FACSMAP_CROWD_BLEND_SHAPE_WEIGHTS) uniform usamplerBuffer activeWeights;
 
@@ -30,9 +31,10 @@ void main() {
     for (uint k = 0; k < n; ++k) {
         const uint j = texelFetch(activeWeights, base + 1 + int(2 * k)).x;
         const float s = uintBitsToFloat(texelFetch(activeWeights, base + 2 + int(2 * k)).x);
-        const int o = int(3 * (j * pc.vertices + v));
-        x += s * vec3(texelFetch(displacements, o).x, texelFetch(displacements, o + 1).x,
-                      texelFetch(displacements, o + 2).x);
+        const int o = int(j * pc.vertices + v);
+        x += s * (rgbDisplacements ? texelFetch(displacements, o).xyz
+                                   : vec3(texelFetch(displacements, 3 * o).x, texelFetch(displacements, 3 * o + 1).x,
+                                          texelFetch(displacements, 3 * o + 2).x));
     }
     frame[FACSMAP_PLAYER_FRAME_VEC4S * (gl_WorkGroupID.z * pc.vertices + v)] = vec4(x, 0.0);
 }

@@ -15,8 +15,10 @@ layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 
 layout(std430, set = 0, binding = FACSMAP_BLEND_REST) readonly buffer Rest { float rest[]; }; // 3 per vertex
 // Shape-major, 3 floats a vertex; a texel buffer because lavapipe fetches texels for all lanes at once and loads
-// storage buffers lane by lane (docs: LAVAPIPE.md of the guide).
+// storage buffers lane by lane (docs: LAVAPIPE.md of the guide), viewed as one RGB texel a vertex where the device
+// has the format (a third of the fetches: bench playback blend_ms) and as single floats where not.
 layout(set = 0, binding = FACSMAP_BLEND_DISPLACEMENTS) uniform samplerBuffer displacements;
+layout(constant_id = FACSMAP_SPEC_RGB_DISPLACEMENTS) const bool rgbDisplacements = false;
 layout(std430, set = 0, binding = FACSMAP_BLEND_FRAME) writeonly buffer Frame {
     vec4 frame[]; // FACSMAP_PLAYER_FRAME_VEC4S per vertex: (x, 0), (n, 0)
 };
@@ -33,9 +35,10 @@ void main() {
     for (uint j = 0; j < pc.shapeCount; ++j) {
         const float s = shapeWeight[j];
         if (s != 0.0) {
-            const int o = int(3 * (j * pc.vertices + v));
-            x += s * vec3(texelFetch(displacements, o).x, texelFetch(displacements, o + 1).x,
-                          texelFetch(displacements, o + 2).x);
+            const int o = int(j * pc.vertices + v);
+            x += s * (rgbDisplacements ? texelFetch(displacements, o).xyz
+                                       : vec3(texelFetch(displacements, 3 * o).x, texelFetch(displacements, 3 * o + 1).x,
+                                              texelFetch(displacements, 3 * o + 2).x));
         }
     }
     frame[FACSMAP_PLAYER_FRAME_VEC4S * (gl_WorkGroupID.z * pc.vertices + v)] = vec4(x, 0.0);

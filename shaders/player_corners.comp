@@ -9,8 +9,8 @@
 
 layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 
-layout(std430, set = 0, binding = FACSMAP_CORNERS_TRIANGLES) readonly buffer Triangles { uint triangles[]; };
 layout(set = 0, binding = FACSMAP_CORNERS_FRAME) uniform samplerBuffer frame; // (x, 0), (n, 0): gathered texels
+layout(set = 0, binding = FACSMAP_CORNERS_TRIANGLES) uniform usamplerBuffer triangles; // a, b, c, 0
 layout(std430, set = 0, binding = FACSMAP_CORNERS_CORNERS) writeonly buffer Corners {
     vec4 corners[]; // FACSMAP_PLAYER_CORNER_TEXELS per triangle
 };
@@ -23,9 +23,8 @@ void main() {
     if (t >= pc.triangles) {
         return;
     }
-    const uint ia = FACSMAP_PLAYER_FRAME_VEC4S * triangles[3 * t];
-    const uint ib = FACSMAP_PLAYER_FRAME_VEC4S * triangles[3 * t + 1];
-    const uint ic = FACSMAP_PLAYER_FRAME_VEC4S * triangles[3 * t + 2];
+    const uvec3 corners3 = FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, int(t)).xyz;
+    const uint ia = corners3.x, ib = corners3.y, ic = corners3.z;
     const vec3 xa = texelFetch(frame, int(ia)).xyz, xb = texelFetch(frame, int(ib)).xyz,
                xc = texelFetch(frame, int(ic)).xyz;
     const vec3 na = texelFetch(frame, int(ia + 1)).xyz, nb = texelFetch(frame, int(ib + 1)).xyz,

@@ -1,5 +1,6 @@
 // Player, step 3 of 3 (included by player_map_packed.comp and player_map_float.comp): every active dense vertex
-// through its record (the 7 words of gpu_interface.h, padded to 8 on the device so it is read as two uvec4).
+// through its record (gpu_interface.h: on the device one uvec4, words 0-2 and the rest normal) and its rest
+// complement c from the rest table (a block whose every c is 0 reads the table's zero block, which stays in cache).
 // Records, triangle corners and the active-block list are read through uniform texel buffers: lavapipe loads storage
 // buffers lane by lane with a branch per load instruction but fetches texels for all lanes at once.
 //   q = b0 xa + b1 xb + b2 xc + d m,  m = normalize(b0 na + b1 nb + b2 nc),  p = c + w q,  n = normalize(cn + w m).
@@ -27,7 +28,8 @@ layout(std430, set = 0, binding = 2) writeonly buffer Output2 { uvec4 vertices2[
 layout(std430, set = 0, binding = 3) writeonly buffer Output3 { uvec4 vertices3[]; };
 #endif
 layout(set = 0, binding = FACSMAP_CROWD_MAP_RECORDS) uniform usamplerBuffer records;
-layout(set = 0, binding = FACSMAP_CROWD_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
+layout(set = 0, binding = FACSMAP_CROWD_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32G32_UINT
+layout(set = 0, binding = FACSMAP_CROWD_MAP_RESTS) uniform samplerBuffer rests;
 layout(set = 0, binding = FACSMAP_CROWD_MAP_FRAME) uniform samplerBuffer frames; // (x, 0), (n, 0) a vertex
 layout(set = 0, binding = FACSMAP_CROWD_MAP_TRIANGLES) uniform usamplerBuffer triangles;
 layout(push_constant) uniform Push { FACSMAP_CROWD_MAP_PUSH_MEMBERS } pc;
@@ -43,7 +45,8 @@ layout(std430, set = 0, binding = FACSMAP_MAP_OUTPUT) writeonly buffer Output {
 #endif
 // R32G32B32A32_UINT, FACSMAP_DEVICE_RECORD_TEXELS a vertex of the chunk.
 layout(set = 0, binding = FACSMAP_MAP_RECORDS) uniform usamplerBuffer records;
-layout(set = 0, binding = FACSMAP_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
+layout(set = 0, binding = FACSMAP_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32G32_UINT
+layout(set = 0, binding = FACSMAP_MAP_RESTS) uniform samplerBuffer rests; // the chunk's rest table
 // Corner positions and normals of each template triangle (player_corners.comp), FACSMAP_PLAYER_CORNER_TEXELS
 // R32G32B32A32_SFLOAT texels each.
 layout(set = 0, binding = FACSMAP_MAP_CORNERS) uniform samplerBuffer corners;
@@ -69,18 +72,17 @@ void main() {
     if (group >= pc.blockCount) {
         return;
     }
-    const uint i = texelFetch(activeBlocks, int(pc.listOffset + group)).x * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
+    const uvec2 block = texelFetch(activeBlocks, int(pc.listOffset + group)).xy;
+    const uint i = block.x * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
     if (i >= pc.vertices) {
         return;
     }
-    // The record's words (gpu_interface.h) in two texels: (0, 1, 2, 3), (4, 5, 6, padding).
-    const uvec4 r0 = texelFetch(records, int(FACSMAP_DEVICE_RECORD_TEXELS * i));
-    const uvec4 r1 = texelFetch(records, int(FACSMAP_DEVICE_RECORD_TEXELS * i + 1));
-    const uint w0 = r0.x;
-    const uint w1 = r0.y;
-    const float d = uintBitsToFloat(r0.z);
-    const vec3 c = vec3(uintBitsToFloat(r0.w), uintBitsToFloat(r1.x), uintBitsToFloat(r1.y));
-    const uint cnBits = r1.z;
+    const uvec4 r = texelFetch(records, int(i)); // words 0, 1, 2 and the rest normal (gpu_interface.h)
+    const uint w0 = r.x;
+    const uint w1 = r.y;
+    const float d = uintBitsToFloat(r.z);
+    const uint cnBits = r.w;
+    const vec3 c = texelFetch(rests, int(block.y + gl_LocalInvocationID.x)).xyz;
 
     const float w = FACSMAP_RECORD_WEIGHT(w0);
     const float b1 = FACSMAP_RECORD_B1(w1);

@@ -29,12 +29,10 @@ void main() {
     const uint first = texelFetch(vertexTriangleOffsets, int(v)).x;
     const uint end = texelFetch(vertexTriangleOffsets, int(v + 1)).x;
     for (uint e = first; e < end; ++e) {
-        const int t = int(3 * texelFetch(vertexTriangles, int(e)).x);
-        const vec3 a = texelFetch(positions, int(base + FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t).x)).xyz;
-        const vec3 e1 =
-            texelFetch(positions, int(base + FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t + 1).x)).xyz - a;
-        const vec3 e2 =
-            texelFetch(positions, int(base + FACSMAP_PLAYER_FRAME_VEC4S * texelFetch(triangles, t + 2).x)).xyz - a;
+        const uvec3 t = texelFetch(triangles, int(texelFetch(vertexTriangles, int(e)).x)).xyz;
+        const vec3 a = texelFetch(positions, int(base + FACSMAP_PLAYER_FRAME_VEC4S * t.x)).xyz;
+        const vec3 e1 = texelFetch(positions, int(base + FACSMAP_PLAYER_FRAME_VEC4S * t.y)).xyz - a;
+        const vec3 e2 = texelFetch(positions, int(base + FACSMAP_PLAYER_FRAME_VEC4S * t.z)).xyz - a;
         sum += vec3(e1.y * e2.z - e2.y * e1.z, e1.z * e2.x - e2.z * e1.x, e1.x * e2.y - e2.x * e1.y);
     }
     const float lengthSquared = dot(sum, sum);

@@ -181,5 +181,30 @@ TEST(GpuFaults, ADeviceWithoutInt64AtomicsRendersWithTheGraphicsPipeline) {
     EXPECT_EQ(context.validationMessageCount(), 0u) << context.lastValidationMessage();
 }
 
+// A device without 3-component texel buffers (many mobile GPUs): the blend reads the displacements as single floats
+// instead of RGB texels, and the frames are the same bytes.
+TEST(GpuFaults, ADeviceWithoutRgbTexelsBlendsTheSameFrames) {
+    const PlaybackRig rig = sampledPlaybackRig(20'000);
+    auto frameOn = [&](const Context& context, double time = 1.0) {
+        PlayerOptions options;
+        options.readback = true;
+        Player player(context, rig, options);
+        player.setRecipe(builtinRecipe("happiness"));
+        const PlayerFrame frame = player.submit(time);
+        player.wait(frame);
+        const std::span<const std::byte> bytes = player.frameBytes(frame);
+        EXPECT_EQ(context.validationMessageCount(), 0u) << context.lastValidationMessage();
+        return std::vector<std::byte>(bytes.begin(), bytes.end());
+    };
+    const Context healthy(validatedOptions());
+    ASSERT_TRUE(healthy.uniformTexels(vk::Format::eR32G32B32Sfloat)) << "lavapipe has R32G32B32_SFLOAT texel buffers";
+    const std::vector<std::byte> expected = frameOn(healthy);
+    ASSERT_FALSE(frameOn(healthy, 0.0) == expected) << "the frame compared moves";
+    const ScopedEnv noRgb("FACSMAP_FAULT_NO_RGB32_TEXELS", "1");
+    const Context context(validatedOptions());
+    ASSERT_FALSE(context.uniformTexels(vk::Format::eR32G32B32Sfloat)) << "VK_LAYER_FACSMAP_fault is not loaded";
+    EXPECT_TRUE(frameOn(context) == expected);
+}
+
 } // namespace
 } // namespace facsmap::test

@@ -635,6 +635,83 @@ TEST(PlaybackRigTest, QuantisedReferenceFollowsTheBindingFormula) {
     EXPECT_GT(worstP, 0.0); // the test compares two different computations
 }
 
+// The rest complement c of a fully bound vertex its binding reproduces is stored as 0 (playback_rig.hpp); a faded
+// vertex, or one the binding misses by more than the tolerance, keeps its own. Either way the rest frame gives back
+// the target's positions.
+TEST(PlaybackRigTest, BoundVerticesTheBindingReproducesStoreNoRestComplement) {
+    SampledRigOptions options;
+    options.densePoints = 20'000;
+    options.seed = 3;
+    options.fadedFraction = 0.3;
+    Rig rig = makeSyntheticSampledRig(30, options);
+    const PlaybackRig exact = buildPlaybackRig(rig);
+    const double diagonal = diagonalOf(exact);
+    // One fully bound vertex moved off its binding by 1e-3 of the template's size (100 times the tolerance).
+    std::size_t moved = 0;
+    while (rig.binding.points[moved].weight != 1.0f) ++moved;
+    rig.target.positions(static_cast<Eigen::Index>(moved), 1) += 1e-3 * diagonal;
+    const PlaybackRig playback = buildPlaybackRig(rig);
+    auto restOf = [&](std::size_t i) {
+        float c[3];
+        std::memcpy(c, playback.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD,
+                    sizeof c);
+        return std::max({std::abs(c[0]), std::abs(c[1]), std::abs(c[2])});
+    };
+    std::size_t zero = 0, own = 0;
+    for (std::size_t i = 0; i < playback.denseVertices; ++i) {
+        const bool bound = rig.binding.points[i].weight == 1.0f && i != moved;
+        if (bound) {
+            EXPECT_EQ(restOf(i), 0.0f) << "dense vertex " << i;
+        } else {
+            EXPECT_GT(restOf(i), 0.0f) << "dense vertex " << i;
+        }
+        (bound ? zero : own) += 1;
+    }
+    EXPECT_GT(zero, playback.denseVertices / 2);
+    EXPECT_GT(own, playback.denseVertices / 5);
+    EXPECT_NEAR(restOf(moved), 1e-3 * diagonal, 1e-6 * diagonal);
+    const DenseFrame rest = referenceFrame(playback, std::vector<float>(playback.shapeCount, 0.0f));
+    double worst = 0.0;
+    for (std::size_t i = 0; i < playback.denseVertices; ++i) {
+        for (int c = 0; c < 3; ++c) {
+            worst = std::max(worst, std::abs(rig.target.positions(static_cast<Eigen::Index>(i), c) -
+                                             double{rest.positions[3 * i + c]}));
+        }
+    }
+    EXPECT_LE(worst, kPlaybackRestTolerance * diagonal + 1e-6 * diagonal);
+}
+
+// Blocks that read the zero block of the rest table and blocks with rest complements of their own, side by side
+// (few faded vertices: most blocks have none), give the reference's frames.
+TEST_F(VulkanTest, BlocksWithAndWithoutRestComplementsMatchTheReference) {
+    SampledRigOptions options;
+    options.densePoints = 200'000;
+    options.seed = 5;
+    options.fadedFraction = 0.001;
+    options.staticFraction = 0.2;
+    options.staticRun = 3000;
+    const PlaybackRig rig = buildPlaybackRig(makeSyntheticSampledRig(60, options));
+    const auto asset = RigAsset::create(ctx(), rig, RigAssetOptions{.format = PlayerVertexFormat::PositionNormalFloat});
+    EXPECT_GT(asset->restVertices(), asset->activeVertices() / 20);
+    EXPECT_LT(asset->restVertices(), asset->activeVertices() / 2);
+    PlayerOptions playerOptions;
+    playerOptions.format = PlayerVertexFormat::PositionNormalFloat;
+    Player player(asset, playerOptions);
+    const std::vector<PackedCurve> curves = testCurves(rig.auCount());
+    player.setCurves(curves);
+    const double diagonal = diagonalOf(rig);
+    std::vector<float> positions, normals;
+    for (const float t : {0.6f, 5.0f}) {
+        const PlayerFrame frame = player.submit(t);
+        player.wait(frame);
+        player.download(frame, positions, normals);
+        const DenseFrame expected = cpuFrame(rig, curves, t);
+        EXPECT_LE(maxAbsDifference(positions, expected.positions), 1e-5 * diagonal) << "t = " << t;
+        EXPECT_LE(maxAbsDifference(normals, expected.normals), 1e-5) << "t = " << t;
+    }
+    EXPECT_EQ(ctx().validationMessageCount(), 0u) << ctx().lastValidationMessage();
+}
+
 TEST_F(VulkanTest, IctIdentityRigMatchesTheReferenceAndTheTemplate) {
     FACSMAP_REQUIRE_DATA(data);
     const std::filesystem::path ict = data / "ict-facekit";

@@ -67,8 +67,14 @@ ComputePipelineBase::ComputePipelineBase(const Context& context, std::span<const
 
         const vk::raii::ShaderModule module(device, vk::ShaderModuleCreateInfo({}, spirv.size_bytes(), spirv.data()),
                                             context.allocator());
-        const vk::SpecializationMapEntry entry(0, 0, sizeof(uint32_t));
-        const vk::SpecializationInfo specialization(1, &entry, sizeof(uint32_t), &desc_.localSizeX);
+        std::vector<uint32_t> values{desc_.localSizeX};
+        values.insert(values.end(), desc_.constants.begin(), desc_.constants.end());
+        std::vector<vk::SpecializationMapEntry> entries;
+        for (uint32_t k = 0; k < values.size(); ++k) {
+            entries.emplace_back(k, static_cast<uint32_t>(sizeof(uint32_t) * k), sizeof(uint32_t));
+        }
+        const vk::SpecializationInfo specialization(static_cast<uint32_t>(entries.size()), entries.data(),
+                                                    sizeof(uint32_t) * values.size(), values.data());
         const vk::PipelineShaderStageCreateInfo stage({}, vk::ShaderStageFlagBits::eCompute, *module, "main",
                                                       &specialization);
         pipeline_ = vk::raii::Pipeline(device, context.pipelineCache(),

@@ -455,4 +455,9 @@ std::vector<std::string> missingRequirements(const AdoptedDevice& device, bool r
     return missing;
 }
 
+bool Context::uniformTexels(vk::Format format) const {
+    return static_cast<bool>(physicalDevice_.getFormatProperties(format).bufferFeatures &
+                             vk::FormatFeatureFlagBits::eUniformTexelBuffer);
+}
+
 } // namespace facsmap

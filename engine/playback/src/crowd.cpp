@@ -113,7 +113,8 @@ struct Crowd::Pipelines {
                 ComputePipelineDesc{.storageBuffers = FACSMAP_CROWD_BLEND_STORAGE_BUFFERS,
                                     .uniformTexelBuffers = FACSMAP_CROWD_BLEND_TEXEL_BUFFERS,
                                     .localSizeX = options.workgroupSize,
-                                    .maxDescriptorSets = groups}),
+                                    .maxDescriptorSets = groups,
+                                    .constants = {rgbDisplacements(context) ? 1u : 0u}}),
           normals(context, player_normals_comp,
                   ComputePipelineDesc{.storageBuffers = FACSMAP_NORMALS_STORAGE_BUFFERS,
                                       .uniformTexelBuffers = FACSMAP_NORMALS_TEXEL_BUFFERS,
@@ -468,7 +469,7 @@ void Crowd::updateGroupSets(Group& group) const {
     normals[FACSMAP_NORMALS_FRAME] = whole(*group.frames);
     pipelines_->normals.updateSet(*group.normalsSet, normals);
     vk::BufferView normalViews[FACSMAP_NORMALS_TEXEL_BUFFERS];
-    normalViews[FACSMAP_NORMALS_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.trianglesView;
+    normalViews[FACSMAP_NORMALS_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.paddedTrianglesView;
     normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS - FACSMAP_NORMALS_STORAGE_BUFFERS] =
         *rig.vertexTriangleOffsetsView;
     normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.vertexTrianglesView;
@@ -511,6 +512,7 @@ void Crowd::updateSlotSets(std::uint32_t s) {
             views[FACSMAP_CROWD_MAP_FRAME - FACSMAP_CROWD_MAP_OUTPUTS] = *group.framesView;
             views[FACSMAP_CROWD_MAP_ACTIVE_BLOCKS - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.activeBlocksView;
             views[FACSMAP_CROWD_MAP_TRIANGLES - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.paddedTrianglesView;
+            views[FACSMAP_CROWD_MAP_RESTS - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.restViews[0];
             pipelines_->map.updateTexelBuffers(set, views);
         }
     }

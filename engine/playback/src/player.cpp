@@ -34,6 +34,12 @@ ComputePipelineDesc stepDesc(const PlayerOptions& options, std::uint32_t storage
                                .maxDescriptorSets = options.framesInFlight * setsPerSlot};
 }
 
+ComputePipelineDesc blendDesc(const PlayerOptions& options, const Context& context) {
+    ComputePipelineDesc desc = stepDesc(options, FACSMAP_BLEND_STORAGE_BUFFERS, FACSMAP_BLEND_TEXEL_BUFFERS);
+    desc.constants = {rgbDisplacements(context) ? 1u : 0u}; // FACSMAP_SPEC_RGB_DISPLACEMENTS
+    return desc;
+}
+
 const PlayerOptions& checkedOptions(const PlayerOptions& options, const RigAsset& asset) {
     if (options.framesInFlight < 1 || options.framesInFlight > 4) {
         throw InvalidInput("Player: framesInFlight " + std::to_string(options.framesInFlight) + "; 1 to 4 supported");
@@ -108,8 +114,7 @@ Player::Player(std::shared_ptr<const RigAsset> asset, const PlayerOptions& optio
 
 Player::Player(std::shared_ptr<const RigAsset> asset, const PlayerOptions& options, int)
     : context_(&asset->context()), options_(checkedOptions(options, *asset)), asset_(std::move(asset)),
-      blend_(*context_, player_blend_comp,
-             stepDesc(options, FACSMAP_BLEND_STORAGE_BUFFERS, FACSMAP_BLEND_TEXEL_BUFFERS)),
+      blend_(*context_, player_blend_comp, blendDesc(options, *context_)),
       normals_(*context_, player_normals_comp,
                stepDesc(options, FACSMAP_NORMALS_STORAGE_BUFFERS, FACSMAP_NORMALS_TEXEL_BUFFERS)),
       corners_(*context_, player_corners_comp,
@@ -203,7 +208,7 @@ void Player::updateSlotSets(std::uint32_t s) {
     normals[FACSMAP_NORMALS_FRAME] = whole(slot.frame);
     normals_.updateSet(*slot.normalsSet, normals);
     vk::BufferView normalViews[FACSMAP_NORMALS_TEXEL_BUFFERS];
-    normalViews[FACSMAP_NORMALS_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.trianglesView;
+    normalViews[FACSMAP_NORMALS_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.paddedTrianglesView;
     normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS - FACSMAP_NORMALS_STORAGE_BUFFERS] =
         *rig.vertexTriangleOffsetsView;
     normalViews[FACSMAP_NORMALS_VERTEX_TRIANGLES - FACSMAP_NORMALS_STORAGE_BUFFERS] = *rig.vertexTrianglesView;
@@ -211,10 +216,11 @@ void Player::updateSlotSets(std::uint32_t s) {
     normals_.updateTexelBuffers(*slot.normalsSet, normalViews);
 
     BufferRange corners[FACSMAP_CORNERS_STORAGE_BUFFERS];
-    corners[FACSMAP_CORNERS_TRIANGLES] = whole(rig.triangles);
     corners[FACSMAP_CORNERS_CORNERS] = whole(slot.corners);
     corners_.updateSet(*slot.cornersSet, corners);
-    const vk::BufferView cornerViews[FACSMAP_CORNERS_TEXEL_BUFFERS] = {*slot.frameView};
+    vk::BufferView cornerViews[FACSMAP_CORNERS_TEXEL_BUFFERS];
+    cornerViews[FACSMAP_CORNERS_FRAME - FACSMAP_CORNERS_STORAGE_BUFFERS] = *slot.frameView;
+    cornerViews[FACSMAP_CORNERS_TRIANGLES - FACSMAP_CORNERS_STORAGE_BUFFERS] = *rig.paddedTrianglesView;
     corners_.updateTexelBuffers(*slot.cornersSet, cornerViews);
 
     for (std::size_t c = 0; c < asset_->chunks().size() && hasOutputs(); ++c) {
@@ -228,6 +234,7 @@ void Player::updateSlotSets(std::uint32_t s) {
         views[FACSMAP_MAP_RECORDS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.recordViews[c];
         views[FACSMAP_MAP_CORNERS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.cornersView;
         views[FACSMAP_MAP_ACTIVE_BLOCKS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.activeBlocksView;
+        views[FACSMAP_MAP_RESTS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.restViews[c];
         map_.updateTexelBuffers(*slot.mapSets[c], views);
     }
 }
@@ -474,12 +481,14 @@ double Player::bytesPerFrame() const {
     const double curves = 96.0 * curveCount_ + 4.0 * (asset_->auCount() + 1) + 4.0 * (asset_->shapeCount() + 1) +
                           8.0 * asset_->tableEntries();
     const double blend = n * 12.0 + n * 12.0 * asset_->shapeCount() + n * 16.0;
+    // Triangles are read as padded (a, b, c, 0) texels.
     const double normals = 4.0 * (n + 1) + 12.0 * asset_->triangleCount() /* CSR entries */ +
-                           12.0 * asset_->triangleCount() + 16.0 * n + 16.0 * n;
-    const double corners = 12.0 * asset_->triangleCount() + 32.0 * n + 80.0 * asset_->triangleCount();
+                           16.0 * asset_->triangleCount() + 16.0 * n + 16.0 * n;
+    const double corners = 16.0 * asset_->triangleCount() + 32.0 * n + 80.0 * asset_->triangleCount();
+    // A block without rests of its own reads the chunk's zero block, which stays in cache.
     const double map = static_cast<double>(asset_->activeVertices()) * (kRecordBytes + vertexStride(options_.format)) +
-                       80.0 * asset_->triangleCount() +
-                       4.0 * (static_cast<double>(asset_->activeVertices()) / options_.workgroupSize);
+                       16.0 * static_cast<double>(asset_->restVertices()) + 80.0 * asset_->triangleCount() +
+                       8.0 * (static_cast<double>(asset_->activeVertices()) / options_.workgroupSize);
     return curves + blend + normals + corners + map;
 }
 

@@ -6,6 +6,7 @@
 #include "facsmap/gpu/vulkan_error.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <optional>
@@ -14,13 +15,24 @@
 namespace facsmap {
 namespace {
 
-std::vector<std::uint32_t> paddedRecords(const PlaybackRig& rig) {
-    std::vector<std::uint32_t> padded(std::size_t{kDeviceRecordWords} * rig.denseVertices, 0u);
+// The device records: words 0-2 and the rest normal of every host record (c goes to the rest tables).
+std::vector<std::uint32_t> deviceRecords(const PlaybackRig& rig) {
+    std::vector<std::uint32_t> device(std::size_t{kDeviceRecordWords} * rig.denseVertices);
     for (std::size_t i = 0; i < rig.denseVertices; ++i) {
-        std::copy_n(rig.records.data() + kPlaybackRecordWords * i, kPlaybackRecordWords,
-                    padded.data() + kDeviceRecordWords * i);
+        const std::uint32_t* r = rig.records.data() + kPlaybackRecordWords * i;
+        std::uint32_t* o = device.data() + kDeviceRecordWords * i;
+        o[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD] = r[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD];
+        o[FACSMAP_RECORD_BARYCENTRIC_WORD] = r[FACSMAP_RECORD_BARYCENTRIC_WORD];
+        o[FACSMAP_RECORD_OFFSET_WORD] = r[FACSMAP_RECORD_OFFSET_WORD];
+        o[FACSMAP_DEVICE_RECORD_REST_NORMAL_WORD] = r[FACSMAP_RECORD_REST_NORMAL_WORD];
     }
-    return padded;
+    return device;
+}
+
+// Whether dense vertex i's rest complement c is not (+0, +0, +0): its block then needs rest texels of its own.
+bool hasRest(const PlaybackRig& rig, std::uint32_t i) {
+    const std::uint32_t* c = rig.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD;
+    return (c[0] | c[1] | c[2]) != 0u;
 }
 
 // `gathered`: also read through a uniform texel buffer (the gathers of the blend, normals and map steps).
@@ -167,9 +179,12 @@ void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format,
     }
 }
 
-RigAsset::Buffers::Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options)
-    : restTemplate(storageFor(context, rig.restTemplate)), displacements(storageFor(context, rig.displacements, true)),
-      triangles(storageFor(context, rig.triangles, true)),
+RigAsset::Buffers::Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options,
+                           std::size_t restTexels)
+    : restTemplate(storageFor(context, rig.restTemplate)),
+      // At least one RGB texel, so the view is valid for a rig without shapes.
+      displacements(context, std::max<vk::DeviceSize>(12, sizeof(float) * rig.displacements.size()),
+                    MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
       vertexTriangleOffsets(storageFor(context, rig.vertexTriangleOffsets, true)),
       vertexTriangles(storageFor(context, rig.vertexTriangles, true)),
       shapeAuOffsets(storageFor(context, rig.shapeAuOffsets)), shapeAus(storageFor(context, rig.shapeAus)),
@@ -177,17 +192,20 @@ RigAsset::Buffers::Buffers(const Context& context, const PlaybackRig& rig, const
       records(context, kRecordBytes * rig.denseVertices, MemoryPlacement::DeviceLocal,
               vk::BufferUsageFlagBits::eUniformTexelBuffer),
       activeBlocks(context,
-                   atLeastWord(sizeof(std::uint32_t) *
-                               ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize)),
+                   2 * sizeof(std::uint32_t) *
+                       ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize),
                    MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
+      rests(context, 4 * sizeof(float) * restTexels, MemoryPlacement::DeviceLocal,
+            vk::BufferUsageFlagBits::eUniformTexelBuffer),
       restFrame(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices),
       paddedTriangles(context, atLeastWord(sizeof(std::uint32_t) * 4 * (rig.triangles.size() / 3)),
                       MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
-      displacementsView(wholeView(context, displacements, vk::Format::eR32Sfloat)),
-      trianglesView(wholeView(context, triangles, vk::Format::eR32Uint)),
+      displacementsView(texelView(context, displacements,
+                                  rgbDisplacements(context) ? vk::Format::eR32G32B32Sfloat : vk::Format::eR32Sfloat, 0,
+                                  displacements.size() / 12 * 12)),
       vertexTriangleOffsetsView(wholeView(context, vertexTriangleOffsets, vk::Format::eR32Uint)),
       vertexTrianglesView(wholeView(context, vertexTriangles, vk::Format::eR32Uint)),
-      activeBlocksView(wholeView(context, activeBlocks, vk::Format::eR32Uint)),
+      activeBlocksView(wholeView(context, activeBlocks, vk::Format::eR32G32Uint)),
       paddedTrianglesView(texelView(context, paddedTriangles, vk::Format::eR32G32B32A32Uint, 0,
                                     std::max<vk::DeviceSize>(16, paddedTriangles.size() / 16 * 16))) {}
 
@@ -201,8 +219,7 @@ RigAsset::RigAsset(const Context& context, const PlaybackRig& rig, const RigAsse
       tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), auNames_(rig.auNames),
       shapeNames_(rig.shapeNames), rigBytes_(rig.bytes()) {
     checkDeviceLimits(rig);
-    const std::vector<std::uint32_t> activeBlockList = planChunks(rig);
-    upload(rig, activeBlockList);
+    upload(rig, planChunks(rig));
     options_.uploads = nullptr; // the host's, not kept
 } catch (const OutOfDeviceMemory& e) {
     if (!nameOutOfMemory) {
@@ -233,7 +250,7 @@ void RigAsset::checkDeviceLimits(const PlaybackRig& rig) const {
                               context.deviceName() + " allows " + std::to_string(maxTexels) + " in a texel buffer");
         }
     };
-    checkTexels(rig.displacements.size(), "the template displacements");
+    checkTexels(rig.displacements.size() / (rgbDisplacements(context) ? 3 : 1), "the template displacements");
     checkTexels(rig.vertexTriangles.size(), "the vertex-triangle lists");
     checkTexels(std::uint64_t{FACSMAP_PLAYER_FRAME_VEC4S} * templateVertices_, "the template frame");
     if (std::uint64_t{kCornerTexels} * triangleCount_ > maxTexels) {
@@ -244,9 +261,10 @@ void RigAsset::checkDeviceLimits(const PlaybackRig& rig) const {
 }
 
 // Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding and a
-// texel buffer view; in each, the blocks of workgroupSize vertices that hold a moving vertex. Returns the blocks of
-// all chunks, chunk after chunk (Chunk::listOffset says where each chunk's begin).
-std::vector<std::uint32_t> RigAsset::planChunks(const PlaybackRig& rig) {
+// texel buffer view; in each, the blocks of workgroupSize vertices that hold a moving vertex, and the rest table of
+// those that hold a vertex with c other than 0 (a zero block first, which every other block reads). Returns the
+// blocks of all chunks, chunk after chunk (Chunk::listOffset says where each chunk's begin), and the rest tables.
+RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
     const std::uint32_t wg = options_.workgroupSize;
     vk::DeviceSize maxBinding = context_->maxStorageBufferRange();
     if (options_.maxBindingBytes > 0) {
@@ -255,51 +273,74 @@ std::vector<std::uint32_t> RigAsset::planChunks(const PlaybackRig& rig) {
     const std::uint32_t granule = std::max<std::uint32_t>(wg, 256);
     const vk::DeviceSize perVertex = std::max<vk::DeviceSize>(kRecordBytes, vertexStride(options_.format));
     const std::uint32_t maxTexels = context_->limits().maxTexelBufferElements;
-    const vk::DeviceSize fit =
-        std::min<vk::DeviceSize>(maxBinding / perVertex, maxTexels / kRecordTexels) / granule * granule;
+    // A chunk's rest table holds at most its vertices and the zero block.
+    const vk::DeviceSize texelFit = maxTexels > granule ? (maxTexels - granule) / kRecordTexels : 0;
+    const vk::DeviceSize fit = std::min<vk::DeviceSize>(maxBinding / perVertex, texelFit) / granule * granule;
     if (fit == 0) {
         throw VulkanError("Player: a binding of " + std::to_string(maxBinding) + " bytes cannot hold " +
                           std::to_string(granule) + " dense vertices");
     }
     const auto chunkVertices = static_cast<std::uint32_t>(std::min<vk::DeviceSize>(fit, denseVertices_));
-    std::vector<std::uint32_t> activeList;
+    Plan plan;
     for (std::uint32_t first = 0; first < denseVertices_; first += chunkVertices) {
         Chunk chunk;
         chunk.firstVertex = first;
         chunk.vertices = std::min(chunkVertices, denseVertices_ - first);
-        chunk.listOffset = static_cast<std::uint32_t>(activeList.size());
+        chunk.listOffset = static_cast<std::uint32_t>(plan.activeBlocks.size() / 2);
+        chunk.firstRestTexel = static_cast<std::uint32_t>(plan.rests.size() / 4);
+        chunk.restTexels = wg;
+        plan.rests.resize(plan.rests.size() + std::size_t{4} * wg, 0.0f); // the zero block
         const std::uint32_t blocks = (chunk.vertices + wg - 1) / wg;
         for (std::uint32_t b = 0; b < blocks; ++b) {
             const std::uint32_t begin = first + b * wg;
             const std::uint32_t end = std::min(begin + wg, first + chunk.vertices);
+            bool active = false;
+            bool rests = false;
             for (std::uint32_t i = begin; i < end; ++i) {
-                if (!rig.isStatic(i)) {
-                    activeList.push_back(b);
-                    activeVertices_ += end - begin;
-                    break;
+                active = active || !rig.isStatic(i);
+                rests = rests || hasRest(rig, i);
+            }
+            if (!active) {
+                continue;
+            }
+            activeVertices_ += end - begin;
+            plan.activeBlocks.push_back(b);
+            plan.activeBlocks.push_back(rests ? chunk.restTexels : 0u);
+            if (rests) {
+                for (std::uint32_t i = begin; i < end; ++i) {
+                    const std::uint32_t* c =
+                        rig.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD;
+                    plan.rests.insert(plan.rests.end(), {std::bit_cast<float>(c[0]), std::bit_cast<float>(c[1]),
+                                                         std::bit_cast<float>(c[2]), 0.0f});
                 }
+                plan.rests.resize(plan.rests.size() + std::size_t{4} * (wg - (end - begin)), 0.0f);
+                chunk.restTexels += wg;
+                restVertices_ += end - begin;
             }
         }
-        chunk.activeBlocks = static_cast<std::uint32_t>(activeList.size()) - chunk.listOffset;
+        chunk.activeBlocks = static_cast<std::uint32_t>(plan.activeBlocks.size() / 2) - chunk.listOffset;
         chunks_.push_back(chunk);
     }
     if (chunks_.size() > kMaxChunks) {
         throw VulkanError("Player: " + std::to_string(chunks_.size()) + " chunks of dense vertices; at most " +
                           std::to_string(kMaxChunks));
     }
-    return activeList;
+    return plan;
 }
 
-void RigAsset::upload(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList) {
+void RigAsset::upload(const PlaybackRig& rig, const Plan& plan) {
     const vk::DeviceSize bytesBefore = context_->allocatedBytes();
     const std::size_t allocationsBefore = context_->allocationCount();
-    buffers_ = std::make_unique<Buffers>(*context_, rig, options_);
+    buffers_ = std::make_unique<Buffers>(*context_, rig, options_, plan.rests.size() / 4);
     deviceBytes_ = context_->allocatedBytes() - bytesBefore; // what the asset keeps; the staging comes after
     allocations_ = context_->allocationCount() - allocationsBefore;
     Buffers& b = *buffers_;
     for (const Chunk& chunk : chunks_) {
         b.recordViews.push_back(texelView(*context_, b.records, vk::Format::eR32G32B32A32Uint,
                                           kRecordBytes * chunk.firstVertex, kRecordBytes * chunk.vertices));
+        b.restViews.push_back(texelView(*context_, b.rests, vk::Format::eR32G32B32A32Sfloat,
+                                        vk::DeviceSize{16} * chunk.firstRestTexel,
+                                        vk::DeviceSize{16} * chunk.restTexels));
     }
     std::optional<StagingUploader> uploads;
     if (options_.uploads != nullptr) {
@@ -310,14 +351,14 @@ void RigAsset::upload(const PlaybackRig& rig, std::span<const std::uint32_t> act
     StagingUploader& uploader = *uploads;
     uploader.write(b.restTemplate, 0, bytesOf(rig.restTemplate));
     if (!rig.displacements.empty()) uploader.write(b.displacements, 0, bytesOf(rig.displacements));
-    uploader.write(b.triangles, 0, bytesOf(rig.triangles));
     uploader.write(b.vertexTriangleOffsets, 0, bytesOf(rig.vertexTriangleOffsets));
     if (!rig.vertexTriangles.empty()) uploader.write(b.vertexTriangles, 0, bytesOf(rig.vertexTriangles));
     uploader.write(b.shapeAuOffsets, 0, bytesOf(rig.shapeAuOffsets));
     if (!rig.shapeAus.empty()) uploader.write(b.shapeAus, 0, bytesOf(rig.shapeAus));
     if (!rig.shapeAuWeights.empty()) uploader.write(b.shapeAuWeights, 0, bytesOf(rig.shapeAuWeights));
-    uploader.write(b.records, 0, bytesOf(paddedRecords(rig)));
-    if (!activeBlockList.empty()) uploader.write(b.activeBlocks, 0, std::as_bytes(activeBlockList));
+    uploader.write(b.records, 0, bytesOf(deviceRecords(rig)));
+    if (!plan.activeBlocks.empty()) uploader.write(b.activeBlocks, 0, bytesOf(plan.activeBlocks));
+    uploader.write(b.rests, 0, bytesOf(plan.rests));
     uploader.write(b.restFrame, 0, bytesOf(restFrameOf(rig, options_.format)));
     if (!rig.triangles.empty()) {
         std::vector<std::uint32_t> padded(4 * (rig.triangles.size() / 3), 0u);

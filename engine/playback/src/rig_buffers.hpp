@@ -20,19 +20,24 @@ namespace facsmap {
 
 inline constexpr std::uint32_t kMaxAus = FACSMAP_PLAYER_MAX_AUS;
 inline constexpr std::uint32_t kMaxShapes = FACSMAP_PLAYER_MAX_SHAPES;
-// On the device a record is padded to 8 words, two R32G32B32A32_UINT texels: the map step reads records, triangle
-// corners and the active-block list through uniform texel buffers, because lavapipe (Mesa 22.3) loads a storage
-// buffer lane by lane with a branch per load instruction while it fetches texels for all lanes at once
-// (bench playback map_ms); fewer, wider fetches win as well.
+// On the device a record is 4 words, one R32G32B32A32_UINT texel (gpu_interface.h), and c lives in the rest table:
+// the map step reads records, rests, triangle corners and the active-block list through uniform texel buffers,
+// because lavapipe (Mesa 22.3) loads a storage buffer lane by lane with a branch per load instruction while it
+// fetches texels for all lanes at once (bench playback map_ms); fewer, wider fetches win as well.
 inline constexpr std::uint32_t kDeviceRecordWords = FACSMAP_DEVICE_RECORD_WORDS;
 inline constexpr std::uint32_t kRecordTexels = FACSMAP_DEVICE_RECORD_TEXELS;
-static_assert(4 * kRecordTexels == kDeviceRecordWords && kPlaybackRecordWords <= kDeviceRecordWords);
+static_assert(4 * kRecordTexels == kDeviceRecordWords && kDeviceRecordWords == 4);
 inline constexpr std::uint32_t kCornerTexels = FACSMAP_PLAYER_CORNER_TEXELS;
 inline constexpr vk::DeviceSize kRecordBytes = vk::DeviceSize{4} * kDeviceRecordWords;
 inline constexpr vk::DeviceSize kCornerBytes = vk::DeviceSize{16} * kCornerTexels;
 inline constexpr vk::DeviceSize kFrameBytesPerVertex = vk::DeviceSize{16} * FACSMAP_PLAYER_FRAME_VEC4S;
 // Chunks are counted by planChunks; 4 M vertices need one, so 64 map descriptor sets per slot are ample.
 inline constexpr std::uint32_t kMaxChunks = 64;
+
+/// Whether the template displacements are viewed as R32G32B32_SFLOAT texels (a vertex a fetch) on this device, rather
+/// than R32_SFLOAT ones (FACSMAP_SPEC_RGB_DISPLACEMENTS: the same floats, a third of the fetches).
+static_assert(FACSMAP_SPEC_RGB_DISPLACEMENTS == 1, "ComputePipelineDesc::constants begin at constant 1");
+inline bool rgbDisplacements(const Context& context) { return context.uniformTexels(vk::Format::eR32G32B32Sfloat); }
 
 /// DeviceBuffer refuses 0 bytes; an empty table still gets one word so every binding is valid.
 inline vk::DeviceSize atLeastWord(std::size_t bytes) { return std::max<vk::DeviceSize>(bytes, 4); }
@@ -61,28 +66,28 @@ void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format,
                     std::vector<float>& normals);
 
 struct RigAsset::Buffers {
-    Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options);
+    Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options, std::size_t restTexels);
 
     DeviceBuffer restTemplate;
     DeviceBuffer displacements;
-    DeviceBuffer triangles;
     DeviceBuffer vertexTriangleOffsets;
     DeviceBuffer vertexTriangles;
     DeviceBuffer shapeAuOffsets;
     DeviceBuffer shapeAus;
     DeviceBuffer shapeAuWeights;
-    DeviceBuffer records; // kDeviceRecordWords per dense vertex
-    DeviceBuffer activeBlocks;
+    DeviceBuffer records;      // kDeviceRecordWords per dense vertex
+    DeviceBuffer activeBlocks; // (block, first rest texel) an active block
+    DeviceBuffer rests;        // the chunks' rest tables, R32G32B32A32_SFLOAT
     DeviceBuffer restFrame;
-    DeviceBuffer paddedTriangles; // a, b, c, 0: one R32G32B32A32_UINT texel a triangle (the crowd's map gathers)
+    DeviceBuffer paddedTriangles; // a, b, c, 0: one R32G32B32A32_UINT texel a triangle (normals, corners, crowd map)
     // The gathers of the blend, normals and map steps, shared by every descriptor set that reads the asset.
     vk::raii::BufferView displacementsView;
-    vk::raii::BufferView trianglesView;
     vk::raii::BufferView vertexTriangleOffsetsView;
     vk::raii::BufferView vertexTrianglesView;
     vk::raii::BufferView activeBlocksView;
     vk::raii::BufferView paddedTrianglesView;
     std::vector<vk::raii::BufferView> recordViews; // one per chunk, R32G32B32A32_UINT
+    std::vector<vk::raii::BufferView> restViews;   // one per chunk, R32G32B32A32_SFLOAT
 };
 
 /// The step times of a frame whose timer has the Player's and the Crowd's intervals (1 blend, 2 normals, 3 map).

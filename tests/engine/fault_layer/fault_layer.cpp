@@ -11,6 +11,8 @@
 //    mobile queues do (read at vkCreateInstance).
 //  - FACSMAP_FAULT_NO_INT64_ATOMICS=1: the device reports neither shaderInt64 nor shaderBufferInt64Atomics, as
 //    many mobile and older GPUs do (read at vkCreateInstance).
+//  - FACSMAP_FAULT_NO_RGB32_TEXELS=1: R32G32B32_SFLOAT and _UINT report no buffer features (no 3-component texel
+//    buffers), as many mobile GPUs do (read at vkCreateInstance).
 // Everything else passes through to the next layer or the driver untouched. Enabled by the tests through
 // VK_ADD_LAYER_PATH (the folder of its manifest) and VK_INSTANCE_LAYERS=VK_LAYER_FACSMAP_fault.
 #include <vulkan/vk_layer.h>
@@ -38,9 +40,13 @@ struct InstanceData {
     PFN_vkGetPhysicalDeviceFeatures features = nullptr;
     PFN_vkGetPhysicalDeviceFeatures2 features2 = nullptr;
     PFN_vkGetPhysicalDeviceFeatures2 features2Khr = nullptr;
+    PFN_vkGetPhysicalDeviceFormatProperties formatProperties = nullptr;
+    PFN_vkGetPhysicalDeviceFormatProperties2 formatProperties2 = nullptr;
+    PFN_vkGetPhysicalDeviceFormatProperties2 formatProperties2Khr = nullptr;
     std::optional<VkDeviceSize> memoryLimit;
     bool noTimestamps = false;
     bool noInt64Atomics = false;
+    bool noRgb32Texels = false;
 };
 
 struct DeviceData {
@@ -125,6 +131,13 @@ VKAPI_ATTR VkResult VKAPI_CALL CreateInstance(const VkInstanceCreateInfo* info, 
     data.memoryLimit = envNumber("FACSMAP_FAULT_DEVICE_MEMORY_BYTES");
     data.noTimestamps = envNumber("FACSMAP_FAULT_NO_TIMESTAMPS").value_or(0) != 0;
     data.noInt64Atomics = envNumber("FACSMAP_FAULT_NO_INT64_ATOMICS").value_or(0) != 0;
+    data.formatProperties = reinterpret_cast<PFN_vkGetPhysicalDeviceFormatProperties>(
+        next(*instance, "vkGetPhysicalDeviceFormatProperties"));
+    data.formatProperties2 = reinterpret_cast<PFN_vkGetPhysicalDeviceFormatProperties2>(
+        next(*instance, "vkGetPhysicalDeviceFormatProperties2"));
+    data.formatProperties2Khr = reinterpret_cast<PFN_vkGetPhysicalDeviceFormatProperties2>(
+        next(*instance, "vkGetPhysicalDeviceFormatProperties2KHR"));
+    data.noRgb32Texels = envNumber("FACSMAP_FAULT_NO_RGB32_TEXELS").value_or(0) != 0;
     const std::lock_guard<std::mutex> lock(mutex);
     instances[key(*instance)] = data;
     return VK_SUCCESS;
@@ -208,6 +221,38 @@ VKAPI_ATTR void VKAPI_CALL GetPhysicalDeviceFeatures(VkPhysicalDevice physical, 
     data.features(physical, features);
     if (data.noInt64Atomics) {
         features->shaderInt64 = VK_FALSE;
+    }
+}
+
+bool isRgb32(VkFormat format) {
+    return format == VK_FORMAT_R32G32B32_SFLOAT || format == VK_FORMAT_R32G32B32_UINT ||
+           format == VK_FORMAT_R32G32B32_SINT;
+}
+
+VKAPI_ATTR void VKAPI_CALL GetPhysicalDeviceFormatProperties(VkPhysicalDevice physical, VkFormat format,
+                                                             VkFormatProperties* properties) {
+    InstanceData data;
+    {
+        const std::lock_guard<std::mutex> lock(mutex);
+        data = instanceOf(physical);
+    }
+    data.formatProperties(physical, format, properties);
+    if (data.noRgb32Texels && isRgb32(format)) {
+        properties->bufferFeatures = 0;
+    }
+}
+
+VKAPI_ATTR void VKAPI_CALL GetPhysicalDeviceFormatProperties2(VkPhysicalDevice physical, VkFormat format,
+                                                              VkFormatProperties2* properties) {
+    InstanceData data;
+    {
+        const std::lock_guard<std::mutex> lock(mutex);
+        data = instanceOf(physical);
+    }
+    (data.formatProperties2 != nullptr ? data.formatProperties2 : data.formatProperties2Khr)(physical, format,
+                                                                                             properties);
+    if (data.noRgb32Texels && isRgb32(format)) {
+        properties->formatProperties.bufferFeatures = 0;
     }
 }
 
@@ -464,6 +509,12 @@ VKAPI_ATTR PFN_vkVoidFunction VKAPI_CALL GetInstanceProcAddr(VkInstance instance
     }
     if (n == "vkGetPhysicalDeviceFeatures2" || n == "vkGetPhysicalDeviceFeatures2KHR") {
         return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceFeatures2);
+    }
+    if (n == "vkGetPhysicalDeviceFormatProperties") {
+        return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceFormatProperties);
+    }
+    if (n == "vkGetPhysicalDeviceFormatProperties2" || n == "vkGetPhysicalDeviceFormatProperties2KHR") {
+        return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceFormatProperties2);
     }
     if (n == "vkGetPhysicalDeviceQueueFamilyProperties") {
         return reinterpret_cast<PFN_vkVoidFunction>(GetPhysicalDeviceQueueFamilyProperties);

@@ -2,8 +2,9 @@
 /// @file
 /// ComputePipeline<Push>: a compute pipeline built from SPIR-V embedded at build time, with a descriptor set layout
 /// of N storage buffers (bindings 0..N-1, optionally one uniform buffer at binding N, then uniform texel buffers),
-/// typed push constants and
-/// the workgroup size given as specialization constant 0 (`layout(local_size_x_id = 0) in;` in the shader).
+/// typed push constants,
+/// the workgroup size given as specialization constant 0 (`layout(local_size_x_id = 0) in;` in the shader) and
+/// optional 32-bit specialization constants 1, 2, ... after it.
 
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/context.hpp"
@@ -14,6 +15,7 @@
 #include <optional>
 #include <span>
 #include <type_traits>
+#include <vector>
 
 namespace facsmap {
 
@@ -26,6 +28,8 @@ struct ComputePipelineDesc {
     uint32_t pushConstantBytes = 0;
     uint32_t localSizeX = 256; ///< specialization constant 0
     uint32_t maxDescriptorSets = 16;
+    /// Specialization constants 1, 2, ... (`layout(constant_id = k) const uint/bool ...`), each 32 bits.
+    std::vector<uint32_t> constants{};
 };
 
 /// A workgroup grid: x <= maxComputeWorkGroupCount[0], the shader folds (x, y) back into one index.

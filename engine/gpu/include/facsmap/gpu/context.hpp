@@ -143,6 +143,8 @@ class Context {
     /// rasteriser; a headless Context enables both where the device has Vulkan 1.2 and them; an adopted one as
     /// AdoptedDevice says).
     bool int64Atomics() const { return int64Atomics_; }
+    /// Whether `format` may back a uniform texel buffer (samplerBuffer) on this device.
+    bool uniformTexels(vk::Format format) const;
 
     /// Devices that were not chosen, each as "name: reason" (empty when adopted).
     const std::vector<std::string>& rejectionReasons() const { return rejections_; }

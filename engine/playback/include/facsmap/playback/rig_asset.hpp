@@ -67,12 +67,21 @@ struct RigAssetOptions {
 /// crowds that use it keep it alive through their shared_ptr.
 class RigAsset {
   public:
-    /// A run of dense vertices the map step binds at once, and its active blocks in the list.
+    /// A run of dense vertices the map step binds at once, its active blocks in the list, and its rest table: the
+    /// rest complements c (playback_rig.hpp) of its active blocks that have a c other than 0, after a zero block the
+    /// others read.
     struct Chunk {
         std::uint32_t firstVertex = 0;
         std::uint32_t vertices = 0;
         std::uint32_t listOffset = 0;
         std::uint32_t activeBlocks = 0;
+        std::uint32_t firstRestTexel = 0;
+        std::uint32_t restTexels = 0; ///< the zero block included
+    };
+    /// What planChunks lays out: (block, first rest texel) an active block, chunk after chunk, and the rest tables.
+    struct Plan {
+        std::vector<std::uint32_t> activeBlocks;
+        std::vector<float> rests; ///< (c, 0) a texel
     };
     struct Buffers; ///< the device buffers (engine/playback's own header; not installed)
 
@@ -104,6 +113,8 @@ class RigAsset {
     std::span<const Chunk> chunks() const { return chunks_; }
     /// Dense vertices in the active blocks (the rest are still and skipped).
     std::uint64_t activeVertices() const { return activeVertices_; }
+    /// Dense vertices in the active blocks that read a rest complement of their own (the others read zeros).
+    std::uint64_t restVertices() const { return restVertices_; }
     /// Bytes of the PlaybackRig it was made from (PlaybackRig::bytes()).
     std::size_t rigBytes() const { return rigBytes_; }
     /// Device memory the asset holds, exactly: every allocation it keeps (Context::allocatedBytes before and after
@@ -117,8 +128,8 @@ class RigAsset {
     friend class Player; // builds its own asset when given a PlaybackRig, naming itself in an out-of-memory refusal
     RigAsset(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options, bool nameOutOfMemory);
     void checkDeviceLimits(const PlaybackRig& rig) const;
-    std::vector<std::uint32_t> planChunks(const PlaybackRig& rig);
-    void upload(const PlaybackRig& rig, std::span<const std::uint32_t> activeBlockList);
+    Plan planChunks(const PlaybackRig& rig);
+    void upload(const PlaybackRig& rig, const Plan& plan);
 
     const Context* context_;
     RigAssetOptions options_;
@@ -130,6 +141,7 @@ class RigAsset {
     std::vector<std::string> shapeNames_;
     std::vector<Chunk> chunks_;
     std::uint64_t activeVertices_ = 0;
+    std::uint64_t restVertices_ = 0;
     std::size_t rigBytes_;
     vk::DeviceSize deviceBytes_ = 0;
     std::size_t allocations_ = 0;

@@ -40,9 +40,12 @@
 #define FACSMAP_PLAYER_MAX_SHAPES 1024 // player_blend.comp's shared shapeWeight[]
 
 // ---- The dense record ----------------------------------------------------------------------------------------------
-#define FACSMAP_RECORD_WORDS 7        // on the host (PlaybackRig::records)
-#define FACSMAP_DEVICE_RECORD_WORDS 8 // on the device: padded to two uvec4 texels
-#define FACSMAP_DEVICE_RECORD_TEXELS 2
+#define FACSMAP_RECORD_WORDS 7 // on the host (PlaybackRig::records)
+// On the device: words 0-2 and the rest normal, one uvec4 texel; c lives in a rest table that holds only the blocks
+// with a vertex whose c is not 0 (playback_rig.hpp: a bound vertex its binding reproduces stores c = 0).
+#define FACSMAP_DEVICE_RECORD_WORDS 4
+#define FACSMAP_DEVICE_RECORD_TEXELS 1
+#define FACSMAP_DEVICE_RECORD_REST_NORMAL_WORD 3
 #define FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD 0
 #define FACSMAP_RECORD_BARYCENTRIC_WORD 1
 #define FACSMAP_RECORD_OFFSET_WORD 2
@@ -93,7 +96,10 @@
 
 // ---- Specialization constants --------------------------------------------------------------------------------------
 #define FACSMAP_SPEC_WORKGROUP_SIZE 0 // every compute shader: engine/gpu's ComputePipeline sets constant 0
-#define FACSMAP_SPEC_ALBEDO_R 0       // render_shading.glsl
+// player_blend.comp, crowd_blend.comp: true where the displacements are viewed as R32G32B32_SFLOAT texels (one fetch
+// a vertex and shape), false for R32_SFLOAT (three); the same floats either way (RigAsset picks what the device has).
+#define FACSMAP_SPEC_RGB_DISPLACEMENTS 1
+#define FACSMAP_SPEC_ALBEDO_R 0 // render_shading.glsl
 #define FACSMAP_SPEC_ALBEDO_G 1
 #define FACSMAP_SPEC_ALBEDO_B 2
 #define FACSMAP_SPEC_ENCODE_SRGB 3
@@ -132,7 +138,7 @@
 #define FACSMAP_NORMALS_FRAME 0 // storage buffer: the normals are written into it
 #define FACSMAP_NORMALS_STORAGE_BUFFERS 1
 // Uniform texel buffers (gathers): triangles, CSR (R32_UINT) and the frame's positions (R32G32B32A32_SFLOAT).
-#define FACSMAP_NORMALS_TRIANGLES 1
+#define FACSMAP_NORMALS_TRIANGLES 1 // R32G32B32A32_UINT: a, b, c, 0 a triangle (one fetch)
 #define FACSMAP_NORMALS_VERTEX_TRIANGLE_OFFSETS 2
 #define FACSMAP_NORMALS_VERTEX_TRIANGLES 3
 #define FACSMAP_NORMALS_POSITIONS 4
@@ -140,11 +146,11 @@
 #define FACSMAP_NORMALS_PUSH_MEMBERS FACSMAP_GLSL_UINT vertices;
 
 // ---- player_corners.comp -------------------------------------------------------------------------------------------
-#define FACSMAP_CORNERS_TRIANGLES 0
-#define FACSMAP_CORNERS_CORNERS 1
-#define FACSMAP_CORNERS_STORAGE_BUFFERS 2
-#define FACSMAP_CORNERS_FRAME 2 // uniform texel buffer (R32G32B32A32_SFLOAT): the frame, gathered per corner
-#define FACSMAP_CORNERS_TEXEL_BUFFERS 1
+#define FACSMAP_CORNERS_CORNERS 0
+#define FACSMAP_CORNERS_STORAGE_BUFFERS 1
+#define FACSMAP_CORNERS_FRAME 1     // uniform texel buffer (R32G32B32A32_SFLOAT): the frame, gathered per corner
+#define FACSMAP_CORNERS_TRIANGLES 2 // R32G32B32A32_UINT: a, b, c, 0 a triangle
+#define FACSMAP_CORNERS_TEXEL_BUFFERS 2
 #define FACSMAP_CORNERS_PUSH_MEMBERS FACSMAP_GLSL_UINT triangles;
 
 // ---- player_map.glsl -----------------------------------------------------------------------------------------------
@@ -152,8 +158,9 @@
 #define FACSMAP_MAP_STORAGE_BUFFERS 1
 #define FACSMAP_MAP_RECORDS 1 // uniform texel buffers from here on
 #define FACSMAP_MAP_CORNERS 2
-#define FACSMAP_MAP_ACTIVE_BLOCKS 3
-#define FACSMAP_MAP_TEXEL_BUFFERS 3
+#define FACSMAP_MAP_ACTIVE_BLOCKS 3 // R32G32_UINT: (block of the chunk, its first texel in the chunk's rest table)
+#define FACSMAP_MAP_RESTS 4         // R32G32B32A32_SFLOAT: (c, 0) a vertex; texels 0 .. block size - 1 all zero
+#define FACSMAP_MAP_TEXEL_BUFFERS 4
 // vertices: of the chunk; listOffset: its first entry in the active-block list; blockCount: its active blocks.
 #define FACSMAP_MAP_PUSH_MEMBERS                                                                                       \
     FACSMAP_GLSL_UINT vertices;                                                                                        \
@@ -186,7 +193,8 @@
 #define FACSMAP_CROWD_MAP_FRAME 5   // R32G32B32A32_SFLOAT: the group's frames, instance after instance
 #define FACSMAP_CROWD_MAP_ACTIVE_BLOCKS 6
 #define FACSMAP_CROWD_MAP_TRIANGLES 7 // R32G32B32A32_UINT: a, b, c, 0 a triangle
-#define FACSMAP_CROWD_MAP_TEXEL_BUFFERS 4
+#define FACSMAP_CROWD_MAP_RESTS 8     // as FACSMAP_MAP_RESTS
+#define FACSMAP_CROWD_MAP_TEXEL_BUFFERS 5
 // The map's members, then: templateVertices (frame entries an instance), firstInstance (the group's instance of
 // workgroup z = 0, whose output starts the first bound range), outputStride (vertices from one instance's output to
 // the next), bandInstances (instances a bound range holds: workgroup z writes range z / bandInstances).

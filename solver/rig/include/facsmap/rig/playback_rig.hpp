@@ -18,10 +18,14 @@
 ///   [0] template triangle (bits 0-19) | falloff weight w as unorm12 (bits 20-31)
 ///   [1] b1 as unorm16 (bits 0-15) | b2 as unorm16 (bits 16-31); b0 = 1 - b1 - b2
 ///   [2] offset d (float)
-///   [3..5] c (float x, y, z)
+///   [3..5] c (float x, y, z); exactly 0 where w = 1 and the binding reproduces p_rest to within
+///          kPlaybackRestTolerance of the template's bounding-box diagonal in every component (what is left there is
+///          float rounding and the barycentrics' quantisation): such a vertex's rest position is q(0), its frame q(t),
+///          and the device stores no rest word for it (engine/playback's RigAsset)
 ///   [6] cn / 2 as snorm 10-10-10 (x bits 0-9, y 10-19, z 20-29), cn's components lie in [-2, 2]
 /// Quantisation is OUR choice: barycentrics to 1/65535 (sub-micron on centimetre-sized triangles), the falloff to
-/// 1/4095, the rest-normal term to ~1/256 (the packed output normal is 10-bit anyway).
+/// 1/4095, the rest-normal term to ~1/256 (the packed output normal is 10-bit anyway), a bound vertex's rest
+/// residual c to 0 when it is under 1e-5 of the template's size (5 microns on a 50 cm head box).
 
 #include "facsmap/animation/recipe.hpp"
 #include "facsmap/rig/gpu_interface.h"
@@ -37,6 +41,9 @@ namespace facsmap {
 inline constexpr std::uint32_t kPlaybackRecordWords = FACSMAP_RECORD_WORDS;
 inline constexpr std::uint32_t kPlaybackMaxTriangles = FACSMAP_RECORD_MAX_TRIANGLES;
 inline constexpr std::uint32_t kPlaybackWeightMax = FACSMAP_RECORD_WEIGHT_MAX;
+/// A fully bound vertex's rest residual c is stored as 0 when no component exceeds this fraction of the template's
+/// bounding-box diagonal (see the record layout above).
+inline constexpr double kPlaybackRestTolerance = 1e-5;
 
 /// Packs a vector with components in [-1, 1] as snorm 10-10-10-2 (VK_FORMAT_A2B10G10R10_SNORM_PACK32 order, w = 0).
 /// Rounds to nearest, exactly as the shaders do.
