@@ -691,23 +691,31 @@ TEST_F(VulkanTest, BlocksWithAndWithoutRestComplementsMatchTheReference) {
     options.staticFraction = 0.2;
     options.staticRun = 3000;
     const PlaybackRig rig = buildPlaybackRig(makeSyntheticSampledRig(60, options));
-    const auto asset = RigAsset::create(ctx(), rig, RigAssetOptions{.format = PlayerVertexFormat::PositionNormalFloat});
-    EXPECT_GT(asset->restVertices(), asset->activeVertices() / 20);
-    EXPECT_LT(asset->restVertices(), asset->activeVertices() / 2);
-    PlayerOptions playerOptions;
-    playerOptions.format = PlayerVertexFormat::PositionNormalFloat;
-    Player player(asset, playerOptions);
     const std::vector<PackedCurve> curves = testCurves(rig.auCount());
-    player.setCurves(curves);
     const double diagonal = diagonalOf(rig);
-    std::vector<float> positions, normals;
-    for (const float t : {0.6f, 5.0f}) {
-        const PlayerFrame frame = player.submit(t);
-        player.wait(frame);
-        player.download(frame, positions, normals);
-        const DenseFrame expected = cpuFrame(rig, curves, t);
-        EXPECT_LE(maxAbsDifference(positions, expected.positions), 1e-5 * diagonal) << "t = " << t;
-        EXPECT_LE(maxAbsDifference(normals, expected.normals), 1e-5) << "t = " << t;
+    // One chunk, and chunks of 1.5 MiB of output (each with its own rest table and zero block).
+    for (const vk::DeviceSize maxBinding : {vk::DeviceSize{0}, vk::DeviceSize{3} << 19}) {
+        const auto asset = RigAsset::create(
+            ctx(), rig,
+            RigAssetOptions{.format = PlayerVertexFormat::PositionNormalFloat, .maxBindingBytes = maxBinding});
+        EXPECT_EQ(asset->chunks().size() > 1, maxBinding > 0);
+        EXPECT_GT(asset->restVertices(), asset->activeVertices() / 20);
+        EXPECT_LT(asset->restVertices(), asset->activeVertices() / 2);
+        PlayerOptions playerOptions;
+        playerOptions.format = PlayerVertexFormat::PositionNormalFloat;
+        playerOptions.maxBindingBytes = maxBinding;
+        Player player(asset, playerOptions);
+        player.setCurves(curves);
+        std::vector<float> positions, normals;
+        for (const float t : {0.6f, 5.0f}) {
+            const PlayerFrame frame = player.submit(t);
+            player.wait(frame);
+            player.download(frame, positions, normals);
+            const DenseFrame expected = cpuFrame(rig, curves, t);
+            EXPECT_LE(maxAbsDifference(positions, expected.positions), 1e-5 * diagonal)
+                << "t = " << t << ", " << asset->chunks().size() << " chunks";
+            EXPECT_LE(maxAbsDifference(normals, expected.normals), 1e-5) << "t = " << t;
+        }
     }
     EXPECT_EQ(ctx().validationMessageCount(), 0u) << ctx().lastValidationMessage();
 }
