@@ -1,6 +1,6 @@
 // Player, step 3 of 3 (included by player_map_packed.comp and player_map_float.comp): every active dense vertex
 // through its record (gpu_interface.h: on the device one uvec4, words 0-2 and the rest normal) and its rest
-// complement c from the rest table (a block whose every c is 0 reads the table's zero block, which stays in cache).
+// complement c, from the rest table where its group's mask has its bit and 0 where not.
 // Records, triangle corners and the active-block list are read through uniform texel buffers: lavapipe loads storage
 // buffers lane by lane with a branch per load instruction but fetches texels for all lanes at once.
 //   q = b0 xa + b1 xb + b2 xc + d m,  m = normalize(b0 na + b1 nb + b2 nc),  p = c + w q,  n = normalize(cn + w m).
@@ -28,8 +28,9 @@ layout(std430, set = 0, binding = 2) writeonly buffer Output2 { uvec4 vertices2[
 layout(std430, set = 0, binding = 3) writeonly buffer Output3 { uvec4 vertices3[]; };
 #endif
 layout(set = 0, binding = FACSMAP_CROWD_MAP_RECORDS) uniform usamplerBuffer records;
-layout(set = 0, binding = FACSMAP_CROWD_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32G32_UINT
+layout(set = 0, binding = FACSMAP_CROWD_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
 layout(set = 0, binding = FACSMAP_CROWD_MAP_RESTS) uniform samplerBuffer rests;
+layout(set = 0, binding = FACSMAP_CROWD_MAP_REST_GROUPS) uniform usamplerBuffer restGroups;
 layout(set = 0, binding = FACSMAP_CROWD_MAP_FRAME) uniform samplerBuffer frames; // (x, 0), (n, 0) a vertex
 layout(set = 0, binding = FACSMAP_CROWD_MAP_TRIANGLES) uniform usamplerBuffer triangles;
 layout(push_constant) uniform Push { FACSMAP_CROWD_MAP_PUSH_MEMBERS } pc;
@@ -45,8 +46,9 @@ layout(std430, set = 0, binding = FACSMAP_MAP_OUTPUT) writeonly buffer Output {
 #endif
 // R32G32B32A32_UINT, FACSMAP_DEVICE_RECORD_TEXELS a vertex of the chunk.
 layout(set = 0, binding = FACSMAP_MAP_RECORDS) uniform usamplerBuffer records;
-layout(set = 0, binding = FACSMAP_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32G32_UINT
-layout(set = 0, binding = FACSMAP_MAP_RESTS) uniform samplerBuffer rests; // the chunk's rest table
+layout(set = 0, binding = FACSMAP_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
+layout(set = 0, binding = FACSMAP_MAP_RESTS) uniform samplerBuffer rests;           // the chunk's rest table
+layout(set = 0, binding = FACSMAP_MAP_REST_GROUPS) uniform usamplerBuffer restGroups; // the chunk's masks
 // Corner positions and normals of each template triangle (player_corners.comp), FACSMAP_PLAYER_CORNER_TEXELS
 // R32G32B32A32_SFLOAT texels each.
 layout(set = 0, binding = FACSMAP_MAP_CORNERS) uniform samplerBuffer corners;
@@ -72,8 +74,7 @@ void main() {
     if (group >= pc.blockCount) {
         return;
     }
-    const uvec2 block = texelFetch(activeBlocks, int(pc.listOffset + group)).xy;
-    const uint i = block.x * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
+    const uint i = texelFetch(activeBlocks, int(pc.listOffset + group)).x * gl_WorkGroupSize.x + gl_LocalInvocationID.x;
     if (i >= pc.vertices) {
         return;
     }
@@ -82,7 +83,11 @@ void main() {
     const uint w1 = r.y;
     const float d = uintBitsToFloat(r.z);
     const uint cnBits = r.w;
-    const vec3 c = texelFetch(rests, int(block.y + gl_LocalInvocationID.x)).xyz;
+    // Every lane fetches (the index of one without a rest texel is that of the next one, or the trailing zero).
+    const uvec2 restGroup = texelFetch(restGroups, int(i / FACSMAP_REST_GROUP)).xy;
+    const uint bit = i % FACSMAP_REST_GROUP;
+    const vec4 restTexel = texelFetch(rests, int(restGroup.y + bitCount(restGroup.x & ((1u << bit) - 1u))));
+    const vec3 c = ((restGroup.x >> bit) & 1u) != 0u ? restTexel.xyz : vec3(0.0);
 
     const float w = FACSMAP_RECORD_WEIGHT(w0);
     const float b1 = FACSMAP_RECORD_B1(w1);

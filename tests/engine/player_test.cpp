@@ -681,29 +681,35 @@ TEST(PlaybackRigTest, BoundVerticesTheBindingReproducesStoreNoRestComplement) {
     EXPECT_LE(worst, kPlaybackRestTolerance * diagonal + 1e-6 * diagonal);
 }
 
-// Blocks that read the zero block of the rest table and blocks with rest complements of their own, side by side
-// (few faded vertices: most blocks have none), give the reference's frames.
-TEST_F(VulkanTest, BlocksWithAndWithoutRestComplementsMatchTheReference) {
+// Vertices with a rest complement of their own (faded ones, the still vertices of partly still blocks) beside fully
+// bound ones without, found through the rest masks, give the reference's frames: in one chunk, in several (each its
+// own rest table and masks), and with 16-vertex workgroups (a mask's group then spans two blocks, one may be still).
+TEST_F(VulkanTest, VerticesWithAndWithoutRestComplementsMatchTheReference) {
     SampledRigOptions options;
     options.densePoints = 200'000;
     options.seed = 5;
-    options.fadedFraction = 0.001;
+    options.fadedFraction = 0.01;
     options.staticFraction = 0.2;
     options.staticRun = 3000;
     const PlaybackRig rig = buildPlaybackRig(makeSyntheticSampledRig(60, options));
     const std::vector<PackedCurve> curves = testCurves(rig.auCount());
     const double diagonal = diagonalOf(rig);
-    // One chunk, and chunks of 1.5 MiB of output (each with its own rest table and zero block).
-    for (const vk::DeviceSize maxBinding : {vk::DeviceSize{0}, vk::DeviceSize{3} << 19}) {
-        const auto asset = RigAsset::create(
-            ctx(), rig,
-            RigAssetOptions{.format = PlayerVertexFormat::PositionNormalFloat, .maxBindingBytes = maxBinding});
-        EXPECT_EQ(asset->chunks().size() > 1, maxBinding > 0);
-        EXPECT_GT(asset->restVertices(), asset->activeVertices() / 20);
-        EXPECT_LT(asset->restVertices(), asset->activeVertices() / 2);
+    struct Layout {
+        vk::DeviceSize maxBinding;
+        std::uint32_t workgroupSize;
+    };
+    for (const Layout layout : {Layout{0, 256}, Layout{vk::DeviceSize{3} << 19, 256}, Layout{0, 16}}) {
+        const auto asset = RigAsset::create(ctx(), rig,
+                                            RigAssetOptions{.format = PlayerVertexFormat::PositionNormalFloat,
+                                                            .workgroupSize = layout.workgroupSize,
+                                                            .maxBindingBytes = layout.maxBinding});
+        EXPECT_EQ(asset->chunks().size() > 1, layout.maxBinding > 0);
+        EXPECT_GT(asset->restVertices(), asset->activeVertices() / 200);
+        EXPECT_LT(asset->restVertices(), asset->activeVertices() / 4);
         PlayerOptions playerOptions;
         playerOptions.format = PlayerVertexFormat::PositionNormalFloat;
-        playerOptions.maxBindingBytes = maxBinding;
+        playerOptions.maxBindingBytes = layout.maxBinding;
+        playerOptions.workgroupSize = layout.workgroupSize;
         Player player(asset, playerOptions);
         player.setCurves(curves);
         std::vector<float> positions, normals;
@@ -713,7 +719,7 @@ TEST_F(VulkanTest, BlocksWithAndWithoutRestComplementsMatchTheReference) {
             player.download(frame, positions, normals);
             const DenseFrame expected = cpuFrame(rig, curves, t);
             EXPECT_LE(maxAbsDifference(positions, expected.positions), 1e-5 * diagonal)
-                << "t = " << t << ", " << asset->chunks().size() << " chunks";
+                << "t = " << t << ", " << asset->chunks().size() << " chunks, workgroups of " << layout.workgroupSize;
             EXPECT_LE(maxAbsDifference(normals, expected.normals), 1e-5) << "t = " << t;
         }
     }

@@ -513,6 +513,7 @@ void Crowd::updateSlotSets(std::uint32_t s) {
             views[FACSMAP_CROWD_MAP_ACTIVE_BLOCKS - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.activeBlocksView;
             views[FACSMAP_CROWD_MAP_TRIANGLES - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.paddedTrianglesView;
             views[FACSMAP_CROWD_MAP_RESTS - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.restViews[0];
+            views[FACSMAP_CROWD_MAP_REST_GROUPS - FACSMAP_CROWD_MAP_OUTPUTS] = *rig.restGroupViews[0];
             pipelines_->map.updateTexelBuffers(set, views);
         }
     }

@@ -235,6 +235,7 @@ void Player::updateSlotSets(std::uint32_t s) {
         views[FACSMAP_MAP_CORNERS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.cornersView;
         views[FACSMAP_MAP_ACTIVE_BLOCKS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.activeBlocksView;
         views[FACSMAP_MAP_RESTS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.restViews[c];
+        views[FACSMAP_MAP_REST_GROUPS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.restGroupViews[c];
         map_.updateTexelBuffers(*slot.mapSets[c], views);
     }
 }
@@ -485,10 +486,11 @@ double Player::bytesPerFrame() const {
     const double normals = 4.0 * (n + 1) + 12.0 * asset_->triangleCount() /* CSR entries */ +
                            16.0 * asset_->triangleCount() + 16.0 * n + 16.0 * n;
     const double corners = 16.0 * asset_->triangleCount() + 32.0 * n + 80.0 * asset_->triangleCount();
-    // A block without rests of its own reads the chunk's zero block, which stays in cache.
-    const double map = static_cast<double>(asset_->activeVertices()) * (kRecordBytes + vertexStride(options_.format)) +
-                       16.0 * static_cast<double>(asset_->restVertices()) + 80.0 * asset_->triangleCount() +
-                       8.0 * (static_cast<double>(asset_->activeVertices()) / options_.workgroupSize);
+    // Rest texels of the vertices that have one, a rest mask a group of 32, the block list.
+    const double active = static_cast<double>(asset_->activeVertices());
+    const double map = active * (kRecordBytes + vertexStride(options_.format)) +
+                       16.0 * static_cast<double>(asset_->restVertices()) + 8.0 * active / FACSMAP_REST_GROUP +
+                       80.0 * asset_->triangleCount() + 4.0 * active / options_.workgroupSize;
     return curves + blend + normals + corners + map;
 }
 

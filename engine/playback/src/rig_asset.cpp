@@ -11,6 +11,7 @@
 #include <cstring>
 #include <optional>
 #include <string>
+#include <type_traits>
 
 namespace facsmap {
 namespace {
@@ -29,7 +30,7 @@ std::vector<std::uint32_t> deviceRecords(const PlaybackRig& rig) {
     return device;
 }
 
-// Whether dense vertex i's rest complement c is not (+0, +0, +0): its block then needs rest texels of its own.
+// Whether dense vertex i's rest complement c is not (+0, +0, +0): it then has a texel in its chunk's rest table.
 bool hasRest(const PlaybackRig& rig, std::uint32_t i) {
     const std::uint32_t* c = rig.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD;
     return (c[0] | c[1] | c[2]) != 0u;
@@ -180,7 +181,7 @@ void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format,
 }
 
 RigAsset::Buffers::Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options,
-                           std::size_t restTexels)
+                           const Plan& plan)
     : restTemplate(storageFor(context, rig.restTemplate)),
       // At least one RGB texel, so the view is valid for a rig without shapes.
       displacements(context, std::max<vk::DeviceSize>(12, sizeof(float) * rig.displacements.size()),
@@ -192,11 +193,13 @@ RigAsset::Buffers::Buffers(const Context& context, const PlaybackRig& rig, const
       records(context, kRecordBytes * rig.denseVertices, MemoryPlacement::DeviceLocal,
               vk::BufferUsageFlagBits::eUniformTexelBuffer),
       activeBlocks(context,
-                   2 * sizeof(std::uint32_t) *
-                       ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize),
+                   atLeastWord(sizeof(std::uint32_t) *
+                               ((std::size_t{rig.denseVertices} + options.workgroupSize - 1) / options.workgroupSize)),
                    MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
-      rests(context, 4 * sizeof(float) * restTexels, MemoryPlacement::DeviceLocal,
+      rests(context, sizeof(float) * plan.rests.size(), MemoryPlacement::DeviceLocal,
             vk::BufferUsageFlagBits::eUniformTexelBuffer),
+      restGroups(context, sizeof(std::uint32_t) * plan.restGroups.size(), MemoryPlacement::DeviceLocal,
+                 vk::BufferUsageFlagBits::eUniformTexelBuffer),
       restFrame(context, vk::DeviceSize{vertexStride(options.format)} * rig.denseVertices),
       paddedTriangles(context, atLeastWord(sizeof(std::uint32_t) * 4 * (rig.triangles.size() / 3)),
                       MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
@@ -205,7 +208,7 @@ RigAsset::Buffers::Buffers(const Context& context, const PlaybackRig& rig, const
                                   displacements.size() / 12 * 12)),
       vertexTriangleOffsetsView(wholeView(context, vertexTriangleOffsets, vk::Format::eR32Uint)),
       vertexTrianglesView(wholeView(context, vertexTriangles, vk::Format::eR32Uint)),
-      activeBlocksView(wholeView(context, activeBlocks, vk::Format::eR32G32Uint)),
+      activeBlocksView(wholeView(context, activeBlocks, vk::Format::eR32Uint)),
       paddedTrianglesView(texelView(context, paddedTriangles, vk::Format::eR32G32B32A32Uint, 0,
                                     std::max<vk::DeviceSize>(16, paddedTriangles.size() / 16 * 16))) {}
 
@@ -261,9 +264,9 @@ void RigAsset::checkDeviceLimits(const PlaybackRig& rig) const {
 }
 
 // Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding and a
-// texel buffer view; in each, the blocks of workgroupSize vertices that hold a moving vertex, and the rest table of
-// those that hold a vertex with c other than 0 (a zero block first, which every other block reads). Returns the
-// blocks of all chunks, chunk after chunk (Chunk::listOffset says where each chunk's begin), and the rest tables.
+// texel buffer view; in each, the blocks of workgroupSize vertices that hold a moving vertex, the rest table of their
+// vertices with c other than 0 and its masks (a group of FACSMAP_REST_GROUP vertices a texel). Returns them for all
+// chunks, chunk after chunk (Chunk::listOffset, firstRestTexel and firstRestGroup say where each chunk's begin).
 RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
     const std::uint32_t wg = options_.workgroupSize;
     vk::DeviceSize maxBinding = context_->maxStorageBufferRange();
@@ -273,8 +276,15 @@ RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
     const std::uint32_t granule = std::max<std::uint32_t>(wg, 256);
     const vk::DeviceSize perVertex = std::max<vk::DeviceSize>(kRecordBytes, vertexStride(options_.format));
     const std::uint32_t maxTexels = context_->limits().maxTexelBufferElements;
-    // A chunk's rest table holds at most its vertices and the zero block.
+    // A chunk's rest table holds at most its vertices, a zero texel and the alignment padding.
     const vk::DeviceSize texelFit = maxTexels > granule ? (maxTexels - granule) / kRecordTexels : 0;
+    const vk::DeviceSize alignment = std::max<vk::DeviceSize>(16, context_->limits().minTexelBufferOffsetAlignment);
+    // Each chunk's tables start at a texel-buffer offset the device accepts.
+    const auto pad = [&](auto& table) {
+        using Word = typename std::decay_t<decltype(table)>::value_type;
+        const std::size_t words = alignment / sizeof(Word);
+        table.resize((table.size() + words - 1) / words * words, Word{0});
+    };
     const vk::DeviceSize fit = std::min<vk::DeviceSize>(maxBinding / perVertex, texelFit) / granule * granule;
     if (fit == 0) {
         throw VulkanError("Player: a binding of " + std::to_string(maxBinding) + " bytes cannot hold " +
@@ -286,39 +296,53 @@ RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
         Chunk chunk;
         chunk.firstVertex = first;
         chunk.vertices = std::min(chunkVertices, denseVertices_ - first);
-        chunk.listOffset = static_cast<std::uint32_t>(plan.activeBlocks.size() / 2);
+        chunk.listOffset = static_cast<std::uint32_t>(plan.activeBlocks.size());
         chunk.firstRestTexel = static_cast<std::uint32_t>(plan.rests.size() / 4);
-        chunk.restTexels = wg;
-        plan.rests.resize(plan.rests.size() + std::size_t{4} * wg, 0.0f); // the zero block
+        chunk.firstRestGroup = static_cast<std::uint32_t>(plan.restGroups.size() / 2);
+        chunk.restGroups = (chunk.vertices + FACSMAP_REST_GROUP - 1) / FACSMAP_REST_GROUP;
+        plan.restGroups.resize(plan.restGroups.size() + std::size_t{2} * chunk.restGroups, 0u);
+        std::uint32_t* groups = plan.restGroups.data() + std::size_t{2} * chunk.firstRestGroup;
+        std::uint32_t restsOfChunk = 0;
+        std::uint32_t currentGroup = ~0u;
         const std::uint32_t blocks = (chunk.vertices + wg - 1) / wg;
         for (std::uint32_t b = 0; b < blocks; ++b) {
             const std::uint32_t begin = first + b * wg;
             const std::uint32_t end = std::min(begin + wg, first + chunk.vertices);
             bool active = false;
-            bool rests = false;
-            for (std::uint32_t i = begin; i < end; ++i) {
-                active = active || !rig.isStatic(i);
-                rests = rests || hasRest(rig, i);
+            for (std::uint32_t i = begin; i < end && !active; ++i) {
+                active = !rig.isStatic(i);
             }
             if (!active) {
-                continue;
+                continue; // a still block is never read: its vertices need no rest texels
             }
             activeVertices_ += end - begin;
             plan.activeBlocks.push_back(b);
-            plan.activeBlocks.push_back(rests ? chunk.restTexels : 0u);
-            if (rests) {
-                for (std::uint32_t i = begin; i < end; ++i) {
-                    const std::uint32_t* c =
-                        rig.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD;
-                    plan.rests.insert(plan.rests.end(), {std::bit_cast<float>(c[0]), std::bit_cast<float>(c[1]),
-                                                         std::bit_cast<float>(c[2]), 0.0f});
+            // Vertices come in order, so a group's rest texels are consecutive; a group may span blocks (workgroups
+            // under 32), and one of them may be still: it has no bits then.
+            for (std::uint32_t i = begin; i < end; ++i) {
+                const std::uint32_t local = i - first;
+                std::uint32_t* group = groups + std::size_t{2} * (local / FACSMAP_REST_GROUP);
+                if (local / FACSMAP_REST_GROUP != currentGroup) {
+                    currentGroup = local / FACSMAP_REST_GROUP;
+                    group[1] = restsOfChunk;
                 }
-                plan.rests.resize(plan.rests.size() + std::size_t{4} * (wg - (end - begin)), 0.0f);
-                chunk.restTexels += wg;
-                restVertices_ += end - begin;
+                if (!hasRest(rig, i)) {
+                    continue;
+                }
+                group[0] |= 1u << (local % FACSMAP_REST_GROUP);
+                const std::uint32_t* c =
+                    rig.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD;
+                plan.rests.insert(plan.rests.end(), {std::bit_cast<float>(c[0]), std::bit_cast<float>(c[1]),
+                                                     std::bit_cast<float>(c[2]), 0.0f});
+                ++restsOfChunk;
+                ++restVertices_;
             }
         }
-        chunk.activeBlocks = static_cast<std::uint32_t>(plan.activeBlocks.size() / 2) - chunk.listOffset;
+        plan.rests.insert(plan.rests.end(), 4, 0.0f); // the trailing zero texel
+        chunk.restTexels = restsOfChunk + 1;
+        pad(plan.rests);
+        pad(plan.restGroups);
+        chunk.activeBlocks = static_cast<std::uint32_t>(plan.activeBlocks.size()) - chunk.listOffset;
         chunks_.push_back(chunk);
     }
     if (chunks_.size() > kMaxChunks) {
@@ -331,7 +355,7 @@ RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
 void RigAsset::upload(const PlaybackRig& rig, const Plan& plan) {
     const vk::DeviceSize bytesBefore = context_->allocatedBytes();
     const std::size_t allocationsBefore = context_->allocationCount();
-    buffers_ = std::make_unique<Buffers>(*context_, rig, options_, plan.rests.size() / 4);
+    buffers_ = std::make_unique<Buffers>(*context_, rig, options_, plan);
     deviceBytes_ = context_->allocatedBytes() - bytesBefore; // what the asset keeps; the staging comes after
     allocations_ = context_->allocationCount() - allocationsBefore;
     Buffers& b = *buffers_;
@@ -341,6 +365,9 @@ void RigAsset::upload(const PlaybackRig& rig, const Plan& plan) {
         b.restViews.push_back(texelView(*context_, b.rests, vk::Format::eR32G32B32A32Sfloat,
                                         vk::DeviceSize{16} * chunk.firstRestTexel,
                                         vk::DeviceSize{16} * chunk.restTexels));
+        b.restGroupViews.push_back(texelView(*context_, b.restGroups, vk::Format::eR32G32Uint,
+                                             vk::DeviceSize{8} * chunk.firstRestGroup,
+                                             vk::DeviceSize{8} * chunk.restGroups));
     }
     std::optional<StagingUploader> uploads;
     if (options_.uploads != nullptr) {
@@ -359,6 +386,7 @@ void RigAsset::upload(const PlaybackRig& rig, const Plan& plan) {
     uploader.write(b.records, 0, bytesOf(deviceRecords(rig)));
     if (!plan.activeBlocks.empty()) uploader.write(b.activeBlocks, 0, bytesOf(plan.activeBlocks));
     uploader.write(b.rests, 0, bytesOf(plan.rests));
+    uploader.write(b.restGroups, 0, bytesOf(plan.restGroups));
     uploader.write(b.restFrame, 0, bytesOf(restFrameOf(rig, options_.format)));
     if (!rig.triangles.empty()) {
         std::vector<std::uint32_t> padded(4 * (rig.triangles.size() / 3), 0u);

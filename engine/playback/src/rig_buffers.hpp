@@ -66,7 +66,7 @@ void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format,
                     std::vector<float>& normals);
 
 struct RigAsset::Buffers {
-    Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options, std::size_t restTexels);
+    Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options, const Plan& plan);
 
     DeviceBuffer restTemplate;
     DeviceBuffer displacements;
@@ -76,8 +76,9 @@ struct RigAsset::Buffers {
     DeviceBuffer shapeAus;
     DeviceBuffer shapeAuWeights;
     DeviceBuffer records;      // kDeviceRecordWords per dense vertex
-    DeviceBuffer activeBlocks; // (block, first rest texel) an active block
+    DeviceBuffer activeBlocks; // an active block's index in its chunk, R32_UINT
     DeviceBuffer rests;        // the chunks' rest tables, R32G32B32A32_SFLOAT
+    DeviceBuffer restGroups;   // the chunks' rest masks, R32G32_UINT
     DeviceBuffer restFrame;
     DeviceBuffer paddedTriangles; // a, b, c, 0: one R32G32B32A32_UINT texel a triangle (normals, corners, crowd map)
     // The gathers of the blend, normals and map steps, shared by every descriptor set that reads the asset.
@@ -86,8 +87,9 @@ struct RigAsset::Buffers {
     vk::raii::BufferView vertexTrianglesView;
     vk::raii::BufferView activeBlocksView;
     vk::raii::BufferView paddedTrianglesView;
-    std::vector<vk::raii::BufferView> recordViews; // one per chunk, R32G32B32A32_UINT
-    std::vector<vk::raii::BufferView> restViews;   // one per chunk, R32G32B32A32_SFLOAT
+    std::vector<vk::raii::BufferView> recordViews;    // one per chunk, R32G32B32A32_UINT
+    std::vector<vk::raii::BufferView> restViews;      // one per chunk, R32G32B32A32_SFLOAT
+    std::vector<vk::raii::BufferView> restGroupViews; // one per chunk, R32G32_UINT
 };
 
 /// The step times of a frame whose timer has the Player's and the Crowd's intervals (1 blend, 2 normals, 3 map).

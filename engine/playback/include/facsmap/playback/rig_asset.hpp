@@ -67,21 +67,24 @@ struct RigAssetOptions {
 /// crowds that use it keep it alive through their shared_ptr.
 class RigAsset {
   public:
-    /// A run of dense vertices the map step binds at once, its active blocks in the list, and its rest table: the
-    /// rest complements c (playback_rig.hpp) of its active blocks that have a c other than 0, after a zero block the
-    /// others read.
+    /// A run of dense vertices the map step binds at once, its active blocks in the list, its rest table (the rest
+    /// complements c of playback_rig.hpp of its vertices in active blocks whose c is not 0, then a zero texel) and
+    /// the rest table's masks, one a group of 32 vertices (gpu_interface.h, FACSMAP_MAP_REST_GROUPS).
     struct Chunk {
         std::uint32_t firstVertex = 0;
         std::uint32_t vertices = 0;
         std::uint32_t listOffset = 0;
         std::uint32_t activeBlocks = 0;
         std::uint32_t firstRestTexel = 0;
-        std::uint32_t restTexels = 0; ///< the zero block included
+        std::uint32_t restTexels = 0; ///< the trailing zero included
+        std::uint32_t firstRestGroup = 0;
+        std::uint32_t restGroups = 0;
     };
-    /// What planChunks lays out: (block, first rest texel) an active block, chunk after chunk, and the rest tables.
+    /// What planChunks lays out, chunk after chunk, each table starting at a texel-offset alignment.
     struct Plan {
         std::vector<std::uint32_t> activeBlocks;
-        std::vector<float> rests; ///< (c, 0) a texel
+        std::vector<float> rests;              ///< (c, 0) a texel
+        std::vector<std::uint32_t> restGroups; ///< (mask, first rest texel) a texel
     };
     struct Buffers; ///< the device buffers (engine/playback's own header; not installed)
 
@@ -113,7 +116,7 @@ class RigAsset {
     std::span<const Chunk> chunks() const { return chunks_; }
     /// Dense vertices in the active blocks (the rest are still and skipped).
     std::uint64_t activeVertices() const { return activeVertices_; }
-    /// Dense vertices in the active blocks that read a rest complement of their own (the others read zeros).
+    /// Dense vertices in the active blocks that read a rest complement (the others' c is 0).
     std::uint64_t restVertices() const { return restVertices_; }
     /// Bytes of the PlaybackRig it was made from (PlaybackRig::bytes()).
     std::size_t rigBytes() const { return rigBytes_; }

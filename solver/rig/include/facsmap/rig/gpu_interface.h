@@ -41,8 +41,9 @@
 
 // ---- The dense record ----------------------------------------------------------------------------------------------
 #define FACSMAP_RECORD_WORDS 7 // on the host (PlaybackRig::records)
-// On the device: words 0-2 and the rest normal, one uvec4 texel; c lives in a rest table that holds only the blocks
-// with a vertex whose c is not 0 (playback_rig.hpp: a bound vertex its binding reproduces stores c = 0).
+// On the device: words 0-2 and the rest normal, one uvec4 texel; c lives in a rest table that holds only the vertices
+// whose c is not 0 (playback_rig.hpp: a bound vertex its binding reproduces stores c = 0), found through a bit mask
+// a group of 32 vertices (FACSMAP_MAP_REST_GROUPS).
 #define FACSMAP_DEVICE_RECORD_WORDS 4
 #define FACSMAP_DEVICE_RECORD_TEXELS 1
 #define FACSMAP_DEVICE_RECORD_REST_NORMAL_WORD 3
@@ -158,9 +159,13 @@
 #define FACSMAP_MAP_STORAGE_BUFFERS 1
 #define FACSMAP_MAP_RECORDS 1 // uniform texel buffers from here on
 #define FACSMAP_MAP_CORNERS 2
-#define FACSMAP_MAP_ACTIVE_BLOCKS 3 // R32G32_UINT: (block of the chunk, its first texel in the chunk's rest table)
-#define FACSMAP_MAP_RESTS 4         // R32G32B32A32_SFLOAT: (c, 0) a vertex; texels 0 .. block size - 1 all zero
-#define FACSMAP_MAP_TEXEL_BUFFERS 4
+#define FACSMAP_MAP_ACTIVE_BLOCKS 3 // R32_UINT: the chunk's blocks with a moving vertex
+#define FACSMAP_MAP_RESTS 4         // R32G32B32A32_SFLOAT: (c, 0) of each vertex with c != 0, then one zero texel
+// R32G32_UINT, a group of FACSMAP_REST_GROUP vertices of the chunk: (bit k set: vertex k has a rest texel, the first
+// of the group's rest texels); vertex k's is first + bitCount(mask & ((1 << k) - 1)).
+#define FACSMAP_MAP_REST_GROUPS 5
+#define FACSMAP_MAP_TEXEL_BUFFERS 5
+#define FACSMAP_REST_GROUP 32
 // vertices: of the chunk; listOffset: its first entry in the active-block list; blockCount: its active blocks.
 #define FACSMAP_MAP_PUSH_MEMBERS                                                                                       \
     FACSMAP_GLSL_UINT vertices;                                                                                        \
@@ -192,9 +197,10 @@
 #define FACSMAP_CROWD_MAP_RECORDS 4 // uniform texel buffers from here on
 #define FACSMAP_CROWD_MAP_FRAME 5   // R32G32B32A32_SFLOAT: the group's frames, instance after instance
 #define FACSMAP_CROWD_MAP_ACTIVE_BLOCKS 6
-#define FACSMAP_CROWD_MAP_TRIANGLES 7 // R32G32B32A32_UINT: a, b, c, 0 a triangle
-#define FACSMAP_CROWD_MAP_RESTS 8     // as FACSMAP_MAP_RESTS
-#define FACSMAP_CROWD_MAP_TEXEL_BUFFERS 5
+#define FACSMAP_CROWD_MAP_TRIANGLES 7   // R32G32B32A32_UINT: a, b, c, 0 a triangle
+#define FACSMAP_CROWD_MAP_RESTS 8       // as FACSMAP_MAP_RESTS
+#define FACSMAP_CROWD_MAP_REST_GROUPS 9 // as FACSMAP_MAP_REST_GROUPS
+#define FACSMAP_CROWD_MAP_TEXEL_BUFFERS 6
 // The map's members, then: templateVertices (frame entries an instance), firstInstance (the group's instance of
 // workgroup z = 0, whose output starts the first bound range), outputStride (vertices from one instance's output to
 // the next), bandInstances (instances a bound range holds: workgroup z writes range z / bandInstances).
