@@ -9,8 +9,8 @@
 /// the spelling. It lives in the rig module because the dense record is the rig's GPU layout (playback_rig.hpp).
 ///
 /// - Limits: the AU and shape counts the blend's shared-memory arrays hold, the binding triangles a record can name.
-/// - The dense record (playback_rig.hpp has the formulas): 7 words on the host, padded to 8 on the device so the map
-///   step reads it as two R32G32B32A32_UINT texels.
+/// - The dense record (playback_rig.hpp has the formulas): 7 words on the host; on the device words 0-2 and 6 as one
+///   R32G32B32A32_UINT texel, c in the rest table (FACSMAP_MAP_RESTS, only where c is not 0).
 ///     word 0: template triangle (bits 0-19) | falloff weight w as unorm12 (bits 20-31)
 ///     word 1: b1 as unorm16 (bits 0-15) | b2 as unorm16 (bits 16-31); b0 = 1 - b1 - b2
 ///     word 2: offset d (float bits); words 3-5: c (float bits); word 6: cn / 2 as snorm 10-10-10
