@@ -114,7 +114,7 @@ struct Crowd::Pipelines {
                                     .uniformTexelBuffers = FACSMAP_CROWD_BLEND_TEXEL_BUFFERS,
                                     .localSizeX = options.workgroupSize,
                                     .maxDescriptorSets = groups,
-                                    .constants = {rgbDisplacements(context) ? 1u : 0u}}),
+                                    .constants = blendConstants(context)}),
           normals(context, player_normals_comp,
                   ComputePipelineDesc{.storageBuffers = FACSMAP_NORMALS_STORAGE_BUFFERS,
                                       .uniformTexelBuffers = FACSMAP_NORMALS_TEXEL_BUFFERS,

@@ -36,7 +36,7 @@ ComputePipelineDesc stepDesc(const PlayerOptions& options, std::uint32_t storage
 
 ComputePipelineDesc blendDesc(const PlayerOptions& options, const Context& context) {
     ComputePipelineDesc desc = stepDesc(options, FACSMAP_BLEND_STORAGE_BUFFERS, FACSMAP_BLEND_TEXEL_BUFFERS);
-    desc.constants = {rgbDisplacements(context) ? 1u : 0u}; // FACSMAP_SPEC_RGB_DISPLACEMENTS
+    desc.constants = blendConstants(context);
     return desc;
 }
 

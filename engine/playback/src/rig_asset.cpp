@@ -30,9 +30,14 @@ std::vector<std::uint32_t> deviceRecords(const PlaybackRig& rig) {
     return device;
 }
 
-// Whether dense vertex i's rest complement c is not (+0, +0, +0): it then has a texel in its chunk's rest table.
+// The three words of dense vertex i's rest complement c in its host record.
+const std::uint32_t* restWords(const PlaybackRig& rig, std::uint32_t i) {
+    return rig.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD;
+}
+
+// Whether dense vertex i's c is not (+0, +0, +0): it then has a texel in its chunk's rest table.
 bool hasRest(const PlaybackRig& rig, std::uint32_t i) {
-    const std::uint32_t* c = rig.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD;
+    const std::uint32_t* c = restWords(rig, i);
     return (c[0] | c[1] | c[2]) != 0u;
 }
 
@@ -330,8 +335,7 @@ RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
                     continue;
                 }
                 group[0] |= 1u << (local % FACSMAP_REST_GROUP);
-                const std::uint32_t* c =
-                    rig.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD;
+                const std::uint32_t* c = restWords(rig, i);
                 plan.rests.insert(plan.rests.end(), {std::bit_cast<float>(c[0]), std::bit_cast<float>(c[1]),
                                                      std::bit_cast<float>(c[2]), 0.0f});
                 ++restsOfChunk;

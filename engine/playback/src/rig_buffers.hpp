@@ -38,6 +38,10 @@ inline constexpr std::uint32_t kMaxChunks = 64;
 /// than R32_SFLOAT ones (FACSMAP_SPEC_RGB_DISPLACEMENTS: the same floats, a third of the fetches).
 static_assert(FACSMAP_SPEC_RGB_DISPLACEMENTS == 1, "ComputePipelineDesc::constants begin at constant 1");
 inline bool rgbDisplacements(const Context& context) { return context.uniformTexels(vk::Format::eR32G32B32Sfloat); }
+/// The specialization constants of the blend steps (player_blend.comp, crowd_blend.comp): FACSMAP_SPEC_RGB_DISPLACEMENTS.
+inline std::vector<std::uint32_t> blendConstants(const Context& context) {
+    return {rgbDisplacements(context) ? 1u : 0u};
+}
 
 /// DeviceBuffer refuses 0 bytes; an empty table still gets one word so every binding is valid.
 inline vk::DeviceSize atLeastWord(std::size_t bytes) { return std::max<vk::DeviceSize>(bytes, 4); }

@@ -59,23 +59,9 @@ void encodeBinding(const BoundPoint& b, std::size_t index, std::uint32_t* r) {
     r[FACSMAP_RECORD_OFFSET_WORD] = std::bit_cast<std::uint32_t>(b.offset);
 }
 
-// The length of the bounding box diagonal of 3-float points.
-double diagonalOf(std::span<const float> xyz) {
-    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-    for (std::size_t k = 0; k < xyz.size(); ++k) {
-        lo[k % 3] = std::min(lo[k % 3], double{xyz[k]});
-        hi[k % 3] = std::max(hi[k % 3], double{xyz[k]});
-    }
-    double squared = 0.0;
-    for (int k = 0; k < 3; ++k) {
-        squared += hi[k] > lo[k] ? (hi[k] - lo[k]) * (hi[k] - lo[k]) : 0.0;
-    }
-    return std::sqrt(squared);
-}
-
 // A fully bound vertex (w = 1) whose binding puts it back at its rest position to within `tolerance` per component:
 // its c is what float rounding and the barycentrics' quantisation leave, and storing 0 instead lets the device skip
-// the 12 bytes (rig_asset's rest table holds c only for the blocks that need it).
+// it (rig_asset's rest table holds c only for the vertices whose c is not 0).
 bool reproducedByBinding(const std::uint32_t* r, const float* c, float tolerance) {
     return FACSMAP_RECORD_WEIGHT_Q(r[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD]) == kPlaybackWeightMax &&
            std::fabs(c[0]) <= tolerance && std::fabs(c[1]) <= tolerance && std::fabs(c[2]) <= tolerance;
@@ -235,7 +221,9 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
         targetNormals = vertexNormals(rig.target.positions, rig.target.triangles());
     }
     const std::vector<float> restNormals = templateNormals(out, out.restTemplate, threads);
-    const float restTolerance = static_cast<float>(kPlaybackRestTolerance * diagonalOf(out.restTemplate));
+    const float restTolerance = static_cast<float>(
+        kPlaybackRestTolerance *
+        (rig.templateNeutral.colwise().maxCoeff() - rig.templateNeutral.colwise().minCoeff()).norm());
     // Checked here, single-threaded: the worker threads below must not throw.
     for (std::size_t i = 0; i < dense; ++i) {
         const BoundPoint& b = rig.binding.points[i];

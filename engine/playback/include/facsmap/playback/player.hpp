@@ -186,8 +186,8 @@ class Player {
     const std::shared_ptr<const RigAsset>& asset() const { return asset_; }
     /// Bytes a frame reads and writes at least once (compulsory traffic): curves and tables, the template blend
     /// (rest + displacements + frame), normals (CSR, triangles, frame), the triangle corners (triangles, frame, 80
-    /// bytes a triangle written), the map (16-byte device records and output of active blocks, 16-byte rest
-    /// complements of the blocks that have them, triangle corners, the active-block list).
+    /// bytes a triangle written), the map (16-byte device records and output of active blocks, the 16-byte rest
+    /// complements of the vertices that have one and a rest mask a group of 32, triangle corners, the block list).
     /// Gathers that hit a cache again are not counted.
     double bytesPerFrame() const;
     /// Bytes of the rig as uploaded (what a player keeps resident besides its outputs).

@@ -2,9 +2,9 @@
 /// @file
 /// RigAsset: a playback rig on the device, uploaded once and never written again, so any number of Players and
 /// Crowd instances on the same Context share it (std::shared_ptr<const RigAsset>). It holds the template (rest
-/// positions, displacements, triangles and their CSR), the AU table, the dense binding records (4 words on the device),
-/// the rest tables and their masks, the active-block list and the rest frame every output starts from; what a frame writes (the blended template, the
-/// outputs) belongs to the Player or the Crowd that plays it.
+/// positions, displacements, triangles and their CSR), the AU table, the dense binding records (4 words on the
+/// device), the rest tables and their masks, the active-block list and the rest frame every output starts from; what
+/// a frame writes (the blended template, the outputs) belongs to the Player or the Crowd that plays it.
 ///
 /// Dense records are planned in chunks that fit one binding and one texel buffer view (1 chunk up to ~4 M dense
 /// vertices on lavapipe); inside each, the blocks of workgroupSize vertices holding a moving vertex are listed, and
