@@ -28,6 +28,7 @@ facsmap_module(registration
           registration/src/nicp_system.cpp registration/src/nicp_correspondence.cpp registration/src/nicp_fit.cpp
           registration/src/anderson_acceleration.cpp registration/src/fold_repair.cpp
           registration/src/vertex_rings.cpp registration/src/conform.cpp registration/src/registration_report.cpp
+          registration/src/pose_search.cpp registration/src/landmark_search.cpp
   PUBLIC facsmap::geometry facsmap::numerics
   PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:nanoflann::nanoflann> Threads::Threads)
 facsmap_module(transfer

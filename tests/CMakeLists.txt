@@ -37,6 +37,8 @@ facsmap_add_test(solver_registration_tests solver/registration_test.cpp solver/r
 target_compile_definitions(solver_registration_tests PRIVATE FACSMAP_REGISTRATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # They test private steps of the nonrigid registration too.
 target_include_directories(solver_registration_tests PRIVATE ${PROJECT_SOURCE_DIR}/solver/registration/src)
+facsmap_add_test(solver_landmark_search_tests solver/landmark_search_test.cpp)
+target_compile_definitions(solver_landmark_search_tests PRIVATE FACSMAP_LANDMARKS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 facsmap_add_test(solver_image_tests solver/image_io_test.cpp)
 facsmap_add_test(solver_transfer_quality_tests solver/transfer_quality_test.cpp)
 target_compile_definitions(solver_transfer_quality_tests PRIVATE FACSMAP_QUALITY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
