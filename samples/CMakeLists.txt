@@ -8,6 +8,7 @@ add_executable(facsmap
   facsmap/bench_harness.cpp
   facsmap/cmd_bench.cpp
   facsmap/cmd_conform.cpp
+  facsmap/cmd_landmarks.cpp
   facsmap/bench_conform.cpp
   facsmap/bench_io.cpp
   facsmap/bench_transfer.cpp

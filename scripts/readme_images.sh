@@ -5,8 +5,8 @@
 #   - the Lee Perry-Smith head scan,
 #   - the MakeHuman base mesh (its skin, vertices 0..13379, cut from the full body; landmark indices stay valid),
 # each rig made by `facsmap transfer` from ICT-FaceKit's 35 expressions. Plus one contact sheet of every AU on the
-# Lee Perry-Smith head, the `facsmap conform` fit-error figure of the same head, and a 1M-point cloud drawn by the
-# compute rasteriser.
+# Lee Perry-Smith head, the `facsmap conform` fit-error figure of the same head, the landmarks `facsmap landmarks`
+# finds on Lee Perry-Smith and MakeHuman, and a 1M-point cloud drawn by the compute rasteriser.
 # Usage: scripts/readme_images.sh [BUILD_DIR [DATA_DIR]]   (defaults: build, ../shared/data)
 # Runs on a CPU-only machine (lavapipe) in a few minutes; the intermediate rigs go to a temporary directory.
 set -euo pipefail
@@ -75,6 +75,14 @@ echo "== conform fit error (Lee Perry-Smith)"
     --template-region 0-11247 --target "$data/lee-perry-smith-head/head.OBJ" \
     --target-landmarks "$landmarks/lee_perry_smith_head.json" --out "$work/conform" >/dev/null
 cp "$work/conform/error.png" "$images/fit_error_lee_perry_smith.png"
+
+echo "== automatic landmarks (Lee Perry-Smith, MakeHuman: no landmark file given)"
+"$facsmap" landmarks "$data/lee-perry-smith-head/head.OBJ" --data "$data" --units m \
+    --out "$work/landmarks/lee_perry_smith.json" >/dev/null
+cp "$work/landmarks/lee_perry_smith.png" "$images/landmarks_lee_perry_smith.png"
+"$facsmap" landmarks "$data/makehuman-cc0/base.obj" --target-region 0-13379 --data "$data" --units dm \
+    --out "$work/landmarks/makehuman.json" >/dev/null
+cp "$work/landmarks/makehuman.png" "$images/landmarks_makehuman.png"
 
 echo "== 1M points by the compute rasteriser (the last frame of the render bench's dense-1M-1024 case)"
 FACSMAP_RENDER_CASES=dense-1M-1024 FACSMAP_BENCH_RENDER_PNG="$work" "$facsmap" bench render --quick --data "$data" \

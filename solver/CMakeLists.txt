@@ -57,6 +57,7 @@ facsmap_module(pipeline
 facsmap_module(imaging
   SOURCES imaging/src/image_io.cpp imaging/src/async_png_writer.cpp imaging/src/colour_map.cpp
           imaging/src/image_draw.cpp imaging/src/software_raster.cpp imaging/src/error_image.cpp
+          imaging/src/landmark_image.cpp
   PUBLIC facsmap::core
   PRIVATE Threads::Threads)
 facsmap_module(export

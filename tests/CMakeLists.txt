@@ -113,6 +113,11 @@ if(TARGET facsmap)
            COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_raster_threads
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/raster_threads.cmake)
   set_tests_properties(cli_raster_threads PROPERTIES TIMEOUT 600)
+  # `facsmap landmarks` on a real head (no landmark file) and its refusal of a flat grid.
+  add_test(NAME cli_landmarks
+           COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_landmarks
+                   -DDATA=${PROJECT_SOURCE_DIR}/../shared/data -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/landmarks_cli.cmake)
+  set_tests_properties(cli_landmarks PROPERTIES TIMEOUT 600)
   # `facsmap transfer --source-region`: bad ranges and landmarks outside are refused, naming the file.
   add_test(NAME cli_transfer_source_region
            COMMAND ${CMAKE_COMMAND} -DFACSMAP=$<TARGET_FILE:facsmap>

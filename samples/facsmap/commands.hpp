@@ -9,6 +9,7 @@ namespace facsmap::cli {
 void addBenchCommand(CLI::App& app);
 void addAnimateCommand(CLI::App& app);
 void addConformCommand(CLI::App& app);
+void addLandmarksCommand(CLI::App& app);
 void addDemoCommand(CLI::App& app);
 void addInfoCommand(CLI::App& app);
 void addTransferCommand(CLI::App& app);

@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
 
     facsmap::cli::addBenchCommand(app);
     facsmap::cli::addConformCommand(app);
+    facsmap::cli::addLandmarksCommand(app);
     facsmap::cli::addDemoCommand(app);
     facsmap::cli::addAnimateCommand(app);
     facsmap::cli::addInfoCommand(app);
