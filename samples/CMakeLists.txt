@@ -9,6 +9,7 @@ add_executable(facsmap
   facsmap/cmd_bench.cpp
   facsmap/cmd_conform.cpp
   facsmap/cmd_landmarks.cpp
+  facsmap/auto_landmarks.cpp
   facsmap/bench_conform.cpp
   facsmap/bench_io.cpp
   facsmap/bench_transfer.cpp

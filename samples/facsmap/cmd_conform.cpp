@@ -1,11 +1,14 @@
-// facsmap conform --template T --template-landmarks TL [--template-region RANGES] --target X --target-landmarks XL
+// facsmap conform --template T --template-landmarks TL [--template-region RANGES] --target X [--target-landmarks XL]
 //                 --out DIR
+// Without --target-landmarks the template finds them itself (as `facsmap landmarks`; report.json has them under
+// "automatic_landmarks" with their confidences).
 // Writes DIR/conformed.obj (every template vertex, template order: region vertices conformed, the others moved by
 // the rigid transform so the file keeps the template's vertex count, order and faces), DIR/report.json and
 // DIR/error.ply (the region, coloured by distance to the face as error.png is) and DIR/error.png (the same drawn on the CPU, front
 // view in the template's frame, viridis 0 .. p95, with a colour bar).
 
 #include "commands.hpp"
+#include "auto_landmarks.hpp"
 #include "output_directory.hpp"
 #include "fit_messages.hpp"
 #include "terminal_progress.hpp"
@@ -25,6 +28,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 namespace facsmap::cli {
 namespace {
@@ -52,21 +56,36 @@ void runConform(const ConformArgs& args) {
     const Landmarks templLm = readLandmarks(args.templateLandmarks);
     checkLandmarks(templLm, templ, args.templateLandmarks);
     Mesh target = readMesh(args.target);
-    Landmarks targetLm = readLandmarks(args.targetLandmarks);
-    checkLandmarks(targetLm, target, args.targetLandmarks);
+    // Without --target-landmarks the template finds them (registration/landmark_search.hpp); report.json says so.
+    const bool automatic = args.targetLandmarks.empty();
+    const std::string landmarkName = automatic ? "automatic landmarks" : args.targetLandmarks;
+    std::optional<AutoLandmarks> found;
+    std::vector<std::uint32_t> templateRegion;
+    if (!args.templateRegion.empty()) templateRegion = parseVertexRanges(args.templateRegion, templ.vertexCount());
+    Landmarks targetLm;
+    if (automatic) {
+        const std::vector<std::uint32_t> targetRegion =
+            args.targetRegion.empty() ? std::vector<std::uint32_t>{}
+                                      : parseVertexRanges(args.targetRegion, target.vertexCount());
+        TerminalProgress searching;
+        found = findTargetLandmarks(templ, templLm, templateRegion, target, targetRegion, args.target, args.threads,
+                                    &searching);
+        targetLm = found->landmarks;
+    } else {
+        targetLm = readLandmarks(args.targetLandmarks);
+        checkLandmarks(targetLm, target, args.targetLandmarks);
+    }
     if (!args.targetRegion.empty()) {
         // Geometry the face must not attract the template to (a body's teeth, eyes and joint helpers) is cut away;
         // vertex landmarks are renumbered into the cut.
         SubMesh cut = cutToVertices(target, parseVertexRanges(args.targetRegion, target.vertexCount()));
-        targetLm = landmarksInCut(targetLm, cut.fromOriginal, args.targetLandmarks);
+        targetLm = landmarksInCut(targetLm, cut.fromOriginal, landmarkName);
         target = std::move(cut.mesh);
     }
 
     ConformOptions options;
     options.threads = args.threads;
-    if (!args.templateRegion.empty()) {
-        options.region = parseVertexRanges(args.templateRegion, templ.vertexCount());
-    }
+    options.region = templateRegion;
     for (const std::string& r : args.reportRegions) {
         const auto eq = r.find('=');
         if (eq == std::string::npos || eq == 0) {
@@ -84,10 +103,10 @@ void runConform(const ConformArgs& args) {
     options.nonrigidStage = !args.rigidOnly;
 
     TerminalProgress progress;
-    const ConformResult result = namingInvalidInput(args.target + " with " + args.targetLandmarks, [&] {
+    const ConformResult result = namingInvalidInput(args.target + " with " + landmarkName, [&] {
         return conformTemplate(templ, templLm, target, targetLm, options, &progress);
     });
-    noteUnmatchedLandmarks(result.report, args.targetLandmarks);
+    noteUnmatchedLandmarks(result.report, landmarkName);
     const std::vector<ResultWarning> warnings = checkFit(result.report, "the target");
     printWarnings(warnings, args.out);
     const std::filesystem::path& out = staged.path();
@@ -98,6 +117,7 @@ void runConform(const ConformArgs& args) {
     writeMesh(out / "conformed.obj", conformed);
     nlohmann::json report = nlohmann::json::parse(reportToJson(result.report));
     report["warnings"] = warningsJson(warnings);
+    if (found) report["automatic_landmarks"] = found->report;
     const std::string reportText = report.dump(2) + "\n";
     writeFileAtomically(
         out / "report.json", [&](std::ostream& os) { os << reportText; }, false);
@@ -166,7 +186,8 @@ void addConformCommand(CLI::App& app) {
     sub->add_option("--target", args->target, "Target mesh or point cloud (.obj/.ply)")->required();
     sub->add_option("--target-region", args->targetRegion,
                     "Target vertex ranges to fit to (e.g. 0-13379, MakeHuman's skin); the rest is ignored");
-    sub->add_option("--target-landmarks", args->targetLandmarks, "Target landmarks JSON (same names)")->required();
+    sub->add_option("--target-landmarks", args->targetLandmarks,
+                    "Target landmarks JSON (same names); default: found automatically (as `facsmap landmarks`)");
     sub->add_option("--out", args->out, "Output directory")->required();
     sub->add_option("--threads", args->threads,
                     "Threads of every stage (default 0: the cores); results do not "

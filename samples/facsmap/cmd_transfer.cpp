@@ -1,6 +1,8 @@
 // facsmap transfer --source-neutral N --source-shapes DIR_OR_FILES... --source-landmarks NL
 //                  [--template T --template-landmarks TL] [--template-region RANGES] [--source-region RANGES]
-//                  --target X [--target-region RANGES] --target-landmarks XL --out DIR
+//                  --target X [--target-region RANGES] [--target-landmarks XL] --out DIR
+// Without --target-landmarks the template finds the target's landmarks itself (as `facsmap landmarks`; report.json
+// has them under "automatic_landmarks" with their confidences).
 // Writes DIR/rig.facsrig, DIR/conformed.obj (the template conformed to the target, template vertex order),
 // DIR/report.json (per-stage seconds, fit errors) and DIR/shapes/<shape>.obj|ply: every source shape on the
 // TARGET's own vertices, same count and order as the target file, its own faces (.ply for a point cloud).
@@ -8,6 +10,7 @@
 
 #include "commands.hpp"
 #include "transfer_command.hpp"
+#include "auto_landmarks.hpp"
 #include "output_directory.hpp"
 #include "fit_messages.hpp"
 #include "source_loading.hpp"
@@ -27,6 +30,7 @@
 #include <cmath>
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 namespace facsmap::cli {
 namespace {
@@ -86,8 +90,14 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
     const SourceFace& source = transferSource.face;
     const TemplateFace* templ = transferSource.templ.get();
     const Mesh target = readMesh(args.target);
-    const Landmarks targetLandmarks = readLandmarks(args.targetLandmarks);
-    checkLandmarks(targetLandmarks, target, args.targetLandmarks);
+    // Without --target-landmarks the template finds them (registration/landmark_search.hpp); report.json says so.
+    const bool automatic = args.targetLandmarks.empty();
+    const std::string landmarkName = automatic ? "automatic landmarks" : args.targetLandmarks;
+    Landmarks targetLandmarks;
+    if (!automatic) {
+        targetLandmarks = readLandmarks(args.targetLandmarks);
+        checkLandmarks(targetLandmarks, target, args.targetLandmarks);
+    }
     const double readSeconds = transferSource.readSeconds + reading.seconds();
 
     TransferPipelineOptions options;
@@ -113,15 +123,25 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
         options.targetRegion = namingInvalidInput(args.target + ": --target-region", [&] {
             return parseVertexRanges(args.targetRegion, target.vertexCount());
         });
-        (void)landmarksInCut(targetLandmarks, cutToVertices(target, options.targetRegion).fromOriginal,
-                             args.targetLandmarks); // fail before the fit, naming the file
+        if (!automatic) {
+            (void)landmarksInCut(targetLandmarks, cutToVertices(target, options.targetRegion).fromOriginal,
+                                 args.targetLandmarks); // fail before the fit, naming the file
+        }
     }
-    options.targetName = args.target + " with " + args.targetLandmarks;
+    std::optional<AutoLandmarks> found;
+    if (automatic) {
+        TerminalProgress searching;
+        found = findTargetLandmarks(templ ? templ->mesh : source.neutral, templ ? templ->landmarks : source.landmarks,
+                                    options.templateRegion, target, options.targetRegion, args.target, args.threads,
+                                    &searching);
+        targetLandmarks = found->landmarks;
+    }
+    options.targetName = args.target + " with " + landmarkName;
     options.sourceName = args.sourceNeutral + " with " + args.sourceLandmarks;
     TerminalProgress progress;
     const TransferPipelineResult result =
         runTransferPipeline(source, templ, target, targetLandmarks, options, &progress, cache);
-    noteUnmatchedLandmarks(result.targetConform.report, args.targetLandmarks);
+    noteUnmatchedLandmarks(result.targetConform.report, landmarkName);
     if (result.sourceConform) {
         noteUnmatchedLandmarks(result.sourceConform->report, args.sourceLandmarks);
     }
@@ -170,6 +190,7 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
     report["warnings"] = warningsJson(warnings);
     report["seconds"] = timingsJson(result.seconds, readSeconds, writeSeconds);
     report["conform_target"] = nlohmann::json::parse(reportToJson(result.targetConform.report));
+    if (found) report["automatic_landmarks"] = found->report;
     if (result.sourceConform) {
         report["conform_source"] = nlohmann::json::parse(reportToJson(result.sourceConform->report));
     }
@@ -200,7 +221,8 @@ void addTransferCommand(CLI::App& app) {
     sub->add_option("--target-region", args->targetRegion,
                     "Target vertex ranges the template is fitted to (e.g. 0-13379, MakeHuman's skin); the rest stays "
                     "still");
-    sub->add_option("--target-landmarks", args->targetLandmarks, "Landmarks JSON of the target")->required();
+    sub->add_option("--target-landmarks", args->targetLandmarks,
+                    "Landmarks JSON of the target; default: found automatically (as `facsmap landmarks`)");
     sub->add_option("--out", args->out, "Output directory")->required();
     sub->add_option("--threads", args->threads,
                     "Threads of every stage (default 0: the cores); results do not "

@@ -15,6 +15,7 @@
 #include "facsmap/io/mesh_io.hpp"
 #include "facsmap/binding/surface_binding.hpp"
 #include "facsmap/pipeline/transfer_pipeline.hpp"
+#include "facsmap/registration/landmark_search.hpp"
 #include "facsmap/core/vertex_region.hpp"
 
 #include "test_data.hpp"
@@ -350,6 +351,31 @@ TEST(TransferQualityIct, HardMeshTarget) {
     const Measured m = runIct(d, meshTarget(d, skin, hardPose(), true, 31), "hard-mesh");
     EXPECT_LE(m.ours.median, 0.105); // goal: half the plain pipeline's 0.21
     EXPECT_LE(m.ours.worst, 0.29);   // half of 0.58
+}
+
+// Issue 18: the whole pipeline with the target's landmarks found automatically (landmark_search.hpp, the template's
+// face 0-9408 searched, no labels) against the same target with its true landmarks: the median rel_err within 10 %
+// of the hand-labelled run's on the rotated mm mesh, the hard shuffled mesh and a cloud.
+TEST(TransferQualityIct, AutomaticTargetLandmarksMatchHandLabelled) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const Mesh peer = skinMesh(d, peerIdentity(d));
+    const Mesh hard = skinMesh(d, identity(d, 2026, 10, 0.9));
+    const std::pair<const char*, Target> targets[] = {
+        {"rotated-mm-1m", meshTarget(d, peer, rotatedMillimetres(), false, 0)},
+        {"hard-mesh", meshTarget(d, hard, hardPose(), true, 31)},
+        {"cloud-200k", cloudTarget(d, peer, Similarity{}, 200000, 99)}};
+    LandmarkSearchOptions search;
+    search.region = parseVertexRanges("0-9408", d.source.neutral.vertexCount());
+    for (const auto& [name, t] : targets) {
+        const Measured hand = runIct(d, t, name);
+        Target automatic = t;
+        automatic.landmarks = findLandmarks(d.source.neutral, d.source.landmarks, t.mesh, search).asLandmarks("");
+        const Measured found = runIct(d, automatic, (std::string(name) + " automatic landmarks").c_str());
+        std::printf("[automatic landmarks %s] median %.4f against %.4f hand-labelled (%.2fx)\n", name,
+                    found.ours.median, hand.ours.median, found.ours.median / hand.ours.median);
+        EXPECT_LE(found.ours.median, 1.1 * hand.ours.median) << name;
+    }
 }
 
 TEST(TransferQualityIct, HardPointCloudTarget) {
