@@ -11,6 +11,7 @@ add_executable(facsmap
   facsmap/cmd_landmarks.cpp
   facsmap/auto_landmarks.cpp
   facsmap/bench_conform.cpp
+  facsmap/bench_landmarks.cpp
   facsmap/bench_io.cpp
   facsmap/bench_transfer.cpp
   facsmap/bench_blend.cpp

@@ -8,6 +8,7 @@ namespace facsmap::cli {
 void benchIo(BenchEnv& env);
 void benchTransfer(BenchEnv& env);
 void benchConform(BenchEnv& env);
+void benchLandmarks(BenchEnv& env);
 void benchBlend(BenchEnv& env);
 void benchPlayback(BenchEnv& env);
 void benchCrowd(BenchEnv& env);

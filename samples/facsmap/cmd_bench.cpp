@@ -17,9 +17,11 @@ using BenchFn = void (*)(BenchEnv&);
 // The order here is the order `facsmap bench` (no name) runs them in.
 const std::vector<std::pair<std::string, BenchFn>>& benches() {
     static const std::vector<std::pair<std::string, BenchFn>> table = {
-        {"io", benchIo},         {"transfer", benchTransfer}, {"conform", benchConform},
-        {"blend", benchBlend},   {"playback", benchPlayback}, {"crowd", benchCrowd},
-        {"render", benchRender}, {"stimuli", benchStimuli},
+        {"io", benchIo},           {"transfer", benchTransfer},
+        {"conform", benchConform}, {"landmarks", benchLandmarks},
+        {"blend", benchBlend},     {"playback", benchPlayback},
+        {"crowd", benchCrowd},     {"render", benchRender},
+        {"stimuli", benchStimuli},
     };
     return table;
 }
