@@ -32,6 +32,8 @@ constexpr double kSecondFaceCoverage = 0.05;
 constexpr double kRefineLandmarkWeight = 1.0;
 constexpr double kRefineLandmarkFloor = 0.05;
 constexpr double kRefineLandmarkShare = 0.02;
+// A point cloud larger than this is refined through a stride subsample of this size.
+constexpr std::size_t kRefinePoints = 200000;
 
 std::string percent(double share) {
     std::ostringstream s;
@@ -210,8 +212,19 @@ LandmarkSearchResult findLandmarks(const Mesh& templateMesh, const Landmarks& te
         conform.nonrigid.landmarkWeight = kRefineLandmarkWeight;
         conform.nonrigid.landmarkFloor = kRefineLandmarkFloor;
         conform.rigid.landmarkShare = kRefineLandmarkShare;
+        // A big cloud is fitted through a subsample of it (a point every millimetre or so on a head is as much as
+        // the template's own vertices can follow; the normals of a million points alone took 1.6 s).
+        Mesh fewer;
+        const auto n = static_cast<std::size_t>(target.positions.rows());
+        if (target.isPointCloud() && n > kRefinePoints) {
+            const std::size_t stride = (n + kRefinePoints - 1) / kRefinePoints;
+            fewer.positions.resize(static_cast<Eigen::Index>((n + stride - 1) / stride), 3);
+            for (Eigen::Index k = 0; k < fewer.positions.rows(); ++k)
+                fewer.positions.row(k) = target.positions.row(k * static_cast<Eigen::Index>(stride));
+        }
+        const Mesh& fittedTo = fewer.positions.rows() > 0 ? fewer : target;
         const ConformResult fitted =
-            conformTemplate(templateMesh, templateLandmarks, target, guessed, conform, progress);
+            conformTemplate(templateMesh, templateLandmarks, fittedTo, guessed, conform, progress);
         for (std::size_t k = 0; k < marks.size(); ++k) {
             found.row(static_cast<Eigen::Index>(k)) = fitted.positions.row(marks[k].second);
             fit[k] = fitted.distance[marks[k].second];

@@ -18,6 +18,12 @@ namespace {
 // Samples scored per hypothesis, per ICP step, and for the final score (prefixes of the farthest-point order).
 constexpr std::size_t kCoarseSamples = 48;
 constexpr std::size_t kIcpSamples = 200;
+constexpr std::size_t kCoarsePoints = 25000;
+// A coarse score stops after this many samples when their mean mismatch is above kEarlyMismatch (a pose whose first
+// samples, spread over the whole face, mostly miss the target): the pose search's time went 1.10 -> 0.4 s on Lee
+// Perry-Smith, the same finalists.
+constexpr std::size_t kEarlySamples = 16;
+constexpr double kEarlyMismatch = 0.75;
 // Tolerances as fractions of the face's diagonal at the hypothesis' scale: a coarse hypothesis only has to land
 // near the surface; a refined pose has to lie on it (the ICT face's diagonal is about 30 cm: 1.2 and 0.6 cm).
 constexpr double kCoarseTolerance = 0.08; // forgives the scale steps below (a third off: 1.5 cm at the eyes)
@@ -63,17 +69,19 @@ ScoredPose score(const SearchTemplate& face, const SearchTarget& target, const S
     const double t2 = tolerance * tolerance;
     double sum = 0.0;
     std::size_t covered = 0, features = 0, featuresCovered = 0;
+    std::size_t scored = count;
     for (std::size_t i = 0; i < count; ++i) {
+        if (i == kEarlySamples && sum > kEarlyMismatch * t2 * static_cast<double>(i)) {
+            scored = i; // most of the first samples are off the target: a wrong pose, no need to look further
+            break;
+        }
         const auto r = static_cast<Eigen::Index>(i);
         const Eigen::Vector3d q = pose.apply(Eigen::Vector3d(face.samples.row(r).transpose()));
-        const auto [j, d2] = target.tree().nearest(q);
+        const auto [j, d2] = target.coarseTree().nearest(q);
         const Eigen::Vector3d n = pose.rotation * face.normals.row(r).transpose();
-        const bool agree = std::abs(n.dot(target.normals().row(j).transpose())) >= kMinNormalCos;
+        const bool agree = std::abs(n.dot(target.coarseNormals().row(j).transpose())) >= kMinNormalCos;
         sum += agree ? std::min(d2, t2) : t2;
-        // Coverage by the distance to the surface there (its tangent plane near a sample): a sparsely sampled
-        // big target covers a face as well as a dense one; the ranking above stays with the points, which tell
-        // poses apart more sharply.
-        const bool on = agree && (q - target.foot(q, j)).squaredNorm() < t2;
+        const bool on = agree && d2 < t2;
         covered += on ? 1 : 0;
         if (face.feature[i]) {
             ++features;
@@ -83,8 +91,8 @@ ScoredPose score(const SearchTemplate& face, const SearchTarget& target, const S
     ScoredPose s;
     s.featureCoverage = features == 0 ? 0.0 : static_cast<double>(featuresCovered) / static_cast<double>(features);
     s.pose = pose;
-    s.mismatch = sum / (t2 * static_cast<double>(count));
-    s.coverage = static_cast<double>(covered) / static_cast<double>(count);
+    s.mismatch = sum / (t2 * static_cast<double>(scored));
+    s.coverage = static_cast<double>(covered) / static_cast<double>(scored);
     return s;
 }
 
@@ -362,6 +370,15 @@ SearchTarget::SearchTarget(const Mesh& target, std::size_t maxPoints, unsigned t
     if (outward < 0.0) normals_ = -normals_;
     tree_ = std::make_unique<KdTree3>(points_);
     diagonal_ = boundsOf(points_).diagonal();
+    const auto n = static_cast<std::size_t>(points_.rows());
+    const std::size_t coarseStride = std::max<std::size_t>(1, (n + kCoarsePoints - 1) / kCoarsePoints);
+    coarsePoints_.resize(static_cast<Eigen::Index>((n + coarseStride - 1) / coarseStride), 3);
+    coarseNormals_.resize(coarsePoints_.rows(), 3);
+    for (Eigen::Index k = 0; k < coarsePoints_.rows(); ++k) {
+        coarsePoints_.row(k) = points_.row(k * static_cast<Eigen::Index>(coarseStride));
+        coarseNormals_.row(k) = normals_.row(k * static_cast<Eigen::Index>(coarseStride));
+    }
+    coarseTree_ = std::make_unique<KdTree3>(coarsePoints_);
     // The mean spacing of the samples (their surface area shared out, from the mean nearest-neighbour distance of
     // a stride of them), three of which a query may lie off its nearest sample along the surface.
     double sum = 0.0;

@@ -44,6 +44,10 @@ class SearchTarget {
     const Positions& points() const noexcept { return points_; }
     const Positions& normals() const noexcept { return normals_; }
     const KdTree3& tree() const noexcept { return *tree_; }
+    // A quarter-size subset (at most kCoarsePoints) with its own tree, for the many coarse scores: their tolerance
+    // is a few times its spacing.
+    const Positions& coarseNormals() const noexcept { return coarseNormals_; }
+    const KdTree3& coarseTree() const noexcept { return *coarseTree_; }
     // The foot of q on the surface at point j: on its tangent plane within three sample spacings (a sparse sampling
     // of a big target, a body, leaves a face's points a centimetre apart), else the point itself.
     Eigen::Vector3d foot(const Eigen::Vector3d& q, std::uint32_t j) const;
@@ -57,6 +61,9 @@ class SearchTarget {
     Positions points_;
     Positions normals_;
     std::unique_ptr<KdTree3> tree_;
+    Positions coarsePoints_;
+    Positions coarseNormals_;
+    std::unique_ptr<KdTree3> coarseTree_;
     std::unique_ptr<TriangleMeshQuery> exact_; // meshes
     double diagonal_ = 0.0;
     double spacing2_ = 0.0;
