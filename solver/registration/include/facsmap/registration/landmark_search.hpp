@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Automatic landmarks (docs/METHOD.md section 1.4): the named landmarks of a template found on a target mesh or point
+/// Automatic landmarks (docs/METHOD.md, section 1, "Automatic landmarks"): the named landmarks of a template found on a target mesh or point
 /// cloud in any pose and unit, with no landmarks given for the target. A global pose search places the template's face
 /// on the target (nose-tip candidates from the target's own surface, many orientations and scales each, scored by how
 /// much of the template lands on the target and with agreeing normals, the best refined by a similarity ICP); then
