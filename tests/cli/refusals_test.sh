@@ -52,6 +52,10 @@ printf '\x55' | dd of="$b/checksum.facsrig" bs=1 seek=200 conv=notrunc status=no
 cp "$RIG" "$b/version.facsrig"
 printf '\x01' | dd of="$b/version.facsrig" bs=1 seek=8 conv=notrunc status=none
 touch "$b/a_file"
+# A flat 21 x 21 grid: a mesh with no face on it.
+awk 'BEGIN { for (y = 0; y <= 20; ++y) for (x = 0; x <= 20; ++x) print "v", x, y, 0;
+             for (y = 0; y < 20; ++y) for (x = 0; x < 20; ++x) { a = y * 21 + x + 1; print "f", a, a + 1, a + 22, a + 21 } }' \
+  >"$b/grid.obj"
 SRC="--source-neutral $ICT --source-shapes $data/ict-facekit/expressions/jawOpen.obj --source-landmarks $LM --template-region 0-11247"
 CONFORM="conform --template $ICT --template-landmarks $LM --template-region 0-11247 --target $b/t.obj"
 

@@ -169,8 +169,8 @@ LandmarkSearchResult findLandmarks(const Mesh& templateMesh, const Landmarks& te
             result.runnerUpApart = apart;
         }
     }
-    reportDone(progress);
     result.secondsSearch = watch.seconds();
+    // Refused before the stage is reported done: a refusal is the command's only line on stderr.
     if (best.coverage < options.minCoverage) {
         throw InvalidInput("landmark search: no face-like region: the best pose puts only " + percent(best.coverage) +
                            " of the template on the target (needs " + percent(options.minCoverage) + ")");
@@ -190,6 +190,8 @@ LandmarkSearchResult findLandmarks(const Mesh& templateMesh, const Landmarks& te
           << " and " << result.runnerUpMismatch << ")";
         throw InvalidInput(s.str());
     }
+
+    reportDone(progress);
 
     // Landmarks at the pose (on the nearest target point), then (refine) where the conformed template puts them.
     const detail::KdTree3 tree(target.positions);
