@@ -70,7 +70,7 @@ facsmap_module(batch
   PRIVATE facsmap::animation $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 facsmap_module(fixtures NOT_INSTALLED
   SOURCES fixtures/src/synthetic_face.cpp fixtures/src/sampled_rig.cpp fixtures/src/data_dir.cpp
-          fixtures/src/ict_bench_case.cpp
+          fixtures/src/ict_bench_case.cpp fixtures/src/surface_samples.cpp
   PUBLIC facsmap::rig
   PRIVATE facsmap::io facsmap::transfer)
 

@@ -3,9 +3,9 @@
 // end seconds, seconds per stage (prepare, rigid, each nonrigid alpha, report) and per nonrigid iteration, and
 // the size of the nonrigid factor (nonzeros, flops of one factorisation).
 
-#include "bench_dense_target.hpp"
 #include "bench_registry.hpp"
 
+#include "facsmap/fixtures/surface_samples.hpp"
 #include "facsmap/registration/conform.hpp"
 #include "facsmap/io/landmarks_json.hpp"
 #include "facsmap/io/mesh_io.hpp"

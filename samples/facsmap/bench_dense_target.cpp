@@ -75,33 +75,6 @@ Rig denseBenchRig(const BenchTemplate& templ, std::size_t points) {
     return makeSampledRig(templ.mesh, templ.shapeNames, templ.deltas, onePerShapeAus(templ), sampling);
 }
 
-Mesh sampleSurface(const Mesh& mesh, std::size_t count, std::uint64_t seed) {
-    const auto tris = mesh.triangles();
-    std::vector<double> cumulative;
-    double total = 0.0;
-    for (const Triangle& t : tris) {
-        const Eigen::Vector3d a = mesh.positions.row(t[0]);
-        total +=
-            0.5 *
-            (Eigen::Vector3d(mesh.positions.row(t[1])) - a).cross(Eigen::Vector3d(mesh.positions.row(t[2])) - a).norm();
-        cumulative.push_back(total);
-    }
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    Mesh cloud;
-    cloud.positions.resize(static_cast<Eigen::Index>(count), 3);
-    for (Eigen::Index k = 0; k < cloud.positions.rows(); ++k) {
-        const auto f = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), u(rng) * total) -
-                                                cumulative.begin());
-        const Triangle& t = tris[std::min(f, tris.size() - 1)];
-        const double r1 = std::sqrt(u(rng));
-        const double r2 = u(rng);
-        cloud.positions.row(k) = (1 - r1) * mesh.positions.row(t[0]) + r1 * (1 - r2) * mesh.positions.row(t[1]) +
-                                 r1 * r2 * mesh.positions.row(t[2]);
-    }
-    return cloud;
-}
-
 Rig meshBenchRig(const BenchTemplate& templ, std::size_t vertices) {
     // About triangles * d^2 / 2 vertices, so d rounds up; one more division while still short (shared edges).
     const auto triangles = static_cast<double>(templ.mesh.triangles().size());

@@ -33,9 +33,6 @@ std::vector<PackedCurve> allActiveBenchCurves(std::size_t aus);
 /// A point-cloud rig of `points` samples bound to the template (facsmap/fixtures/sampled_rig.hpp, seed 11).
 Rig denseBenchRig(const BenchTemplate& templ, std::size_t points);
 
-/// `count` area-weighted random samples of the mesh's surface (seeded), no normals, no faces: a scanner's cloud.
-Mesh sampleSurface(const Mesh& mesh, std::size_t count, std::uint64_t seed);
-
 /// A mesh rig: the template's triangles subdivided (makeSubdividedRig) with the fewest divisions that give at least
 /// `vertices` vertices.
 Rig meshBenchRig(const BenchTemplate& templ, std::size_t vertices);

@@ -12,6 +12,7 @@
 #include "facsmap/fixtures/sampled_rig.hpp"
 #include "facsmap/io/landmarks_json.hpp"
 #include "facsmap/io/mesh_io.hpp"
+#include "facsmap/fixtures/surface_samples.hpp"
 #include "facsmap/registration/landmark_search.hpp"
 
 #include <Eigen/Geometry>

@@ -8,6 +8,7 @@
 #include "facsmap/io/mesh_io.hpp"
 #include "facsmap/core/error.hpp"
 #include "facsmap/core/vertex_region.hpp"
+#include "facsmap/fixtures/surface_samples.hpp"
 
 #include "procedural_meshes.hpp"
 #include "test_data.hpp"
@@ -70,33 +71,6 @@ Mesh moved(const Mesh& m, const Eigen::Matrix3d& rotation, double scale, const E
     out.normals = Positions();
     out.positions = ((scale * (m.positions * rotation.transpose())).rowwise() + shift.transpose()).eval();
     return out;
-}
-
-// `count` area-weighted samples of the mesh's surface, seeded, no normals.
-Mesh cloudOf(const Mesh& mesh, Eigen::Index count, std::uint64_t seed) {
-    const auto tris = mesh.triangles();
-    std::vector<double> cumulative;
-    double total = 0.0;
-    for (const Triangle& t : tris) {
-        const Eigen::Vector3d a = mesh.positions.row(t[0]);
-        total +=
-            0.5 *
-            (Eigen::Vector3d(mesh.positions.row(t[1])) - a).cross(Eigen::Vector3d(mesh.positions.row(t[2])) - a).norm();
-        cumulative.push_back(total);
-    }
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    Mesh cloud;
-    cloud.positions.resize(count, 3);
-    for (Eigen::Index k = 0; k < count; ++k) {
-        const auto f = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), u(rng) * total) -
-                                                cumulative.begin());
-        const Triangle& t = tris[std::min(f, tris.size() - 1)];
-        const double r1 = std::sqrt(u(rng)), r2 = u(rng);
-        cloud.positions.row(k) = (1 - r1) * mesh.positions.row(t[0]) + r1 * (1 - r2) * mesh.positions.row(t[1]) +
-                                 r1 * r2 * mesh.positions.row(t[2]);
-    }
-    return cloud;
 }
 
 // Errors of the found landmarks against the truth (same names), scaled to a 12 cm eye-to-chin face.
@@ -164,7 +138,7 @@ TEST(LandmarkSearch, IctIdentitiesInRandomPosesAndUnits) {
         for (const auto& [name, l] : t.landmarks.byName) truth[name] = target.positions.row(*l.vertex).transpose();
         const bool cloud = seed == 4;
         const LandmarkSearchResult r =
-            findLandmarks(t.mesh, t.landmarks, cloud ? cloudOf(target, 200000, seed) : target, faceOptions(t));
+            findLandmarks(t.mesh, t.landmarks, cloud ? sampleSurface(target, 200000, seed) : target, faceOptions(t));
         const Errors e = errorsOf(r, truth);
         report(("ict seed " + std::to_string(seed) + (cloud ? " cloud" : "")).c_str(), r, e);
         EXPECT_LE(e.median, 0.3) << seed;
@@ -212,8 +186,8 @@ TEST(LandmarkSearch, SharedFacesInAnyPose) {
             const Eigen::Matrix3d rotation = seed == 0 ? Eigen::Matrix3d::Identity() : randomRotation(seed);
             const Mesh target = moved(mesh, rotation, 1.0, Eigen::Vector3d::Zero());
             const bool cloud = seed == 11 && std::string(f.name) == "lee-perry-smith";
-            const LandmarkSearchResult r =
-                findLandmarks(t.mesh, t.landmarks, cloud ? cloudOf(target, 200000, seed) : target, faceOptions(t));
+            const LandmarkSearchResult r = findLandmarks(
+                t.mesh, t.landmarks, cloud ? sampleSurface(target, 200000, seed) : target, faceOptions(t));
             const Errors e = errorsOf(r, truthOf(labels, target));
             report((std::string(f.name) + " pose " + std::to_string(seed) + (cloud ? " cloud" : "")).c_str(), r, e);
             EXPECT_LE(e.median, f.median) << f.name << " " << seed;

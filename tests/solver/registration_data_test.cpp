@@ -7,6 +7,7 @@
 #include "facsmap/io/mesh_io.hpp"
 #include "facsmap/geometry/surface_query.hpp"
 #include "facsmap/core/vertex_region.hpp"
+#include "facsmap/fixtures/surface_samples.hpp"
 
 #include "test_data.hpp"
 
@@ -168,29 +169,7 @@ TEST(ConformIct, PointCloudTarget) {
     const IctData& d = ictData(data);
     const Mesh skin = skinOf(d.identity);
     // 200k area-weighted samples of the skin, seeded, no normals, no order.
-    const auto tris = skin.triangles();
-    std::vector<double> cumulative;
-    double total = 0.0;
-    for (const Triangle& t : tris) {
-        const Eigen::Vector3d a = skin.positions.row(t[0]);
-        total +=
-            0.5 *
-            (Eigen::Vector3d(skin.positions.row(t[1])) - a).cross(Eigen::Vector3d(skin.positions.row(t[2])) - a).norm();
-        cumulative.push_back(total);
-    }
-    std::mt19937_64 rng(99);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    Mesh cloud;
-    cloud.positions.resize(200000, 3);
-    for (Eigen::Index k = 0; k < cloud.positions.rows(); ++k) {
-        const auto f = static_cast<std::size_t>(std::lower_bound(cumulative.begin(), cumulative.end(), u(rng) * total) -
-                                                cumulative.begin());
-        const Triangle& t = tris[std::min(f, tris.size() - 1)];
-        double r1 = std::sqrt(u(rng));
-        double r2 = u(rng);
-        cloud.positions.row(k) = (1 - r1) * skin.positions.row(t[0]) + r1 * (1 - r2) * skin.positions.row(t[1]) +
-                                 r1 * r2 * skin.positions.row(t[2]);
-    }
+    const Mesh cloud = sampleSurface(skin, 200000, 99);
     // Cloud landmarks are points (a cloud has no vertex of the template's numbering).
     Landmarks lm;
     lm.units = "cm";

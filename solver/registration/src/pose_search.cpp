@@ -62,24 +62,27 @@ Similarity poseOf(const SearchTemplate& face, const Hypothesis& h) {
     return s;
 }
 
-// Truncated squared distances of the first `count` samples at `pose`, with tolerance `tolerance` (target units).
-ScoredPose score(const SearchTemplate& face, const SearchTarget& target, const Similarity& pose, std::size_t count,
-                 double tolerance) {
+// Truncated squared distances of the first `count` samples at `pose`, with tolerance `tolerance` (target units);
+// `match(q, normal)` gives the squared distance from q to the target there and the target's normal. With `early`,
+// stops after kEarlySamples that mostly miss.
+template <class Match> ScoredPose scoreWith(const SearchTemplate& face, const Similarity& pose, std::size_t count,
+                                            double tolerance, bool early, const Match& match) {
     count = std::min<std::size_t>(count, static_cast<std::size_t>(face.samples.rows()));
     const double t2 = tolerance * tolerance;
     double sum = 0.0;
     std::size_t covered = 0, features = 0, featuresCovered = 0;
     std::size_t scored = count;
     for (std::size_t i = 0; i < count; ++i) {
-        if (i == kEarlySamples && sum > kEarlyMismatch * t2 * static_cast<double>(i)) {
+        if (early && i == kEarlySamples && sum > kEarlyMismatch * t2 * static_cast<double>(i)) {
             scored = i; // most of the first samples are off the target: a wrong pose, no need to look further
             break;
         }
         const auto r = static_cast<Eigen::Index>(i);
         const Eigen::Vector3d q = pose.apply(Eigen::Vector3d(face.samples.row(r).transpose()));
-        const auto [j, d2] = target.coarseTree().nearest(q);
+        Eigen::Vector3d normal;
+        const double d2 = match(q, normal);
         const Eigen::Vector3d n = pose.rotation * face.normals.row(r).transpose();
-        const bool agree = std::abs(n.dot(target.coarseNormals().row(j).transpose())) >= kMinNormalCos;
+        const bool agree = std::abs(n.dot(normal)) >= kMinNormalCos;
         sum += agree ? std::min(d2, t2) : t2;
         const bool on = agree && d2 < t2;
         covered += on ? 1 : 0;
@@ -89,41 +92,31 @@ ScoredPose score(const SearchTemplate& face, const SearchTarget& target, const S
         }
     }
     ScoredPose s;
-    s.featureCoverage = features == 0 ? 0.0 : static_cast<double>(featuresCovered) / static_cast<double>(features);
     s.pose = pose;
     s.mismatch = sum / (t2 * static_cast<double>(scored));
     s.coverage = static_cast<double>(covered) / static_cast<double>(scored);
+    s.featureCoverage = features == 0 ? 0.0 : static_cast<double>(featuresCovered) / static_cast<double>(features);
     return s;
 }
 
-// The refined pose's score: as score() but against the target's surface itself (SearchTarget::closest).
+// A hypothesis' score: against the nearest points of the target's coarse subset, stopping early on a wrong pose.
+ScoredPose score(const SearchTemplate& face, const SearchTarget& target, const Similarity& pose, std::size_t count,
+                 double tolerance) {
+    return scoreWith(face, pose, count, tolerance, true, [&](const Eigen::Vector3d& q, Eigen::Vector3d& normal) {
+        const auto [j, d2] = target.coarseTree().nearest(q);
+        normal = target.coarseNormals().row(j).transpose();
+        return d2;
+    });
+}
+
+// The refined pose's score: against the target's surface itself (SearchTarget::closest), every sample.
 ScoredPose fineScore(const SearchTemplate& face, const SearchTarget& target, const Similarity& pose, double tolerance) {
-    const auto count = static_cast<std::size_t>(face.samples.rows());
-    const double t2 = tolerance * tolerance;
-    double sum = 0.0;
-    std::size_t covered = 0, features = 0, featuresCovered = 0;
-    for (std::size_t i = 0; i < count; ++i) {
-        const auto r = static_cast<Eigen::Index>(i);
-        const Eigen::Vector3d q = pose.apply(Eigen::Vector3d(face.samples.row(r).transpose()));
-        Eigen::Vector3d point, normal;
-        target.closest(q, point, normal);
-        const Eigen::Vector3d n = pose.rotation * face.normals.row(r).transpose();
-        const bool agree = std::abs(n.dot(normal)) >= kMinNormalCos;
-        const double d2 = (q - point).squaredNorm();
-        sum += agree ? std::min(d2, t2) : t2;
-        const bool on = agree && d2 < t2;
-        covered += on ? 1 : 0;
-        if (face.feature[i]) {
-            ++features;
-            featuresCovered += on ? 1 : 0;
-        }
-    }
-    ScoredPose s;
-    s.pose = pose;
-    s.mismatch = sum / (t2 * static_cast<double>(count));
-    s.coverage = static_cast<double>(covered) / static_cast<double>(count);
-    s.featureCoverage = features == 0 ? 0.0 : static_cast<double>(featuresCovered) / static_cast<double>(features);
-    return s;
+    return scoreWith(face, pose, static_cast<std::size_t>(face.samples.rows()), tolerance, false,
+                     [&](const Eigen::Vector3d& q, Eigen::Vector3d& normal) {
+                         Eigen::Vector3d point;
+                         target.closest(q, point, normal);
+                         return (q - point).squaredNorm();
+                     });
 }
 
 // Trimmed similarity ICP from `pose`: nearest target points of the first kIcpSamples samples, pairs farther than
