@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <map>
 #include <random>
@@ -259,6 +260,82 @@ TEST(LandmarkSearch, SameResultForAnyThreadCount) {
     for (std::size_t k = 0; k < one.landmarks.size(); ++k) {
         EXPECT_EQ(one.landmarks[k].position, two.landmarks[k].position) << one.landmarks[k].name;
         EXPECT_EQ(one.landmarks[k].vertex, two.landmarks[k].vertex) << one.landmarks[k].name;
+    }
+}
+
+} // namespace
+} // namespace facsmap
+
+namespace facsmap {
+namespace {
+
+// The sweep, a measurement run by hand (--gtest_also_run_disabled_tests; about 5 minutes on two cores;
+// FACSMAP_SWEEP_FACES picks faces): each
+// shared face in 20 random rotations, odd seeds as 200k-point clouds, the units alternating between mm and m. Prints
+// a line per run and a table per face (the closing notes carry it); asserts nothing beyond what the tests above do.
+TEST(LandmarkSearch, DISABLED_SweepTwentyRotations) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Template& t = ictTemplate(data);
+    struct Face {
+        std::string name;
+        Mesh mesh;
+        std::map<std::string, Eigen::Vector3d> truth; // in the mesh's own frame
+    };
+    std::vector<Face> faces;
+    {
+        Face f{"ict-identity-5", ictIdentity(t, 5), {}};
+        for (const auto& [name, l] : t.landmarks.byName) f.truth[name] = f.mesh.positions.row(*l.vertex).transpose();
+        faces.push_back(std::move(f));
+    }
+    const std::tuple<const char*, std::filesystem::path, const char*, const char*> shared[] = {
+        {"lee-perry-smith", data / "lee-perry-smith-head" / "head.OBJ", "lee_perry_smith_head.json", ""},
+        {"makehuman", data / "makehuman-cc0" / "base.obj", "makehuman_base.json", "0-13379"},
+        {"mediapipe", data / "mediapipe-face-geometry" / "derived" / "portrait_face_geometry.obj",
+         "mediapipe_portrait.json", ""}};
+    for (const auto& [name, path, labels, region] : shared) {
+        Mesh mesh = readMesh(path);
+        if (*region) mesh = cutToVertices(mesh, parseVertexRanges(region, mesh.vertexCount())).mesh;
+        Face f{name, mesh, truthOf(readLandmarks(repoLandmarks(labels)), mesh)};
+        faces.push_back(std::move(f));
+    }
+    // FACSMAP_SWEEP_FACES=name,name: only those faces.
+    const char* only = std::getenv("FACSMAP_SWEEP_FACES");
+    for (const Face& f : faces) {
+        if (only != nullptr && std::string(only).find(f.name) == std::string::npos) continue;
+        std::vector<double> medians, worsts;
+        int refused = 0;
+        for (std::uint32_t seed = 1; seed <= 20; ++seed) {
+            const Eigen::Matrix3d rotation = randomRotation(1000 + seed);
+            const double scale = seed % 4 < 2 ? 10.0 : 0.01; // cm-sized faces to mm and to m (ICT is in cm)
+            const double unit = f.name == "lee-perry-smith" ? 100.0 : (f.name == "makehuman" ? 10.0 : 1.0); // -> cm
+            const Mesh target = moved(f.mesh, rotation, scale * unit, Eigen::Vector3d(1.0, 2.0, 3.0));
+            std::map<std::string, Eigen::Vector3d> truth;
+            for (const auto& [name, p] : f.truth)
+                truth[name] = scale * unit * (rotation * p) + Eigen::Vector3d(1, 2, 3);
+            const bool cloud = seed % 2 == 1;
+            try {
+                const LandmarkSearchResult r = findLandmarks(
+                    t.mesh, t.landmarks, cloud ? sampleSurface(target, 200000, seed) : target, faceOptions(t));
+                const Errors e = errorsOf(r, truth);
+                medians.push_back(e.median);
+                worsts.push_back(e.worst);
+                std::printf("[sweep %s seed %u %s %s] median %.3f worst %.3f (%s) %.1f s\n", f.name.c_str(), seed,
+                            cloud ? "cloud" : "mesh", scale > 1 ? "mm" : "m", e.median, e.worst, e.worstName.c_str(),
+                            r.secondsSearch + r.secondsRefine);
+            } catch (const Error& e) {
+                ++refused;
+                std::printf("[sweep %s seed %u %s] refused: %s\n", f.name.c_str(), seed, cloud ? "cloud" : "mesh",
+                            e.what());
+            }
+        }
+        std::sort(medians.begin(), medians.end());
+        std::sort(worsts.begin(), worsts.end());
+        if (medians.empty()) continue;
+        std::printf(
+            "[sweep %s] %zu runs, %d refused: median of medians %.3f, worst median %.3f, median worst %.3f, worst "
+            "%.3f cm\n",
+            f.name.c_str(), medians.size(), refused, medians[medians.size() / 2], medians.back(),
+            worsts[worsts.size() / 2], worsts.back());
     }
 }
 
