@@ -27,16 +27,17 @@ struct LandmarkSearchOptions {
     /// Template vertices taking part (original indices, sorted unique); empty = all. A face region (no back of the
     /// head) is what the search matches best: a partial face mask has nothing else.
     std::vector<std::uint32_t> region;
-    std::size_t searchPoints = 100000; ///< target points the pose search looks at (a subsample of larger targets)
+    /// Points the pose search looks at: samples of a mesh's surface, a stride subsample of a larger cloud.
+    std::size_t searchPoints = 100000;
     std::size_t anchors = 24;          ///< nose-tip candidates kept per protrusion radius
     int rolls = 12;                    ///< orientations about each candidate's forward direction
     std::size_t finalists = 64;        ///< best hypotheses refined by ICP
     /// The pose is refused as "no face-like region" when less than this share of the template's inner face lands on
     /// the target (measured: faces 0.61-0.99, a sphere, a bumpy plane and the back of a head 0.26-0.37).
     double minCoverage = 0.5;
-    /// The pose is refused as "ambiguous orientation" when a pose turned by more than 30 degrees from the best, or
-    /// half a face size away (a second face), has a mismatch within this margin of the best's (faces: 0.08-0.34
-    /// apart; two heads side by side: 0.02).
+    /// The pose is refused as "ambiguous orientation" when a pose within a face size of the best but turned by more
+    /// than 30 degrees has a mismatch within this margin of the best's (the shared faces: 0.02-0.34 apart). A pose
+    /// more than a face size away that covers the template within 5 % as much refuses it as "several faces".
     double ambiguityMargin = 0.01;
     bool refine = true; ///< conform from the found pose (false: the pose search's landmarks only)
     /// Of the refinement; its region and threads are set from this struct's, its landmark weights to light ones.
@@ -77,8 +78,8 @@ struct LandmarkSearchResult {
 /// Deterministic and the same for any thread count.
 /// @throws InvalidInput when the template has no nose_tip landmark or no triangles in the region, the target has
 ///         fewer than 100 points or a non-finite one, no pose covers minCoverage of the template ("no face-like
-///         region"), or two poses more than 30 degrees apart fit alike ("ambiguous orientation"); and what
-///         conformTemplate throws during the refinement.
+///         region"), a second face-like region fits about as well ("several faces"), or two poses more than 30
+///         degrees apart fit alike ("ambiguous orientation"); and what conformTemplate throws during the refinement.
 LandmarkSearchResult findLandmarks(const Mesh& templateMesh, const Landmarks& templateLandmarks, const Mesh& target,
                                    const LandmarkSearchOptions& options = {}, Progress* progress = nullptr);
 
