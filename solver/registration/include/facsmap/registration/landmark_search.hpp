@@ -29,9 +29,9 @@ struct LandmarkSearchOptions {
     std::vector<std::uint32_t> region;
     /// Points the pose search looks at: samples of a mesh's surface, a stride subsample of a larger cloud.
     std::size_t searchPoints = 100000;
-    std::size_t anchors = 24;          ///< nose-tip candidates kept per protrusion radius
-    int rolls = 12;                    ///< orientations about each candidate's forward direction
-    std::size_t finalists = 64;        ///< best hypotheses refined by ICP
+    std::size_t anchors = 24;   ///< nose-tip candidates kept per protrusion radius
+    int rolls = 12;             ///< orientations about each candidate's forward direction
+    std::size_t finalists = 64; ///< best hypotheses refined by ICP
     /// The pose is refused as "no face-like region" when less than this share of the template's inner face lands on
     /// the target (measured: faces 0.61-0.99, a sphere, a bumpy plane and the back of a head 0.26-0.37).
     double minCoverage = 0.5;
