@@ -12,10 +12,12 @@ set(FACSMAP_SHADERS
   player_corners.comp
   player_map_packed.comp
   player_map_float.comp
+  player_map_compact.comp
   crowd_weights.comp
   crowd_blend.comp
   crowd_map_packed.comp
   crowd_map_float.comp
+  crowd_map_compact.comp
   mesh.vert
   mesh.frag
   splat.vert

@@ -16,7 +16,7 @@ layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
 
 #ifdef FACSMAP_CROWD_MAP
 // Up to four bands' output ranges (gpu_interface.h), written one of them by workgroup z / pc.bandInstances.
-#ifdef PLAYER_OUTPUT_FLOAT
+#if defined(PLAYER_OUTPUT_FLOAT) || defined(PLAYER_OUTPUT_COMPACT)
 layout(std430, set = 0, binding = 0) writeonly buffer Output0 { uvec2 pairs0[]; };
 layout(std430, set = 0, binding = 1) writeonly buffer Output1 { uvec2 pairs1[]; };
 layout(std430, set = 0, binding = 2) writeonly buffer Output2 { uvec2 pairs2[]; };
@@ -35,9 +35,9 @@ layout(set = 0, binding = FACSMAP_CROWD_MAP_FRAME) uniform samplerBuffer frames;
 layout(set = 0, binding = FACSMAP_CROWD_MAP_TRIANGLES) uniform usamplerBuffer triangles;
 layout(push_constant) uniform Push { FACSMAP_CROWD_MAP_PUSH_MEMBERS } pc;
 #else
-#ifdef PLAYER_OUTPUT_FLOAT
+#if defined(PLAYER_OUTPUT_FLOAT) || defined(PLAYER_OUTPUT_COMPACT)
 layout(std430, set = 0, binding = FACSMAP_MAP_OUTPUT) writeonly buffer Output {
-    uvec2 outputPairs[]; // three a vertex
+    uvec2 outputPairs[]; // three a vertex (float), one (compact)
 };
 #else
 layout(std430, set = 0, binding = FACSMAP_MAP_OUTPUT) writeonly buffer Output {
@@ -67,6 +67,25 @@ uint packSnorm10(vec3 v) {
     const vec3 c = clamp(v, -1.0, 1.0) * FACSMAP_SNORM10_SCALE;
     const ivec3 q = ivec3(mix(ceil(c - 0.5), floor(c + 0.5), greaterThanEqual(c, vec3(0.0))));
     return FACSMAP_SNORM10_PACK(uint(q.x), uint(q.y), uint(q.z));
+}
+
+// compact_vertex.cpp's packOctahedral and packCompactVertex, in the same operation order (precise: no contraction).
+uint packOctahedral(vec3 n) {
+    const float l1 = abs(n.x) + abs(n.y) + abs(n.z);
+    vec2 o = l1 > 0.0 ? n.xy / l1 : vec2(0.0);
+    if (n.z < 0.0) {
+        o = (1.0 - abs(o.yx)) * vec2(o.x >= 0.0 ? 1.0 : -1.0, o.y >= 0.0 ? 1.0 : -1.0);
+    }
+    precise const vec2 c = clamp(o, -1.0, 1.0) * FACSMAP_COMPACT_OCT_SCALE;
+    const ivec2 q = ivec2(mix(ceil(c - 0.5), floor(c + 0.5), greaterThanEqual(c, vec2(0.0))));
+    return (uint(q.x) & FACSMAP_COMPACT_OCT_MASK) | ((uint(q.y) & FACSMAP_COMPACT_OCT_MASK) << FACSMAP_COMPACT_OCT_V_SHIFT);
+}
+
+uvec2 packCompact(vec3 p, vec3 n) {
+    precise const vec3 t = (p - vec3(pc.boxOriginX, pc.boxOriginY, pc.boxOriginZ)) *
+                           vec3(pc.boxScaleX, pc.boxScaleY, pc.boxScaleZ);
+    const uvec3 q = uvec3(floor(clamp(t, 0.0, FACSMAP_COMPACT_POSITION_MAX) + 0.5));
+    return uvec2(q.x | (q.y << FACSMAP_COMPACT_HIGH_SHIFT), q.z | (packOctahedral(n) << FACSMAP_COMPACT_HIGH_SHIFT));
 }
 
 void main() {
@@ -119,9 +138,26 @@ void main() {
     const vec3 cn = 2.0 * vec3(snorm10Component(FACSMAP_SNORM10_X_BITS(cnBits)),
                                snorm10Component(FACSMAP_SNORM10_Y_BITS(cnBits)),
                                snorm10Component(FACSMAP_SNORM10_Z_BITS(cnBits)));
+#ifdef PLAYER_OUTPUT_COMPACT
+    // The octahedral projection divides by the L1 norm anyway: the direction needs no normalisation first (the
+    // CPU reference packs the unit normal; the two round to the same 8-bit steps but where a float falls either side).
+    const vec3 n = cn + w * m;
+#else
     const vec3 n = safeNormalize(cn + w * m);
+#endif
 #ifdef FACSMAP_CROWD_MAP
-#ifdef PLAYER_OUTPUT_FLOAT
+#ifdef PLAYER_OUTPUT_COMPACT
+    const uvec2 v = packCompact(p, n);
+    if (band == 0) {
+        pairs0[outIndex] = v;
+    } else if (band == 1) {
+        pairs1[outIndex] = v;
+    } else if (band == 2) {
+        pairs2[outIndex] = v;
+    } else {
+        pairs3[outIndex] = v;
+    }
+#elif defined(PLAYER_OUTPUT_FLOAT)
     const uint o = 3 * outIndex;
     const uvec2 a = floatBitsToUint(p.xy), b = floatBitsToUint(vec2(p.z, n.x)), e = floatBitsToUint(n.yz);
     if (band == 0) {
@@ -153,6 +189,8 @@ void main() {
         vertices3[outIndex] = v;
     }
 #endif
+#elif defined(PLAYER_OUTPUT_COMPACT)
+    outputPairs[outIndex] = packCompact(p, n);
 #elif defined(PLAYER_OUTPUT_FLOAT)
     const uint o = 3 * outIndex;
     outputPairs[o] = floatBitsToUint(p.xy);

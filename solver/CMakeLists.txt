@@ -46,7 +46,7 @@ facsmap_module(animation
   PUBLIC facsmap::core
   PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 facsmap_module(rig
-  SOURCES rig/src/rig_file.cpp rig/src/facs_table.cpp rig/src/playback_rig.cpp rig/src/frame_reference.cpp
+  SOURCES rig/src/rig_file.cpp rig/src/facs_table.cpp rig/src/playback_rig.cpp rig/src/frame_reference.cpp rig/src/compact_vertex.cpp
           rig/src/named_weights.cpp
   PUBLIC facsmap::binding facsmap::animation
   PRIVATE Threads::Threads)

@@ -22,6 +22,7 @@ endfunction()
 
 facsmap_add_test(solver_mesh_tests solver/mesh_test.cpp)
 facsmap_add_test(solver_transfer_tests solver/geometry_solver_test.cpp solver/transfer_test.cpp solver/binding_rig_test.cpp
+                 solver/compact_vertex_test.cpp
                  solver/result_checks_test.cpp)
 facsmap_add_test(solver_io_tests solver/obj_io_test.cpp solver/ply_io_test.cpp solver/landmarks_test.cpp
                  solver/mesh_topology_test.cpp solver/atomic_file_test.cpp solver/mesh_data_test.cpp)

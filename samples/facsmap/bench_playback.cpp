@@ -66,17 +66,31 @@ void benchPlayback(BenchEnv& env) {
     struct Spec {
         std::string name;
         std::size_t vertices;
+        PlayerVertexFormat format = PlayerVertexFormat::PositionNormalPacked;
     };
-    std::vector<Spec> specs =
-        env.quick ? std::vector<Spec>{{"dense-100k", 100'000}}
-                  : std::vector<Spec>{{"dense-100k", 100'000}, {"dense-1M", 1'000'000}, {"dense-4M", 4'000'000}};
-    // FACSMAP_PLAYBACK_CASES=dense-1M,dense-4M runs only the cases named (for A/B runs of one size).
+    // Each size with the packed output (16 bytes a vertex) and the compact one (8 bytes, "-compact").
+    std::vector<Spec> specs;
+    for (const auto& [name, vertices] :
+         env.quick ? std::vector<std::pair<std::string, std::size_t>>{{"dense-100k", 100'000}}
+                   : std::vector<std::pair<std::string, std::size_t>>{
+                         {"dense-100k", 100'000}, {"dense-1M", 1'000'000}, {"dense-4M", 4'000'000}}) {
+        specs.push_back({name, vertices});
+        specs.push_back({name + "-compact", vertices, PlayerVertexFormat::PositionNormalCompact});
+    }
+    // FACSMAP_PLAYBACK_CASES=dense-1M,dense-1M-compact runs only the cases named (for A/B runs of one size).
     std::erase_if(specs, [](const Spec& s) { return !caseSelected("FACSMAP_PLAYBACK_CASES", s.name); });
+    std::size_t rigVertices = 0;
+    PlaybackRig rig;
     for (const Spec& spec : specs) {
-        const PlaybackRig rig = buildPlaybackRig(denseBenchRig(templ, spec.vertices));
+        if (rigVertices != spec.vertices) { // the two formats of a size play the same rig
+            rig = buildPlaybackRig(denseBenchRig(templ, spec.vertices));
+            rigVertices = spec.vertices;
+        }
 
-        // The Player, packed output, two frames in flight.
-        Player player(context, rig);
+        // The Player, two frames in flight.
+        PlayerOptions options;
+        options.format = spec.format;
+        Player player(context, rig, options);
         player.setCurves(curves);
         std::vector<PlayerStepTimes> steps;
         auto frameMs = [&] {
@@ -133,6 +147,11 @@ void benchPlayback(BenchEnv& env) {
         add(spec.name, "map_ms", stepMedian(&PlayerStepTimes::map), "ms");
         add(spec.name, "wall_fps_in_flight", wallFrames / wallSeconds, "1/s");
         add(spec.name, "bytes_per_frame", player.bytesPerFrame() / 1e6, "MB");
+        if (spec.format == PlayerVertexFormat::PositionNormalCompact) {
+            // The quantisation step of the compact positions (compact_vertex.hpp), in the template's units (cm).
+            const PositionBox& box = player.asset()->positionBox();
+            add(spec.name, "position_step", std::max({box.step(0), box.step(1), box.step(2)}), "template units");
+        }
         add(spec.name, "bandwidth", bandwidth / 1e9, "GB/s");
         add(spec.name, "bandwidth_fraction", bandwidth / memcpyBytesPerSecond, "1");
         add(spec.name, "stream_fraction", bandwidth / copyBandwidth, "1");

@@ -108,7 +108,8 @@ class CrowdTest : public VulkanTest {
 
 TEST_F(CrowdTest, EveryInstanceIsBitIdenticalToAPlayerOfItsRig) {
     for (const PlayerVertexFormat format :
-         {PlayerVertexFormat::PositionNormalPacked, PlayerVertexFormat::PositionNormalFloat}) {
+         {PlayerVertexFormat::PositionNormalPacked, PlayerVertexFormat::PositionNormalFloat,
+          PlayerVertexFormat::PositionNormalCompact}) {
         const RigAssetOptions assetOptions{.format = format};
         const auto a = RigAsset::create(ctx(), rigA(), assetOptions);
         const auto b = RigAsset::create(ctx(), rigB(), assetOptions);

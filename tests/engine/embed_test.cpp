@@ -18,6 +18,7 @@
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/vulkan_error.hpp"
 #include "facsmap/playback/player.hpp"
+#include "facsmap/rig/compact_vertex.hpp"
 #include "facsmap/rig/playback_rig.hpp"
 #include "facsmap/rig/rig_file.hpp"
 
@@ -25,6 +26,7 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <filesystem>
 #include <memory>
 #include <vector>
@@ -33,9 +35,11 @@ namespace facsmap {
 namespace {
 
 // The full API's frame of `rig` at time t of `recipe`, on the same device (the reference).
-std::vector<std::byte> fullApiFrame(const Context& context, const PlaybackRig& rig, const char* recipe, double t) {
+std::vector<std::byte> fullApiFrame(const Context& context, const PlaybackRig& rig, const char* recipe, double t,
+                                    PlayerVertexFormat format = PlayerVertexFormat::PositionNormalPacked) {
     PlayerOptions options;
     options.readback = true;
+    options.format = format;
     Player player(context, rig, options);
     player.setRecipe(builtinRecipe(recipe));
     const PlayerFrame frame = player.submit(t);
@@ -111,6 +115,32 @@ TEST(EmbedSurface, AHostOfTheSmallHeaderGetsTheFullApisFrames) {
             crowdBuffers[0]->read(crowd.outputOffset(k), bytes);
             EXPECT_EQ(bytes, instance) << "face " << k;
         }
+        // The compact format through the small header: the full API's bytes, in the box the rig tells.
+        const embed::Rig compact(engine, file, embed::VertexFormat::Compact);
+        EXPECT_EQ(embed::vertexStride(compact.format()), 8u);
+        const PositionBox box = positionBox(playback);
+        const std::array<float, 6> told = compact.positionBox();
+        for (int a = 0; a < 3; ++a) {
+            EXPECT_EQ(told[a], box.origin[a]);
+            EXPECT_EQ(told[3 + a], box.extent[a]);
+        }
+        const std::uint64_t compactBytes = std::uint64_t{8} * compact.vertices();
+        std::vector<std::unique_ptr<DeviceBuffer>> compactBuffers;
+        std::vector<embed::Output> compactOutputs;
+        for (int s = 0; s < 2; ++s) {
+            compactBuffers.push_back(std::make_unique<DeviceBuffer>(verify, compactBytes));
+            compactOutputs.push_back(embed::Output{compactBuffers.back()->handle(), 0, compactBytes});
+        }
+        embed::Face compactFace(compact);
+        compactFace.setOutputs(compactOutputs);
+        compactFace.setRecipe("surprise");
+        compactFace.record(commands.begin(), 0, 0.6);
+        commands.submitAndWait();
+        std::vector<std::byte> compactGot(compactBytes);
+        compactBuffers[0]->read(0, compactGot);
+        EXPECT_EQ(compactGot,
+                  fullApiFrame(verify, playback, "surprise", 0.6, PlayerVertexFormat::PositionNormalCompact));
+
         // Refusals stay facsmap::Error; a lost device and out of memory are told apart.
         EXPECT_THROW(player.record(commands.cmd, 2, 0.0), InvalidInput);
         EXPECT_THROW(embed::Rig(engine, file.string() + ".missing"), Error);

@@ -11,6 +11,7 @@
 #include "facsmap/playback/rig_asset.hpp"
 #include "facsmap/core/error.hpp"
 #include "facsmap/rig/facs_table.hpp"
+#include "facsmap/rig/compact_vertex.hpp"
 #include "facsmap/rig/frame_reference.hpp"
 #include "facsmap/io/landmarks_json.hpp"
 #include "facsmap/io/mesh_io.hpp"
@@ -178,6 +179,61 @@ TEST_F(PlayerTest, PackedFramesMatchTheReferenceWithinOneNormalStep) {
     EXPECT_LE(maxAbsDifference(positions, expected.positions), 1e-5 * diagonalOf(rig()));
     // 10-bit snorm: half a step of rounding plus a step where GPU and CPU floats fall either side of a boundary.
     EXPECT_LE(maxAbsDifference(normals, expected.normals), 1.5 / 511.0 + 1e-6);
+}
+
+// PositionNormalCompact (compact_vertex.hpp): every frame word within one quantisation step of the CPU reference
+// packed the same way (GPU and CPU floats may fall either side of a rounding boundary), and the decoded frame within
+// the documented budget: half a position step plus the float frame's own tolerance, 0.95 degrees a normal.
+TEST_F(PlayerTest, CompactFramesMatchTheReferenceWithinTheQuantisationBudget) {
+    PlayerOptions options;
+    options.format = PlayerVertexFormat::PositionNormalCompact;
+    options.framesInFlight = 1;
+    options.readback = true;
+    options.maxBindingBytes = 8u << 20; // several chunks, each with its own descriptor set and push block
+    Player player(ctx(), rig(), options);
+    EXPECT_GT(player.chunkCount(), 1u);
+    EXPECT_EQ(vertexStride(options.format), 8u);
+    const PositionBox& box = player.asset()->positionBox();
+    const std::vector<PackedCurve> curves = testCurves(rig().auCount());
+    player.setCurves(curves);
+    const double diagonal = diagonalOf(rig());
+    const double cosBudget = std::cos(0.951 * 3.14159265358979 / 180.0);
+    std::vector<float> positions, normals;
+    for (const float t : {0.0f, 0.6f, 1.5f}) {
+        const PlayerFrame frame = player.submit(t);
+        player.wait(frame);
+        player.download(frame, positions, normals);
+        const DenseFrame expected = cpuFrame(rig(), curves, t);
+        const std::span<const std::byte> bytes = player.frameBytes(frame);
+        ASSERT_EQ(bytes.size(), std::size_t{8} * rig().denseVertices);
+        std::size_t sameWords = 0, worstStep = 0;
+        double worstPosition[3] = {0.0, 0.0, 0.0}, worstCos = 1.0;
+        for (std::uint32_t i = 0; i < rig().denseVertices; ++i) {
+            std::uint32_t gpu[2], cpu[2];
+            std::memcpy(gpu, bytes.data() + std::size_t{8} * i, sizeof gpu);
+            packCompactVertex(&expected.positions[3 * i], &expected.normals[3 * i], box, cpu);
+            sameWords += (gpu[0] == cpu[0]) + (gpu[1] == cpu[1]);
+            const std::uint32_t g[3] = {gpu[0] & 0xFFFFu, gpu[0] >> 16, gpu[1] & 0xFFFFu};
+            const std::uint32_t c[3] = {cpu[0] & 0xFFFFu, cpu[0] >> 16, cpu[1] & 0xFFFFu};
+            for (int a = 0; a < 3; ++a) {
+                worstStep = std::max<std::size_t>(worstStep, g[a] > c[a] ? g[a] - c[a] : c[a] - g[a]);
+                worstPosition[a] =
+                    std::max(worstPosition[a], std::abs(double(positions[3 * i + a]) - expected.positions[3 * i + a]));
+            }
+            const double dot = double(normals[3 * i]) * expected.normals[3 * i] +
+                               double(normals[3 * i + 1]) * expected.normals[3 * i + 1] +
+                               double(normals[3 * i + 2]) * expected.normals[3 * i + 2];
+            const bool zero = expected.normals[3 * i] == 0.0f && expected.normals[3 * i + 1] == 0.0f &&
+                              expected.normals[3 * i + 2] == 0.0f;
+            worstCos = zero ? worstCos : std::min(worstCos, dot);
+        }
+        EXPECT_LE(worstStep, 1u) << "t = " << t;
+        EXPECT_GE(double(sameWords), 0.99 * 2 * rig().denseVertices) << "t = " << t;
+        for (int a = 0; a < 3; ++a) {
+            EXPECT_LE(worstPosition[a], 0.5 * box.step(a) + 1e-5 * diagonal) << "t = " << t << ", axis " << a;
+        }
+        EXPECT_GE(worstCos, cosBudget) << "t = " << t;
+    }
 }
 
 TEST_F(PlayerTest, CallerProvidedOutputsReceiveTheSameFrames) {

@@ -8,6 +8,7 @@
 #include "facsmap/render/offscreen_renderer.hpp"
 #include "facsmap/playback/player.hpp"
 #include "facsmap/core/error.hpp"
+#include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/vulkan_error.hpp"
 #include "facsmap/rig/facs_table.hpp"
 #include "facsmap/io/mesh_io.hpp"
@@ -533,6 +534,14 @@ TEST_F(RenderTest, BadInputIsRefused) {
     OffscreenRenderer renderer(ctx(), rig(), smallOptions());
     EXPECT_THROW(renderer.render(vk::Buffer{}, 0, PlayerVertexFormat::PositionNormalPacked, renderer.camera()),
                  InvalidInput);
+    // Compact frames are not drawn (yet): refused by name, never drawn as if they were another format.
+    const DeviceBuffer compact(ctx(), vk::DeviceSize{8} * rig().target.positions.rows());
+    try {
+        (void)renderer.render(compact.handle(), 0, PlayerVertexFormat::PositionNormalCompact, renderer.camera());
+        ADD_FAILURE() << "a compact frame was drawn";
+    } catch (const InvalidInput& e) {
+        EXPECT_NE(std::string(e.what()).find("PositionNormalCompact"), std::string::npos) << e.what();
+    }
 }
 
 TEST_F(VulkanTest, IctIdentityRigIsFramedAndDrawn) {

@@ -9,6 +9,7 @@
 #include "facsmap/gpu/gpu_timer.hpp"
 #include "facsmap/gpu/vulkan_error.hpp"
 
+#include <facsmap/shaders/crowd_map_compact_comp.h>
 #include <facsmap/shaders/crowd_map_float_comp.h>
 #include <facsmap/shaders/crowd_map_packed_comp.h>
 #include <facsmap/shaders/crowd_blend_comp.h>
@@ -36,6 +37,18 @@ struct NormalsPush {
 struct MapPush {
     FACSMAP_CROWD_MAP_PUSH_MEMBERS
 };
+
+std::span<const std::uint32_t> crowdMapShader(PlayerVertexFormat format) {
+    switch (format) {
+    case PlayerVertexFormat::PositionNormalFloat:
+        return crowd_map_float_comp;
+    case PlayerVertexFormat::PositionNormalCompact:
+        return crowd_map_compact_comp;
+    case PlayerVertexFormat::PositionNormalPacked:
+        break;
+    }
+    return crowd_map_packed_comp;
+}
 
 vk::DeviceSize roundUp(vk::DeviceSize value, vk::DeviceSize multiple) {
     return (value + multiple - 1) / multiple * multiple;
@@ -120,10 +133,7 @@ struct Crowd::Pipelines {
                                       .uniformTexelBuffers = FACSMAP_NORMALS_TEXEL_BUFFERS,
                                       .localSizeX = options.workgroupSize,
                                       .maxDescriptorSets = groups}),
-          map(context,
-              options.format == PlayerVertexFormat::PositionNormalFloat
-                  ? std::span<const std::uint32_t>(crowd_map_float_comp)
-                  : std::span<const std::uint32_t>(crowd_map_packed_comp),
+          map(context, crowdMapShader(options.format),
               ComputePipelineDesc{.storageBuffers = FACSMAP_CROWD_MAP_OUTPUTS,
                                   .uniformTexelBuffers = FACSMAP_CROWD_MAP_TEXEL_BUFFERS,
                                   .localSizeX = options.workgroupSize,
@@ -582,10 +592,16 @@ void Crowd::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
                     instances += group->bands[b].count;
                 }
                 p.map.bindSet(cmd, set);
-                p.map.push(cmd, MapPush{chunk.vertices, chunk.listOffset, chunk.activeBlocks, rig.templateVertices(),
-                                        group->bands[firstBand].first,
-                                        static_cast<std::uint32_t>(group->outputStride / stride),
-                                        group->bands[firstBand].count});
+                MapPush push{};
+                push.vertices = chunk.vertices;
+                push.listOffset = chunk.listOffset;
+                push.blockCount = chunk.activeBlocks;
+                setPushBox(push, rig.positionBox());
+                push.templateVertices = rig.templateVertices();
+                push.firstInstance = group->bands[firstBand].first;
+                push.outputStride = static_cast<std::uint32_t>(group->outputStride / stride);
+                push.bandInstances = group->bands[firstBand].count;
+                p.map.push(cmd, push);
                 const GroupGrid grid = p.map.gridFor(chunk.activeBlocks);
                 cmd.dispatch(grid.x, grid.y, instances);
             }
@@ -655,7 +671,7 @@ void Crowd::download(const PlayerFrame& frame, std::uint32_t instance, std::vect
     const RigAsset& rig = asset(instance);
     std::vector<std::byte> bytes(std::size_t{vertexStride(options_.format)} * rig.denseVertices());
     slots_.at(frame.slot)->output->read(instances_[instance].outputOffset, bytes);
-    unpackVertices(bytes, options_.format, positions, normals);
+    unpackVertices(bytes, options_.format, rig.positionBox(), positions, normals);
 }
 
 vk::DeviceSize Crowd::deviceBytes() const { return createdBytes_ + grownBytes_; }

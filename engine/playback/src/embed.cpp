@@ -34,8 +34,15 @@ AdoptedDevice adopted(const Device& d) {
 }
 
 PlayerVertexFormat formatOf(VertexFormat format) {
-    return format == VertexFormat::Float ? PlayerVertexFormat::PositionNormalFloat
-                                         : PlayerVertexFormat::PositionNormalPacked;
+    switch (format) {
+    case VertexFormat::Float:
+        return PlayerVertexFormat::PositionNormalFloat;
+    case VertexFormat::Compact:
+        return PlayerVertexFormat::PositionNormalCompact;
+    case VertexFormat::Packed:
+        break;
+    }
+    return PlayerVertexFormat::PositionNormalPacked;
 }
 
 std::vector<PlayerOutput> outputsOf(std::span<const Output> outputs) {
@@ -131,6 +138,10 @@ const std::vector<std::string>& Rig::auNames() const { return impl_->asset->auNa
 const std::vector<std::string>& Rig::shapeNames() const { return impl_->asset->shapeNames(); }
 std::uint64_t Rig::deviceBytes() const { return impl_->asset->deviceBytes(); }
 VertexFormat Rig::format() const { return impl_->format; }
+std::array<float, 6> Rig::positionBox() const {
+    const PositionBox& box = impl_->asset->positionBox();
+    return {box.origin[0], box.origin[1], box.origin[2], box.extent[0], box.extent[1], box.extent[2]};
+}
 
 struct Face::Impl {
     Impl(const std::shared_ptr<const RigAsset>& asset, const PlayerOptions& options) : player(asset, options) {}

@@ -8,6 +8,7 @@
 
 #include <facsmap/shaders/player_blend_comp.h>
 #include <facsmap/shaders/player_corners_comp.h>
+#include <facsmap/shaders/player_map_compact_comp.h>
 #include <facsmap/shaders/player_map_float_comp.h>
 #include <facsmap/shaders/player_map_packed_comp.h>
 #include <facsmap/shaders/player_normals_comp.h>
@@ -22,8 +23,15 @@ namespace facsmap {
 namespace {
 
 std::span<const std::uint32_t> mapShader(PlayerVertexFormat format) {
-    return format == PlayerVertexFormat::PositionNormalFloat ? std::span<const std::uint32_t>(player_map_float_comp)
-                                                             : std::span<const std::uint32_t>(player_map_packed_comp);
+    switch (format) {
+    case PlayerVertexFormat::PositionNormalFloat:
+        return player_map_float_comp;
+    case PlayerVertexFormat::PositionNormalCompact:
+        return player_map_compact_comp;
+    case PlayerVertexFormat::PositionNormalPacked:
+        break;
+    }
+    return player_map_packed_comp;
 }
 
 ComputePipelineDesc stepDesc(const PlayerOptions& options, std::uint32_t storageBuffers, std::uint32_t texelBuffers = 0,
@@ -312,7 +320,12 @@ void Player::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
                 continue;
             }
             map_.bindSet(cmd, *slot.mapSets[c]);
-            map_.push(cmd, MapPush{chunk.vertices, chunk.listOffset, chunk.activeBlocks});
+            MapPush push{};
+            push.vertices = chunk.vertices;
+            push.listOffset = chunk.listOffset;
+            push.blockCount = chunk.activeBlocks;
+            setPushBox(push, asset_->positionBox());
+            map_.push(cmd, push);
             const GroupGrid grid = map_.gridFor(chunk.activeBlocks);
             cmd.dispatch(grid.x, grid.y, 1);
         }
@@ -467,7 +480,8 @@ void Player::download(const PlayerFrame& frame, std::vector<float>& positions, s
         slot.output->read(0, copy);
         bytes = copy;
     }
-    unpackVertices(bytes.first(std::size_t{stride} * denseVertices()), options_.format, positions, normals);
+    unpackVertices(bytes.first(std::size_t{stride} * denseVertices()), options_.format, asset_->positionBox(),
+                   positions, normals);
 }
 
 const DeviceBuffer& Player::output(std::uint32_t slot) const {

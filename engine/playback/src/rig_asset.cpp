@@ -63,7 +63,7 @@ void checkBinding(const Context& context, vk::DeviceSize bytes, const char* what
 
 // The rest frame: what the map step would write for a still vertex (p = c, n = normalize(cn)), so a still vertex
 // reads the same whether or not its block runs.
-std::vector<std::uint32_t> restFrameOf(const PlaybackRig& rig, PlayerVertexFormat format) {
+std::vector<std::uint32_t> restFrameOf(const PlaybackRig& rig, PlayerVertexFormat format, const PositionBox& box) {
     const std::uint32_t words = vertexStride(format) / 4;
     std::vector<std::uint32_t> rest(std::size_t{words} * rig.denseVertices);
     for (std::uint32_t i = 0; i < rig.denseVertices; ++i) {
@@ -79,6 +79,12 @@ std::vector<std::uint32_t> restFrameOf(const PlaybackRig& rig, PlayerVertexForma
             }
         }
         std::uint32_t* o = rest.data() + std::size_t{words} * i;
+        if (format == PlayerVertexFormat::PositionNormalCompact) {
+            float c[3];
+            std::memcpy(c, r + FACSMAP_RECORD_REST_WORD, sizeof c);
+            packCompactVertex(c, n, box, o);
+            continue;
+        }
         std::copy_n(r + FACSMAP_RECORD_REST_WORD, 3, o);
         if (format == PlayerVertexFormat::PositionNormalFloat) {
             std::memcpy(o + 3, n, sizeof n);
@@ -114,8 +120,15 @@ vk::raii::BufferView wholeView(const Context& context, const DeviceBuffer& buffe
 } // namespace
 
 std::uint32_t vertexStride(PlayerVertexFormat format) {
-    return format == PlayerVertexFormat::PositionNormalFloat ? 4u * FACSMAP_FLOAT_VERTEX_WORDS
-                                                             : 4u * FACSMAP_PACKED_VERTEX_WORDS;
+    switch (format) {
+    case PlayerVertexFormat::PositionNormalFloat:
+        return 4u * FACSMAP_FLOAT_VERTEX_WORDS;
+    case PlayerVertexFormat::PositionNormalCompact:
+        return 4u * FACSMAP_COMPACT_VERTEX_WORDS;
+    case PlayerVertexFormat::PositionNormalPacked:
+        break;
+    }
+    return 4u * FACSMAP_PACKED_VERTEX_WORDS;
 }
 
 vk::raii::BufferView texelView(const Context& context, const DeviceBuffer& buffer, vk::Format format,
@@ -166,14 +179,20 @@ void checkCallerOutputs(const Context& context, std::span<const PlayerOutput> ou
     }
 }
 
-void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format, std::vector<float>& positions,
-                    std::vector<float>& normals) {
+void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format, const PositionBox& box,
+                    std::vector<float>& positions, std::vector<float>& normals) {
     const std::uint32_t stride = vertexStride(format);
     const std::size_t count = bytes.size() / stride;
     positions.resize(3 * count);
     normals.resize(3 * count);
     for (std::size_t i = 0; i < count; ++i) {
         const std::byte* v = bytes.data() + std::size_t{stride} * i;
+        if (format == PlayerVertexFormat::PositionNormalCompact) {
+            std::uint32_t words[FACSMAP_COMPACT_VERTEX_WORDS];
+            std::memcpy(words, v, sizeof words);
+            unpackCompactVertex(words, box, &positions[3 * i], &normals[3 * i]);
+            continue;
+        }
         std::memcpy(&positions[3 * i], v, 12);
         if (format == PlayerVertexFormat::PositionNormalFloat) {
             std::memcpy(&normals[3 * i], v + 12, 12);
@@ -225,7 +244,7 @@ RigAsset::RigAsset(const Context& context, const PlaybackRig& rig, const RigAsse
     : context_(&context), options_(checkedOptions(options, rig, context)), denseVertices_(rig.denseVertices),
       templateVertices_(rig.templateVertices), triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
       tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), auNames_(rig.auNames),
-      shapeNames_(rig.shapeNames), rigBytes_(rig.bytes()) {
+      shapeNames_(rig.shapeNames), rigBytes_(rig.bytes()), positionBox_(facsmap::positionBox(rig)) {
     checkDeviceLimits(rig);
     upload(rig, planChunks(rig));
     options_.uploads = nullptr; // the host's, not kept
@@ -391,7 +410,7 @@ void RigAsset::upload(const PlaybackRig& rig, const Plan& plan) {
     if (!plan.activeBlocks.empty()) uploader.write(b.activeBlocks, 0, bytesOf(plan.activeBlocks));
     uploader.write(b.rests, 0, bytesOf(plan.rests));
     uploader.write(b.restGroups, 0, bytesOf(plan.restGroups));
-    uploader.write(b.restFrame, 0, bytesOf(restFrameOf(rig, options_.format)));
+    uploader.write(b.restFrame, 0, bytesOf(restFrameOf(rig, options_.format, positionBox_)));
     if (!rig.triangles.empty()) {
         std::vector<std::uint32_t> padded(4 * (rig.triangles.size() / 3), 0u);
         for (std::size_t t = 0; t < rig.triangles.size() / 3; ++t) {

@@ -65,9 +65,10 @@ void checkWeights(std::span<const float> weights, std::size_t expected, const st
 void checkCallerOutputs(const Context& context, std::span<const PlayerOutput> outputs, std::uint32_t slots,
                         vk::DeviceSize frameBytes, const char* what, const std::string& frame);
 
-/// Positions and normals of frame bytes in `format`, unpacked to 3 floats each.
-void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format, std::vector<float>& positions,
-                    std::vector<float>& normals);
+/// Positions and normals of frame bytes in `format` (PositionNormalCompact: positions in `box`), unpacked to 3
+/// floats each.
+void unpackVertices(std::span<const std::byte> bytes, PlayerVertexFormat format, const PositionBox& box,
+                    std::vector<float>& positions, std::vector<float>& normals);
 
 struct RigAsset::Buffers {
     Buffers(const Context& context, const PlaybackRig& rig, const RigAssetOptions& options, const Plan& plan);
@@ -95,6 +96,17 @@ struct RigAsset::Buffers {
     std::vector<vk::raii::BufferView> restViews;      // one per chunk, R32G32B32A32_SFLOAT
     std::vector<vk::raii::BufferView> restGroupViews; // one per chunk, R32G32_UINT
 };
+
+/// The position box members of a map step's push block (FACSMAP_MAP_PUSH_MEMBERS): what PositionNormalCompact
+/// quantises with; the other formats ignore them.
+template <class MapPushBlock> void setPushBox(MapPushBlock& push, const PositionBox& box) {
+    push.boxOriginX = box.origin[0];
+    push.boxOriginY = box.origin[1];
+    push.boxOriginZ = box.origin[2];
+    push.boxScaleX = box.scale(0);
+    push.boxScaleY = box.scale(1);
+    push.boxScaleZ = box.scale(2);
+}
 
 /// The step times of a frame whose timer has the Player's and the Crowd's intervals (1 blend, 2 normals, 3 map).
 inline PlayerStepTimes stepTimesOf(const GpuTimer& timer) {

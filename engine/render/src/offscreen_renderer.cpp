@@ -594,6 +594,11 @@ RenderTicket OffscreenRenderer::render(vk::Buffer vertices, vk::DeviceSize offse
         throw InvalidInput("OffscreenRenderer::render: vertex buffer offset " + std::to_string(offset) +
                            " is not a multiple of 4");
     }
+    if (format == PlayerVertexFormat::PositionNormalCompact) {
+        // Its positions need the rig's position box, which this interface does not carry (issue 19: not done).
+        throw InvalidInput("OffscreenRenderer::render: PositionNormalCompact frames are not drawn yet; play the rig "
+                           "with PositionNormalPacked or PositionNormalFloat to render it");
+    }
     if (!compute_ && format == PlayerVertexFormat::PositionNormalPacked && !*pipelines_->packed) {
         throw VulkanError("OffscreenRenderer: " + context_->deviceName() +
                           " cannot read A2B10G10R10_SNORM_PACK32 vertex attributes; use PositionNormalFloat");

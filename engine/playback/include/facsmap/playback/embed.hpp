@@ -58,6 +58,10 @@ bool isOutOfDeviceMemory(const std::exception& e);
 enum class VertexFormat {
     Packed, ///< 16 bytes: float x, y, z; normal as A2B10G10R10_SNORM_PACK32 at offset 12
     Float,  ///< 24 bytes: float x, y, z, nx, ny, nz
+    /// 8 bytes: x, y, z as unorm16 over Rig::positionBox() (p = origin + q * extent / 65535; an R16G16B16A16_UINT
+    /// or _UNORM attribute at offset 0 reads them), the normal as 16-bit octahedral in the fourth 16 bits
+    /// (facsmap/rig/compact_vertex.hpp, gpu_interface.h; at most 0.95 degrees off)
+    Compact,
 };
 std::uint32_t vertexStride(VertexFormat format);
 
@@ -125,6 +129,8 @@ class Rig {
     /// Device memory the rig holds.
     std::uint64_t deviceBytes() const;
     VertexFormat format() const;
+    /// Where VertexFormat::Compact quantises positions: origin x, y, z, extent x, y, z (every frame lies inside).
+    std::array<float, 6> positionBox() const;
 
   private:
     friend class Face;

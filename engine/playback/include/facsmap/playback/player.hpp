@@ -14,11 +14,15 @@
 /// Frames in flight (framesInFlight slots, each with its own template buffer, output, fence and timestamps) let the
 /// CPU prepare frame i+1 while the GPU runs frame i; nothing is allocated per frame.
 ///
-/// Output vertex formats (both in the target's vertex order, tightly packed):
+/// Output vertex formats (all in the target's vertex order, tightly packed):
 ///  - PositionNormalPacked, 16 bytes: float x, y, z; normal as VK_FORMAT_A2B10G10R10_SNORM_PACK32 (x bits 0-9,
 ///    y 10-19, z 20-29, w = 0). A vertex buffer binding of stride 16 with attributes R32G32B32_SFLOAT at offset 0 and
 ///    A2B10G10R10_SNORM_PACK32 at offset 12 reads it directly.
 ///  - PositionNormalFloat, 24 bytes: float x, y, z, nx, ny, nz (R32G32B32_SFLOAT at offsets 0 and 12).
+///  - PositionNormalCompact, 8 bytes: x, y, z as unorm16 over the asset's positionBox() and the normal as 16-bit
+///    octahedral (facsmap/rig/compact_vertex.hpp: layout, decoding and the quantisation budget, 2.6 microns and
+///    0.95 degrees at most on the ICT skin). An R16G16B16A16_UINT attribute at offset 0 reads it; the host's vertex
+///    shader decodes p = origin + q * extent / 65535 and the normal. The offscreen renderer does not draw it yet.
 /// Dense vertices with falloff weight 0 are never touched by a frame: their rest values are written once when an
 /// output is attached (so a caller-provided buffer must not be overwritten by the caller between frames).
 

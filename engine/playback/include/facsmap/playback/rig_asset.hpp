@@ -13,6 +13,7 @@
 #include "facsmap/gpu/buffer.hpp"
 #include "facsmap/gpu/context.hpp"
 #include "facsmap/rig/playback_rig.hpp"
+#include "facsmap/rig/compact_vertex.hpp"
 
 #include <vulkan/vulkan.hpp>
 
@@ -28,6 +29,9 @@ namespace facsmap {
 enum class PlayerVertexFormat {
     PositionNormalPacked, ///< 16 bytes a vertex (facsmap/playback/player.hpp's file comment)
     PositionNormalFloat,  ///< 24 bytes a vertex
+    /// 8 bytes a vertex: positions unorm16 over RigAsset::positionBox(), 16-bit octahedral normals
+    /// (facsmap/rig/compact_vertex.hpp has the layout and the quantisation budget)
+    PositionNormalCompact,
 };
 
 /// Bytes per dense vertex of a format.
@@ -126,6 +130,9 @@ class RigAsset {
     /// Device memory allocations it holds.
     std::size_t allocations() const { return allocations_; }
     const Buffers& buffers() const { return *buffers_; }
+    /// The box PositionNormalCompact positions are quantised in (compact_vertex.hpp; every format has one, only the
+    /// compact one uses it): a host decodes p = origin + q * extent / 65535.
+    const PositionBox& positionBox() const { return positionBox_; }
 
   private:
     friend class Player; // builds its own asset when given a PlaybackRig, naming itself in an out-of-memory refusal
@@ -146,6 +153,7 @@ class RigAsset {
     std::uint64_t activeVertices_ = 0;
     std::uint64_t restVertices_ = 0;
     std::size_t rigBytes_;
+    PositionBox positionBox_;
     vk::DeviceSize deviceBytes_ = 0;
     std::size_t allocations_ = 0;
     std::unique_ptr<Buffers> buffers_;

@@ -94,6 +94,21 @@
 #define FACSMAP_PLAYER_CORNER_TEXELS 5 // a binding triangle's gathered corners (player_corners.comp)
 #define FACSMAP_PACKED_VERTEX_WORDS 4  // PlayerVertexFormat::PositionNormalPacked: x, y, z, snorm10 normal
 #define FACSMAP_FLOAT_VERTEX_WORDS 6   // PlayerVertexFormat::PositionNormalFloat: x, y, z, nx, ny, nz
+#define FACSMAP_COMPACT_VERTEX_WORDS 2 // PlayerVertexFormat::PositionNormalCompact (below)
+
+// ---- PlayerVertexFormat::PositionNormalCompact (facsmap/rig/compact_vertex.hpp) -------------------------------------
+// word 0: x (bits 0-15) | y (bits 16-31); word 1: z (bits 0-15) | octahedral normal (bits 16-31). x, y, z are unorm16
+// over the rig's position box: q = floor(clamp((p - origin) * scale, 0, 65535) + 0.5) with scale = 65535 / extent,
+// decoded p = origin + q * (extent / 65535). The normal: its octahedral projection o (lower hemisphere folded), each
+// component as snorm8 (round half away from zero of o * 127, two's complement; decoded max(q / 127, -1), so 0 and
+// the axes are exact), u in bits 16-23 and v in bits 24-31; a zero normal is stored as +z.
+#define FACSMAP_COMPACT_POSITION_MAX 65535.0f
+#define FACSMAP_COMPACT_OCT_SCALE 127.0f
+#define FACSMAP_COMPACT_OCT_DECODE(bits) FACSMAP_GLSL_MAX(float(int((bits) << 24) >> 24) / 127.0f, -1.0f)
+#define FACSMAP_COMPACT_HIGH_SHIFT 16
+#define FACSMAP_COMPACT_LOW_MASK 0xFFFFu
+#define FACSMAP_COMPACT_OCT_V_SHIFT 8
+#define FACSMAP_COMPACT_OCT_MASK 0xFFu
 
 // ---- Specialization constants --------------------------------------------------------------------------------------
 #define FACSMAP_SPEC_WORKGROUP_SIZE 0 // every compute shader: engine/gpu's ComputePipeline sets constant 0
@@ -166,11 +181,18 @@
 #define FACSMAP_MAP_REST_GROUPS 5
 #define FACSMAP_MAP_TEXEL_BUFFERS 5
 #define FACSMAP_REST_GROUP 32
-// vertices: of the chunk; listOffset: its first entry in the active-block list; blockCount: its active blocks.
+// vertices: of the chunk; listOffset: its first entry in the active-block list; blockCount: its active blocks;
+// the position box of PositionNormalCompact (origin, and scale = 65535 / extent per axis; unused by the other formats).
 #define FACSMAP_MAP_PUSH_MEMBERS                                                                                       \
     FACSMAP_GLSL_UINT vertices;                                                                                        \
     FACSMAP_GLSL_UINT listOffset;                                                                                      \
-    FACSMAP_GLSL_UINT blockCount;
+    FACSMAP_GLSL_UINT blockCount;                                                                                      \
+    float boxOriginX;                                                                                                  \
+    float boxOriginY;                                                                                                  \
+    float boxOriginZ;                                                                                                  \
+    float boxScaleX;                                                                                                   \
+    float boxScaleY;                                                                                                   \
+    float boxScaleZ;
 
 // ---- crowd_weights.comp: the shape weights of each instance, once (bindings 0-5 as player_blend.comp's) ----------
 #define FACSMAP_CROWD_WEIGHTS_OUTPUT 6 // storage buffer: the non-zero shape weights of each instance of the group

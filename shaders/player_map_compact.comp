@@ -1,0 +1,5 @@
+#version 450
+// Player map step writing PlayerVertexFormat::PositionNormalCompact (8 bytes a vertex), see player_map.glsl.
+#define PLAYER_OUTPUT_COMPACT 1
+#extension GL_GOOGLE_include_directive : require
+#include "player_map.glsl"
