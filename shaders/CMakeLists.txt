@@ -9,7 +9,6 @@ set(FACSMAP_SHADERS
   stream_copy.comp
   player_blend.comp
   player_normals.comp
-  player_corners.comp
   player_map_packed.comp
   player_map_float.comp
   player_map_compact.comp

@@ -1,11 +1,11 @@
 // Player, step 3 of 3 (included by player_map_packed.comp and player_map_float.comp): every active dense vertex
 // through its record (gpu_interface.h: on the device one uvec4, words 0-2 and the rest normal) and its rest
 // complement c, from the rest table where its group's mask has its bit and 0 where not.
-// Records, triangle corners and the active-block list are read through uniform texel buffers: lavapipe loads storage
+// Records, triangles, the template frame and the active-block list are read through uniform texel buffers: lavapipe loads storage
 // buffers lane by lane with a branch per load instruction but fetches texels for all lanes at once.
 //   q = b0 xa + b1 xb + b2 xc + d m,  m = normalize(b0 na + b1 nb + b2 nc),  p = c + w q,  n = normalize(cn + w m).
-// With FACSMAP_CROWD_MAP (crowd_map_*.comp) workgroup z is a crowd instance: the corners come from its template frame
-// by the rig's triangles (the same values player_corners.comp copies, so the same bits), the output from its range.
+// The three corners are gathered from the template frame by the rig's triangles (one uvec4 and six texels). With
+// FACSMAP_CROWD_MAP (crowd_map_*.comp) workgroup z is a crowd instance: its own template frame, its output range.
 // Workgroups run over the chunk's ACTIVE blocks only (blocks holding a vertex with falloff weight > 0): the output
 // of a block of still vertices holds the rest frame from the start and is never touched again.
 
@@ -49,9 +49,8 @@ layout(set = 0, binding = FACSMAP_MAP_RECORDS) uniform usamplerBuffer records;
 layout(set = 0, binding = FACSMAP_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
 layout(set = 0, binding = FACSMAP_MAP_RESTS) uniform samplerBuffer rests;           // the chunk's rest table
 layout(set = 0, binding = FACSMAP_MAP_REST_GROUPS) uniform usamplerBuffer restGroups; // the chunk's masks
-// Corner positions and normals of each template triangle (player_corners.comp), FACSMAP_PLAYER_CORNER_TEXELS
-// R32G32B32A32_SFLOAT texels each.
-layout(set = 0, binding = FACSMAP_MAP_CORNERS) uniform samplerBuffer corners;
+layout(set = 0, binding = FACSMAP_MAP_FRAME) uniform samplerBuffer frames;        // (x, 0), (n, 0) a vertex
+layout(set = 0, binding = FACSMAP_MAP_TRIANGLES) uniform usamplerBuffer triangles; // a, b, c, 0
 layout(push_constant) uniform Push { FACSMAP_MAP_PUSH_MEMBERS } pc;
 #endif
 
@@ -124,11 +123,13 @@ void main() {
     const uint band = gl_WorkGroupID.z / pc.bandInstances;
     const uint outIndex = (gl_WorkGroupID.z - band * pc.bandInstances) * pc.outputStride + i;
 #else
-    const int t = FACSMAP_PLAYER_CORNER_TEXELS * int(FACSMAP_RECORD_TRIANGLE(w0));
-    const vec4 k0 = texelFetch(corners, t), k1 = texelFetch(corners, t + 1), k2 = texelFetch(corners, t + 2),
-               k3 = texelFetch(corners, t + 3), k4 = texelFetch(corners, t + 4);
-    const vec3 xa = k0.xyz, xb = vec3(k0.w, k1.xy), xc = vec3(k1.zw, k2.x);
-    const vec3 na = k2.yzw, nb = k3.xyz, nc = vec3(k3.w, k4.xy);
+    const uvec4 tri = texelFetch(triangles, int(FACSMAP_RECORD_TRIANGLE(w0))); // a, b, c, 0
+    const int ia = int(FACSMAP_PLAYER_FRAME_VEC4S * tri.x);
+    const int ib = int(FACSMAP_PLAYER_FRAME_VEC4S * tri.y);
+    const int ic = int(FACSMAP_PLAYER_FRAME_VEC4S * tri.z);
+    const vec3 xa = texelFetch(frames, ia).xyz, xb = texelFetch(frames, ib).xyz, xc = texelFetch(frames, ic).xyz;
+    const vec3 na = texelFetch(frames, ia + 1).xyz, nb = texelFetch(frames, ib + 1).xyz,
+               nc = texelFetch(frames, ic + 1).xyz;
     const uint outIndex = i;
 #endif
 

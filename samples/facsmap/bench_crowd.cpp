@@ -163,7 +163,7 @@ void benchCrowd(BenchEnv& env) {
                     }
                     const double playersMs = median(gpu);
                     add(name, "players_gpu_ms", playersMs, "ms");
-                    add(name, "players_dispatches_per_frame", 4.0 * n, "1");
+                    add(name, "players_dispatches_per_frame", 3.0 * n, "1");
                     add(name, "players_submits_per_frame", n, "1");
                     add(name, "players_allocations", static_cast<double>(playerAllocations + assetAllocations), "1");
                     add(name, "players_device_bytes", static_cast<double>(playerBytes + assetBytes) / 1e6, "MB");

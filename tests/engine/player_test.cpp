@@ -541,7 +541,7 @@ TEST(PlayerEmbedding, TheHostsLoaderSeesEverySubmitAndRecordedFramesMakeNone) {
         PlayerOptions options;
         options.readback = true;
         Player player(context, rig, options);
-        EXPECT_EQ(counting::pipelines.load(), 4) << "the player's four kernels, made through the host's loader";
+        EXPECT_EQ(counting::pipelines.load(), 3) << "the player's three kernels, made through the host's loader";
         EXPECT_EQ(counting::lastCache, cache) << "facsmap's pipelines did not go into the host's cache";
         player.setRecipe(builtinRecipe("happiness"));
         const int initialisation = counting::submits.load();

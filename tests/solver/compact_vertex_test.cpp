@@ -36,9 +36,9 @@ TEST(CompactVertex, OctahedralNormalsWithinTheBudget) {
         worst = std::max(worst, a);
         sum += a;
     }
-    EXPECT_LE(worst, 0.95);          // compact_vertex.hpp's budget
-    EXPECT_LE(sum / kCount, 0.35);   // mean 0.34
-    EXPECT_GT(worst, 0.5);           // it is a 16-bit code: a test that could not see the quantisation means nothing
+    EXPECT_LE(worst, 0.95);        // compact_vertex.hpp's budget
+    EXPECT_LE(sum / kCount, 0.35); // mean 0.34
+    EXPECT_GT(worst, 0.5);         // it is a 16-bit code: a test that could not see the quantisation means nothing
     // The axes come back exactly; a zero normal comes back as +z.
     for (const auto& axis : {std::array<float, 3>{1, 0, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}}) {
         float back[3];

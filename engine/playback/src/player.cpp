@@ -7,7 +7,6 @@
 #include "facsmap/gpu/vulkan_error.hpp"
 
 #include <facsmap/shaders/player_blend_comp.h>
-#include <facsmap/shaders/player_corners_comp.h>
 #include <facsmap/shaders/player_map_compact_comp.h>
 #include <facsmap/shaders/player_map_float_comp.h>
 #include <facsmap/shaders/player_map_packed_comp.h>
@@ -69,13 +68,11 @@ RigAssetOptions assetOptions(const PlayerOptions& options) {
 
 // What a frame slot owns besides the FrameRing's command buffer and fence.
 struct Player::Slot {
-    Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize cornerBytes, vk::DeviceSize outputBytes,
-         bool engineOutput, bool readback)
+    Slot(const Context& context, vk::DeviceSize frameBytes, vk::DeviceSize outputBytes, bool engineOutput,
+         bool readback)
         : params(context, FACSMAP_BLEND_PARAMS_WORDS * sizeof(float), MemoryPlacement::HostStaging),
           frame(context, frameBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
-          frameView(texelView(context, frame, vk::Format::eR32G32B32A32Sfloat, 0, frameBytes)),
-          corners(context, cornerBytes, MemoryPlacement::DeviceLocal, vk::BufferUsageFlagBits::eUniformTexelBuffer),
-          cornersView(texelView(context, corners, vk::Format::eR32G32B32A32Sfloat, 0, cornerBytes)), timer(context, 4) {
+          frameView(texelView(context, frame, vk::Format::eR32G32B32A32Sfloat, 0, frameBytes)), timer(context, 4) {
         if (engineOutput) {
             // The output doubles as a vertex buffer so the offscreen renderer draws it without a copy.
             output = std::make_unique<DeviceBuffer>(context, outputBytes, MemoryPlacement::DeviceLocal,
@@ -92,15 +89,12 @@ struct Player::Slot {
     std::unique_ptr<DeviceBuffer> curveOffsets;
     std::uint64_t curvesVersion = 0;
     DeviceBuffer frame;
-    vk::raii::BufferView frameView; // the frame as R32G32B32A32_SFLOAT texels (the normals' and corners' gathers)
-    DeviceBuffer corners;           // kCornerBytes per binding triangle (player_corners.comp)
-    vk::raii::BufferView cornersView;
+    vk::raii::BufferView frameView; // the frame as R32G32B32A32_SFLOAT texels (the normals' and the map's gathers)
     std::unique_ptr<DeviceBuffer> output; // none when the options say the host brings its own
     std::unique_ptr<DeviceBuffer> readbackBuffer;
     GpuTimer timer; // interval 0: the whole frame; 1, 2, 3: blend, normals, map
     vk::raii::DescriptorSet blendSet{nullptr};
     vk::raii::DescriptorSet normalsSet{nullptr};
-    vk::raii::DescriptorSet cornersSet{nullptr};
     std::vector<vk::raii::DescriptorSet> mapSets;
 };
 
@@ -125,8 +119,6 @@ Player::Player(std::shared_ptr<const RigAsset> asset, const PlayerOptions& optio
       blend_(*context_, player_blend_comp, blendDesc(options, *context_)),
       normals_(*context_, player_normals_comp,
                stepDesc(options, FACSMAP_NORMALS_STORAGE_BUFFERS, FACSMAP_NORMALS_TEXEL_BUFFERS)),
-      corners_(*context_, player_corners_comp,
-               stepDesc(options, FACSMAP_CORNERS_STORAGE_BUFFERS, FACSMAP_CORNERS_TEXEL_BUFFERS)),
       map_(*context_, mapShader(options.format),
            stepDesc(options, FACSMAP_MAP_STORAGE_BUFFERS, FACSMAP_MAP_TEXEL_BUFFERS, kMaxChunks)),
       ring_(*context_, options.framesInFlight, "the player") {
@@ -157,12 +149,10 @@ void Player::createSlots() {
     const vk::DeviceSize outputBytes = vk::DeviceSize{vertexStride(options_.format)} * denseVertices();
     translateVkErrors("creating the player's frame slots", [&] {
         for (std::uint32_t s = 0; s < ring_.size(); ++s) {
-            auto slot = std::make_unique<Slot>(context, kFrameBytesPerVertex * templateVertices(),
-                                               atLeastWord(kCornerBytes * asset_->triangleCount()), outputBytes,
+            auto slot = std::make_unique<Slot>(context, kFrameBytesPerVertex * templateVertices(), outputBytes,
                                                options_.engineOutputs, options_.readback);
             slot->blendSet = blend_.allocateSet();
             slot->normalsSet = normals_.allocateSet();
-            slot->cornersSet = corners_.allocateSet();
             for (std::size_t c = 0; c < asset_->chunks().size(); ++c) {
                 slot->mapSets.push_back(map_.allocateSet());
             }
@@ -223,14 +213,6 @@ void Player::updateSlotSets(std::uint32_t s) {
     normalViews[FACSMAP_NORMALS_POSITIONS - FACSMAP_NORMALS_STORAGE_BUFFERS] = *slot.frameView;
     normals_.updateTexelBuffers(*slot.normalsSet, normalViews);
 
-    BufferRange corners[FACSMAP_CORNERS_STORAGE_BUFFERS];
-    corners[FACSMAP_CORNERS_CORNERS] = whole(slot.corners);
-    corners_.updateSet(*slot.cornersSet, corners);
-    vk::BufferView cornerViews[FACSMAP_CORNERS_TEXEL_BUFFERS];
-    cornerViews[FACSMAP_CORNERS_FRAME - FACSMAP_CORNERS_STORAGE_BUFFERS] = *slot.frameView;
-    cornerViews[FACSMAP_CORNERS_TRIANGLES - FACSMAP_CORNERS_STORAGE_BUFFERS] = *rig.paddedTrianglesView;
-    corners_.updateTexelBuffers(*slot.cornersSet, cornerViews);
-
     for (std::size_t c = 0; c < asset_->chunks().size() && hasOutputs(); ++c) {
         const RigAsset::Chunk& chunk = asset_->chunks()[c];
         BufferRange map[FACSMAP_MAP_STORAGE_BUFFERS];
@@ -240,7 +222,8 @@ void Player::updateSlotSets(std::uint32_t s) {
         // Texel bindings follow the storage buffers.
         vk::BufferView views[FACSMAP_MAP_TEXEL_BUFFERS];
         views[FACSMAP_MAP_RECORDS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.recordViews[c];
-        views[FACSMAP_MAP_CORNERS - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.cornersView;
+        views[FACSMAP_MAP_FRAME - FACSMAP_MAP_STORAGE_BUFFERS] = *slot.frameView;
+        views[FACSMAP_MAP_TRIANGLES - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.paddedTrianglesView;
         views[FACSMAP_MAP_ACTIVE_BLOCKS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.activeBlocksView;
         views[FACSMAP_MAP_RESTS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.restViews[c];
         views[FACSMAP_MAP_REST_GROUPS - FACSMAP_MAP_STORAGE_BUFFERS] = *rig.restGroupViews[c];
@@ -304,13 +287,6 @@ void Player::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
         normals_.push(cmd, NormalsPush{templateVertices()});
         normals_.dispatchInvocations(cmd, templateVertices());
         computeToComputeBarrier(cmd);
-        if (asset_->triangleCount() > 0) {
-            corners_.bind(cmd);
-            corners_.bindSet(cmd, *slot.cornersSet);
-            corners_.push(cmd, CornersPush{asset_->triangleCount()});
-            corners_.dispatchInvocations(cmd, asset_->triangleCount());
-            computeToComputeBarrier(cmd);
-        }
         slot.timer.stop(cmd, 2);
         slot.timer.start(cmd, 3);
         map_.bind(cmd);
@@ -499,13 +475,14 @@ double Player::bytesPerFrame() const {
     // Triangles are read as padded (a, b, c, 0) texels.
     const double normals = 4.0 * (n + 1) + 12.0 * asset_->triangleCount() /* CSR entries */ +
                            16.0 * asset_->triangleCount() + 16.0 * n + 16.0 * n;
-    const double corners = 16.0 * asset_->triangleCount() + 32.0 * n + 80.0 * asset_->triangleCount();
-    // Rest texels of the vertices that have one, a rest mask a group of 32, the block list.
+    // Records and outputs of the active blocks, rest texels of the vertices that have one, a rest mask a group of
+    // 32, the block list, and the triangles and the template frame the corners are gathered from.
     const double active = static_cast<double>(asset_->activeVertices());
     const double map = active * (kRecordBytes + vertexStride(options_.format)) +
                        16.0 * static_cast<double>(asset_->restVertices()) + 8.0 * active / FACSMAP_REST_GROUP +
-                       80.0 * asset_->triangleCount() + 4.0 * active / options_.workgroupSize;
-    return curves + blend + normals + corners + map;
+                       4.0 * active / options_.workgroupSize + 16.0 * asset_->triangleCount() +
+                       kFrameBytesPerVertex * n;
+    return curves + blend + normals + map;
 }
 
 } // namespace facsmap

@@ -280,11 +280,7 @@ void RigAsset::checkDeviceLimits(const PlaybackRig& rig) const {
     checkTexels(rig.displacements.size() / (rgbDisplacements(context) ? 3 : 1), "the template displacements");
     checkTexels(rig.vertexTriangles.size(), "the vertex-triangle lists");
     checkTexels(std::uint64_t{FACSMAP_PLAYER_FRAME_VEC4S} * templateVertices_, "the template frame");
-    if (std::uint64_t{kCornerTexels} * triangleCount_ > maxTexels) {
-        throw VulkanError("Player: " + std::to_string(triangleCount_) + " binding triangles need " +
-                          std::to_string(std::uint64_t{kCornerTexels} * triangleCount_) + " texels; " +
-                          context.deviceName() + " allows " + std::to_string(maxTexels) + " in a texel buffer");
-    }
+    checkTexels(triangleCount_, "the binding triangles");
 }
 
 // Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding and a

@@ -21,15 +21,13 @@ namespace facsmap {
 inline constexpr std::uint32_t kMaxAus = FACSMAP_PLAYER_MAX_AUS;
 inline constexpr std::uint32_t kMaxShapes = FACSMAP_PLAYER_MAX_SHAPES;
 // On the device a record is 4 words, one R32G32B32A32_UINT texel (gpu_interface.h), and c lives in the rest table:
-// the map step reads records, rests, triangle corners and the active-block list through uniform texel buffers,
+// the map step reads records, rests, triangles, template frame and the active-block list through uniform texel buffers,
 // because lavapipe (Mesa 22.3) loads a storage buffer lane by lane with a branch per load instruction while it
 // fetches texels for all lanes at once (bench playback map_ms); fewer, wider fetches win as well.
 inline constexpr std::uint32_t kDeviceRecordWords = FACSMAP_DEVICE_RECORD_WORDS;
 inline constexpr std::uint32_t kRecordTexels = FACSMAP_DEVICE_RECORD_TEXELS;
 static_assert(4 * kRecordTexels == kDeviceRecordWords && kDeviceRecordWords == 4);
-inline constexpr std::uint32_t kCornerTexels = FACSMAP_PLAYER_CORNER_TEXELS;
 inline constexpr vk::DeviceSize kRecordBytes = vk::DeviceSize{4} * kDeviceRecordWords;
-inline constexpr vk::DeviceSize kCornerBytes = vk::DeviceSize{16} * kCornerTexels;
 inline constexpr vk::DeviceSize kFrameBytesPerVertex = vk::DeviceSize{16} * FACSMAP_PLAYER_FRAME_VEC4S;
 // Chunks are counted by planChunks; 4 M vertices need one, so 64 map descriptor sets per slot are ample.
 inline constexpr std::uint32_t kMaxChunks = 64;
@@ -85,7 +83,7 @@ struct RigAsset::Buffers {
     DeviceBuffer rests;        // the chunks' rest tables, R32G32B32A32_SFLOAT
     DeviceBuffer restGroups;   // the chunks' rest masks, R32G32_UINT
     DeviceBuffer restFrame;
-    DeviceBuffer paddedTriangles; // a, b, c, 0: one R32G32B32A32_UINT texel a triangle (normals, corners, crowd map)
+    DeviceBuffer paddedTriangles; // a, b, c, 0: one R32G32B32A32_UINT texel a triangle (normals, map)
     // The gathers of the blend, normals and map steps, shared by every descriptor set that reads the asset.
     vk::raii::BufferView displacementsView;
     vk::raii::BufferView vertexTriangleOffsetsView;

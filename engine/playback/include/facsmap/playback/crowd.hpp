@@ -12,8 +12,8 @@
 /// Per instance the device holds its parameters (4,112 bytes a slot), its curve offsets, its template frame
 /// (32 bytes a template vertex, one copy for all slots: every crowd frame starts with a barrier after the previous
 /// one's compute work on the same queue, so frames in flight never overlap on the scratch) and its outputs. The map
-/// step gathers the triangle corners from the template frame instead of the Player's per-triangle corner copies, so a
-/// crowd instance's output is bit-identical to a Player's of the same rig and time (tests).
+/// step gathers the triangle corners from the instance's template frame as the Player's does from its own, so a crowd
+/// instance's output is bit-identical to a Player's of the same rig and time (tests).
 ///
 /// Outputs: one buffer range per slot holds every instance's frame, at outputOffset(instance) (instances of one rig
 /// are adjacent, each range starting at a multiple of minStorageBufferOffsetAlignment and of the vertex stride), in

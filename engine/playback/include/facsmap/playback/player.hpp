@@ -5,10 +5,10 @@
 /// recomputed, and every dense target vertex is mapped through its binding (facsmap/rig/playback_rig.hpp has the
 /// formulas; facsmap/rig/frame_reference.hpp is the CPU reference of the same frame).
 ///
-/// The map step reads records, triangle corners and its block list through uniform texel buffers (lavapipe fetches
+/// The map step reads records, triangles, the template frame and its block list through uniform texel buffers (lavapipe fetches
 /// texels for all lanes at once but loads storage buffers lane by lane; dense records are chunked to fit both
 /// maxStorageBufferRange and maxTexelBufferElements).
-/// Four dispatches a frame (blend+curves, normals, triangle corners, map) in one command buffer recorded ONCE per
+/// Three dispatches a frame (blend+curves, normals, map) in one command buffer recorded ONCE per
 /// frame slot: what changes between frames (the time, or the host's weights, and the recipe's curves) goes through
 /// small host-visible buffers of the slot, written when the slot is next submitted or recorded.
 /// Frames in flight (framesInFlight slots, each with its own template buffer, output, fence and timestamps) let the
@@ -82,12 +82,11 @@ class Player {
     /// Uploads the rig, builds pipelines, descriptor sets and engine-owned outputs (initialised to the rest frame),
     /// and records each slot's command buffer. The rig is not referenced afterwards.
     /// @throws InvalidInput on bad options (framesInFlight outside 1..4, a rig with more than 256 AUs or 1024
-    ///         shapes); VulkanError when a buffer exceeds maxStorageBufferRange where it cannot be chunked, when the
-    ///         triangle corners (5 texels a binding triangle) exceed maxTexelBufferElements, or on a failed
-    ///         allocation or Vulkan call.
+    ///         shapes); VulkanError when a buffer exceeds maxStorageBufferRange where it cannot be chunked, when a
+    ///         texel buffer exceeds maxTexelBufferElements, or on a failed allocation or Vulkan call.
     Player(const Context& context, const PlaybackRig& rig, const PlayerOptions& options = {});
     /// Plays a shared rig asset (facsmap/playback/rig_asset.hpp) on the asset's Context: nothing of the rig is
-    /// uploaded again, the player adds only its frame slots (template frame, corners, parameters, outputs).
+    /// uploaded again, the player adds only its frame slots (template frame, parameters, outputs).
     /// @throws InvalidInput on bad options or an asset uploaded for another format, workgroup size or largest
     ///         binding (assetOptions(options) must equal the asset's options); VulkanError.
     Player(std::shared_ptr<const RigAsset> asset, const PlayerOptions& options = {});
@@ -189,9 +188,9 @@ class Player {
     /// The rig on the device (shared with every player and crowd made from the same asset).
     const std::shared_ptr<const RigAsset>& asset() const { return asset_; }
     /// Bytes a frame reads and writes at least once (compulsory traffic): curves and tables, the template blend
-    /// (rest + displacements + frame), normals (CSR, triangles, frame), the triangle corners (triangles, frame, 80
-    /// bytes a triangle written), the map (16-byte device records and output of active blocks, the 16-byte rest
-    /// complements of the vertices that have one and a rest mask a group of 32, triangle corners, the block list).
+    /// (rest + displacements + frame), normals (CSR, triangles, frame), the map (16-byte device records and output
+    /// of active blocks, the 16-byte rest complements of the vertices that have one and a rest mask a group of 32, the
+    /// block list, the triangles and the template frame its corners are gathered from).
     /// Gathers that hit a cache again are not counted.
     double bytesPerFrame() const;
     /// Bytes of the rig as uploaded (what a player keeps resident besides its outputs).
@@ -205,9 +204,6 @@ class Player {
     };
     struct NormalsPush {
         FACSMAP_NORMALS_PUSH_MEMBERS
-    };
-    struct CornersPush {
-        FACSMAP_CORNERS_PUSH_MEMBERS
     };
     struct MapPush {
         FACSMAP_MAP_PUSH_MEMBERS
@@ -244,7 +240,6 @@ class Player {
 
     ComputePipeline<BlendPush> blend_;
     ComputePipeline<NormalsPush> normals_;
-    ComputePipeline<CornersPush> corners_;
     ComputePipeline<MapPush> map_;
 
     FrameRing ring_;

@@ -91,7 +91,6 @@
 
 // ---- Player buffers ------------------------------------------------------------------------------------------------
 #define FACSMAP_PLAYER_FRAME_VEC4S 2   // a template vertex's frame entry: (x, 0), (n, 0)
-#define FACSMAP_PLAYER_CORNER_TEXELS 5 // a binding triangle's gathered corners (player_corners.comp)
 #define FACSMAP_PACKED_VERTEX_WORDS 4  // PlayerVertexFormat::PositionNormalPacked: x, y, z, snorm10 normal
 #define FACSMAP_FLOAT_VERTEX_WORDS 6   // PlayerVertexFormat::PositionNormalFloat: x, y, z, nx, ny, nz
 #define FACSMAP_COMPACT_VERTEX_WORDS 2 // PlayerVertexFormat::PositionNormalCompact (below)
@@ -161,25 +160,18 @@
 #define FACSMAP_NORMALS_TEXEL_BUFFERS 4
 #define FACSMAP_NORMALS_PUSH_MEMBERS FACSMAP_GLSL_UINT vertices;
 
-// ---- player_corners.comp -------------------------------------------------------------------------------------------
-#define FACSMAP_CORNERS_CORNERS 0
-#define FACSMAP_CORNERS_STORAGE_BUFFERS 1
-#define FACSMAP_CORNERS_FRAME 1     // uniform texel buffer (R32G32B32A32_SFLOAT): the frame, gathered per corner
-#define FACSMAP_CORNERS_TRIANGLES 2 // R32G32B32A32_UINT: a, b, c, 0 a triangle
-#define FACSMAP_CORNERS_TEXEL_BUFFERS 2
-#define FACSMAP_CORNERS_PUSH_MEMBERS FACSMAP_GLSL_UINT triangles;
-
 // ---- player_map.glsl -----------------------------------------------------------------------------------------------
 #define FACSMAP_MAP_OUTPUT 0 // storage buffer
 #define FACSMAP_MAP_STORAGE_BUFFERS 1
-#define FACSMAP_MAP_RECORDS 1 // uniform texel buffers from here on
-#define FACSMAP_MAP_CORNERS 2
+#define FACSMAP_MAP_RECORDS 1       // uniform texel buffers from here on
+#define FACSMAP_MAP_FRAME 2         // R32G32B32A32_SFLOAT: the template frame, (x, 0), (n, 0) a vertex
 #define FACSMAP_MAP_ACTIVE_BLOCKS 3 // R32_UINT: the chunk's blocks with a moving vertex
 #define FACSMAP_MAP_RESTS 4         // R32G32B32A32_SFLOAT: (c, 0) of each vertex with c != 0, then one zero texel
 // R32G32_UINT, a group of FACSMAP_REST_GROUP vertices of the chunk: (bit k set: vertex k has a rest texel, the first
 // of the group's rest texels); vertex k's is first + bitCount(mask & ((1 << k) - 1)).
 #define FACSMAP_MAP_REST_GROUPS 5
-#define FACSMAP_MAP_TEXEL_BUFFERS 5
+#define FACSMAP_MAP_TRIANGLES 6 // R32G32B32A32_UINT: a, b, c, 0 a triangle
+#define FACSMAP_MAP_TEXEL_BUFFERS 6
 #define FACSMAP_REST_GROUP 32
 // vertices: of the chunk; listOffset: its first entry in the active-block list; blockCount: its active blocks;
 // the position box of PositionNormalCompact (origin, and scale = 65535 / extent per axis; unused by the other formats).
@@ -212,8 +204,7 @@
 // Push: FACSMAP_BLEND_PUSH_MEMBERS (auCount and firstInstance unused).
 
 // ---- crowd_map_*.comp: player_map.glsl with FACSMAP_CROWD_MAP defined (facsmap/playback/crowd.hpp) ---------------
-// No triangle corners (they would cost 80 bytes a triangle per instance): the map gathers the three corners from the
-// group's template frames by the rig's triangles. The outputs of up to FACSMAP_CROWD_MAP_OUTPUTS bands of instances
+// As the Player's map, the three corners are gathered from the instance's template frame by the rig's triangles. The outputs of up to FACSMAP_CROWD_MAP_OUTPUTS bands of instances
 // (each band's outputs fit one binding, maxStorageBufferRange) are bound at once, so one dispatch writes them all.
 #define FACSMAP_CROWD_MAP_OUTPUTS 4 // storage buffers 0 .. 3
 #define FACSMAP_CROWD_MAP_RECORDS 4 // uniform texel buffers from here on
