@@ -26,18 +26,39 @@ uint invocationIndex() {
 }
 
 uint vertexStride() {
-    return pc.floatNormals != 0u ? uint(FACSMAP_FLOAT_VERTEX_WORDS) : uint(FACSMAP_PACKED_VERTEX_WORDS);
+    if (pc.vertexFormat == FACSMAP_RASTER_FORMAT_COMPACT) return uint(FACSMAP_COMPACT_VERTEX_WORDS);
+    return pc.vertexFormat == FACSMAP_RASTER_FORMAT_FLOAT ? uint(FACSMAP_FLOAT_VERTEX_WORDS)
+                                                          : uint(FACSMAP_PACKED_VERTEX_WORDS);
 }
 
 vec3 vertexPosition(uint v) {
     const uint base = v * vertexStride();
+    if (pc.vertexFormat == FACSMAP_RASTER_FORMAT_COMPACT) {
+        const uint xy = vertices.words[base], z = vertices.words[base + 1u];
+        const uvec3 q = uvec3(xy & FACSMAP_COMPACT_LOW_MASK, xy >> FACSMAP_COMPACT_HIGH_SHIFT, z & FACSMAP_COMPACT_LOW_MASK);
+        return params.boxOrigin.xyz + vec3(q) * params.boxStep.xyz;
+    }
     return vec3(uintBitsToFloat(vertices.words[base]), uintBitsToFloat(vertices.words[base + 1u]),
                 uintBitsToFloat(vertices.words[base + 2u]));
 }
 
+// compact_vertex.cpp's unpackOctahedral: unit length, as the other formats' normals (the triangles' resolve
+// interpolates them).
+vec3 octahedralNormal(uint bits) {
+    vec2 o = vec2(FACSMAP_COMPACT_OCT_DECODE(bits & FACSMAP_COMPACT_OCT_MASK),
+                  FACSMAP_COMPACT_OCT_DECODE((bits >> FACSMAP_COMPACT_OCT_V_SHIFT) & FACSMAP_COMPACT_OCT_MASK));
+    const float w = 1.0 - abs(o.x) - abs(o.y);
+    const float t = max(-w, 0.0);
+    o += vec2(o.x >= 0.0 ? -t : t, o.y >= 0.0 ? -t : t);
+    return normalize(vec3(o, w));
+}
+
 vec3 vertexNormal(uint v) {
     const uint base = v * vertexStride();
-    if (pc.floatNormals != 0u) {
+    if (pc.vertexFormat == FACSMAP_RASTER_FORMAT_COMPACT) {
+        return octahedralNormal(vertices.words[base + 1u] >> FACSMAP_COMPACT_HIGH_SHIFT);
+    }
+    if (pc.vertexFormat == FACSMAP_RASTER_FORMAT_FLOAT) {
         return vec3(uintBitsToFloat(vertices.words[base + 3u]), uintBitsToFloat(vertices.words[base + 4u]),
                     uintBitsToFloat(vertices.words[base + 5u]));
     }

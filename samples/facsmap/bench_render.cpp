@@ -6,7 +6,8 @@
 // pipeline with 4x MSAA, or compute), so both are measured in one run. Frames are pipelined as an application would
 // run them: frame i+1 is played and drawn while the CPU copies frame i's pixels out. Reported: wall-clock fps of that
 // loop and the GPU milliseconds (timestamps, medians) of playback, draw (render pass with the MSAA resolve, or the
-// compute passes) and readback (the copy; none in compute, whose resolve writes the readback buffer).
+// compute passes) and readback (the copy; none in compute, whose resolve writes the readback buffer). The "-compact"
+// cases play and draw 8-byte PositionNormalCompact frames (the compute rasteriser decodes them).
 
 #include "bench_dense_target.hpp"
 #include "bench_registry.hpp"
@@ -45,6 +46,7 @@ void benchRender(BenchEnv& env) {
         std::uint32_t size;
         bool mesh; ///< the template subdivided (triangles), else points sampled on it (splats)
         Rasterizer rasterizer = Rasterizer::Automatic;
+        PlayerVertexFormat format = PlayerVertexFormat::PositionNormalPacked; ///< "-compact": 8-byte frames
     };
     // The Automatic cases draw as a user's render does; the "-graphics" and "-compute" ones force a rasteriser, so
     // both are measured on the same target in the same run.
@@ -54,7 +56,11 @@ void benchRender(BenchEnv& env) {
                  {"dense-100k-1024-graphics", 100'000, 1024, false, Rasterizer::Graphics},
                  {"dense-1M-1024", 1'000'000, 1024, false},
                  {"dense-1M-1024-graphics", 1'000'000, 1024, false, Rasterizer::Graphics},
+                 {"dense-1M-1024-compact", 1'000'000, 1024, false, Rasterizer::Automatic,
+                  PlayerVertexFormat::PositionNormalCompact},
                  {"mesh-1M-1024", 1'000'000, 1024, true},
+                 {"mesh-1M-1024-compact", 1'000'000, 1024, true, Rasterizer::Automatic,
+                  PlayerVertexFormat::PositionNormalCompact},
                  {"mesh-1M-1024-graphics", 1'000'000, 1024, true, Rasterizer::Graphics},
                  {"mesh-ict-1024", 0, 1024, true},
                  {"mesh-ict-1024-compute", 0, 1024, true, Rasterizer::Compute}};
@@ -64,12 +70,17 @@ void benchRender(BenchEnv& env) {
         // vertices 0: the template itself as the target mesh (its own resolution, ~11k vertices for ICT).
         const Rig rig = spec.mesh ? meshBenchRig(templ, spec.vertices) : denseBenchRig(templ, spec.vertices);
         const PlaybackRig playback = buildPlaybackRig(rig);
-        Player player(context, playback);
+        PlayerOptions playerOptions;
+        playerOptions.format = spec.format;
+        Player player(context, playback, playerOptions);
         player.setCurves(curves);
         RendererOptions options;
         options.width = spec.size;
         options.height = spec.size;
         options.rasterizer = spec.rasterizer;
+        if (spec.format == PlayerVertexFormat::PositionNormalCompact) {
+            options.compactBox = player.asset()->positionBox();
+        }
         OffscreenRenderer renderer(context, rig, options);
         const Camera camera = renderer.camera(CameraOptions{CameraView::ThreeQuarter});
         std::vector<std::uint8_t> image(std::size_t{4} * spec.size * spec.size);

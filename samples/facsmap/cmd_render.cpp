@@ -91,6 +91,16 @@ Rasterizer parseRasterizer(const std::string& text) {
     throw InvalidInput("--rasterizer " + text + ": expected auto, graphics or compute");
 }
 
+// The player's output format; compact frames are drawn by the compute rasteriser alone.
+PlayerVertexFormat parseVertexFormat(const std::string& format, const std::string& rasterizer) {
+    if (format == "packed") return PlayerVertexFormat::PositionNormalPacked;
+    if (format != "compact") throw InvalidInput("--vertex-format " + format + ": expected packed or compact");
+    if (parseRasterizer(rasterizer) == Rasterizer::Graphics) {
+        throw InvalidInput("--vertex-format compact: drawn by the compute rasteriser only, not --rasterizer graphics");
+    }
+    return PlayerVertexFormat::PositionNormalCompact;
+}
+
 std::array<float, 3> parseBackground(const std::string& text) {
     std::array<float, 3> rgb{};
     std::size_t start = 0;
@@ -289,7 +299,7 @@ std::unique_ptr<Scene> makeScene(const RenderArgs& args, std::uint32_t width, st
     progress.stage("set up GPU playback and renderer on " + scene->context.deviceName());
     PlayerOptions playerOptions;
     playerOptions.framesInFlight = 2;
-    playerOptions.format = PlayerVertexFormat::PositionNormalPacked;
+    playerOptions.format = parseVertexFormat(args.vertexFormat, args.rasterizer);
     playerOptions.readback = false; // the renderer reads the player's output buffer on the device
     scene->player = std::make_unique<Player>(scene->context, buildPlaybackRig(scene->rig), playerOptions);
     RendererOptions rendererOptions;
@@ -299,6 +309,9 @@ std::unique_ptr<Scene> makeScene(const RenderArgs& args, std::uint32_t width, st
     rendererOptions.framesInFlight = 2;
     rendererOptions.background = parseBackground(args.background);
     rendererOptions.rasterizer = parseRasterizer(args.rasterizer);
+    if (playerOptions.format == PlayerVertexFormat::PositionNormalCompact) {
+        rendererOptions.compactBox = scene->player->asset()->positionBox();
+    }
     scene->renderer = std::make_unique<OffscreenRenderer>(scene->context, scene->rig, rendererOptions);
     progress.done();
     return scene;
@@ -601,9 +614,13 @@ void addRenderCommand(CLI::App& app) {
                     "auto (compute for dense targets where the device has 64-bit atomics), graphics (the graphics "
                     "pipeline, MSAA) or compute (the compute rasteriser)")
         ->capture_default_str();
+    cmd->add_option("--vertex-format", args->vertexFormat,
+                    "packed (16 bytes a vertex) or compact (8 bytes: 16-bit positions and normals, drawn by the "
+                    "compute rasteriser)")
+        ->capture_default_str();
     cmd->add_option("--columns", args->columns, "tiles per row of the contact sheet (default: a square grid)");
     cmd->callback([args] {
-        parseRasterizer(args->rasterizer); // refused before the rig is read
+        (void)parseVertexFormat(args->vertexFormat, args->rasterizer); // refused before the rig is read
         if (args->contactSheet) {
             renderContactSheet(*args);
         } else {

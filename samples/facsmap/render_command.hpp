@@ -27,6 +27,8 @@ struct RenderArgs {
     std::string framing = "face";
     /// auto, graphics or compute (RendererOptions::rasterizer).
     std::string rasterizer = "auto";
+    /// packed or compact (PlayerOptions::format).
+    std::string vertexFormat = "packed";
     /// No "wrote ..." lines on stdout (the demo renders into its staging folder and says where things are itself).
     bool quiet = false;
 };

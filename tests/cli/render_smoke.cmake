@@ -74,6 +74,24 @@ file(MD5 "${WORK}/w_graphics/frame_00000.png" graphics_md5)
 if(NOT graphics_md5 STREQUAL shape_md5)
   message(FATAL_ERROR "--rasterizer graphics differs from auto on the small demo rig")
 endif()
+# Compact frames (8 bytes a vertex) through the compute rasteriser: a frame of the asked size, not the rest pose; with
+# --rasterizer graphics refused before any work (exit 1, one line naming the option, no --out).
+run("${FACSMAP}" render "${WORK}/demo/rig.facsrig" --weights jawOpen=0.5 --size 64x64 --vertex-format compact
+    --out "${WORK}/w_compact")
+check_png("${WORK}/w_compact/frame_00000.png" 64 64)
+file(MD5 "${WORK}/w_compact/frame_00000.png" compact_md5)
+run("${FACSMAP}" render "${WORK}/demo/rig.facsrig" --weights jawOpen=0 --size 64x64 --vertex-format compact
+    --out "${WORK}/w_compact_rest")
+file(MD5 "${WORK}/w_compact_rest/frame_00000.png" compact_rest_md5)
+if(compact_md5 STREQUAL compact_rest_md5)
+  message(FATAL_ERROR "--vertex-format compact renders jawOpen=0.5 as the rest pose")
+endif()
+execute_process(COMMAND "${FACSMAP}" render "${WORK}/demo/rig.facsrig" --weights jawOpen=0.5 --size 64x64
+                        --vertex-format compact --rasterizer graphics --out "${WORK}/w_refused"
+                RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "--vertex-format compact" OR EXISTS "${WORK}/w_refused")
+  message(FATAL_ERROR "compact frames with the graphics pipeline were not refused (${rc}): ${err}")
+endif()
 run("${FACSMAP}" render "${WORK}/demo/rig.facsrig" --contact-sheet --size 48x48 --out "${WORK}/sheet")
 check_png("${WORK}/sheet/contact_sheet.png" "" "")
 file(GLOB temporaries "${WORK}/frames/*.tmp-*" "${WORK}/sheet/*.tmp-*")

@@ -494,6 +494,50 @@ TEST_F(RenderTest, ComputeRasterizerMatchesTheGraphicsPipeline) {
     }
 }
 
+// Compact frames (8 bytes a vertex, compact_vertex.hpp) drawn by the compute rasteriser look as the packed ones do:
+// their positions are microns off and their normals under a degree (measured at 256^2: mesh 0.15 levels of 255 apart
+// on average, cloud 0.20; 0.01 % of the covered pixels covered by one only).
+TEST_F(RenderTest, CompactFramesLookAsPackedOnes) {
+    ASSERT_TRUE(ctx().int64Atomics());
+    const Rig cloud = sampledCloud(60'000, 3);
+    const PlaybackRig cloudPlayback = buildPlaybackRig(cloud);
+    struct Case {
+        const char* name;
+        const Rig& rig;
+        const PlaybackRig& playback;
+    };
+    for (const Case& c : {Case{"mesh", rig(), playback()}, Case{"cloud", cloud, cloudPlayback}}) {
+        SCOPED_TRACE(c.name);
+        Player packed(ctx(), c.playback);
+        PlayerOptions compactOptions;
+        compactOptions.format = PlayerVertexFormat::PositionNormalCompact;
+        Player compact(ctx(), c.playback, compactOptions);
+        for (Player* p : {&packed, &compact}) p->setRecipe(builtinRecipe("surprise"));
+        RendererOptions options = smallOptions();
+        options.rasterizer = Rasterizer::Compute;
+        OffscreenRenderer packedRenderer(ctx(), c.rig, options);
+        options.rasterizer = Rasterizer::Automatic;
+        options.compactBox = compact.asset()->positionBox();
+        OffscreenRenderer compactRenderer(ctx(), c.rig, options);
+        EXPECT_EQ(compactRenderer.rasterizer(), Rasterizer::Compute) << "a compact box makes it the compute rasteriser";
+        const Camera camera = packedRenderer.camera(CameraOptions{CameraView::ThreeQuarter});
+        const std::vector<std::uint8_t> a = renderAt(packed, packedRenderer, camera, 0.8);
+        const std::vector<std::uint8_t> b = renderAt(compact, compactRenderer, camera, 0.8);
+        const ImageComparison cmp = compareCovered(b, a);
+        EXPECT_LT(cmp.meanDifference, 0.4);
+        EXPECT_LT(cmp.coverageMismatch, 0.002);
+        EXPECT_GT(coverageOf(b, kSize, kSize).fraction, 0.1);
+        EXPECT_FALSE(b == renderAt(compact, compactRenderer, camera, 0.0)); // the expression shows
+        // The packed renderer refuses compact frames (no box); a compact box with the graphics pipeline is refused.
+        const PlayerFrame frame = compact.submit(0.8);
+        compact.wait(frame);
+        EXPECT_THROW((void)packedRenderer.render(compact.output(frame.slot).handle(), 0, compact.format(), camera),
+                     InvalidInput);
+        options.rasterizer = Rasterizer::Graphics;
+        EXPECT_THROW(OffscreenRenderer(ctx(), c.rig, options), InvalidInput);
+    }
+}
+
 TEST_F(RenderTest, AutomaticRasterizerDrawsDenseTargetsInComputeAndSmallMeshesWithGraphics) {
     OffscreenRenderer mesh(ctx(), rig(), smallOptions());
     EXPECT_EQ(mesh.rasterizer(), Rasterizer::Graphics);
@@ -534,13 +578,13 @@ TEST_F(RenderTest, BadInputIsRefused) {
     OffscreenRenderer renderer(ctx(), rig(), smallOptions());
     EXPECT_THROW(renderer.render(vk::Buffer{}, 0, PlayerVertexFormat::PositionNormalPacked, renderer.camera()),
                  InvalidInput);
-    // Compact frames are not drawn (yet): refused by name, never drawn as if they were another format.
+    // Compact frames without the renderer's compact box: refused by name, never drawn as another format.
     const DeviceBuffer compact(ctx(), vk::DeviceSize{8} * rig().target.positions.rows());
     try {
         (void)renderer.render(compact.handle(), 0, PlayerVertexFormat::PositionNormalCompact, renderer.camera());
         ADD_FAILURE() << "a compact frame was drawn";
     } catch (const InvalidInput& e) {
-        EXPECT_NE(std::string(e.what()).find("PositionNormalCompact"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("compactBox"), std::string::npos) << e.what();
     }
 }
 

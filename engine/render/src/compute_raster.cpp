@@ -33,6 +33,18 @@ std::span<const std::uint32_t> resolveShader(bool triangles) {
     return raster_resolve_points_comp;
 }
 
+std::uint32_t rasterFormat(PlayerVertexFormat format) {
+    switch (format) {
+    case PlayerVertexFormat::PositionNormalFloat:
+        return FACSMAP_RASTER_FORMAT_FLOAT;
+    case PlayerVertexFormat::PositionNormalCompact:
+        return FACSMAP_RASTER_FORMAT_COMPACT;
+    case PlayerVertexFormat::PositionNormalPacked:
+        break;
+    }
+    return FACSMAP_RASTER_FORMAT_PACKED;
+}
+
 } // namespace
 
 std::uint64_t ComputeRaster::maxPixels(const Context& context) {
@@ -62,8 +74,13 @@ ComputeRaster::ComputeRaster(const Context& context, const ComputeRasterSetup& s
       raster_(context, rasterShader(setup.indices != nullptr), rasterDesc(setup.slots)),
       resolve_(context, resolveShader(setup.indices != nullptr), rasterDesc(setup.slots)) {
     const std::uint64_t pixels = std::uint64_t{setup.width} * setup.height;
-    const RasterParams params{glm::vec4(setup.albedo[0], setup.albedo[1], setup.albedo[2], 1.0f), setup.background,
-                              setup.cullBackfacing ? 1u : 0u, setup.maxRadius};
+    const PositionBox box = setup.compactBox.value_or(PositionBox{});
+    const RasterParams params{glm::vec4(setup.albedo[0], setup.albedo[1], setup.albedo[2], 1.0f),
+                              glm::vec4(box.origin[0], box.origin[1], box.origin[2], 0.0f),
+                              glm::vec4(box.step(0), box.step(1), box.step(2), 0.0f),
+                              setup.background,
+                              setup.cullBackfacing ? 1u : 0u,
+                              setup.maxRadius};
     params_ = std::make_unique<DeviceBuffer>(context, sizeof params, MemoryPlacement::DeviceLocal,
                                              vk::BufferUsageFlagBits::eUniformBuffer);
     params_->write(0, std::as_bytes(std::span<const RasterParams>(&params, 1)));
@@ -96,7 +113,7 @@ void ComputeRaster::record(vk::CommandBuffer cmd, std::uint32_t slot, const Buff
     resolve_.updateSet(*s.resolve, ranges, params);
 
     push.primitives = setup_.primitives;
-    push.floatNormals = format == PlayerVertexFormat::PositionNormalFloat ? 1u : 0u;
+    push.vertexFormat = rasterFormat(format);
     push.width = setup_.width;
     push.height = setup_.height;
 

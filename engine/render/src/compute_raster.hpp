@@ -25,6 +25,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,7 +39,7 @@ static_assert(sizeof(RasterPush) == FACSMAP_RENDER_PUSH_BYTES + 16);
 struct RasterParams {
     FACSMAP_RASTER_PARAMS_MEMBERS
 };
-static_assert(sizeof(RasterParams) == 28);
+static_assert(sizeof(RasterParams) == 60);
 
 /// What the rasteriser draws and how it looks.
 struct ComputeRasterSetup {
@@ -51,6 +52,9 @@ struct ComputeRasterSetup {
     std::uint32_t background = 0;          ///< sRGB RGBA8 of an empty pixel
     bool cullBackfacing = true;            ///< points only
     float maxRadius = 8.0f;                ///< splat radius limit in pixels
+    /// Where PositionNormalCompact vertices are quantised (the rig asset's positionBox()); none: compact vertices are
+    /// refused.
+    std::optional<PositionBox> compactBox;
 };
 
 class ComputeRaster {
@@ -64,7 +68,7 @@ class ComputeRaster {
     ComputeRaster(const Context& context, const ComputeRasterSetup& setup);
 
     /// Records clear, raster and resolve of slot `slot` into `cmd`: the vertices at `vertices` (whole vertex buffer
-    /// range, `format`), the camera in `push` (its primitives / floatNormals / size are filled in here), the pixels
+    /// range, `format`), the camera in `push` (its primitives / vertexFormat / size are filled in here), the pixels
     /// into `image` (width * height * 4 bytes, storage usage). Ends with compute writes made visible to the host.
     void record(vk::CommandBuffer cmd, std::uint32_t slot, const BufferRange& vertices, PlayerVertexFormat format,
                 RasterPush push, const BufferRange& image) const;

@@ -187,8 +187,15 @@ const RendererOptions& checkedOptions(const Context& context, const Rig& rig, co
 // Rasterizer::Automatic's choice (offscreen_renderer.hpp); Compute asked for where it cannot run is refused here.
 bool pickCompute(const Context& context, const RendererOptions& options, std::uint32_t primitives, bool points) {
     const std::string unsupported = ComputeRaster::unsupported(context, options.width, options.height);
-    if (options.rasterizer == Rasterizer::Compute && !unsupported.empty()) {
+    if (options.compactBox && options.rasterizer == Rasterizer::Graphics) {
+        throw InvalidInput("OffscreenRenderer: compact frames (RendererOptions::compactBox) are drawn by the compute "
+                           "rasteriser only, not the graphics pipeline");
+    }
+    if ((options.rasterizer == Rasterizer::Compute || options.compactBox) && !unsupported.empty()) {
         throw VulkanError("OffscreenRenderer: " + unsupported);
+    }
+    if (options.compactBox) {
+        return true;
     }
     if (options.rasterizer != Rasterizer::Automatic) {
         return options.rasterizer == Rasterizer::Compute;
@@ -471,6 +478,7 @@ OffscreenRenderer::OffscreenRenderer(const Context& context, const Rig& rig, con
             setup.albedo = options_.albedo;
             setup.background = packedBackground(options_.background);
             setup.cullBackfacing = options_.cullBackfacingSplats;
+            setup.compactBox = options_.compactBox;
             compute_ = std::make_unique<ComputeRaster>(context, setup);
             srgbInShader_ = true;
         } else {
@@ -594,10 +602,9 @@ RenderTicket OffscreenRenderer::render(vk::Buffer vertices, vk::DeviceSize offse
         throw InvalidInput("OffscreenRenderer::render: vertex buffer offset " + std::to_string(offset) +
                            " is not a multiple of 4");
     }
-    if (format == PlayerVertexFormat::PositionNormalCompact) {
-        // Its positions need the rig's position box, which this interface does not carry (issue 19: not done).
-        throw InvalidInput("OffscreenRenderer::render: PositionNormalCompact frames are not drawn yet; play the rig "
-                           "with PositionNormalPacked or PositionNormalFloat to render it");
+    if (format == PlayerVertexFormat::PositionNormalCompact && !options_.compactBox) {
+        throw InvalidInput("OffscreenRenderer::render: PositionNormalCompact frames need the renderer made with "
+                           "RendererOptions::compactBox (the rig asset's positionBox())");
     }
     if (!compute_ && format == PlayerVertexFormat::PositionNormalPacked && !*pipelines_->packed) {
         throw VulkanError("OffscreenRenderer: " + context_->deviceName() +

@@ -22,7 +22,8 @@
 ///  - PositionNormalCompact, 8 bytes: x, y, z as unorm16 over the asset's positionBox() and the normal as 16-bit
 ///    octahedral (facsmap/rig/compact_vertex.hpp: layout, decoding and the quantisation budget, 2.6 microns and
 ///    0.95 degrees at most on the ICT skin). An R16G16B16A16_UINT attribute at offset 0 reads it; the host's vertex
-///    shader decodes p = origin + q * extent / 65535 and the normal. The offscreen renderer does not draw it yet.
+///    shader decodes p = origin + q * extent / 65535 and the normal. The offscreen renderer's compute rasteriser
+///    draws it (RendererOptions::compactBox); its graphics pipeline does not.
 /// Dense vertices with falloff weight 0 are never touched by a frame: their rest values are written once when an
 /// output is attached (so a caller-provided buffer must not be overwritten by the caller between frames).
 

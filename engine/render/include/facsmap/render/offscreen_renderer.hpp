@@ -54,6 +54,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <memory>
 #include <span>
 #include <vector>
@@ -94,6 +95,10 @@ struct RendererOptions {
     /// cost is per triangle). Turn off to see an open point cloud from behind.
     bool cullBackfacingSplats = true;
     Rasterizer rasterizer = Rasterizer::Automatic;
+    /// The position box of the PositionNormalCompact frames this renderer draws (the Player's
+    /// asset()->positionBox()). With it the renderer is the compute rasteriser, which alone decodes them (Graphics is
+    /// refused); without it compact frames are refused. Other formats are drawn as always.
+    std::optional<PositionBox> compactBox;
 };
 
 /// A submitted render: pixels() and milliseconds() take it back.
