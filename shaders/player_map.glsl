@@ -1,8 +1,9 @@
-// Player, step 3 of 3 (included by player_map_packed.comp and player_map_float.comp): every active dense vertex
-// through its record (gpu_interface.h: on the device one uvec4, words 0-2 and the rest normal) and its rest
-// complement c, from the rest table where its group's mask has its bit and 0 where not.
-// Records, triangles, the template frame and the active-block list are read through uniform texel buffers: lavapipe loads storage
-// buffers lane by lane with a branch per load instruction but fetches texels for all lanes at once.
+// Player, step 3 of 3 (included by player_map_packed.comp, _float.comp and _compact.comp): every active dense vertex
+// through its record (gpu_interface.h: on the device three words, barycentrics, rest normal, triangle and offset)
+// and its rest complement c and falloff w, from the rest table where its group's mask has its bit (c = 0, w = 1
+// where not). Records, triangles, the template frame and the active-block list are read through uniform texel
+// buffers: lavapipe loads storage buffers lane by lane with a branch per load instruction but fetches texels for
+// all lanes at once.
 //   q = b0 xa + b1 xb + b2 xc + d m,  m = normalize(b0 na + b1 nb + b2 nc),  p = c + w q,  n = normalize(cn + w m).
 // The three corners are gathered from the template frame by the rig's triangles (one uvec4 and six texels). With
 // FACSMAP_CROWD_MAP (crowd_map_*.comp) workgroup z is a crowd instance: its own template frame, its output range.
@@ -13,6 +14,7 @@
 #include "facsmap/rig/gpu_interface.h"
 
 layout(local_size_x_id = FACSMAP_SPEC_WORKGROUP_SIZE) in;
+layout(constant_id = FACSMAP_SPEC_RGB_RECORDS) const bool rgbRecords = false;
 
 #ifdef FACSMAP_CROWD_MAP
 // Up to four bands' output ranges (gpu_interface.h), written one of them by workgroup z / pc.bandInstances.
@@ -44,7 +46,7 @@ layout(std430, set = 0, binding = FACSMAP_MAP_OUTPUT) writeonly buffer Output {
     uvec4 outputVertices[]; // one store a vertex
 };
 #endif
-// R32G32B32A32_UINT, FACSMAP_DEVICE_RECORD_TEXELS a vertex of the chunk.
+// R32G32B32_UINT, a vertex of the chunk a texel (or R32_UINT, three: rgbRecords below).
 layout(set = 0, binding = FACSMAP_MAP_RECORDS) uniform usamplerBuffer records;
 layout(set = 0, binding = FACSMAP_MAP_ACTIVE_BLOCKS) uniform usamplerBuffer activeBlocks; // R32_UINT
 layout(set = 0, binding = FACSMAP_MAP_RESTS) uniform samplerBuffer rests;           // the chunk's rest table
@@ -96,23 +98,27 @@ void main() {
     if (i >= pc.vertices) {
         return;
     }
-    const uvec4 r = texelFetch(records, int(i)); // words 0, 1, 2 and the rest normal (gpu_interface.h)
-    const uint w0 = r.x;
-    const uint w1 = r.y;
-    const float d = uintBitsToFloat(r.z);
-    const uint cnBits = r.w;
+    // The record's three words (gpu_interface.h): barycentrics, rest normal | triangle high bits, triangle | offset.
+    const uvec3 r = rgbRecords ? texelFetch(records, int(i)).xyz
+                               : uvec3(texelFetch(records, int(3 * i)).x, texelFetch(records, int(3 * i + 1)).x,
+                                       texelFetch(records, int(3 * i + 2)).x);
+    const uint w1 = r.x;
+    const uint cnBits = r.y & FACSMAP_DEVICE_REST_NORMAL_MASK;
+    const uint triangle = FACSMAP_DEVICE_TRIANGLE(r.y, r.z);
+    const float d = float(int(r.z) >> 16) * pc.offsetScale; // snorm16, as the host record's value
     // Every lane fetches (the index of one without a rest texel is that of the next one, or the trailing zero).
     const uvec2 restGroup = texelFetch(restGroups, int(i / FACSMAP_REST_GROUP)).xy;
     const uint bit = i % FACSMAP_REST_GROUP;
     const vec4 restTexel = texelFetch(rests, int(restGroup.y + bitCount(restGroup.x & ((1u << bit) - 1u))));
-    const vec3 c = ((restGroup.x >> bit) & 1u) != 0u ? restTexel.xyz : vec3(0.0);
+    const bool hasRest = ((restGroup.x >> bit) & 1u) != 0u;
+    const vec3 c = hasRest ? restTexel.xyz : vec3(0.0); // (c, w) where c != 0 or w != 1
+    const float w = hasRest ? restTexel.w : 1.0;
 
-    const float w = FACSMAP_RECORD_WEIGHT(w0);
     const float b1 = FACSMAP_RECORD_B1(w1);
     const float b2 = FACSMAP_RECORD_B2(w1);
     const float b0 = 1.0 - b1 - b2;
 #ifdef FACSMAP_CROWD_MAP
-    const uvec4 tri = texelFetch(triangles, int(FACSMAP_RECORD_TRIANGLE(w0))); // a, b, c, 0
+    const uvec4 tri = texelFetch(triangles, int(triangle)); // a, b, c, 0
     const int frame = int(FACSMAP_PLAYER_FRAME_VEC4S * (pc.firstInstance + gl_WorkGroupID.z) * pc.templateVertices);
     const int ia = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * tri.x);
     const int ib = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * tri.y);
@@ -123,7 +129,7 @@ void main() {
     const uint band = gl_WorkGroupID.z / pc.bandInstances;
     const uint outIndex = (gl_WorkGroupID.z - band * pc.bandInstances) * pc.outputStride + i;
 #else
-    const uvec4 tri = texelFetch(triangles, int(FACSMAP_RECORD_TRIANGLE(w0))); // a, b, c, 0
+    const uvec4 tri = texelFetch(triangles, int(triangle)); // a, b, c, 0
     const int ia = int(FACSMAP_PLAYER_FRAME_VEC4S * tri.x);
     const int ib = int(FACSMAP_PLAYER_FRAME_VEC4S * tri.y);
     const int ic = int(FACSMAP_PLAYER_FRAME_VEC4S * tri.z);

@@ -620,7 +620,8 @@ void addRenderCommand(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--columns", args->columns, "tiles per row of the contact sheet (default: a square grid)");
     cmd->callback([args] {
-        (void)parseVertexFormat(args->vertexFormat, args->rasterizer); // refused before the rig is read
+        parseRasterizer(args->rasterizer); // refused before the rig is read
+        (void)parseVertexFormat(args->vertexFormat, args->rasterizer);
         if (args->contactSheet) {
             renderContactSheet(*args);
         } else {

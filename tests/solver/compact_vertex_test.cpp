@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 namespace facsmap {
@@ -106,6 +107,28 @@ TEST(CompactVertex, TheBoxHoldsEveryFrameTheRigCanMake) {
         for (float& w : random) w = weight(rng);
         expectInside(referenceFrame(rig, random), box, "random shape weights");
     }
+}
+
+// The device record holds the offset as snorm16 of the rig's largest |d| (gpu_interface.h); the host record, which
+// the CPU reference reads, holds the very value the device decodes, within half a step of the binding's offset.
+TEST(PlaybackRecord, OffsetsAreWholeStepsOfTheLargest) {
+    const Rig rig = fadedRig();
+    const PlaybackRig playback = buildPlaybackRig(rig);
+    double largest = 0.0;
+    for (const BoundPoint& b : rig.binding.points) largest = std::max(largest, double{std::abs(b.offset)});
+    ASSERT_GT(largest, 0.0);
+    EXPECT_FLOAT_EQ(playback.offsetScale, static_cast<float>(largest / kPlaybackOffsetMax));
+    double worst = 0.0;
+    for (std::uint32_t i = 0; i < playback.denseVertices; ++i) {
+        float d;
+        std::memcpy(&d, &playback.records[std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_OFFSET_WORD], 4);
+        const std::int32_t q = quantiseOffset(d, playback.offsetScale);
+        EXPECT_LE(std::abs(q), kPlaybackOffsetMax);
+        EXPECT_EQ(d, static_cast<float>(q) * playback.offsetScale) << "vertex " << i; // what the shader computes
+        worst = std::max(worst, std::abs(double{d} - rig.binding.points[i].offset));
+    }
+    EXPECT_LE(worst, 0.5 * playback.offsetScale * (1.0 + 1e-4));
+    EXPECT_GT(worst, 0.0); // the offsets are quantised: the test can see it
 }
 
 } // namespace

@@ -137,7 +137,8 @@ struct Crowd::Pipelines {
               ComputePipelineDesc{.storageBuffers = FACSMAP_CROWD_MAP_OUTPUTS,
                                   .uniformTexelBuffers = FACSMAP_CROWD_MAP_TEXEL_BUFFERS,
                                   .localSizeX = options.workgroupSize,
-                                  .maxDescriptorSets = options.framesInFlight * mapDispatches}) {}
+                                  .maxDescriptorSets = options.framesInFlight * mapDispatches,
+                                  .constants = mapConstants(context)}) {}
     ComputePipeline<BlendPush> weights;
     ComputePipeline<BlendPush> blend;
     ComputePipeline<NormalsPush> normals;
@@ -596,7 +597,7 @@ void Crowd::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
                 push.vertices = chunk.vertices;
                 push.listOffset = chunk.listOffset;
                 push.blockCount = chunk.activeBlocks;
-                setPushBox(push, rig.positionBox());
+                setAssetPush(push, rig);
                 push.templateVertices = rig.templateVertices();
                 push.firstInstance = group->bands[firstBand].first;
                 push.outputStride = static_cast<std::uint32_t>(group->outputStride / stride);

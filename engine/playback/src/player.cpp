@@ -47,6 +47,12 @@ ComputePipelineDesc blendDesc(const PlayerOptions& options, const Context& conte
     return desc;
 }
 
+ComputePipelineDesc mapDesc(const PlayerOptions& options, const Context& context) {
+    ComputePipelineDesc desc = stepDesc(options, FACSMAP_MAP_STORAGE_BUFFERS, FACSMAP_MAP_TEXEL_BUFFERS, kMaxChunks);
+    desc.constants = mapConstants(context);
+    return desc;
+}
+
 const PlayerOptions& checkedOptions(const PlayerOptions& options, const RigAsset& asset) {
     if (options.framesInFlight < 1 || options.framesInFlight > 4) {
         throw InvalidInput("Player: framesInFlight " + std::to_string(options.framesInFlight) + "; 1 to 4 supported");
@@ -119,8 +125,7 @@ Player::Player(std::shared_ptr<const RigAsset> asset, const PlayerOptions& optio
       blend_(*context_, player_blend_comp, blendDesc(options, *context_)),
       normals_(*context_, player_normals_comp,
                stepDesc(options, FACSMAP_NORMALS_STORAGE_BUFFERS, FACSMAP_NORMALS_TEXEL_BUFFERS)),
-      map_(*context_, mapShader(options.format),
-           stepDesc(options, FACSMAP_MAP_STORAGE_BUFFERS, FACSMAP_MAP_TEXEL_BUFFERS, kMaxChunks)),
+      map_(*context_, mapShader(options.format), mapDesc(options, *context_)),
       ring_(*context_, options.framesInFlight, "the player") {
     curves_.offsets.assign(std::size_t{asset_->auCount()} + 1, 0); // no curves: every AU at 0 until a recipe is set
     createSlots();
@@ -300,7 +305,7 @@ void Player::recordFrame(vk::CommandBuffer cmd, std::uint32_t index) const {
             push.vertices = chunk.vertices;
             push.listOffset = chunk.listOffset;
             push.blockCount = chunk.activeBlocks;
-            setPushBox(push, asset_->positionBox());
+            setAssetPush(push, *asset_);
             map_.push(cmd, push);
             const GroupGrid grid = map_.gridFor(chunk.activeBlocks);
             cmd.dispatch(grid.x, grid.y, 1);

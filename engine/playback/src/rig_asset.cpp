@@ -16,16 +16,20 @@
 namespace facsmap {
 namespace {
 
-// The device records: words 0-2 and the rest normal of every host record (c goes to the rest tables).
+// The device records (gpu_interface.h) of the host records: barycentrics, rest normal and triangle, triangle and the
+// offset's snorm16 step (the host's offset is a whole number of steps already: exact). w and c go to the rest tables.
 std::vector<std::uint32_t> deviceRecords(const PlaybackRig& rig) {
     std::vector<std::uint32_t> device(std::size_t{kDeviceRecordWords} * rig.denseVertices);
     for (std::size_t i = 0; i < rig.denseVertices; ++i) {
         const std::uint32_t* r = rig.records.data() + kPlaybackRecordWords * i;
         std::uint32_t* o = device.data() + kDeviceRecordWords * i;
-        o[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD] = r[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD];
-        o[FACSMAP_RECORD_BARYCENTRIC_WORD] = r[FACSMAP_RECORD_BARYCENTRIC_WORD];
-        o[FACSMAP_RECORD_OFFSET_WORD] = r[FACSMAP_RECORD_OFFSET_WORD];
-        o[FACSMAP_DEVICE_RECORD_REST_NORMAL_WORD] = r[FACSMAP_RECORD_REST_NORMAL_WORD];
+        const std::uint32_t triangle = FACSMAP_RECORD_TRIANGLE(r[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD]);
+        o[FACSMAP_DEVICE_RECORD_BARYCENTRIC_WORD] = r[FACSMAP_RECORD_BARYCENTRIC_WORD];
+        o[FACSMAP_DEVICE_RECORD_REST_NORMAL_WORD] =
+            FACSMAP_DEVICE_PACK_NORMAL_TRIANGLE(r[FACSMAP_RECORD_REST_NORMAL_WORD], triangle);
+        o[FACSMAP_DEVICE_RECORD_TRIANGLE_OFFSET_WORD] = FACSMAP_DEVICE_PACK_TRIANGLE_OFFSET(
+            triangle, static_cast<std::uint32_t>(
+                          quantiseOffset(std::bit_cast<float>(r[FACSMAP_RECORD_OFFSET_WORD]), rig.offsetScale)));
     }
     return device;
 }
@@ -35,10 +39,16 @@ const std::uint32_t* restWords(const PlaybackRig& rig, std::uint32_t i) {
     return rig.records.data() + std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_REST_WORD;
 }
 
-// Whether dense vertex i's c is not (+0, +0, +0): it then has a texel in its chunk's rest table.
+// Dense vertex i's falloff weight, as the CPU reference decodes it.
+float weightOf(const PlaybackRig& rig, std::uint32_t i) {
+    return FACSMAP_RECORD_WEIGHT(
+        rig.records[std::size_t{kPlaybackRecordWords} * i + FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD]);
+}
+
+// Whether dense vertex i's c is not (+0, +0, +0) or its w not 1: it then has a texel (c, w) in its chunk's rest table.
 bool hasRest(const PlaybackRig& rig, std::uint32_t i) {
     const std::uint32_t* c = restWords(rig, i);
-    return (c[0] | c[1] | c[2]) != 0u;
+    return (c[0] | c[1] | c[2]) != 0u || weightOf(rig, i) != 1.0f;
 }
 
 // `gathered`: also read through a uniform texel buffer (the gathers of the blend, normals and map steps).
@@ -244,7 +254,8 @@ RigAsset::RigAsset(const Context& context, const PlaybackRig& rig, const RigAsse
     : context_(&context), options_(checkedOptions(options, rig, context)), denseVertices_(rig.denseVertices),
       templateVertices_(rig.templateVertices), triangleCount_(static_cast<std::uint32_t>(rig.triangles.size() / 3)),
       tableEntries_(static_cast<std::uint32_t>(rig.shapeAus.size())), auNames_(rig.auNames),
-      shapeNames_(rig.shapeNames), rigBytes_(rig.bytes()), positionBox_(facsmap::positionBox(rig)) {
+      shapeNames_(rig.shapeNames), rigBytes_(rig.bytes()), offsetScale_(rig.offsetScale),
+      positionBox_(facsmap::positionBox(rig)) {
     checkDeviceLimits(rig);
     upload(rig, planChunks(rig));
     options_.uploads = nullptr; // the host's, not kept
@@ -296,8 +307,9 @@ RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
     const std::uint32_t granule = std::max<std::uint32_t>(wg, 256);
     const vk::DeviceSize perVertex = std::max<vk::DeviceSize>(kRecordBytes, vertexStride(options_.format));
     const std::uint32_t maxTexels = context_->limits().maxTexelBufferElements;
-    // A chunk's rest table holds at most its vertices, a zero texel and the alignment padding.
-    const vk::DeviceSize texelFit = maxTexels > granule ? (maxTexels - granule) / kRecordTexels : 0;
+    // A chunk's rest table holds at most its vertices, a zero texel and the alignment padding; its records are one
+    // texel a vertex, or three.
+    const vk::DeviceSize texelFit = maxTexels > granule ? (maxTexels - granule) / (rgbRecords(*context_) ? 1 : 3) : 0;
     const vk::DeviceSize alignment = std::max<vk::DeviceSize>(16, context_->limits().minTexelBufferOffsetAlignment);
     // Each chunk's tables start at a texel-buffer offset the device accepts.
     const auto pad = [&](auto& table) {
@@ -352,7 +364,7 @@ RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
                 group[0] |= 1u << (local % FACSMAP_REST_GROUP);
                 const std::uint32_t* c = restWords(rig, i);
                 plan.rests.insert(plan.rests.end(), {std::bit_cast<float>(c[0]), std::bit_cast<float>(c[1]),
-                                                     std::bit_cast<float>(c[2]), 0.0f});
+                                                     std::bit_cast<float>(c[2]), weightOf(rig, i)});
                 ++restsOfChunk;
                 ++restVertices_;
             }
@@ -379,7 +391,8 @@ void RigAsset::upload(const PlaybackRig& rig, const Plan& plan) {
     allocations_ = context_->allocationCount() - allocationsBefore;
     Buffers& b = *buffers_;
     for (const Chunk& chunk : chunks_) {
-        b.recordViews.push_back(texelView(*context_, b.records, vk::Format::eR32G32B32A32Uint,
+        b.recordViews.push_back(texelView(*context_, b.records,
+                                          rgbRecords(*context_) ? vk::Format::eR32G32B32Uint : vk::Format::eR32Uint,
                                           kRecordBytes * chunk.firstVertex, kRecordBytes * chunk.vertices));
         b.restViews.push_back(texelView(*context_, b.rests, vk::Format::eR32G32B32A32Sfloat,
                                         vk::DeviceSize{16} * chunk.firstRestTexel,

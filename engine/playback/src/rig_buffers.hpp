@@ -20,13 +20,12 @@ namespace facsmap {
 
 inline constexpr std::uint32_t kMaxAus = FACSMAP_PLAYER_MAX_AUS;
 inline constexpr std::uint32_t kMaxShapes = FACSMAP_PLAYER_MAX_SHAPES;
-// On the device a record is 4 words, one R32G32B32A32_UINT texel (gpu_interface.h), and c lives in the rest table:
+// On the device a record is 3 words, one R32G32B32_UINT texel (gpu_interface.h), and c and w live in the rest table:
 // the map step reads records, rests, triangles, template frame and the active-block list through uniform texel buffers,
 // because lavapipe (Mesa 22.3) loads a storage buffer lane by lane with a branch per load instruction while it
 // fetches texels for all lanes at once (bench playback map_ms); fewer, wider fetches win as well.
 inline constexpr std::uint32_t kDeviceRecordWords = FACSMAP_DEVICE_RECORD_WORDS;
-inline constexpr std::uint32_t kRecordTexels = FACSMAP_DEVICE_RECORD_TEXELS;
-static_assert(4 * kRecordTexels == kDeviceRecordWords && kDeviceRecordWords == 4);
+static_assert(kDeviceRecordWords == 3);
 inline constexpr vk::DeviceSize kRecordBytes = vk::DeviceSize{4} * kDeviceRecordWords;
 inline constexpr vk::DeviceSize kFrameBytesPerVertex = vk::DeviceSize{16} * FACSMAP_PLAYER_FRAME_VEC4S;
 // Chunks are counted by planChunks; 4 M vertices need one, so 64 map descriptor sets per slot are ample.
@@ -36,6 +35,12 @@ inline constexpr std::uint32_t kMaxChunks = 64;
 /// than R32_SFLOAT ones (FACSMAP_SPEC_RGB_DISPLACEMENTS: the same floats, a third of the fetches).
 static_assert(FACSMAP_SPEC_RGB_DISPLACEMENTS == 1, "ComputePipelineDesc::constants begin at constant 1");
 inline bool rgbDisplacements(const Context& context) { return context.uniformTexels(vk::Format::eR32G32B32Sfloat); }
+/// Whether the device records are viewed as R32G32B32_UINT texels (a record a fetch) rather than R32_UINT ones
+/// (FACSMAP_SPEC_RGB_RECORDS: the same words, three fetches).
+inline bool rgbRecords(const Context& context) { return context.uniformTexels(vk::Format::eR32G32B32Uint); }
+/// The specialization constants of the map steps (player_map.glsl): FACSMAP_SPEC_RGB_RECORDS.
+inline std::vector<std::uint32_t> mapConstants(const Context& context) { return {rgbRecords(context) ? 1u : 0u}; }
+static_assert(FACSMAP_SPEC_RGB_RECORDS == 1, "ComputePipelineDesc::constants begin at constant 1");
 /// The specialization constants of the blend steps (player_blend.comp, crowd_blend.comp): FACSMAP_SPEC_RGB_DISPLACEMENTS.
 inline std::vector<std::uint32_t> blendConstants(const Context& context) {
     return {rgbDisplacements(context) ? 1u : 0u};
@@ -78,9 +83,9 @@ struct RigAsset::Buffers {
     DeviceBuffer shapeAuOffsets;
     DeviceBuffer shapeAus;
     DeviceBuffer shapeAuWeights;
-    DeviceBuffer records;      // kDeviceRecordWords per dense vertex
+    DeviceBuffer records;      // kDeviceRecordWords per dense vertex (gpu_interface.h)
     DeviceBuffer activeBlocks; // an active block's index in its chunk, R32_UINT
-    DeviceBuffer rests;        // the chunks' rest tables, R32G32B32A32_SFLOAT
+    DeviceBuffer rests;        // the chunks' rest tables, (c, w) as R32G32B32A32_SFLOAT
     DeviceBuffer restGroups;   // the chunks' rest masks, R32G32_UINT
     DeviceBuffer restFrame;
     DeviceBuffer paddedTriangles; // a, b, c, 0: one R32G32B32A32_UINT texel a triangle (normals, map)
@@ -90,14 +95,16 @@ struct RigAsset::Buffers {
     vk::raii::BufferView vertexTrianglesView;
     vk::raii::BufferView activeBlocksView;
     vk::raii::BufferView paddedTrianglesView;
-    std::vector<vk::raii::BufferView> recordViews;    // one per chunk, R32G32B32A32_UINT
+    std::vector<vk::raii::BufferView> recordViews;    // one per chunk, R32G32B32_UINT (or R32_UINT)
     std::vector<vk::raii::BufferView> restViews;      // one per chunk, R32G32B32A32_SFLOAT
     std::vector<vk::raii::BufferView> restGroupViews; // one per chunk, R32G32_UINT
 };
 
-/// The position box members of a map step's push block (FACSMAP_MAP_PUSH_MEMBERS): what PositionNormalCompact
-/// quantises with; the other formats ignore them.
-template <class MapPushBlock> void setPushBox(MapPushBlock& push, const PositionBox& box) {
+/// The rig's members of a map step's push block (FACSMAP_MAP_PUSH_MEMBERS): the offset step, and the position box
+/// PositionNormalCompact quantises with (the other formats ignore it).
+template <class MapPushBlock> void setAssetPush(MapPushBlock& push, const RigAsset& asset) {
+    const PositionBox& box = asset.positionBox();
+    push.offsetScale = asset.offsetScale();
     push.boxOriginX = box.origin[0];
     push.boxOriginY = box.origin[1];
     push.boxOriginZ = box.origin[2];

@@ -49,14 +49,16 @@ std::pair<double, double> ontoTriangle(const BoundPoint& b, std::size_t index) {
 }
 
 // Words 0-2 of dense vertex `index`'s record (gpu_interface.h): triangle and falloff, barycentrics, offset.
-void encodeBinding(const BoundPoint& b, std::size_t index, std::uint32_t* r) {
+void encodeBinding(const BoundPoint& b, std::size_t index, float offsetScale, std::uint32_t* r) {
     r[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD] = FACSMAP_RECORD_PACK_TRIANGLE_WEIGHT(
         b.triangle, quantiseUnit(b.weight, kPlaybackWeightMax, "falloff weight", index));
     const auto [b1, b2] = ontoTriangle(b, index);
     r[FACSMAP_RECORD_BARYCENTRIC_WORD] =
         FACSMAP_RECORD_PACK_BARYCENTRICS(quantiseUnit(b1, FACSMAP_RECORD_BARYCENTRIC_MAX, "barycentric b1", index),
                                          quantiseUnit(b2, FACSMAP_RECORD_BARYCENTRIC_MAX, "barycentric b2", index));
-    r[FACSMAP_RECORD_OFFSET_WORD] = std::bit_cast<std::uint32_t>(b.offset);
+    // What the device computes from its snorm16: float(q) * scale, one float multiply.
+    const float d = static_cast<float>(quantiseOffset(static_cast<float>(b.offset), offsetScale)) * offsetScale;
+    r[FACSMAP_RECORD_OFFSET_WORD] = std::bit_cast<std::uint32_t>(d);
 }
 
 // A fully bound vertex (w = 1) whose binding puts it back at its rest position to within `tolerance` per component:
@@ -78,6 +80,11 @@ int snorm10(float v) {
 std::uint32_t packSnorm10(float x, float y, float z) {
     const auto q = [](float v) { return static_cast<std::uint32_t>(snorm10(v)); };
     return FACSMAP_SNORM10_PACK(q(x), q(y), q(z));
+}
+
+std::int32_t quantiseOffset(float d, float scale) {
+    const double q = std::clamp(double{d} / double{scale}, -double{kPlaybackOffsetMax}, double{kPlaybackOffsetMax});
+    return static_cast<std::int32_t>(std::lround(q));
 }
 
 void unpackSnorm10(std::uint32_t packed, float& x, float& y, float& z) {
@@ -132,7 +139,7 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
     }
     if (triangleCount == 0 || triangleCount > kPlaybackMaxTriangles) {
         throw InvalidInput("buildPlaybackRig: " + std::to_string(triangleCount) +
-                           " binding triangles; between 1 and 2^20 supported");
+                           " binding triangles; between 1 and 2^18 supported");
     }
     if (rig.shapeDisplacements.size() != rig.shapeNames.size()) {
         throw InvalidInput("buildPlaybackRig: shape names and displacement sets differ in count");
@@ -225,6 +232,7 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
         kPlaybackRestTolerance *
         (rig.templateNeutral.colwise().maxCoeff() - rig.templateNeutral.colwise().minCoeff()).norm());
     // Checked here, single-threaded: the worker threads below must not throw.
+    double largestOffset = 0.0;
     for (std::size_t i = 0; i < dense; ++i) {
         const BoundPoint& b = rig.binding.points[i];
         if (b.triangle >= triangleCount) {
@@ -234,15 +242,17 @@ PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads) {
         if (!std::isfinite(b.offset)) {
             throw InvalidInput("buildPlaybackRig: dense vertex " + std::to_string(i) + " has a non-finite offset");
         }
+        largestOffset = std::max(largestOffset, double{std::abs(b.offset)});
         (void)quantiseUnit(b.weight, kPlaybackWeightMax, "falloff weight", i);
         (void)ontoTriangle(b, i);
     }
+    out.offsetScale = largestOffset > 0.0 ? static_cast<float>(largestOffset / kPlaybackOffsetMax) : 1.0f;
     out.records.resize(std::size_t{kPlaybackRecordWords} * dense);
     detail::parallelFor(dense, [&](std::size_t begin, std::size_t end) {
         for (std::size_t i = begin; i < end; ++i) {
             const BoundPoint& b = rig.binding.points[i];
             std::uint32_t* r = out.records.data() + std::size_t{kPlaybackRecordWords} * i;
-            encodeBinding(b, i, r);
+            encodeBinding(b, i, out.offsetScale, r);
             const detail::DecodedRecord rec = detail::decodeRecord(r);
             detail::Vec3f q0, m0;
             detail::surfacePoint(rec, out.triangles.data(), out.restTemplate.data(), restNormals.data(), q0, m0);

@@ -189,7 +189,7 @@ class Player {
     /// The rig on the device (shared with every player and crowd made from the same asset).
     const std::shared_ptr<const RigAsset>& asset() const { return asset_; }
     /// Bytes a frame reads and writes at least once (compulsory traffic): curves and tables, the template blend
-    /// (rest + displacements + frame), normals (CSR, triangles, frame), the map (16-byte device records and output
+    /// (rest + displacements + frame), normals (CSR, triangles, frame), the map (12-byte device records and output
     /// of active blocks, the 16-byte rest complements of the vertices that have one and a rest mask a group of 32, the
     /// block list, the triangles and the template frame its corners are gathered from).
     /// Gathers that hit a cache again are not counted.

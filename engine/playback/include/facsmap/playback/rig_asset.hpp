@@ -133,6 +133,8 @@ class RigAsset {
     /// The box PositionNormalCompact positions are quantised in (compact_vertex.hpp; every format has one, only the
     /// compact one uses it): a host decodes p = origin + q * extent / 65535.
     const PositionBox& positionBox() const { return positionBox_; }
+    /// The step of the device records' snorm16 offsets (PlaybackRig::offsetScale).
+    float offsetScale() const { return offsetScale_; }
 
   private:
     friend class Player; // builds its own asset when given a PlaybackRig, naming itself in an out-of-memory refusal
@@ -153,6 +155,7 @@ class RigAsset {
     std::uint64_t activeVertices_ = 0;
     std::uint64_t restVertices_ = 0;
     std::size_t rigBytes_;
+    float offsetScale_;
     PositionBox positionBox_;
     vk::DeviceSize deviceBytes_ = 0;
     std::size_t allocations_ = 0;

@@ -9,11 +9,12 @@
 /// the spelling. It lives in the rig module because the dense record is the rig's GPU layout (playback_rig.hpp).
 ///
 /// - Limits: the AU and shape counts the blend's shared-memory arrays hold, the binding triangles a record can name.
-/// - The dense record (playback_rig.hpp has the formulas): 7 words on the host; on the device words 0-2 and 6 as one
-///   R32G32B32A32_UINT texel, c in the rest table (FACSMAP_MAP_RESTS, only where c is not 0).
+/// - The dense record (playback_rig.hpp has the formulas): 7 words on the host; on the device 3 words (below, "The
+///   dense record"), c and w in the rest table (FACSMAP_MAP_RESTS, only where c is not 0 or w not 1).
 ///     word 0: template triangle (bits 0-19) | falloff weight w as unorm12 (bits 20-31)
 ///     word 1: b1 as unorm16 (bits 0-15) | b2 as unorm16 (bits 16-31); b0 = 1 - b1 - b2
-///     word 2: offset d (float bits); words 3-5: c (float bits); word 6: cn / 2 as snorm 10-10-10
+///     word 2: offset d (float bits, a whole number of offsetScale steps); words 3-5: c (float bits);
+///     word 6: cn / 2 as snorm 10-10-10
 /// - snorm 10-10-10-2 (VK_FORMAT_A2B10G10R10_SNORM_PACK32 order, x bits 0-9, y 10-19, z 20-29, w = 0): q =
 ///   round_half_away_from_zero(clamp(v, -1, 1) * 511) per component; decoded as max(q / 511, -1).
 /// - The descriptor bindings of each pipeline (storage buffers first, then uniform texel buffers, as
@@ -41,21 +42,37 @@
 
 // ---- The dense record ----------------------------------------------------------------------------------------------
 #define FACSMAP_RECORD_WORDS 7 // on the host (PlaybackRig::records)
-// On the device: words 0-2 and the rest normal, one uvec4 texel; c lives in a rest table that holds only the vertices
-// whose c is not 0 (playback_rig.hpp: a bound vertex its binding reproduces stores c = 0), found through a bit mask
-// a group of 32 vertices (FACSMAP_MAP_REST_GROUPS).
-#define FACSMAP_DEVICE_RECORD_WORDS 4
-#define FACSMAP_DEVICE_RECORD_TEXELS 1
-#define FACSMAP_DEVICE_RECORD_REST_NORMAL_WORD 3
+// On the device: 3 words a vertex, one R32G32B32_UINT texel (three R32_UINT texels where the device cannot view that
+// format, FACSMAP_SPEC_RGB_RECORDS):
+//   word 0: b1 | b2, as host word 1
+//   word 1: cn / 2 as snorm 10-10-10 (bits 0-29, as host word 6) | the triangle's bits 16-17 (bits 30-31)
+//   word 2: the triangle's bits 0-15 (bits 0-15) | the offset d as snorm16 q (bits 16-31, two's complement):
+//           d = float(q) * offsetScale (PlaybackRig::offsetScale, the map's push block), the host record's value
+// The falloff weight w and the rest complement c live in a rest table that holds only the vertices whose c is not 0
+// or whose w is not 1, (c, w) a texel, found through a bit mask a group of 32 vertices (FACSMAP_MAP_REST_GROUPS); a
+// vertex without one has c = 0 and w = 1 (playback_rig.hpp: a bound vertex its binding reproduces stores c = 0).
+#define FACSMAP_DEVICE_RECORD_WORDS 3
+#define FACSMAP_DEVICE_RECORD_BARYCENTRIC_WORD 0
+#define FACSMAP_DEVICE_RECORD_REST_NORMAL_WORD 1
+#define FACSMAP_DEVICE_RECORD_TRIANGLE_OFFSET_WORD 2
+#define FACSMAP_DEVICE_TRIANGLE_LOW_MASK 0xFFFFu
+#define FACSMAP_DEVICE_TRIANGLE_HIGH_SHIFT 30 // of word 1; the bits go to 16-17 of the triangle
+#define FACSMAP_DEVICE_PACK_NORMAL_TRIANGLE(cnBits, triangle)                                                          \
+    ((cnBits) | (((triangle) >> 16) << FACSMAP_DEVICE_TRIANGLE_HIGH_SHIFT))
+#define FACSMAP_DEVICE_PACK_TRIANGLE_OFFSET(triangle, offsetQ)                                                         \
+    (((triangle)&FACSMAP_DEVICE_TRIANGLE_LOW_MASK) | (((offsetQ)&0xFFFFu) << 16))
+#define FACSMAP_DEVICE_TRIANGLE(word1, word2)                                                                          \
+    (((word2)&FACSMAP_DEVICE_TRIANGLE_LOW_MASK) | (((word1) >> FACSMAP_DEVICE_TRIANGLE_HIGH_SHIFT) << 16))
+#define FACSMAP_DEVICE_REST_NORMAL_MASK 0x3FFFFFFFu
 #define FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD 0
 #define FACSMAP_RECORD_BARYCENTRIC_WORD 1
 #define FACSMAP_RECORD_OFFSET_WORD 2
 #define FACSMAP_RECORD_REST_WORD 3 // c.x; c.y and c.z follow
 #define FACSMAP_RECORD_REST_NORMAL_WORD 6
-#define FACSMAP_RECORD_TRIANGLE_BITS 20
+#define FACSMAP_RECORD_TRIANGLE_BITS 20 // of host word 0
 #define FACSMAP_RECORD_TRIANGLE_MASK 0xFFFFFu
-#define FACSMAP_RECORD_MAX_TRIANGLES (1u << FACSMAP_RECORD_TRIANGLE_BITS)
-#define FACSMAP_RECORD_WEIGHT_MAX 4095 // unorm12
+#define FACSMAP_RECORD_MAX_TRIANGLES (1u << 18) // what the device record's 18 triangle bits can name
+#define FACSMAP_RECORD_WEIGHT_MAX 4095          // unorm12
 #define FACSMAP_RECORD_B2_SHIFT 16
 #define FACSMAP_RECORD_B1_MASK 0xFFFFu
 #define FACSMAP_RECORD_BARYCENTRIC_MAX 65535 // unorm16
@@ -114,6 +131,9 @@
 // player_blend.comp, crowd_blend.comp: true where the displacements are viewed as R32G32B32_SFLOAT texels (one fetch
 // a vertex and shape), false for R32_SFLOAT (three); the same floats either way (RigAsset picks what the device has).
 #define FACSMAP_SPEC_RGB_DISPLACEMENTS 1
+// player_map.glsl: true where the device records are viewed as R32G32B32_UINT texels (one fetch a vertex), false for
+// R32_UINT (three); the same words either way.
+#define FACSMAP_SPEC_RGB_RECORDS 1
 #define FACSMAP_SPEC_ALBEDO_R 0 // render_shading.glsl
 #define FACSMAP_SPEC_ALBEDO_G 1
 #define FACSMAP_SPEC_ALBEDO_B 2
@@ -166,7 +186,7 @@
 #define FACSMAP_MAP_RECORDS 1       // uniform texel buffers from here on
 #define FACSMAP_MAP_FRAME 2         // R32G32B32A32_SFLOAT: the template frame, (x, 0), (n, 0) a vertex
 #define FACSMAP_MAP_ACTIVE_BLOCKS 3 // R32_UINT: the chunk's blocks with a moving vertex
-#define FACSMAP_MAP_RESTS 4         // R32G32B32A32_SFLOAT: (c, 0) of each vertex with c != 0, then one zero texel
+#define FACSMAP_MAP_RESTS 4 // R32G32B32A32_SFLOAT: (c, w) of each vertex with c != 0 or w != 1, then a zero texel
 // R32G32_UINT, a group of FACSMAP_REST_GROUP vertices of the chunk: (bit k set: vertex k has a rest texel, the first
 // of the group's rest texels); vertex k's is first + bitCount(mask & ((1 << k) - 1)).
 #define FACSMAP_MAP_REST_GROUPS 5
@@ -174,11 +194,13 @@
 #define FACSMAP_MAP_TEXEL_BUFFERS 6
 #define FACSMAP_REST_GROUP 32
 // vertices: of the chunk; listOffset: its first entry in the active-block list; blockCount: its active blocks;
-// the position box of PositionNormalCompact (origin, and scale = 65535 / extent per axis; unused by the other formats).
+// the rig's offset step (PlaybackRig::offsetScale); the position box of PositionNormalCompact (origin, and scale =
+// 65535 / extent per axis; unused by the other formats).
 #define FACSMAP_MAP_PUSH_MEMBERS                                                                                       \
     FACSMAP_GLSL_UINT vertices;                                                                                        \
     FACSMAP_GLSL_UINT listOffset;                                                                                      \
     FACSMAP_GLSL_UINT blockCount;                                                                                      \
+    float offsetScale;                                                                                                 \
     float boxOriginX;                                                                                                  \
     float boxOriginY;                                                                                                  \
     float boxOriginZ;                                                                                                  \

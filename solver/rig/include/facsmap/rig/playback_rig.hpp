@@ -17,15 +17,19 @@
 /// Dense record, 7 x 32-bit words (28 bytes) per vertex (the bit layout is gpu_interface.h's, shared with the shaders):
 ///   [0] template triangle (bits 0-19) | falloff weight w as unorm12 (bits 20-31)
 ///   [1] b1 as unorm16 (bits 0-15) | b2 as unorm16 (bits 16-31); b0 = 1 - b1 - b2
-///   [2] offset d (float)
+///   [2] offset d (float), q * offsetScale with q an integer in [-32767, 32767] (the device record holds q as snorm16:
+///       gpu_interface.h)
 ///   [3..5] c (float x, y, z); exactly 0 where w = 1 and the binding reproduces p_rest to within
 ///          kPlaybackRestTolerance of the template's bounding-box diagonal in every component (what is left there is
 ///          float rounding and the barycentrics' quantisation): such a vertex's rest position is q(0), its frame q(t),
 ///          and the device stores no rest word for it (engine/playback's RigAsset)
 ///   [6] cn / 2 as snorm 10-10-10 (x bits 0-9, y 10-19, z 20-29), cn's components lie in [-2, 2]
 /// Quantisation is OUR choice: barycentrics to 1/65535 (sub-micron on centimetre-sized triangles), the falloff to
-/// 1/4095, the rest-normal term to ~1/256 (the packed output normal is 10-bit anyway), a bound vertex's rest
-/// residual c to 0 when it is under 1e-5 of the template's size (5 microns on a 50 cm head box).
+/// 1/4095, the offset to 1/32767 of the rig's largest |d| (half a step: 1.7 microns on the Lee Perry-Smith head, whose
+/// largest offset is 11 cm; at rest c takes the rounding up exactly, so only the offset's motion, the rounding times the
+/// normal's rotation, sees it), the rest-normal term to
+/// ~1/256 (the packed output normal is 10-bit anyway), a bound vertex's rest residual c to 0 when it is under 1e-5 of
+/// the template's size (5 microns on a 50 cm head box).
 
 #include "facsmap/animation/recipe.hpp"
 #include "facsmap/rig/gpu_interface.h"
@@ -50,6 +54,10 @@ inline constexpr double kPlaybackRestTolerance = 1e-5;
 std::uint32_t packSnorm10(float x, float y, float z);
 /// Inverse of packSnorm10 (each component max(q / 511, -1)).
 void unpackSnorm10(std::uint32_t packed, float& x, float& y, float& z);
+/// The largest |q| of an offset quantised as snorm16: d = q * PlaybackRig::offsetScale.
+inline constexpr std::int32_t kPlaybackOffsetMax = 32767;
+/// An offset's snorm16 step q of `scale` (round to nearest, half away from zero), as the device record holds it.
+std::int32_t quantiseOffset(float d, float scale);
 
 struct PlaybackRig {
     std::uint32_t templateVertices = 0;
@@ -66,6 +74,8 @@ struct PlaybackRig {
     std::vector<float> shapeAuWeights;                ///< weight of each entry
     std::uint32_t denseVertices = 0;
     std::vector<std::uint32_t> records; ///< kPlaybackRecordWords per dense vertex (see the file comment)
+    /// The offsets' quantisation step: the largest |d| of the binding / 32767 (1 when every offset is 0).
+    float offsetScale = 1.0f;
 
     std::uint32_t auCount() const { return static_cast<std::uint32_t>(auNames.size()); }
     /// True when dense vertex i has falloff weight 0: it never moves, its rest frame is its every frame.
@@ -78,8 +88,8 @@ struct PlaybackRig {
 
 /// Flattens and quantises `rig`. Rest normals of the target: its own normals if it has them, else area-weighted
 /// vertex normals of its triangulated faces, else (point cloud) m(0).
-/// @throws InvalidInput when the rig is inconsistent (sizes, indices out of range), has more than 2^20 binding
-///         triangles, or a weight or barycentric outside [0, 1].
+/// @throws InvalidInput when the rig is inconsistent (sizes, indices out of range), has more than 2^18 binding
+///         triangles, a weight or barycentric outside [0, 1], or a non-finite offset.
 PlaybackRig buildPlaybackRig(const Rig& rig, unsigned threads = 0);
 
 /// One recipe's curves sorted by AU for the GPU: curve c of AU a is curves[24 (offsets[a] + c) ...].
