@@ -8,6 +8,9 @@
 #include "facsmap/rig/gpu_interface.h"
 
 layout(local_size_x_id = 0) in;
+// True for a renderer of compact frames (RendererOptions::compactBox): a constant, so neither pipeline carries the
+// other's decoding (lavapipe runs both sides of a branch; a push-constant branch cost the 1M mesh 13 of its 78 ms).
+layout(constant_id = FACSMAP_SPEC_RASTER_COMPACT) const bool compactVertices = false;
 
 layout(push_constant) uniform RasterPush { FACSMAP_RASTER_PUSH_MEMBERS } pc;
 
@@ -26,14 +29,14 @@ uint invocationIndex() {
 }
 
 uint vertexStride() {
-    if (pc.vertexFormat == FACSMAP_RASTER_FORMAT_COMPACT) return uint(FACSMAP_COMPACT_VERTEX_WORDS);
+    if (compactVertices) return uint(FACSMAP_COMPACT_VERTEX_WORDS);
     return pc.vertexFormat == FACSMAP_RASTER_FORMAT_FLOAT ? uint(FACSMAP_FLOAT_VERTEX_WORDS)
                                                           : uint(FACSMAP_PACKED_VERTEX_WORDS);
 }
 
 vec3 vertexPosition(uint v) {
     const uint base = v * vertexStride();
-    if (pc.vertexFormat == FACSMAP_RASTER_FORMAT_COMPACT) {
+    if (compactVertices) {
         const uint xy = vertices.words[base], z = vertices.words[base + 1u];
         const uvec3 q = uvec3(xy & FACSMAP_COMPACT_LOW_MASK, xy >> FACSMAP_COMPACT_HIGH_SHIFT, z & FACSMAP_COMPACT_LOW_MASK);
         return params.boxOrigin.xyz + vec3(q) * params.boxStep.xyz;
@@ -55,7 +58,7 @@ vec3 octahedralNormal(uint bits) {
 
 vec3 vertexNormal(uint v) {
     const uint base = v * vertexStride();
-    if (pc.vertexFormat == FACSMAP_RASTER_FORMAT_COMPACT) {
+    if (compactVertices) {
         return octahedralNormal(vertices.words[base + 1u] >> FACSMAP_COMPACT_HIGH_SHIFT);
     }
     if (pc.vertexFormat == FACSMAP_RASTER_FORMAT_FLOAT) {

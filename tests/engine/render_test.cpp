@@ -533,6 +533,11 @@ TEST_F(RenderTest, CompactFramesLookAsPackedOnes) {
         compact.wait(frame);
         EXPECT_THROW((void)packedRenderer.render(compact.output(frame.slot).handle(), 0, compact.format(), camera),
                      InvalidInput);
+        const PlayerFrame packedFrame = packed.submit(0.8);
+        packed.wait(packedFrame);
+        EXPECT_THROW((void)compactRenderer.render(packed.output(packedFrame.slot).handle(), 0, packed.format(), camera),
+                     InvalidInput)
+            << "a renderer of compact frames draws those only";
         options.rasterizer = Rasterizer::Graphics;
         EXPECT_THROW(OffscreenRenderer(ctx(), c.rig, options), InvalidInput);
     }

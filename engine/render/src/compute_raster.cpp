@@ -15,12 +15,15 @@
 namespace facsmap {
 namespace {
 
-ComputePipelineDesc rasterDesc(std::uint32_t slots) {
+static_assert(FACSMAP_SPEC_RASTER_COMPACT == 1, "ComputePipelineDesc::constants begin at constant 1");
+
+ComputePipelineDesc rasterDesc(const ComputeRasterSetup& setup) {
     return ComputePipelineDesc{.storageBuffers = 4,
                                .uniformBuffer = true,
                                .uniformTexelBuffers = 1,
                                .localSizeX = 256,
-                               .maxDescriptorSets = slots};
+                               .maxDescriptorSets = setup.slots,
+                               .constants = {setup.compactBox ? 1u : 0u}};
 }
 
 std::span<const std::uint32_t> rasterShader(bool triangles) {
@@ -71,8 +74,8 @@ const ComputeRasterSetup& ComputeRaster::checked(const Context& context, const C
 
 ComputeRaster::ComputeRaster(const Context& context, const ComputeRasterSetup& setup)
     : context_(&context), setup_(checked(context, setup)),
-      raster_(context, rasterShader(setup.indices != nullptr), rasterDesc(setup.slots)),
-      resolve_(context, resolveShader(setup.indices != nullptr), rasterDesc(setup.slots)) {
+      raster_(context, rasterShader(setup.indices != nullptr), rasterDesc(setup)),
+      resolve_(context, resolveShader(setup.indices != nullptr), rasterDesc(setup)) {
     const std::uint64_t pixels = std::uint64_t{setup.width} * setup.height;
     const PositionBox box = setup.compactBox.value_or(PositionBox{});
     const RasterParams params{glm::vec4(setup.albedo[0], setup.albedo[1], setup.albedo[2], 1.0f),

@@ -602,9 +602,12 @@ RenderTicket OffscreenRenderer::render(vk::Buffer vertices, vk::DeviceSize offse
         throw InvalidInput("OffscreenRenderer::render: vertex buffer offset " + std::to_string(offset) +
                            " is not a multiple of 4");
     }
-    if (format == PlayerVertexFormat::PositionNormalCompact && !options_.compactBox) {
-        throw InvalidInput("OffscreenRenderer::render: PositionNormalCompact frames need the renderer made with "
-                           "RendererOptions::compactBox (the rig asset's positionBox())");
+    if ((format == PlayerVertexFormat::PositionNormalCompact) != options_.compactBox.has_value()) {
+        throw InvalidInput(options_.compactBox
+                               ? "OffscreenRenderer::render: this renderer was made for PositionNormalCompact frames "
+                                 "(RendererOptions::compactBox); a frame of another format needs another renderer"
+                               : "OffscreenRenderer::render: PositionNormalCompact frames need the renderer made with "
+                                 "RendererOptions::compactBox (the rig asset's positionBox())");
     }
     if (!compute_ && format == PlayerVertexFormat::PositionNormalPacked && !*pipelines_->packed) {
         throw VulkanError("OffscreenRenderer: " + context_->deviceName() +

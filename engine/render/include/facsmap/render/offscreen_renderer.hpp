@@ -97,7 +97,7 @@ struct RendererOptions {
     Rasterizer rasterizer = Rasterizer::Automatic;
     /// The position box of the PositionNormalCompact frames this renderer draws (the Player's
     /// asset()->positionBox()). With it the renderer is the compute rasteriser, which alone decodes them (Graphics is
-    /// refused); without it compact frames are refused. Other formats are drawn as always.
+    /// refused), and draws compact frames only; without it compact frames are refused.
     std::optional<PositionBox> compactBox;
 };
 

@@ -140,6 +140,7 @@
 #define FACSMAP_SPEC_ENCODE_SRGB 3
 #define FACSMAP_SPEC_FLOAT_NORMALS 10   // splat.vert
 #define FACSMAP_SPEC_CULL_BACKFACING 11 // splat.vert
+#define FACSMAP_SPEC_RASTER_COMPACT 1   // raster_common.glsl: the renderer draws PositionNormalCompact frames
 
 // ---- player_blend.comp ---------------------------------------------------------------------------------------------
 #define FACSMAP_BLEND_PARAMS 0
