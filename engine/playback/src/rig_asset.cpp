@@ -296,7 +296,7 @@ void RigAsset::checkDeviceLimits(const PlaybackRig& rig) const {
 
 // Chunks of whole 256-vertex granules (every record and output offset then stays aligned) that fit a binding and a
 // texel buffer view; in each, the blocks of workgroupSize vertices that hold a moving vertex, the rest table of their
-// vertices with c other than 0 and its masks (a group of FACSMAP_REST_GROUP vertices a texel). Returns them for all
+// vertices with c other than 0 or w other than 1 and its masks (a group of FACSMAP_REST_GROUP vertices a texel). Returns them for all
 // chunks, chunk after chunk (Chunk::listOffset, firstRestTexel and firstRestGroup say where each chunk's begin).
 RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
     const std::uint32_t wg = options_.workgroupSize;

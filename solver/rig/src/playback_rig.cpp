@@ -63,7 +63,7 @@ void encodeBinding(const BoundPoint& b, std::size_t index, float offsetScale, st
 
 // A fully bound vertex (w = 1) whose binding puts it back at its rest position to within `tolerance` per component:
 // its c is what float rounding and the barycentrics' quantisation leave, and storing 0 instead lets the device skip
-// it (rig_asset's rest table holds c only for the vertices whose c is not 0).
+// it (rig_asset's rest table holds c and w only for the vertices whose c is not 0 or w not 1).
 bool reproducedByBinding(const std::uint32_t* r, const float* c, float tolerance) {
     return FACSMAP_RECORD_WEIGHT_Q(r[FACSMAP_RECORD_TRIANGLE_WEIGHT_WORD]) == kPlaybackWeightMax &&
            std::fabs(c[0]) <= tolerance && std::fabs(c[1]) <= tolerance && std::fabs(c[2]) <= tolerance;

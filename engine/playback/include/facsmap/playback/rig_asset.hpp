@@ -72,8 +72,9 @@ struct RigAssetOptions {
 class RigAsset {
   public:
     /// A run of dense vertices the map step binds at once, its active blocks in the list, its rest table (the rest
-    /// complements c of playback_rig.hpp of its vertices in active blocks whose c is not 0, then a zero texel) and
-    /// the rest table's masks, one a group of 32 vertices (gpu_interface.h, FACSMAP_MAP_REST_GROUPS).
+    /// complements c and falloff weights w of playback_rig.hpp of its vertices in active blocks whose c is not 0 or
+    /// whose w is not 1, then a zero texel) and the rest table's masks, one a group of 32 vertices (gpu_interface.h,
+    /// FACSMAP_MAP_REST_GROUPS).
     struct Chunk {
         std::uint32_t firstVertex = 0;
         std::uint32_t vertices = 0;
@@ -87,7 +88,7 @@ class RigAsset {
     /// What planChunks lays out, chunk after chunk, each table starting at a texel-offset alignment.
     struct Plan {
         std::vector<std::uint32_t> activeBlocks;
-        std::vector<float> rests;              ///< (c, 0) a texel
+        std::vector<float> rests;              ///< (c, w) a texel
         std::vector<std::uint32_t> restGroups; ///< (mask, first rest texel) a texel
     };
     struct Buffers; ///< the device buffers (engine/playback's own header; not installed)
