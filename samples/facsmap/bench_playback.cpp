@@ -2,7 +2,9 @@
 // to a template with 35 AUs all active. Per case: GPU time per frame (timestamps, median), fps, bytes moved per frame,
 // bandwidth against memcpy and against a plain vec4 copy shader moving the same bytes (same run), the speedup over a
 // naive dense morph-target blend (every AU on every dense vertex, normals too) and over the CPU reference frame
-// (frame_reference.hpp, all cores), and the rig's size against the dense morph targets.
+// (frame_reference.hpp, all cores), and the rig's size against the dense morph targets. Each size is played twice:
+// with the packed output (16 bytes a vertex) and, in the "-compact" case, PositionNormalCompact (8 bytes; its
+// position_step is the quantisation step in template units).
 // Template and dense targets: bench_dense_target.hpp (ICT-FaceKit skin with its 35 shapes, one AU per shape, all
 // active; the synthetic face without the shared data).
 // FACSMAP_PLAYBACK_CASES (comma-separated case names) restricts the run to those cases.
