@@ -117,27 +117,22 @@ void main() {
     const float b1 = FACSMAP_RECORD_B1(w1);
     const float b2 = FACSMAP_RECORD_B2(w1);
     const float b0 = 1.0 - b1 - b2;
+    // The instance's template frame: a crowd's are one after another, a Player has one.
 #ifdef FACSMAP_CROWD_MAP
-    const uvec4 tri = texelFetch(triangles, int(triangle)); // a, b, c, 0
     const int frame = int(FACSMAP_PLAYER_FRAME_VEC4S * (pc.firstInstance + gl_WorkGroupID.z) * pc.templateVertices);
+    const uint band = gl_WorkGroupID.z / pc.bandInstances;
+    const uint outIndex = (gl_WorkGroupID.z - band * pc.bandInstances) * pc.outputStride + i;
+#else
+    const int frame = 0;
+    const uint outIndex = i;
+#endif
+    const uvec4 tri = texelFetch(triangles, int(triangle)); // a, b, c, 0
     const int ia = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * tri.x);
     const int ib = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * tri.y);
     const int ic = frame + int(FACSMAP_PLAYER_FRAME_VEC4S * tri.z);
     const vec3 xa = texelFetch(frames, ia).xyz, xb = texelFetch(frames, ib).xyz, xc = texelFetch(frames, ic).xyz;
     const vec3 na = texelFetch(frames, ia + 1).xyz, nb = texelFetch(frames, ib + 1).xyz,
                nc = texelFetch(frames, ic + 1).xyz;
-    const uint band = gl_WorkGroupID.z / pc.bandInstances;
-    const uint outIndex = (gl_WorkGroupID.z - band * pc.bandInstances) * pc.outputStride + i;
-#else
-    const uvec4 tri = texelFetch(triangles, int(triangle)); // a, b, c, 0
-    const int ia = int(FACSMAP_PLAYER_FRAME_VEC4S * tri.x);
-    const int ib = int(FACSMAP_PLAYER_FRAME_VEC4S * tri.y);
-    const int ic = int(FACSMAP_PLAYER_FRAME_VEC4S * tri.z);
-    const vec3 xa = texelFetch(frames, ia).xyz, xb = texelFetch(frames, ib).xyz, xc = texelFetch(frames, ic).xyz;
-    const vec3 na = texelFetch(frames, ia + 1).xyz, nb = texelFetch(frames, ib + 1).xyz,
-               nc = texelFetch(frames, ic + 1).xyz;
-    const uint outIndex = i;
-#endif
 
     const vec3 m = safeNormalize(b0 * na + b1 * nb + b2 * nc);
     const vec3 q = b0 * xa + b1 * xb + b2 * xc + d * m;

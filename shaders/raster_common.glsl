@@ -30,8 +30,7 @@ uint invocationIndex() {
 
 uint vertexStride() {
     if (compactVertices) return uint(FACSMAP_COMPACT_VERTEX_WORDS);
-    return pc.vertexFormat == FACSMAP_RASTER_FORMAT_FLOAT ? uint(FACSMAP_FLOAT_VERTEX_WORDS)
-                                                          : uint(FACSMAP_PACKED_VERTEX_WORDS);
+    return pc.floatNormals != 0u ? uint(FACSMAP_FLOAT_VERTEX_WORDS) : uint(FACSMAP_PACKED_VERTEX_WORDS);
 }
 
 vec3 vertexPosition(uint v) {
@@ -61,7 +60,7 @@ vec3 vertexNormal(uint v) {
     if (compactVertices) {
         return octahedralNormal(vertices.words[base + 1u] >> FACSMAP_COMPACT_HIGH_SHIFT);
     }
-    if (pc.vertexFormat == FACSMAP_RASTER_FORMAT_FLOAT) {
+    if (pc.floatNormals != 0u) {
         return vec3(uintBitsToFloat(vertices.words[base + 3u]), uintBitsToFloat(vertices.words[base + 4u]),
                     uintBitsToFloat(vertices.words[base + 5u]));
     }

@@ -92,10 +92,10 @@ Rasterizer parseRasterizer(const std::string& text) {
 }
 
 // The player's output format; compact frames are drawn by the compute rasteriser alone.
-PlayerVertexFormat parseVertexFormat(const std::string& format, const std::string& rasterizer) {
+PlayerVertexFormat parseVertexFormat(const std::string& format, Rasterizer rasterizer) {
     if (format == "packed") return PlayerVertexFormat::PositionNormalPacked;
     if (format != "compact") throw InvalidInput("--vertex-format " + format + ": expected packed or compact");
-    if (parseRasterizer(rasterizer) == Rasterizer::Graphics) {
+    if (rasterizer == Rasterizer::Graphics) {
         throw InvalidInput("--vertex-format compact: drawn by the compute rasteriser only, not --rasterizer graphics");
     }
     return PlayerVertexFormat::PositionNormalCompact;
@@ -299,7 +299,8 @@ std::unique_ptr<Scene> makeScene(const RenderArgs& args, std::uint32_t width, st
     progress.stage("set up GPU playback and renderer on " + scene->context.deviceName());
     PlayerOptions playerOptions;
     playerOptions.framesInFlight = 2;
-    playerOptions.format = parseVertexFormat(args.vertexFormat, args.rasterizer);
+    const Rasterizer rasterizer = parseRasterizer(args.rasterizer);
+    playerOptions.format = parseVertexFormat(args.vertexFormat, rasterizer);
     playerOptions.readback = false; // the renderer reads the player's output buffer on the device
     scene->player = std::make_unique<Player>(scene->context, buildPlaybackRig(scene->rig), playerOptions);
     RendererOptions rendererOptions;
@@ -308,7 +309,7 @@ std::unique_ptr<Scene> makeScene(const RenderArgs& args, std::uint32_t width, st
     rendererOptions.samples = args.samples;
     rendererOptions.framesInFlight = 2;
     rendererOptions.background = parseBackground(args.background);
-    rendererOptions.rasterizer = parseRasterizer(args.rasterizer);
+    rendererOptions.rasterizer = rasterizer;
     if (playerOptions.format == PlayerVertexFormat::PositionNormalCompact) {
         rendererOptions.compactBox = scene->player->asset()->positionBox();
     }
@@ -620,8 +621,8 @@ void addRenderCommand(CLI::App& app) {
         ->capture_default_str();
     cmd->add_option("--columns", args->columns, "tiles per row of the contact sheet (default: a square grid)");
     cmd->callback([args] {
-        parseRasterizer(args->rasterizer); // refused before the rig is read
-        (void)parseVertexFormat(args->vertexFormat, args->rasterizer);
+        // Both refused before the rig is read.
+        (void)parseVertexFormat(args->vertexFormat, parseRasterizer(args->rasterizer));
         if (args->contactSheet) {
             renderContactSheet(*args);
         } else {

@@ -309,7 +309,8 @@ RigAsset::Plan RigAsset::planChunks(const PlaybackRig& rig) {
     const std::uint32_t maxTexels = context_->limits().maxTexelBufferElements;
     // A chunk's rest table holds at most its vertices, a zero texel and the alignment padding; its records are one
     // texel a vertex, or three.
-    const vk::DeviceSize texelFit = maxTexels > granule ? (maxTexels - granule) / (rgbRecords(*context_) ? 1 : 3) : 0;
+    const vk::DeviceSize texelFit =
+        maxTexels > granule ? (maxTexels - granule) / (rgbRecords(*context_) ? 1 : kDeviceRecordWords) : 0;
     const vk::DeviceSize alignment = std::max<vk::DeviceSize>(16, context_->limits().minTexelBufferOffsetAlignment);
     // Each chunk's tables start at a texel-buffer offset the device accepts.
     const auto pad = [&](auto& table) {

@@ -36,18 +36,6 @@ std::span<const std::uint32_t> resolveShader(bool triangles) {
     return raster_resolve_points_comp;
 }
 
-std::uint32_t rasterFormat(PlayerVertexFormat format) {
-    switch (format) {
-    case PlayerVertexFormat::PositionNormalFloat:
-        return FACSMAP_RASTER_FORMAT_FLOAT;
-    case PlayerVertexFormat::PositionNormalCompact:
-        return FACSMAP_RASTER_FORMAT_COMPACT;
-    case PlayerVertexFormat::PositionNormalPacked:
-        break;
-    }
-    return FACSMAP_RASTER_FORMAT_PACKED;
-}
-
 } // namespace
 
 std::uint64_t ComputeRaster::maxPixels(const Context& context) {
@@ -116,7 +104,7 @@ void ComputeRaster::record(vk::CommandBuffer cmd, std::uint32_t slot, const Buff
     resolve_.updateSet(*s.resolve, ranges, params);
 
     push.primitives = setup_.primitives;
-    push.vertexFormat = rasterFormat(format);
+    push.floatNormals = format == PlayerVertexFormat::PositionNormalFloat ? 1u : 0u;
     push.width = setup_.width;
     push.height = setup_.height;
 

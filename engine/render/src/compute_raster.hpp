@@ -68,7 +68,7 @@ class ComputeRaster {
     ComputeRaster(const Context& context, const ComputeRasterSetup& setup);
 
     /// Records clear, raster and resolve of slot `slot` into `cmd`: the vertices at `vertices` (whole vertex buffer
-    /// range, `format`), the camera in `push` (its primitives / vertexFormat / size are filled in here), the pixels
+    /// range, `format`), the camera in `push` (its primitives / floatNormals / size are filled in here), the pixels
     /// into `image` (width * height * 4 bytes, storage usage). Ends with compute writes made visible to the host.
     void record(vk::CommandBuffer cmd, std::uint32_t slot, const BufferRange& vertices, PlayerVertexFormat format,
                 RasterPush push, const BufferRange& image) const;

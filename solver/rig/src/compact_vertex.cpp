@@ -38,11 +38,10 @@ std::vector<float> templateReach(const PlaybackRig& rig) {
     return reach;
 }
 
-// Rounds half away from zero to a signed 8-bit step, as the shader and packSnorm10 do; two's complement bits.
+// A signed 8-bit step, rounded as the shader does; two's complement bits.
 std::uint32_t snorm8(float value) {
-    const float c = std::clamp(value, -1.0f, 1.0f) * FACSMAP_COMPACT_OCT_SCALE;
-    return static_cast<std::uint32_t>(
-        static_cast<std::int32_t>(c >= 0.0f ? std::floor(c + 0.5f) : std::ceil(c - 0.5f)));
+    return static_cast<std::uint32_t>(static_cast<std::int32_t>(
+        detail::roundHalfAwayFromZero(std::clamp(value, -1.0f, 1.0f) * FACSMAP_COMPACT_OCT_SCALE)));
 }
 
 std::uint32_t quantise(float value, float maximum) {

@@ -18,6 +18,9 @@ inline Vec3f load3(const float* base, std::uint32_t index) {
     return {p[0], p[1], p[2]};
 }
 
+// Rounds half away from zero, the expression of the shaders' snorm packing (packSnorm10, packOctahedral).
+inline float roundHalfAwayFromZero(float c) { return c >= 0.0f ? std::floor(c + 0.5f) : std::ceil(c - 0.5f); }
+
 // Unit vector or zero (never NaN), as the shader's safeNormalize.
 inline Vec3f safeNormalize(Vec3f v) {
     const float lengthSquared = v.x * v.x + v.y * v.y + v.z * v.z;

@@ -71,8 +71,7 @@ bool reproducedByBinding(const std::uint32_t* r, const float* c, float tolerance
 
 int snorm10(float v) {
     // Round to nearest (half away from zero), the same expression as the shaders.
-    const float c = std::clamp(v, -1.0f, 1.0f) * FACSMAP_SNORM10_SCALE;
-    return static_cast<int>(c >= 0.0f ? std::floor(c + 0.5f) : std::ceil(c - 0.5f));
+    return static_cast<int>(detail::roundHalfAwayFromZero(std::clamp(v, -1.0f, 1.0f) * FACSMAP_SNORM10_SCALE));
 }
 
 } // namespace

@@ -268,17 +268,15 @@
 #define FACSMAP_RASTER_PARAMS 4            // uniform block FACSMAP_RASTER_PARAMS_MEMBERS
 #define FACSMAP_RASTER_VISIBILITY_TEXELS 5 // the visibility buffer again, as an R32G32_UINT uniform texel buffer
 #define FACSMAP_RASTER_EMPTY_WORD 0xFFFFFFFFu
-// Per render: the renderer's push block, then primitives (points or triangles), vertexFormat (FACSMAP_RASTER_FORMAT_*,
-// the PlayerVertexFormat of the drawn vertices), the image size in pixels.
+// Per render: the renderer's push block, then primitives (points or triangles), floatNormals (1:
+// PositionNormalFloat; compact vertices are a specialization constant, FACSMAP_SPEC_RASTER_COMPACT), the image size in
+// pixels.
 #define FACSMAP_RASTER_PUSH_MEMBERS                                                                                    \
     FACSMAP_RENDER_PUSH_MEMBERS                                                                                        \
     FACSMAP_GLSL_UINT primitives;                                                                                      \
-    FACSMAP_GLSL_UINT vertexFormat;                                                                                    \
+    FACSMAP_GLSL_UINT floatNormals;                                                                                    \
     FACSMAP_GLSL_UINT width;                                                                                           \
     FACSMAP_GLSL_UINT height;
-#define FACSMAP_RASTER_FORMAT_PACKED 0u  // PlayerVertexFormat::PositionNormalPacked
-#define FACSMAP_RASTER_FORMAT_FLOAT 1u   // PlayerVertexFormat::PositionNormalFloat
-#define FACSMAP_RASTER_FORMAT_COMPACT 2u // PlayerVertexFormat::PositionNormalCompact
 // Per renderer (std140; the vec4s first, so C++ lays them out alike): albedo.rgb in linear light; boxOrigin.xyz and
 // boxStep.xyz: the position box of compact vertices (compact_vertex.hpp: p = origin + q * step); background: the
 // sRGB-encoded RGBA8 of an empty pixel; cullBackfacing: 1 drops points facing away; maxRadius: the largest splat
