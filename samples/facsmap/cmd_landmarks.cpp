@@ -8,17 +8,16 @@
 // its face region 0-9408.
 
 #include "commands.hpp"
+#include "auto_landmarks.hpp"
 #include "terminal_progress.hpp"
 
 #include "facsmap/core/atomic_file.hpp"
 #include "facsmap/core/error.hpp"
 #include "facsmap/core/vertex_region.hpp"
-#include "facsmap/fixtures/data_dir.hpp"
 #include "facsmap/imaging/image_io.hpp"
 #include "facsmap/imaging/landmark_image.hpp"
 #include "facsmap/io/landmarks_json.hpp"
 #include "facsmap/io/mesh_io.hpp"
-#include "facsmap/registration/landmark_search.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -45,34 +44,20 @@ struct LandmarksArgs {
     bool noRefine = false;
 };
 
-struct TemplateInputs {
-    Mesh mesh;
-    Landmarks landmarks;
-    std::vector<std::uint32_t> region;
-};
-
-TemplateInputs templateInputs(const LandmarksArgs& args) {
-    TemplateInputs t;
-    fs::path mesh = args.templateMesh, marks = args.templateLandmarks;
-    std::string region = args.templateRegion;
+LandmarkTemplate templateInputs(const LandmarksArgs& args) {
     if (args.templateMesh.empty() != args.templateLandmarks.empty()) {
         throw InvalidInput("landmarks: give --template and --template-landmarks together (or neither: ICT-FaceKit)");
     }
     if (args.templateMesh.empty()) {
-        const std::vector<fs::path> roots{fs::path(FACSMAP_SOURCE_DIR)};
-        const std::optional<fs::path> data = args.data.empty() ? findSharedData(roots) : fs::path(args.data);
-        if (!data) {
-            throw InvalidInput("landmarks: no --template and no data directory with ICT-FaceKit (pass --data or set "
-                               "FACSMAP_DATA)");
-        }
-        mesh = *data / "ict-facekit" / "generic_neutral_mesh.obj";
-        marks = fs::path(FACSMAP_SOURCE_DIR) / "data" / "landmarks" / "ict_neutral.json";
-        if (region.empty()) region = "0-9408"; // the ICT face: no back of the head, no eyes or teeth
+        LandmarkTemplate t = defaultLandmarkTemplate(args.data, "landmarks");
+        if (!args.templateRegion.empty()) t.region = parseVertexRanges(args.templateRegion, t.mesh.vertexCount());
+        return t;
     }
-    t.mesh = readMesh(mesh);
-    t.landmarks = readLandmarks(marks);
-    checkLandmarks(t.landmarks, t.mesh, marks);
-    if (!region.empty()) t.region = parseVertexRanges(region, t.mesh.vertexCount());
+    LandmarkTemplate t;
+    t.mesh = readMesh(args.templateMesh);
+    t.landmarks = readLandmarks(args.templateLandmarks);
+    checkLandmarks(t.landmarks, t.mesh, args.templateLandmarks);
+    if (!args.templateRegion.empty()) t.region = parseVertexRanges(args.templateRegion, t.mesh.vertexCount());
     return t;
 }
 
@@ -85,34 +70,26 @@ fs::path pictureOf(const fs::path& json) {
 void runLandmarks(const LandmarksArgs& args) {
     const fs::path out(args.out);
     if (out.extension() != ".json") throw InvalidInput("landmarks: --out must name a .json file, not " + args.out);
-    const TemplateInputs templ = templateInputs(args);
-    const Mesh read = readMesh(args.target);
-    Mesh target = read;
-    std::vector<std::uint32_t> original; // cut index -> the file's index
-    if (!args.targetRegion.empty()) {
-        // What must not be taken for skin (a body's eyes, teeth and joint helpers) is cut away; the landmarks are
-        // written in the file's own numbering.
-        SubMesh cut = cutToVertices(read, parseVertexRanges(args.targetRegion, read.vertexCount()));
-        target = std::move(cut.mesh);
-        original = std::move(cut.toOriginal);
-    }
+    const LandmarkTemplate templ = templateInputs(args);
+    const Mesh target = readMesh(args.target);
+    const std::vector<std::uint32_t> targetRegion = args.targetRegion.empty()
+                                                        ? std::vector<std::uint32_t>{}
+                                                        : parseVertexRanges(args.targetRegion, target.vertexCount());
     LandmarkSearchOptions options;
-    options.region = templ.region;
     options.threads = args.threads;
     options.refine = !args.noRefine;
     TerminalProgress progress;
-    const LandmarkSearchResult found = namingInvalidInput(
-        args.target, [&] { return findLandmarks(templ.mesh, templ.landmarks, target, options, &progress); });
+    const LandmarkSearchResult found =
+        searchTarget(templ.mesh, templ.landmarks, templ.region, target, targetRegion, args.target, options, &progress)
+            .search;
+    // The picture shows what was searched: a body's eyes, teeth and joint helpers are not drawn over its face.
+    const Mesh shown = targetRegion.empty() ? target : cutToVertices(target, targetRegion).mesh;
 
     nlohmann::json landmarks = nlohmann::json::object();
     std::vector<ImageLandmark> drawn;
     for (const FoundLandmark& f : found.landmarks) {
         nlohmann::json entry;
-        if (f.vertex >= 0) {
-            entry["vertex"] = original.empty()
-                                  ? static_cast<std::uint64_t>(f.vertex)
-                                  : static_cast<std::uint64_t>(original[static_cast<std::size_t>(f.vertex)]);
-        }
+        if (f.vertex >= 0) entry["vertex"] = static_cast<std::uint64_t>(f.vertex);
         entry["position"] = {f.position.x(), f.position.y(), f.position.z()};
         entry["confidence"] = f.confidence;
         landmarks[f.name] = entry;
@@ -140,13 +117,13 @@ void runLandmarks(const LandmarksArgs& args) {
                   100.0 * found.coverage, found.secondsSearch + found.secondsRefine);
     image.caption = caption;
     const fs::path png = pictureOf(out);
-    writePng(png, renderLandmarkImage(target, drawn, image));
+    writePng(png, renderLandmarkImage(shown, drawn, image));
     const std::string text = doc.dump(2) + "\n";
     writeFileAtomically(
         out, [&](std::ostream& os) { os << text; }, false);
 
     std::cout << "found " << found.landmarks.size() << " landmarks on " << args.target << " ("
-              << (target.isPointCloud() ? "point cloud" : "mesh") << ", " << target.vertexCount()
+              << (shown.isPointCloud() ? "point cloud" : "mesh") << ", " << shown.vertexCount()
               << " points): template coverage " << static_cast<int>(100.0 * found.coverage + 0.5) << " %, "
               << found.hypotheses << " poses scored, search " << found.secondsSearch << " s, refine "
               << found.secondsRefine << " s\n";

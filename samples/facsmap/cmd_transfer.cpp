@@ -1,8 +1,10 @@
-// facsmap transfer --source-neutral N --source-shapes DIR_OR_FILES... --source-landmarks NL
+// facsmap transfer --source-neutral N --source-shapes DIR_OR_FILES... [--source-landmarks NL]
 //                  [--template T --template-landmarks TL] [--template-region RANGES] [--source-region RANGES]
-//                  --target X [--target-region RANGES] [--target-landmarks XL] --out DIR
+//                  --target X [--target-region RANGES] [--target-landmarks XL] --out DIR [--data DIR]
 // Without --target-landmarks the template finds the target's landmarks itself (as `facsmap landmarks`; report.json
-// has them under "automatic_landmarks" with their confidences).
+// has them under "automatic_landmarks" with their confidences). Without --source-landmarks the template finds the
+// source's, or ICT-FaceKit's face does when the source neutral is the template (report.json:
+// "automatic_source_landmarks").
 // Writes DIR/rig.facsrig, DIR/conformed.obj (the template conformed to the target, template vertex order),
 // DIR/report.json (per-stage seconds, fit errors) and DIR/shapes/<shape>.obj|ply: every source shape on the
 // TARGET's own vertices, same count and order as the target file, its own faces (.ply for a point cloud).
@@ -65,6 +67,21 @@ void dropTimings(nlohmann::json& json) {
     }
 }
 
+// --template-region, named after the mesh the ranges index: the template, which is the source neutral when none is
+// given.
+std::vector<std::uint32_t> templateRegionOf(const TransferArgs& args, const Mesh& templateMesh) {
+    if (args.templateRegion.empty()) return {};
+    return namingInvalidInput((args.templateMesh.empty() ? args.sourceNeutral : args.templateMesh) +
+                                  ": --template-region",
+                              [&] { return parseVertexRanges(args.templateRegion, templateMesh.vertexCount()); });
+}
+
+std::vector<std::uint32_t> sourceRegionOf(const TransferArgs& args, const Mesh& neutral) {
+    if (args.sourceRegion.empty()) return {};
+    return namingInvalidInput(args.sourceNeutral + ": --source-region",
+                              [&] { return parseVertexRanges(args.sourceRegion, neutral.vertexCount()); });
+}
+
 } // namespace
 
 TransferSource readTransferSource(const TransferArgs& args) {
@@ -78,6 +95,23 @@ TransferSource readTransferSource(const TransferArgs& args) {
         checkLandmarks(source.templ->landmarks, source.templ->mesh, args.templateLandmarks);
     }
     source.readSeconds = reading.seconds();
+    if (args.sourceLandmarks.empty()) {
+        // Found on the source neutral (within --source-region, or on its largest piece: a rig's eyes and teeth are
+        // pieces of their own) by the template, or, when the source neutral is the template itself, by
+        // ICT-FaceKit's face as `facsmap landmarks` finds them.
+        LandmarkTemplate ict;
+        if (!source.templ) ict = defaultLandmarkTemplate(args.data, "transfer");
+        const Mesh& finder = source.templ ? source.templ->mesh : ict.mesh;
+        const std::vector<std::uint32_t> region = source.templ ? templateRegionOf(args, finder) : ict.region;
+        TerminalProgress searching;
+        const std::vector<std::uint32_t> searched =
+            args.sourceRegion.empty() ? largestPiece(source.face.neutral) : sourceRegionOf(args, source.face.neutral);
+        AutoLandmarks found =
+            findTargetLandmarks(finder, source.templ ? source.templ->landmarks : ict.landmarks, region,
+                                source.face.neutral, searched, args.sourceNeutral, args.threads, &searching);
+        source.face.landmarks = std::move(found.landmarks);
+        source.automaticLandmarks = std::move(found.report);
+    }
     return source;
 }
 
@@ -105,19 +139,13 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
     options.transfer.threads = args.threads;
     options.binding.threads = args.threads;
     const Mesh& templateMesh = templ ? templ->mesh : source.neutral;
-    if (!args.templateRegion.empty()) {
-        // Named after the mesh the ranges index: the template, which is the source neutral when none is given.
-        options.templateRegion =
-            namingInvalidInput((templ ? args.templateMesh : args.sourceNeutral) + ": --template-region",
-                               [&] { return parseVertexRanges(args.templateRegion, templateMesh.vertexCount()); });
-    }
-    if (!args.sourceRegion.empty()) {
+    options.templateRegion = templateRegionOf(args, templateMesh);
+    const std::string sourceLandmarkName = args.sourceLandmarks.empty() ? "automatic landmarks" : args.sourceLandmarks;
+    options.sourceRegion = sourceRegionOf(args, source.neutral);
+    if (!options.sourceRegion.empty()) {
         // Errors name the file the region refers to: the neutral for its ranges, the landmarks for a landmark outside.
-        options.sourceRegion = namingInvalidInput(args.sourceNeutral + ": --source-region", [&] {
-            return parseVertexRanges(args.sourceRegion, source.neutral.vertexCount());
-        });
         (void)landmarksInCut(source.landmarks, cutToVertices(source.neutral, options.sourceRegion).fromOriginal,
-                             args.sourceLandmarks, "source"); // fail before the fit, naming the file
+                             sourceLandmarkName, "source"); // fail before the fit, naming the file
     }
     if (!args.targetRegion.empty()) {
         options.targetRegion = namingInvalidInput(args.target + ": --target-region", [&] {
@@ -137,13 +165,13 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
         targetLandmarks = found->landmarks;
     }
     options.targetName = args.target + " with " + landmarkName;
-    options.sourceName = args.sourceNeutral + " with " + args.sourceLandmarks;
+    options.sourceName = args.sourceNeutral + " with " + sourceLandmarkName;
     TerminalProgress progress;
     const TransferPipelineResult result =
         runTransferPipeline(source, templ, target, targetLandmarks, options, &progress, cache);
     noteUnmatchedLandmarks(result.targetConform.report, landmarkName);
     if (result.sourceConform) {
-        noteUnmatchedLandmarks(result.sourceConform->report, args.sourceLandmarks);
+        noteUnmatchedLandmarks(result.sourceConform->report, sourceLandmarkName);
     }
     const std::vector<ResultWarning> warnings = checkTransfer(result);
     printWarnings(warnings, args.out);
@@ -191,6 +219,9 @@ void transferOnto(const TransferArgs& args, const TransferSource& transferSource
     report["seconds"] = timingsJson(result.seconds, readSeconds, writeSeconds);
     report["conform_target"] = nlohmann::json::parse(reportToJson(result.targetConform.report));
     if (found) report["automatic_landmarks"] = found->report;
+    if (!transferSource.automaticLandmarks.is_null()) {
+        report["automatic_source_landmarks"] = transferSource.automaticLandmarks;
+    }
     if (result.sourceConform) {
         report["conform_source"] = nlohmann::json::parse(reportToJson(result.sourceConform->report));
     }
@@ -209,7 +240,9 @@ void addTransferCommand(CLI::App& app) {
         "transfer", "Transfer every source AU shape onto a target and write its rig (conform, transfer, bind)");
     sub->add_option("--source-neutral", args->sourceNeutral, "Source neutral mesh")->required();
     sub->add_option("--source-shapes", args->sourceShapes, "Directory of AU shape meshes, or files")->required();
-    sub->add_option("--source-landmarks", args->sourceLandmarks, "Landmarks JSON of the source neutral")->required();
+    sub->add_option("--source-landmarks", args->sourceLandmarks,
+                    "Landmarks JSON of the source neutral; default: found automatically (by --template, or by "
+                    "ICT-FaceKit's face of --data when there is no --template)");
     auto* templ = sub->add_option("--template", args->templateMesh, "Template mesh (default: the source neutral)");
     sub->add_option("--template-landmarks", args->templateLandmarks, "Landmarks JSON of the template")->needs(templ);
     templ->needs(sub->get_option("--template-landmarks"));
@@ -224,6 +257,9 @@ void addTransferCommand(CLI::App& app) {
     sub->add_option("--target-landmarks", args->targetLandmarks,
                     "Landmarks JSON of the target; default: found automatically (as `facsmap landmarks`)");
     sub->add_option("--out", args->out, "Output directory")->required();
+    sub->add_option("--data", args->data,
+                    "Shared data directory of the ICT-FaceKit template that finds the source's landmarks (without "
+                    "--source-landmarks and --template; default: $FACSMAP_DATA or ../shared/data)");
     sub->add_option("--threads", args->threads,
                     "Threads of every stage (default 0: the cores); results do not "
                     "depend on it")

@@ -45,8 +45,10 @@ SourceFace readSourceFace(const std::filesystem::path& neutral, const std::vecto
                           const std::filesystem::path& landmarks, unsigned threads) {
     SourceFace source;
     source.neutral = readMesh(neutral);
-    source.landmarks = readLandmarks(landmarks);
-    checkLandmarks(source.landmarks, source.neutral, landmarks);
+    if (!landmarks.empty()) {
+        source.landmarks = readLandmarks(landmarks);
+        checkLandmarks(source.landmarks, source.neutral, landmarks);
+    }
     // The frames are read on the cores (35 ICT expressions: about 0.35 s on one); checked in order.
     std::vector<Mesh> frames = readMeshes(shapes, threads);
     for (std::size_t k = 0; k < shapes.size(); ++k) {

@@ -14,7 +14,8 @@ namespace facsmap::cli {
 /// @throws IoError for a missing path or a directory holding no mesh file; InvalidInput for duplicate shape names.
 std::vector<std::filesystem::path> shapeFiles(const std::vector<std::string>& dirOrFiles);
 
-/// Reads the neutral, every shape (each must have the neutral's vertex count) and the landmarks.
+/// Reads the neutral, every shape (each must have the neutral's vertex count) and the landmarks (none when
+/// `landmarks` is empty: the caller finds them).
 /// @throws IoError naming the file for unreadable or mismatched inputs.
 SourceFace readSourceFace(const std::filesystem::path& neutral, const std::vector<std::filesystem::path>& shapes,
                           const std::filesystem::path& landmarks, unsigned threads = 0);

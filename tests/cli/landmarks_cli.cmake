@@ -1,6 +1,7 @@
 # CLI check of `facsmap landmarks` (issue 18): on the Lee Perry-Smith head with no landmark file it writes a landmarks
-# JSON (ten named landmarks, each a vertex of the head with a position and a confidence) and its picture; on a flat
-# grid it refuses with one line naming the file and the reason, a non-zero exit and nothing written. Run by ctest:
+# JSON (ten named landmarks, each a vertex of the head with a position and a confidence) and its picture; `transfer`
+# runs with no landmark file for the source or the target; on a flat grid it refuses with one line naming the file and
+# the reason, a non-zero exit and nothing written. Run by ctest:
 #   cmake -DFACSMAP=<exe> -DWORK=<dir> -DDATA=<shared data> -P landmarks_cli.cmake
 if(NOT FACSMAP OR NOT WORK OR NOT DATA)
   message(FATAL_ERROR "pass -DFACSMAP=... -DWORK=... -DDATA=...")
@@ -41,6 +42,34 @@ endforeach()
 string(JSON units GET "${json}" units)
 if(NOT units STREQUAL "m")
   message(FATAL_ERROR "units '${units}' instead of m")
+endif()
+
+# `transfer` with no landmark file at all: ICT-FaceKit's face finds the source's on its whole neutral (its largest
+# piece: the eyes and teeth are pieces of their own) and the source, as the template, finds the head's. The source's
+# are the project's hand labels exactly (data/landmarks/ict_neutral.json: nose tip 4857, chin 966, left mouth corner
+# 6213), and report.json says both were found.
+set(ict "${DATA}/ict-facekit")
+execute_process(COMMAND "${FACSMAP}" transfer --source-neutral "${ict}/generic_neutral_mesh.obj" --source-shapes
+                "${ict}/expressions/jawOpen.obj" "${ict}/expressions/mouthSmile_L.obj" --template-region 0-11247
+                --target "${head}" --data "${DATA}" --out "${WORK}/transfer"
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0 OR NOT EXISTS "${WORK}/transfer/rig.facsrig")
+  message(FATAL_ERROR "transfer without landmark files failed (rc ${rc}):\n${out}\n${err}")
+endif()
+file(READ "${WORK}/transfer/report.json" report)
+foreach(pair nose_tip=4857 chin=966 mouth_corner_left=6213)
+  string(REPLACE "=" ";" pair "${pair}")
+  list(GET pair 0 name)
+  list(GET pair 1 expected)
+  string(JSON vertex GET "${report}" automatic_source_landmarks landmarks ${name} vertex)
+  if(NOT vertex EQUAL expected)
+    message(FATAL_ERROR "source landmark ${name} found at vertex ${vertex}, its hand label is ${expected}")
+  endif()
+endforeach()
+string(JSON found GET "${report}" automatic_landmarks found_automatically)
+string(JSON targetCount LENGTH "${report}" automatic_landmarks landmarks)
+if(NOT found STREQUAL "ON" OR NOT targetCount EQUAL 10)
+  message(FATAL_ERROR "report.json does not list the head's ten found landmarks (${found}, ${targetCount})")
 endif()
 
 # A flat grid (21 x 21 vertices): no nose, no face.

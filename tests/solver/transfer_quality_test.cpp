@@ -426,6 +426,19 @@ TEST(TransferQualityIct, TemplateIsNotTheSource) {
     // 0.1159 (mouthClose); asserted at the level reached.
     EXPECT_LE(ours.median, 0.10);
     EXPECT_LE(ours.worst, 0.15);
+
+    // Issue 18: the source's landmarks found by the template (`transfer` without --source-landmarks) instead of the
+    // true ones: the median within 10 % of the labelled run's, as for found target landmarks.
+    LandmarkSearchOptions search;
+    search.region = parseVertexRanges("0-9408", d.source.neutral.vertexCount());
+    SourceFace found = source;
+    found.landmarks = findLandmarks(templ.mesh, templ.landmarks, source.neutral, search).asLandmarks("");
+    const TransferPipelineResult a = runTransferPipeline(found, &templ, t.mesh, t.landmarks, skinOptions());
+    const Measured automatic = scoreTemplateNotSource(d, t, a, found);
+    report("template-not-source, source landmarks found", automatic.ours, automatic.naive, totalSeconds(a.seconds));
+    std::printf("[automatic source landmarks] median %.4f against %.4f hand-labelled (%.2fx)\n", automatic.ours.median,
+                ours.median, automatic.ours.median / ours.median);
+    EXPECT_LE(automatic.ours.median, 1.1 * ours.median);
 }
 
 // Three separate quads (vertices 0-3, 4-7, 8-11), two shapes whose row v is 100 v + k; landmarks on the first and
