@@ -298,13 +298,17 @@ TEST(LandmarkSearch, DISABLED_SweepTwentyRotations) {
         Face f{name, mesh, truthOf(readLandmarks(repoLandmarks(labels)), mesh)};
         faces.push_back(std::move(f));
     }
-    // FACSMAP_SWEEP_FACES=name,name: only those faces.
+    // FACSMAP_SWEEP_FACES=name,name: only those faces; FACSMAP_SWEEP_SEEDS=2,15: only those seeds.
     const char* only = std::getenv("FACSMAP_SWEEP_FACES");
+    const char* seeds = std::getenv("FACSMAP_SWEEP_SEEDS");
     for (const Face& f : faces) {
         if (only != nullptr && std::string(only).find(f.name) == std::string::npos) continue;
         std::vector<double> medians, worsts;
         int refused = 0;
         for (std::uint32_t seed = 1; seed <= 20; ++seed) {
+            if (seeds != nullptr &&
+                ("," + std::string(seeds) + ",").find("," + std::to_string(seed) + ",") == std::string::npos)
+                continue;
             const Eigen::Matrix3d rotation = randomRotation(1000 + seed);
             const double scale = seed % 4 < 2 ? 10.0 : 0.01; // cm-sized faces to mm and to m (ICT is in cm)
             const double unit = f.name == "lee-perry-smith" ? 100.0 : (f.name == "makehuman" ? 10.0 : 1.0); // -> cm

@@ -136,12 +136,30 @@ LandmarkSearchResult findLandmarks(const Mesh& templateMesh, const Landmarks& te
     for (const auto& [name, v] : marks) {
         if (innerCut.fromOriginal[v] >= 0) innerMarks.push_back(static_cast<std::uint32_t>(innerCut.fromOriginal[v]));
     }
+    // Up: from the chin to the eyes' centre, when the template names them (the search ranks a pose with a body above
+    // its head after one without).
+    Eigen::Vector3d up = Eigen::Vector3d::Zero();
+    {
+        Eigen::Vector3d eyes = Eigen::Vector3d::Zero(), chin = Eigen::Vector3d::Zero();
+        int eyeCount = 0, chinCount = 0;
+        for (const auto& [name, v] : marks) {
+            const Eigen::Vector3d p = templateMesh.positions.row(v).transpose();
+            if (name.find("_eye_") != std::string::npos) {
+                eyes += p;
+                ++eyeCount;
+            } else if (name == "chin") {
+                chin = p;
+                chinCount = 1;
+            }
+        }
+        if (eyeCount > 0 && chinCount > 0) up = eyes / eyeCount - chin;
+    }
     const detail::SearchTemplate face = detail::searchTemplate(
         innerCut.mesh.positions, innerCut.mesh.triangles(),
-        static_cast<std::uint32_t>(innerCut.fromOriginal[nose->second]), innerMarks, kTemplateSamples);
+        static_cast<std::uint32_t>(innerCut.fromOriginal[nose->second]), innerMarks, kTemplateSamples, up);
     const detail::SearchTarget searched(target, options.searchPoints, options.threads);
-    const detail::PoseSearchResult poses =
-        detail::searchPoses(face, searched, {options.anchors, options.rolls, options.finalists, options.threads});
+    const detail::PoseSearchResult poses = detail::searchPoses(
+        face, searched, {options.anchors, options.rolls, options.finalists, options.threads, options.minCoverage});
     if (poses.finalists.empty()) throw InvalidInput("landmark search: no face-like region (no nose-tip candidate)");
     const detail::ScoredPose& best = poses.finalists.front();
     result.pose = best.pose;
@@ -158,9 +176,10 @@ LandmarkSearchResult findLandmarks(const Mesh& templateMesh, const Landmarks& te
     for (std::size_t k = 1; k < poses.finalists.size(); ++k) {
         const detail::ScoredPose& p = poses.finalists[k];
         const double angle = detail::rotationAngleDegrees(p.pose.rotation, best.pose.rotation);
-        const double apart = (p.pose.translation - best.pose.translation).norm() / result.faceSize;
+        // Measured between the posed nose tips (a translation also changes with the scale alone).
+        const double apart = (p.pose.apply(face.nose) - best.pose.apply(face.nose)).norm() / result.faceSize;
         if (apart > kSecondFaceApart) {
-            if (second == nullptr) second = &p;
+            if (second == nullptr && p.headClear()) second = &p; // a knee or a hand is not a second face
         } else if (angle > kDistinctDegrees && !runnerUp) {
             runnerUp = true;
             result.runnerUpMismatch = p.mismatch;

@@ -31,6 +31,10 @@ constexpr double kScaleTolerance = 0.04;
 constexpr double kFineTolerance = 0.02;
 // Normals of a pair may differ by up to 60 degrees (unsigned: a cloud's PCA normals have no reliable sign).
 constexpr double kMinNormalCos = 0.5;
+constexpr double kHeadTop = 2.0;
+constexpr double kPolishDegrees = 20.0;
+constexpr int kPolishRounds = 3;
+
 // Forward directions tried around each anchor's normal: the normal and six at this angle from it.
 constexpr double kForwardSpreadDegrees = 20.0;
 // The face region's diagonal as fractions of the target's: a face mask (smaller than the template's face region), a head, a bust, a whole body.
@@ -119,6 +123,25 @@ ScoredPose fineScore(const SearchTemplate& face, const SearchTarget& target, con
                      });
 }
 
+// Target points above the posed head (along the template's up, more than kHeadTop face radii above the nose tip and
+// within as many of its axis) per target point within a face radius of the nose tip: none for a face, whose body if
+// any is below it; many for a knee or a hand, which a low-poly face resembles as much (MakeHuman in the sweep).
+double aboveOf(const SearchTemplate& face, const SearchTarget& target, const Similarity& pose) {
+    if (face.up.isZero()) return 0.0;
+    const Eigen::Vector3d nose = pose.apply(face.nose);
+    const Eigen::Vector3d up = pose.rotation * face.up;
+    const double r = pose.scale * face.radius, top = kHeadTop * r;
+    std::size_t near = 0, above = 0;
+    const Positions& points = target.coarsePoints();
+    for (Eigen::Index j = 0; j < points.rows(); ++j) {
+        const Eigen::Vector3d d = points.row(j).transpose() - nose;
+        const double h = d.dot(up);
+        if (d.squaredNorm() <= r * r) ++near;
+        if (h > top && (d - h * up).squaredNorm() <= top * top) ++above;
+    }
+    return static_cast<double>(above) / static_cast<double>(std::max<std::size_t>(near, 1));
+}
+
 // Trimmed similarity ICP from `pose`: nearest target points of the first kIcpSamples samples, pairs farther than
 // 2.5 median distances or with disagreeing normals dropped, Umeyama on the rest.
 Similarity refine(const SearchTemplate& face, const SearchTarget& target, Similarity pose) {
@@ -158,6 +181,40 @@ Similarity refine(const SearchTemplate& face, const SearchTarget& target, Simila
         }
     }
     return pose;
+}
+
+// The best finalist (when it covers settings.polishFrom of the template) refined again from itself turned by kPolishDegrees about each of its axes, both ways; the best
+// of those replaces it while one scores lower (kPolishRounds at most). The refinement from a hypothesis 15-20 degrees
+// off can stop 30-40 degrees off on a low-poly face in a body's cloud (MakeHuman in the sweep, landmarks 4-6 cm off).
+void polish(const SearchTemplate& face, const SearchTarget& target, std::vector<ScoredPose>& finalists,
+            const PoseSearchSettings& settings) {
+    // Only a pose that is a face already: polished, the back of a head went from 34 to 46 % (refused below 50).
+    if (finalists.empty() || !finalists.front().headClear() || finalists.front().coverage < settings.polishFrom) return;
+    for (int round = 0; round < kPolishRounds; ++round) {
+        const ScoredPose& best = finalists.front();
+        std::vector<ScoredPose> turned(6);
+        parallelFor(
+            turned.size(),
+            [&](std::size_t begin, std::size_t end) {
+                for (std::size_t k = begin; k < end; ++k) {
+                    const double angle = (k % 2 == 0 ? 1.0 : -1.0) * kPolishDegrees * std::numbers::pi / 180.0;
+                    const Eigen::Vector3d axis = best.pose.rotation.col(static_cast<Eigen::Index>(k / 2));
+                    Similarity start = best.pose;
+                    const Eigen::Vector3d nose = best.pose.apply(face.nose);
+                    start.rotation = Eigen::AngleAxisd(angle, axis).toRotationMatrix() * best.pose.rotation;
+                    start.translation = nose - start.scale * (start.rotation * face.nose); // turned about the nose
+                    const Similarity pose = refine(face, target, start);
+                    turned[k] = fineScore(face, target, pose, kFineTolerance * pose.scale * face.diagonal);
+                    turned[k].above = aboveOf(face, target, pose);
+                    turned[k].hypothesis = best.hypothesis;
+                }
+            },
+            1, settings.threads);
+        const auto better = std::min_element(turned.begin(), turned.end(),
+                                             [](const auto& a, const auto& b) { return a.mismatch < b.mismatch; });
+        if (!(better->mismatch < best.mismatch) || !better->headClear()) return;
+        finalists.front() = *better;
+    }
 }
 
 // `count` points spread over a mesh's surface by area, deterministically (stratified along the triangles' cumulative
@@ -296,7 +353,8 @@ std::vector<Hypothesis> hypotheses(const SearchTemplate& face, const SearchTarge
 } // namespace
 
 SearchTemplate searchTemplate(const Positions& positions, std::span<const Triangle> triangles, std::uint32_t nose,
-                              std::span<const std::uint32_t> landmarks, std::size_t samples) {
+                              std::span<const std::uint32_t> landmarks, std::size_t samples,
+                              const Eigen::Vector3d& up) {
     const auto n = static_cast<std::size_t>(positions.rows());
     SearchTemplate face;
     const Positions normals = vertexNormals(positions, triangles);
@@ -310,6 +368,11 @@ SearchTemplate searchTemplate(const Positions& positions, std::span<const Triang
     }
     if (forward.norm() == 0.0) throw InvalidInput("landmark search: the template has no normals around its nose tip");
     face.forward = forward.normalized();
+    const Eigen::Vector3d across = up - up.dot(face.forward) * face.forward;
+    if (across.norm() > 1e-9 * std::max(1.0, up.norm())) face.up = across.normalized();
+    for (std::size_t v = 0; v < n; ++v)
+        face.radius =
+            std::max(face.radius, (positions.row(static_cast<Eigen::Index>(v)).transpose() - face.nose).norm());
     // Farthest-point order from the nose tip; ties to the lowest index.
     std::vector<double> distance(n, std::numeric_limits<double>::infinity());
     std::vector<std::uint32_t> picked;
@@ -469,12 +532,16 @@ PoseSearchResult searchPoses(const SearchTemplate& face, const SearchTarget& tar
             for (std::size_t k = begin; k < end; ++k) {
                 const Similarity pose = refine(face, target, coarse[finalists[k]].pose);
                 result.finalists[k] = fineScore(face, target, pose, kFineTolerance * pose.scale * face.diagonal);
+                result.finalists[k].above = aboveOf(face, target, pose);
                 result.finalists[k].hypothesis = finalists[k];
             }
         },
         1, settings.threads);
-    std::stable_sort(result.finalists.begin(), result.finalists.end(),
-                     [](const ScoredPose& a, const ScoredPose& b) { return a.mismatch < b.mismatch; });
+    std::stable_sort(result.finalists.begin(), result.finalists.end(), [](const ScoredPose& a, const ScoredPose& b) {
+        // A pose with a body above its head ranks after every one without (ScoredPose::headClear).
+        return a.headClear() != b.headClear() ? a.headClear() : a.mismatch < b.mismatch;
+    });
+    polish(face, target, result.finalists, settings);
     return result;
 }
 

@@ -21,6 +21,8 @@ namespace facsmap::detail {
 // The template side: samples of its region in farthest-point order from the nose tip (any prefix is spread over the
 // whole face), their unit normals, the nose tip, the face's forward direction and its bounding-box diagonal.
 struct SearchTemplate {
+    double radius = 0.0;                          // the farthest region vertex from the nose tip
+    Eigen::Vector3d up = Eigen::Vector3d::Zero(); // chin to eyes, across `forward`; zero when the landmarks lack them
     Positions samples;
     Positions normals;
     std::vector<char> feature; // per sample: near a landmark (eyes, nose, mouth, chin)
@@ -31,8 +33,10 @@ struct SearchTemplate {
 
 // `positions` / `triangles`: the template region; `nose`: its nose-tip vertex; `landmarks`: the vertices of all its
 // landmarks (the samples within a fifth of the farthest one's distance from the nose are features).
+// `up`: the template's chin-to-eyes direction (zero: unknown).
 SearchTemplate searchTemplate(const Positions& positions, std::span<const Triangle> triangles, std::uint32_t nose,
-                              std::span<const std::uint32_t> landmarks, std::size_t samples);
+                              std::span<const std::uint32_t> landmarks, std::size_t samples,
+                              const Eigen::Vector3d& up = Eigen::Vector3d::Zero());
 
 // The target side: at most `maxPoints` of its points (a stride subsample), their outward unit normals, a k-d tree.
 class SearchTarget {
@@ -48,6 +52,7 @@ class SearchTarget {
     // is a few times its spacing.
     const Positions& coarseNormals() const noexcept { return coarseNormals_; }
     const KdTree3& coarseTree() const noexcept { return *coarseTree_; }
+    const Positions& coarsePoints() const noexcept { return coarsePoints_; }
     // The foot of q on the surface at point j: on its tangent plane within three sample spacings (a sparse sampling
     // of a big target, a body, leaves a face's points a centimetre apart), else the point itself.
     Eigen::Vector3d foot(const Eigen::Vector3d& q, std::uint32_t j) const;
@@ -72,7 +77,10 @@ class SearchTarget {
 struct ScoredPose {
     Similarity pose;
     double mismatch = 1.0; // mean truncated squared distance over the tolerance squared (0 on the surface, 1 off)
-    double coverage = 0.0; // share of the samples within the tolerance, normals agreeing
+    double above = 0.0;    // target points above the posed head per point around the face (finalists only)
+    // Nothing much above the head (a face, with its body if any below it, not a knee or a hand).
+    bool headClear() const noexcept { return above <= 0.5; }
+    double coverage = 0.0;        // share of the samples within the tolerance, normals agreeing
     double featureCoverage = 0.0; // the same over the feature samples
     std::size_t hypothesis = 0;
 };
@@ -82,6 +90,7 @@ struct PoseSearchSettings {
     int rolls = 12;
     std::size_t finalists = 24;
     unsigned threads = 0;
+    double polishFrom = 0.5; // the best pose is polished when it covers this share (the refusal's minimum)
 };
 
 struct PoseSearchResult {
