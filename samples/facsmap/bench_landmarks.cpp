@@ -1,9 +1,9 @@
 // facsmap bench landmarks: `facsmap landmarks` (registration/landmark_search.hpp) with the ICT-FaceKit face as the
-// template on targets in a random pose with no landmark file: a random ICT identity's skin subdivided to at least
-// 50k vertices (the 50k-vertex mesh), the same identity as a 1M-point cloud (200k with --quick), and the Lee
-// Perry-Smith head scan. Figures: end-to-end seconds, the pose search's and the refinement's, and the found landmarks'
-// median and worst error (cm on a face scaled to 12 cm eye to chin) against the truth (the identity's own landmark
-// vertices; the head's hand labels in data/landmarks).
+// template on targets in a random pose with no landmark file: a random ICT identity's skin subdivided to at least 50k
+// vertices, its front's 50,000 vertices (the 50k-vertex mesh, a scan without the back of the head), the same
+// identity as a 1M-point cloud (200k with --quick), and the Lee Perry-Smith head scan. Figures: end-to-end seconds, the
+// pose search's and the refinement's, and the found landmarks' median and worst error (cm on a face scaled to 12 cm eye
+// to chin) against the truth (the identity's own landmark vertices; the head's hand labels in data/landmarks).
 
 #include "bench_dense_target.hpp"
 #include "bench_registry.hpp"
@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <numeric>
 #include <random>
 
 namespace facsmap::cli {
@@ -89,6 +90,28 @@ void benchLandmarks(BenchEnv& env) {
         }
         c.name = "ict-mesh-" + std::to_string(c.target.vertexCount() / 1000) + "k";
         for (const auto& [name, l] : landmarks.byName) c.truth[name] = skinMm.positions.row(*l.vertex).transpose();
+        cases.push_back(std::move(c));
+    }
+    {
+        // The 50k-vertex mesh: the subdivided head's front, as a face scan that has no back of the head (the
+        // 50,000 vertices farthest forward; its landmarks are all on it).
+        const Mesh& head = cases.front().target;
+        const Eigen::Vector3d forward = rotation * Eigen::Vector3d::UnitZ();
+        std::vector<std::uint32_t> order(head.vertexCount());
+        std::iota(order.begin(), order.end(), 0u);
+        const std::size_t keep = std::min<std::size_t>(50000, order.size());
+        std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(keep - 1), order.end(),
+                         [&](std::uint32_t a, std::uint32_t b) {
+                             const double pa = head.positions.row(a).dot(forward.transpose());
+                             const double pb = head.positions.row(b).dot(forward.transpose());
+                             return pa != pb ? pa > pb : a < b;
+                         });
+        order.resize(keep);
+        std::sort(order.begin(), order.end());
+        Case c;
+        c.target = cutToVertices(head, order).mesh;
+        c.name = "ict-front-" + std::to_string(c.target.vertexCount() / 1000) + "k";
+        c.truth = cases.front().truth;
         cases.push_back(std::move(c));
     }
     {

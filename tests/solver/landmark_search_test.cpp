@@ -126,8 +126,8 @@ Mesh ictIdentity(const Template& t, std::uint32_t seed) {
 }
 
 // The goal is 0.3 cm for every landmark. Measured here (seeds 1-3 as meshes in cm, mm and m, seed 4 as a 200k
-// cloud, random rotations): medians 0.00-0.18 cm, worst 0.04-0.53 cm (seed 1's chin). Asserted: the median within
-// the goal, every landmark within 0.6 cm.
+// cloud, random rotations): medians 0.00-0.18 cm, worst 0.11-0.54 cm (seed 1's eye corner, seed 2's chin). Asserted:
+// the median within the goal, every landmark within 0.6 cm.
 TEST(LandmarkSearch, IctIdentitiesInRandomPosesAndUnits) {
     FACSMAP_REQUIRE_DATA(data);
     const Template& t = ictTemplate(data);
@@ -156,11 +156,11 @@ TEST(LandmarkSearch, IctIdentitiesInRandomPosesAndUnits) {
 
 // The hand-labelled faces in their own pose and in random ones (seed 7 turns the face away from +Z; seed 11 puts it
 // nearly upside down), Lee Perry-Smith also as a 200k-point cloud. Measured (cm on a 12 cm face): Lee Perry-Smith
-// median 0.24, worst 0.59-0.75 (the chin: its label lies lower on the chin than the ICT template's chin vertex goes
-// on a fit that only the surface guides); MakeHuman median 0.12, worst 0.37 (chin); the MediaPipe portrait median
-// 0.38-0.42, worst 1.8-2.8 (the mouth corners of its open-mouth smile, which the closed ICT mouth's corners do not
-// reach, and the chin at the mask's lower edge). The 0.3 cm for every landmark holds for none of the three;
-// the bounds below are the measured ones with a little room, so that a change for the worse shows.
+// median 0.12-0.28, worst 0.52-0.75 (the chin: its label lies lower on the chin than the ICT template's chin vertex
+// goes on a fit that only the surface guides); MakeHuman median 0-0.12, worst 0.37 (chin); the MediaPipe portrait
+// median 0.38, worst 1.88-1.91 (the mouth corners of its open-mouth smile, which the closed ICT mouth's corners do not
+// reach). The 0.3 cm for every landmark holds for none of the three; the bounds below are the measured ones
+// with a little room, so that a change for the worse shows.
 TEST(LandmarkSearch, SharedFacesInAnyPose) {
     FACSMAP_REQUIRE_DATA(data);
     const Template& t = ictTemplate(data);

@@ -423,7 +423,8 @@ void measureFit(const Mesh& templateMesh, const TemplateRegion& region, const La
 } // namespace
 
 ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templateLandmarks, const Mesh& target,
-                              const Landmarks& targetLandmarks, const ConformOptions& options, Progress* progress) {
+                              const Landmarks& targetLandmarks, const ConformOptions& options, Progress* progress,
+                              const SurfaceQuery* meshQuery) {
     checkInputs(templateMesh, target);
     Stopwatch stage;
     reportStage(progress, "prepare");
@@ -446,8 +447,11 @@ ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templat
     checkLandmarkResidual(landmarkT, pairs, landmarkSpread, options.maxLandmarkResidual);
     checkTargetNearLandmarks(target, pairs, landmarkSpread);
     const Positions templateNormals = vertexNormals(region.sub.mesh.positions, region.triangles);
-    const std::unique_ptr<SurfaceQuery> query =
-        makeTargetQuery(target, region, templateNormals, landmarkT, landmarkSpread, options, report);
+    const std::unique_ptr<SurfaceQuery> built =
+        meshQuery != nullptr && !target.isPointCloud()
+            ? nullptr
+            : makeTargetQuery(target, region, templateNormals, landmarkT, landmarkSpread, options, report);
+    const SurfaceQuery* query = built ? built.get() : meshQuery;
     report.secondsPrepare = stage.seconds();
     reportDone(progress);
 

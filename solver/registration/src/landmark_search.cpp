@@ -81,9 +81,11 @@ std::vector<std::pair<std::string, std::uint32_t>> templateVertices(const Mesh& 
 
 } // namespace
 
-ConformOptions landmarkRefinement() {
+ConformOptions landmarkRefinement(bool pointCloud) {
     ConformOptions o;
-    o.nonrigid.stiffness = {50, 5, 2, 0.8};
+    o.nonrigid.stiffness = {10, 2, 0.8};
+    o.rigid.maxIterations = 10;
+    o.nonrigid.maxInnerIterations = pointCloud ? 8 : 5;
     return o;
 }
 
@@ -227,7 +229,7 @@ LandmarkSearchResult findLandmarks(const Mesh& templateMesh, const Landmarks& te
     }
     watch.restart();
     if (options.refine) {
-        ConformOptions conform = options.conform;
+        ConformOptions conform = options.conform.value_or(landmarkRefinement(target.isPointCloud()));
         conform.region = region;
         conform.threads = options.threads;
         conform.nonrigid.landmarkWeight = kRefineLandmarkWeight;
@@ -245,7 +247,8 @@ LandmarkSearchResult findLandmarks(const Mesh& templateMesh, const Landmarks& te
         }
         const Mesh& fittedTo = fewer.positions.rows() > 0 ? fewer : target;
         const ConformResult fitted =
-            conformTemplate(templateMesh, templateLandmarks, fittedTo, guessed, conform, progress);
+            conformTemplate(templateMesh, templateLandmarks, fittedTo, guessed, conform, progress,
+                            fewer.positions.rows() > 0 ? nullptr : searched.meshQuery());
         for (std::size_t k = 0; k < marks.size(); ++k) {
             found.row(static_cast<Eigen::Index>(k)) = fitted.positions.row(marks[k].second);
             fit[k] = fitted.distance[marks[k].second];

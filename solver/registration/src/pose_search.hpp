@@ -61,6 +61,8 @@ class SearchTarget {
     // at the nearest sample on a cloud.
     void closest(const Eigen::Vector3d& q, Eigen::Vector3d& point, Eigen::Vector3d& normal) const;
     double diagonal() const noexcept { return diagonal_; }
+    // A mesh's exact closest-point structure over the whole target (null for a cloud), for the refinement's conform.
+    const TriangleMeshQuery* meshQuery() const noexcept { return exact_.get(); }
 
   private:
     Positions points_;

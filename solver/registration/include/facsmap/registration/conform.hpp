@@ -55,8 +55,10 @@ struct ConformResult {
 ///         a template without triangles or with (mostly) degenerate ones, a target with no data near its landmarks,
 ///         landmarks that disagree (residual above ConformOptions::maxLandmarkResidual);
 ///         SolverError when the nonrigid system cannot be solved.
+/// `meshQuery`: for a mesh target, a TriangleMeshQuery over `target` the caller has built already (the landmark
+/// search has; built here when null or for a cloud) - the same answers, without building it twice.
 ConformResult conformTemplate(const Mesh& templateMesh, const Landmarks& templateLandmarks, const Mesh& target,
                               const Landmarks& targetLandmarks, const ConformOptions& options = {},
-                              Progress* progress = nullptr);
+                              Progress* progress = nullptr, const SurfaceQuery* meshQuery = nullptr);
 
 } // namespace facsmap

@@ -14,14 +14,18 @@
 #include "facsmap/registration/rigid_registration.hpp"
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace facsmap {
 
-/// The refinement's conform options: conform.hpp's defaults with the stiffness schedule 50, 5, 2, 0.8 (the soft end
-/// of the full schedule moved the found landmarks by under a millimetre on the shared faces and costs 0.5 s).
-ConformOptions landmarkRefinement();
+/// The refinement's conform options: conform.hpp's defaults with the short stiffness schedule 10, 2, 0.8, ten rigid
+/// iterations and, per stage, 5 inner iterations on a mesh and 8 on a point cloud (docs/tuning.md, "Landmark
+/// refinement schedule": the found landmarks within 0.01-0.05 cm of the full schedule's on the shared faces, a third
+/// of its time; a cloud's fit, through a subsample, needs the longer stages for its transfer to stay within 3 % of
+/// the hand-labelled one).
+ConformOptions landmarkRefinement(bool pointCloud = false);
 
 struct LandmarkSearchOptions {
     /// Template vertices taking part (original indices, sorted unique); empty = all. A face region (no back of the
@@ -40,8 +44,9 @@ struct LandmarkSearchOptions {
     /// more than a face size away that covers the template within 5 % as much refuses it as "several faces".
     double ambiguityMargin = 0.01;
     bool refine = true; ///< conform from the found pose (false: the pose search's landmarks only)
-    /// Of the refinement; its region and threads are set from this struct's, its landmark weights to light ones.
-    ConformOptions conform = landmarkRefinement();
+    /// Of the refinement (empty: landmarkRefinement() for the target's kind); its region and threads are set from
+    /// this struct's, its landmark weights to light ones.
+    std::optional<ConformOptions> conform;
     unsigned threads = 0; ///< 0 = the cores; the result does not depend on it
 };
 
