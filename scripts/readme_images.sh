@@ -4,7 +4,8 @@
 #   - an ICT-FaceKit identity (ICT neutral + its 10 identity modes, weights drawn with seed 0; `facsmap ict-identity`),
 #   - the Lee Perry-Smith head scan,
 #   - the MakeHuman base mesh (its skin, vertices 0..13379, cut from the full body; landmark indices stay valid),
-# each rig made by `facsmap transfer` from ICT-FaceKit's 35 expressions. Plus one contact sheet of every AU on the
+# each rig made by `facsmap transfer` from ICT-FaceKit's 35 expressions (the two scans also with no landmark file:
+# automatic landmarks on the source and the target). Plus one contact sheet of every AU on the
 # Lee Perry-Smith head, the `facsmap conform` fit-error figure of the same head, the landmarks `facsmap landmarks`
 # finds on Lee Perry-Smith and MakeHuman, and a 1M-point cloud drawn by the compute rasteriser.
 # Usage: scripts/readme_images.sh [BUILD_DIR [DATA_DIR]]   (defaults: build, ../shared/data)
@@ -64,6 +65,18 @@ awk 'BEGIN { n = 0 }
              if (ok) print out }' "$data/makehuman-cc0/base.obj" > "$work/makehuman_skin.obj"
 transfer makehuman "$work/makehuman_skin.obj" "$landmarks/makehuman_base.json"
 row makehuman
+
+# The same two scans with no landmark file at all: `transfer` finds the source's landmarks (ICT-FaceKit's face on its
+# neutral) and the target's (the template on the scan); the rows should look like the hand-labelled ones above.
+transfer_auto() {
+    echo "== transfer onto $1 with automatic landmarks"
+    "$facsmap" transfer --source-neutral "$ict/generic_neutral_mesh.obj" --source-shapes "$ict/expressions" \
+        --template-region 0-11247 --data "$data" --target "$2" --out "$work/$1" >/dev/null
+}
+transfer_auto lee_perry_smith_auto "$data/lee-perry-smith-head/head.OBJ"
+row lee_perry_smith_auto
+transfer_auto makehuman_auto "$work/makehuman_skin.obj"
+row makehuman_auto
 
 echo "== contact sheet of every AU (Lee Perry-Smith)"
 "$facsmap" render "$work/lee_perry_smith/rig.facsrig" --contact-sheet --columns 8 --size 160x160 \

@@ -47,9 +47,9 @@ FoundOnTarget searchTarget(const Mesh& templ, const Landmarks& templateLandmarks
                            LandmarkSearchOptions options, Progress* progress);
 
 /// The vertices of the mesh's largest connected piece (most vertices), in order; empty when it is in one piece or a
-/// point cloud. A rig's source mesh holds eyes, teeth, gums and lashes as pieces of their own beside the skin, and a
-/// small face fitted among the teeth scores better than the true pose's first guesses (measured on ICT-FaceKit's
-/// whole neutral: refused as ambiguous with its teeth, found with confidence 1 on its largest piece).
+/// point cloud. A rig's source mesh holds eyes, teeth, gums and lashes as pieces of their own beside the skin, where
+/// a found landmark could snap to a coincident vertex of another piece (ICT-FaceKit's inner eye corners onto its eye
+/// blend mesh) or a small face among the teeth could score as well as the true pose's first guesses.
 std::vector<std::uint32_t> largestPiece(const Mesh& mesh);
 
 struct AutoLandmarks {

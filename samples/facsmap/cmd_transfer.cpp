@@ -96,16 +96,20 @@ TransferSource readTransferSource(const TransferArgs& args) {
     }
     source.readSeconds = reading.seconds();
     if (args.sourceLandmarks.empty()) {
-        // Found on the source neutral (within --source-region, or on its largest piece: a rig's eyes and teeth are
-        // pieces of their own) by the template, or, when the source neutral is the template itself, by
-        // ICT-FaceKit's face as `facsmap landmarks` finds them.
+        // Found on the source neutral by the template, or, when the source neutral is the template itself, by
+        // ICT-FaceKit's face as `facsmap landmarks` finds them; within --source-region, else (the source being the
+        // template) --template-region, the part that is fitted, else the neutral's largest piece (a rig's eyes and
+        // teeth are pieces of their own; ICT-FaceKit's largest, the skin with its mouth socket, was refused as
+        // ambiguous once the protrusion candidates were spaced by their radius: the ICP from a pose 10 degrees off
+        // drifted to 19 among the socket's walls, while the skin alone and the whole neutral are found).
         LandmarkTemplate ict;
         if (!source.templ) ict = defaultLandmarkTemplate(args.data, "transfer");
         const Mesh& finder = source.templ ? source.templ->mesh : ict.mesh;
         const std::vector<std::uint32_t> region = source.templ ? templateRegionOf(args, finder) : ict.region;
         TerminalProgress searching;
-        const std::vector<std::uint32_t> searched =
-            args.sourceRegion.empty() ? largestPiece(source.face.neutral) : sourceRegionOf(args, source.face.neutral);
+        std::vector<std::uint32_t> searched = sourceRegionOf(args, source.face.neutral);
+        if (searched.empty() && !source.templ) searched = templateRegionOf(args, source.face.neutral);
+        if (searched.empty()) searched = largestPiece(source.face.neutral);
         AutoLandmarks found =
             findTargetLandmarks(finder, source.templ ? source.templ->landmarks : ict.landmarks, region,
                                 source.face.neutral, searched, args.sourceNeutral, args.threads, &searching);

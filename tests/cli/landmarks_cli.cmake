@@ -1,7 +1,7 @@
 # CLI check of `facsmap landmarks` (issue 18): on the Lee Perry-Smith head with no landmark file it writes a landmarks
 # JSON (ten named landmarks, each a vertex of the head with a position and a confidence) and its picture; `transfer`
-# runs with no landmark file for the source or the target; on a flat grid it refuses with one line naming the file and
-# the reason, a non-zero exit and nothing written. Run by ctest:
+# runs with no landmark file for the source or the target; a rig's whole mesh is searched like a scan; on a flat grid
+# it refuses with one line naming the file and the reason, a non-zero exit and nothing written. Run by ctest:
 #   cmake -DFACSMAP=<exe> -DWORK=<dir> -DDATA=<shared data> -P landmarks_cli.cmake
 if(NOT FACSMAP OR NOT WORK OR NOT DATA)
   message(FATAL_ERROR "pass -DFACSMAP=... -DWORK=... -DDATA=...")
@@ -44,8 +44,27 @@ if(NOT units STREQUAL "m")
   message(FATAL_ERROR "units '${units}' instead of m")
 endif()
 
-# `transfer` with no landmark file at all: ICT-FaceKit's face finds the source's on its whole neutral (its largest
-# piece: the eyes and teeth are pieces of their own) and the source, as the template, finds the head's. The source's
+# A rig's whole mesh as the target (ICT-FaceKit's neutral with its eyes, teeth, gums and lashes as pieces beside the
+# skin): the face is found, not a small face among the teeth (refused as ambiguous before the protrusion candidates
+# were spaced by the radius), and the landmarks are the hand labels' vertices.
+execute_process(COMMAND "${FACSMAP}" landmarks "${DATA}/ict-facekit/generic_neutral_mesh.obj" --data "${DATA}"
+                --out "${WORK}/ict.json" RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "facsmap landmarks on ICT-FaceKit's whole neutral failed (rc ${rc}):\n${out}\n${err}")
+endif()
+file(READ "${WORK}/ict.json" json)
+foreach(pair nose_tip=4857 chin=966 mouth_corner_left=6213 mouth_corner_right=5708 upper_lip_top_center=0)
+  string(REPLACE "=" ";" pair "${pair}")
+  list(GET pair 0 name)
+  list(GET pair 1 expected)
+  string(JSON vertex GET "${json}" landmarks ${name} vertex)
+  if(NOT vertex EQUAL expected)
+    message(FATAL_ERROR "whole neutral: ${name} found at vertex ${vertex}, its hand label is ${expected}")
+  endif()
+endforeach()
+
+# `transfer` with no landmark file at all: ICT-FaceKit's face finds the source's on its neutral (within
+# --template-region: the source is the template) and the source, as the template, finds the head's. The source's
 # are the project's hand labels exactly (data/landmarks/ict_neutral.json: nose tip 4857, chin 966, left mouth corner
 # 6213), and report.json says both were found.
 set(ict "${DATA}/ict-facekit")

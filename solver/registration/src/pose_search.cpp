@@ -41,7 +41,9 @@ constexpr double kForwardSpreadDegrees = 20.0;
 constexpr double kScaleShares[] = {1.6, 1.0, 0.6, 0.35, 0.2, 0.12};
 // Protrusion radii as fractions of the target's diagonal (a nose at the scale of a head and of a body).
 constexpr double kProtrusionRadii[] = {0.02, 0.05};
-constexpr std::size_t kProtrusionCandidates = 6000;
+// Candidates are points about this fraction of the radius apart (a stride of the points): at a fixed 6,000 of a
+// whole body's 100k, the nearest to MakeHuman's nose tip was 1.4 cm off it and lay below its neighbours' mean.
+constexpr double kCandidateSpacing = 1.0 / 6.0;
 // The best coarse hypotheses have their scale refined between the steps of kScaleShares (a ratio of 1.7).
 constexpr std::size_t kScaleRefined = 256;
 constexpr double kScaleSteps[] = {0.75, 0.83, 0.91, 1.0, 1.1, 1.21, 1.33};
@@ -265,7 +267,9 @@ struct Anchor {
 // their normal, at least `radius` apart.
 std::vector<Anchor> protrusions(const SearchTarget& target, double radius, std::size_t keep, unsigned threads) {
     const auto n = static_cast<std::size_t>(target.points().rows());
-    const std::size_t stride = std::max<std::size_t>(1, n / kProtrusionCandidates);
+    // A point's share of the surface is about (2 x the mean nearest-neighbour distance)^2 on a random sampling.
+    const double step = kCandidateSpacing * radius / std::max(2.0 * target.spacing(), 1e-300);
+    const auto stride = static_cast<std::size_t>(std::clamp(step * step, 1.0, static_cast<double>(n)));
     std::vector<std::uint32_t> candidates;
     for (std::size_t i = 0; i < n; i += stride) candidates.push_back(static_cast<std::uint32_t>(i));
     std::vector<double> height(candidates.size(), -std::numeric_limits<double>::infinity());
@@ -448,8 +452,8 @@ SearchTarget::SearchTarget(const Mesh& target, std::size_t maxPoints, unsigned t
             ++count;
         }
     }
-    const double spacing = count == 0 ? 0.0 : sum / static_cast<double>(count);
-    spacing2_ = 9.0 * spacing * spacing;
+    spacing_ = count == 0 ? 0.0 : sum / static_cast<double>(count);
+    spacing2_ = 9.0 * spacing_ * spacing_;
 }
 
 void SearchTarget::closest(const Eigen::Vector3d& q, Eigen::Vector3d& point, Eigen::Vector3d& normal) const {
