@@ -223,7 +223,7 @@ void polish(const SearchTemplate& face, const SearchTarget& target, std::vector<
 // area, barycentrics from the R2 low-discrepancy sequence), with their triangles' unit normals. A coarse mesh
 // (MediaPipe's 468 vertices) has its vertices a centimetre apart: the surface, not the vertices, is what a pose
 // must lie on.
-void surfaceSamples(const Mesh& mesh, std::size_t count, Positions& points, Positions& normals) {
+double surfaceSamples(const Mesh& mesh, std::size_t count, Positions& points, Positions& normals) {
     const std::vector<Triangle> tris = mesh.triangles();
     std::vector<double> cumulative(tris.size());
     std::vector<Eigen::Vector3d> normal(tris.size());
@@ -255,6 +255,7 @@ void surfaceSamples(const Mesh& mesh, std::size_t count, Positions& points, Posi
         points.row(static_cast<Eigen::Index>(i)) = (a + u * (b - a) + v * (c - a)).transpose();
         normals.row(static_cast<Eigen::Index>(i)) = normal[t].transpose();
     }
+    return total;
 }
 
 struct Anchor {
@@ -267,11 +268,12 @@ struct Anchor {
 // their normal, at least `radius` apart.
 std::vector<Anchor> protrusions(const SearchTarget& target, double radius, std::size_t keep, unsigned threads) {
     const auto n = static_cast<std::size_t>(target.points().rows());
-    // A point's share of the surface is about (2 x the mean nearest-neighbour distance)^2 on a random sampling.
-    const double step = kCandidateSpacing * radius / std::max(2.0 * target.spacing(), 1e-300);
-    const auto stride = static_cast<std::size_t>(std::clamp(step * step, 1.0, static_cast<double>(n)));
+    const double spacing = kCandidateSpacing * radius;
+    const double stride =
+        std::clamp(spacing * spacing / std::max(target.pointArea(), 1e-300), 1.0, static_cast<double>(n));
     std::vector<std::uint32_t> candidates;
-    for (std::size_t i = 0; i < n; i += stride) candidates.push_back(static_cast<std::uint32_t>(i));
+    for (std::size_t i = 0; i < n; i += static_cast<std::size_t>(stride))
+        candidates.push_back(static_cast<std::uint32_t>(i));
     std::vector<double> height(candidates.size(), -std::numeric_limits<double>::infinity());
     std::vector<Eigen::Vector3d> forward(candidates.size(), Eigen::Vector3d::UnitZ());
     parallelFor(
@@ -410,6 +412,7 @@ SearchTemplate searchTemplate(const Positions& positions, std::span<const Triang
 }
 
 SearchTarget::SearchTarget(const Mesh& target, std::size_t maxPoints, unsigned threads) {
+    double area = 0.0; // a mesh's; a cloud's is estimated from its spacing below
     if (target.isPointCloud()) {
         const auto n = static_cast<std::size_t>(target.positions.rows());
         const std::size_t stride = std::max<std::size_t>(1, (n + maxPoints - 1) / std::max<std::size_t>(maxPoints, 1));
@@ -420,7 +423,7 @@ SearchTarget::SearchTarget(const Mesh& target, std::size_t maxPoints, unsigned t
             points_.row(static_cast<Eigen::Index>(k)) = target.positions.row(picked[k]);
         normals_ = estimatePointNormals(points_, kCloudNormalNeighbours, threads);
     } else {
-        surfaceSamples(target, maxPoints, points_, normals_);
+        area = surfaceSamples(target, maxPoints, points_, normals_);
         exact_ = std::make_unique<TriangleMeshQuery>(target.positions, target.triangles());
     }
     // Outward: flipped when they point inwards on the whole (a mesh wound the other way, a cloud's PCA signs).
@@ -454,6 +457,9 @@ SearchTarget::SearchTarget(const Mesh& target, std::size_t maxPoints, unsigned t
     }
     spacing_ = count == 0 ? 0.0 : sum / static_cast<double>(count);
     spacing2_ = 9.0 * spacing_ * spacing_;
+    // A random sample's share of the surface is about (2 x its mean nearest-neighbour distance)^2; a mesh's
+    // stratified samples lie more evenly, closer to their share's side apart, so its own area is used.
+    pointArea_ = area > 0.0 ? area / static_cast<double>(points_.rows()) : 4.0 * spacing_ * spacing_;
 }
 
 void SearchTarget::closest(const Eigen::Vector3d& q, Eigen::Vector3d& point, Eigen::Vector3d& normal) const {
