@@ -197,6 +197,37 @@ TEST(LandmarkSearch, SharedFacesInAnyPose) {
     }
 }
 
+// The sweep's three failures before the nose-tip candidates were spaced by their radius (a fixed 6,000 of a whole
+// body's points left none near MakeHuman's nose tip: its face found turned 34-41 degrees, 4.4-6.1 cm off; Lee
+// Perry-Smith's cloud in m scored a half-size face on its shoulders as well as the face: "several faces"), in the
+// sweep's poses: MakeHuman's skin as 200k-point clouds in mm (seed 5) and m (seed 19), Lee Perry-Smith's in m (seed
+// 11). Measured: medians 0.21 / 0.20 / 0.24, worst 0.50 / 0.32 / 0.62 cm.
+TEST(LandmarkSearch, BodyAndShoulderCloudsOfTheSweep) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Template& t = ictTemplate(data);
+    Mesh body = readMesh(data / "makehuman-cc0" / "base.obj");
+    body = cutToVertices(body, parseVertexRanges("0-13379", body.vertexCount())).mesh;
+    const Mesh head = readMesh(data / "lee-perry-smith-head" / "head.OBJ");
+    struct Run {
+        const Mesh& mesh;
+        const char* labels;
+        std::uint32_t seed;
+        double scale; // to mm or m, as the sweep
+    };
+    const Run runs[] = {{body, "makehuman_base.json", 5, 100.0},
+                        {body, "makehuman_base.json", 19, 0.1},
+                        {head, "lee_perry_smith_head.json", 11, 1.0}};
+    for (const Run& run : runs) {
+        const Mesh target = moved(run.mesh, randomRotation(1000 + run.seed), run.scale, Eigen::Vector3d(1.0, 2.0, 3.0));
+        const LandmarkSearchResult r =
+            findLandmarks(t.mesh, t.landmarks, sampleSurface(target, 200000, run.seed), faceOptions(t));
+        const Errors e = errorsOf(r, truthOf(readLandmarks(repoLandmarks(run.labels)), target));
+        report((std::string(run.labels) + " sweep seed " + std::to_string(run.seed)).c_str(), r, e);
+        EXPECT_LE(e.median, 0.3) << run.labels << " " << run.seed;
+        EXPECT_LE(e.worst, 0.8) << run.labels << " " << run.seed << " " << e.worstName;
+    }
+}
+
 // What is not one face is refused with the reason, not fitted.
 TEST(LandmarkSearch, RefusesWhatIsNotOneFace) {
     FACSMAP_REQUIRE_DATA(data);
