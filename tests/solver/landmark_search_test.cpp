@@ -156,8 +156,8 @@ TEST(LandmarkSearch, IctIdentitiesInRandomPosesAndUnits) {
 
 // The hand-labelled faces in their own pose and in random ones (seed 7 turns the face away from +Z; seed 11 puts it
 // nearly upside down), Lee Perry-Smith also as a 200k-point cloud. Measured (cm on a 12 cm face): Lee Perry-Smith
-// median 0.12-0.28, worst 0.52-0.75 (the chin: its label lies lower on the chin than the ICT template's chin vertex
-// goes on a fit that only the surface guides); MakeHuman median 0-0.12, worst 0.37 (chin); the MediaPipe portrait
+// median 0.12-0.28, worst 0.52-0.75 (the chin: its label sits on the chin's front, the ICT template's chin vertex is
+// the lowest chin point, found 0.43 cm lower and 0.56 cm further back); MakeHuman median 0-0.12, worst 0.37 (chin); the MediaPipe portrait
 // median 0.38, worst 1.88-1.91 (the mouth corners of its open-mouth smile, which the closed ICT mouth's corners do not
 // reach). The 0.3 cm for every landmark holds for none of the three; the bounds below are the measured ones
 // with a little room, so that a change for the worse shows.

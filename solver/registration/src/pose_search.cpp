@@ -455,11 +455,11 @@ SearchTarget::SearchTarget(const Mesh& target, std::size_t maxPoints, unsigned t
             ++count;
         }
     }
-    spacing_ = count == 0 ? 0.0 : sum / static_cast<double>(count);
-    spacing2_ = 9.0 * spacing_ * spacing_;
+    const double spacing = count == 0 ? 0.0 : sum / static_cast<double>(count);
+    spacing2_ = 9.0 * spacing * spacing;
     // A random sample's share of the surface is about (2 x its mean nearest-neighbour distance)^2; a mesh's
     // stratified samples lie more evenly, closer to their share's side apart, so its own area is used.
-    pointArea_ = area > 0.0 ? area / static_cast<double>(points_.rows()) : 4.0 * spacing_ * spacing_;
+    pointArea_ = area > 0.0 ? area / static_cast<double>(points_.rows()) : 4.0 * spacing * spacing;
 }
 
 void SearchTarget::closest(const Eigen::Vector3d& q, Eigen::Vector3d& point, Eigen::Vector3d& normal) const {

@@ -61,8 +61,7 @@ class SearchTarget {
     // at the nearest sample on a cloud.
     void closest(const Eigen::Vector3d& q, Eigen::Vector3d& point, Eigen::Vector3d& normal) const;
     double diagonal() const noexcept { return diagonal_; }
-    // The mean distance between neighbouring points, and the surface area per point.
-    double spacing() const noexcept { return spacing_; }
+    // The surface area per point.
     double pointArea() const noexcept { return pointArea_; }
     // A mesh's exact closest-point structure over the whole target (null for a cloud), for the refinement's conform.
     const TriangleMeshQuery* meshQuery() const noexcept { return exact_.get(); }
@@ -76,7 +75,6 @@ class SearchTarget {
     std::unique_ptr<KdTree3> coarseTree_;
     std::unique_ptr<TriangleMeshQuery> exact_; // meshes
     double diagonal_ = 0.0;
-    double spacing_ = 0.0;
     double pointArea_ = 0.0;
     double spacing2_ = 0.0;
 };

@@ -22,8 +22,8 @@ namespace facsmap {
 
 /// The refinement's conform options: conform.hpp's defaults with the short stiffness schedule 10, 2, 0.8, ten rigid
 /// iterations and, per stage, 5 inner iterations on a mesh and 8 on a point cloud (docs/tuning.md, "Landmark
-/// refinement schedule": the found landmarks within 0.01-0.05 cm of the full schedule's on the shared faces, a third
-/// of its time; a cloud's fit, through a subsample, needs the longer stages for its transfer to stay within 3 % of
+/// refinement schedule": the found landmarks within 0.01-0.05 cm of the full schedule's on the shared faces, in two
+/// thirds of its time; a cloud's fit, through a subsample, needs the longer stages for its transfer to stay within 3 % of
 /// the hand-labelled one).
 ConformOptions landmarkRefinement(bool pointCloud = false);
 
