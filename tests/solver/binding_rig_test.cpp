@@ -10,7 +10,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
+#include <limits>
 #include <random>
 
 namespace facsmap {
@@ -205,37 +207,50 @@ SlitTemplate closedMouthTemplate() {
     return out;
 }
 
-TEST(Binding, ClosedLipSeamBindsEachLipToItsOwnSide) {
-    const SlitTemplate templ = closedMouthTemplate();
-    // The target: a finer welded grid (spacing 0.05) over the same square, its lip seam closed (the row y = 0 is
-    // shared by both lips), with a little scan noise across the surface, so that closest point alone picks either
-    // template lip for the target rows beside the seam. (Three times that noise makes runs of wrong vertices along
-    // the seam, with as many wrong neighbours as right ones, which no majority of neighbours can repair.)
-    Mesh target = test::planarGrid(41, 0.0, 1);
-    std::mt19937 rng(5);
-    std::uniform_real_distribution<double> noise(-0.01, 0.01);
-    for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
-        target.positions(i, 0) = 2.0 * target.positions(i, 0) - 1.0;
-        target.positions(i, 1) = 2.0 * target.positions(i, 1) - 1.0;
-        target.positions(i, 2) = noise(rng);
+// The target of the closed-lip tests: a finer welded grid (spacing 0.05) over the template's square, its lip seam
+// closed (the row y = 0 is shared by both lips), with a little scan noise across the surface, so that closest point
+// alone picks either template lip for the target rows beside the seam. (Three times that noise makes runs of wrong
+// vertices along the seam, with as many wrong neighbours as right ones, which no majority of neighbours can repair.)
+struct ClosedLipTarget {
+    Mesh mesh;
+
+    ClosedLipTarget() : mesh(test::planarGrid(41, 0.0, 1)) {
+        std::mt19937 rng(5);
+        std::uniform_real_distribution<double> noise(-0.01, 0.01);
+        for (Eigen::Index i = 0; i < mesh.positions.rows(); ++i) {
+            mesh.positions(i, 0) = 2.0 * mesh.positions(i, 0) - 1.0;
+            mesh.positions(i, 1) = 2.0 * mesh.positions(i, 1) - 1.0;
+            mesh.positions(i, 2) = noise(rng);
+        }
     }
-    // Target vertices of the lips (beside the mouth slit, off the seam row itself) and the lip they belong to.
-    auto lipVertex = [&](Eigen::Index i) {
-        return std::abs(target.positions(i, 0)) < 0.5 && std::abs(target.positions(i, 1)) > 1e-9 &&
-               std::abs(target.positions(i, 1)) < 0.3;
-    };
-    auto wrongSide = [&](const Binding& binding, std::vector<Eigen::Index>* near) {
+    // A vertex of the lips: beside the mouth slit, off the seam row itself.
+    bool lipVertex(Eigen::Index i) const {
+        return std::abs(mesh.positions(i, 0)) < 0.5 && std::abs(mesh.positions(i, 1)) > 1e-9 &&
+               std::abs(mesh.positions(i, 1)) < 0.3;
+    }
+    // The lip vertices bound to the other lip's template triangles; those within 0.2 of a corner go to `near`.
+    int wrongSide(const SlitTemplate& templ, const Binding& binding, std::vector<Eigen::Index>* near) const {
         int wrong = 0;
-        for (Eigen::Index i = 0; i < target.positions.rows(); ++i) {
+        for (Eigen::Index i = 0; i < mesh.positions.rows(); ++i) {
             if (!lipVertex(i)) continue;
-            const bool upper = target.positions(i, 1) > 0.0;
+            const bool upper = mesh.positions(i, 1) > 0.0;
             if (templ.upperTriangle[binding.points[static_cast<std::size_t>(i)].triangle] != upper) {
                 ++wrong;
-                if (near != nullptr && std::abs(std::abs(target.positions(i, 0)) - 0.5) < 0.2) near->push_back(i);
+                if (near != nullptr && std::abs(std::abs(mesh.positions(i, 0)) - 0.5) < 0.2) near->push_back(i);
             }
         }
         return wrong;
+    }
+};
+
+TEST(Binding, ClosedLipSeamBindsEachLipToItsOwnSide) {
+    const SlitTemplate templ = closedMouthTemplate();
+    const ClosedLipTarget lips;
+    const Mesh& target = lips.mesh;
+    auto wrongSide = [&](const Binding& binding, std::vector<Eigen::Index>* near) {
+        return lips.wrongSide(templ, binding, near);
     };
+    auto lipVertex = [&](Eigen::Index i) { return lips.lipVertex(i); };
     // Closest point alone binds target vertices to the wrong lip, also near the corners (where the two template
     // lips are close along the surface): the case this test is about.
     std::vector<Eigen::Index> nearCorners;
@@ -270,6 +285,49 @@ TEST(Binding, ClosedLipSeamBindsEachLipToItsOwnSide) {
         const double moved = target.positions(i, 1) - e.positions(i, 1);
         EXPECT_NEAR(moved, target.positions(i, 1) > 0.0 ? 0.0 : 0.2, 1e-3) << i;
     }
+}
+
+// The side each lip vertex is bound to should not hang on the particular fit (issue 17): the conformed template
+// moved by small random tangential offsets (as a slightly different fit of the mouth would move it: within the
+// surface, here the grid's plane), per vertex up to a third of the template's spacing and, on top, a smooth shift of
+// the whole mouth up to half its spacing, for 30 seeds. The goal, no lip vertex on the other lip in any seed, is NOT
+// met today: measured 22 of 30 seeds with 1-15 such vertices (closest point alone: 6-19 in every seed), at the
+// corners and, where the smooth shift moves the template's lips by half a spacing, along the seam. Bounded at the
+// measure so that a change that makes it worse fails.
+TEST(Binding, ClosedLipSeamSidesUnderSmallChangesOfTheFit) {
+    const SlitTemplate rest = closedMouthTemplate();
+    const ClosedLipTarget lips;
+    constexpr double kSpacing = 0.1;
+    int closestWrongLeast = std::numeric_limits<int>::max();
+    int seedsWrong = 0, worst = 0;
+    for (unsigned seed = 1; seed <= 30; ++seed) {
+        SlitTemplate templ = rest;
+        std::mt19937 rng(seed);
+        std::uniform_real_distribution<double> unit(-1.0, 1.0);
+        const double shiftX = 0.5 * kSpacing * unit(rng), shiftY = 0.5 * kSpacing * unit(rng);
+        const double waveX = 2.0 + 2.0 * unit(rng), waveY = 2.0 + 2.0 * unit(rng);
+        for (Eigen::Index v = 0; v < templ.mesh.positions.rows(); ++v) {
+            double dx = kSpacing / 3.0 * unit(rng), dy = kSpacing / 3.0 * unit(rng);
+            // Keep the offsets within a disc, so no direction is favoured.
+            while (dx * dx + dy * dy > kSpacing * kSpacing / 9.0) {
+                dx = kSpacing / 3.0 * unit(rng);
+                dy = kSpacing / 3.0 * unit(rng);
+            }
+            const double x = rest.mesh.positions(v, 0), y = rest.mesh.positions(v, 1);
+            templ.mesh.positions(v, 0) += dx + shiftX * std::cos(waveX * y);
+            templ.mesh.positions(v, 1) += dy + shiftY * std::cos(waveY * x);
+        }
+        closestWrongLeast =
+            std::min(closestWrongLeast, lips.wrongSide(templ, bindToSurface(templ.mesh, lips.mesh.positions), nullptr));
+        const int wrong = lips.wrongSide(templ, bindToSurface(templ.mesh, lips.mesh), nullptr);
+        seedsWrong += wrong > 0 ? 1 : 0;
+        worst = std::max(worst, wrong);
+    }
+    std::printf("[ seam     ] 30 perturbed fits: %d with lip vertices on the other lip, worst %d\n", seedsWrong, worst);
+    EXPECT_LE(seedsWrong, 22);
+    EXPECT_LE(worst, 15);
+    // The case is the one of the test above in every seed: closest point alone binds some lip vertices wrong.
+    EXPECT_GT(closestWrongLeast, 0);
 }
 
 Rig smallRig() {

@@ -746,9 +746,10 @@ void behaviourFigures(const Ict& d, const TransferPipelineResult& r, const Behav
 // How torn the lip seam is in `shape`: for every target vertex near the mouth, its "isolation" is the smallest
 // relative stretch |d_i - d_j| / |p_i - p_j| to any of its mesh neighbours j. A mouth that opens along a clean cut
 // keeps every vertex moving with the neighbours on its side of the cut (isolation ~0); a vertex that follows the
-// other lip, a spike of a torn seam, moves unlike all its neighbours. Returns the sum of the isolations above 2.
-double mouthSpikes(const Mesh& target, const Positions& shape, const std::vector<Eigen::Vector3d>& mouth,
-                   double radius) {
+// other lip, a spike of a torn seam, moves unlike all its neighbours. Returns the sum of the isolations above
+// `least`.
+double mouthSpikes(const Mesh& target, const Positions& shape, const std::vector<Eigen::Vector3d>& mouth, double radius,
+                   double least = 2.0) {
     const auto n = static_cast<Eigen::Index>(target.vertexCount());
     std::vector<std::vector<std::uint32_t>> adjacent(static_cast<std::size_t>(n));
     for (const Triangle& t : target.triangles()) {
@@ -772,7 +773,7 @@ double mouthSpikes(const Mesh& target, const Positions& shape, const std::vector
             const double length = (target.positions.row(v) - target.positions.row(w)).norm();
             if (length > 0.0) isolation = std::min(isolation, (dv - dw).norm() / length);
         }
-        if (std::isfinite(isolation) && isolation > 2.0) spikes += isolation;
+        if (std::isfinite(isolation) && isolation > least) spikes += isolation;
     }
     return spikes;
 }
@@ -804,6 +805,113 @@ void checkBehaviour(const Ict& d, const Mesh& target, const Landmarks& landmarks
     }
     const Behaviour naive{d, r, naiveOnTarget(d, r, Positions(), {})};
     behaviourFigures(d, r, naive, target, std::string(name) + " naive-copy", false);
+}
+
+// The conformed template `x` moved by small random tangential offsets, as a slightly different fit would move it
+// along the face: per vertex up to a third of its mean edge length, in a random direction of its tangent plane,
+// plus a smooth shift of up to half the mean edge length whose direction and phase change over `wavelength`.
+Positions tangentiallyPerturbed(const Positions& x, const std::vector<Triangle>& triangles, double wavelength,
+                                std::uint32_t seed) {
+    const Positions normals = vertexNormals(x, triangles);
+    std::vector<double> edgeSum(static_cast<std::size_t>(x.rows()), 0.0);
+    std::vector<int> edgeCount(static_cast<std::size_t>(x.rows()), 0);
+    for (const Triangle& t : triangles) {
+        for (int e = 0; e < 3; ++e) {
+            const double l = (x.row(t[e]) - x.row(t[(e + 1) % 3])).norm();
+            edgeSum[t[e]] += l;
+            edgeSum[t[(e + 1) % 3]] += l;
+            edgeCount[t[e]] += 1;
+            edgeCount[t[(e + 1) % 3]] += 1;
+        }
+    }
+    double meanEdge = 0.0;
+    for (std::size_t v = 0; v < edgeSum.size(); ++v) meanEdge += edgeCount[v] > 0 ? edgeSum[v] / edgeCount[v] : 0.0;
+    meanEdge /= static_cast<double>(edgeSum.size());
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    const Eigen::Vector3d shiftA(unit(rng), unit(rng), unit(rng)), shiftB(unit(rng), unit(rng), unit(rng));
+    const Eigen::Vector3d wave =
+        Eigen::Vector3d(unit(rng), unit(rng), unit(rng)).normalized() * 2.0 * std::numbers::pi / wavelength;
+    const double phase = std::numbers::pi * unit(rng);
+    Positions out = x;
+    for (Eigen::Index v = 0; v < x.rows(); ++v) {
+        const Eigen::Vector3d n = normals.row(v).transpose();
+        auto tangential = [&](const Eigen::Vector3d& d) { return Eigen::Vector3d(d - d.dot(n) * n); };
+        const auto vv = static_cast<std::size_t>(v);
+        const double h = edgeCount[vv] > 0 ? edgeSum[vv] / edgeCount[vv] : meanEdge;
+        Eigen::Vector3d jitter = Eigen::Vector3d::Zero();
+        for (int tries = 0; tries < 100; ++tries) {
+            const Eigen::Vector3d d = tangential(Eigen::Vector3d(unit(rng), unit(rng), unit(rng)));
+            if (d.norm() <= 1.0) {
+                jitter = d;
+                break;
+            }
+        }
+        const double w = wave.dot(x.row(v).transpose()) + phase;
+        const Eigen::Vector3d smooth = tangential(std::cos(w) * shiftA + std::sin(w) * shiftB);
+        const Eigen::Vector3d shift = smooth.norm() > 1.0 ? Eigen::Vector3d(smooth.normalized()) : smooth;
+        out.row(v) += (h / 3.0 * jitter + 0.5 * meanEdge * shift).transpose();
+    }
+    return out;
+}
+
+// The lip seam's binding should not hang on the particular fit (issue 17): the conformed template of one run moved
+// by tangentiallyPerturbed for 12 seeds, the target bound to each anew, jawOpen's spike score of every one. The
+// issue's goal, every one under the unperturbed bound (8), is NOT met today; the bounds are the worst measured, so
+// that a change that makes it worse fails. Two figures per fit: the spike score (isolations above 2, which near the
+// mouth corners also counts the template's own steep jawOpen strain) and the tears alone (above 4: a vertex that
+// follows the other lip moves a lip opening away from every neighbour).
+void checkSeamUnderPerturbedFits(const Ict& d, const Mesh& target, const Landmarks& landmarks, const char* name,
+                                 double maxSpikes, double maxTears) {
+    const TransferPipelineResult r = runTransferPipeline(d.source, nullptr, target, landmarks, skinOptions());
+    std::vector<Eigen::Vector3d> mouth;
+    for (const char* lm :
+         {"mouth_corner_left", "mouth_corner_right", "upper_lip_top_center", "lower_lip_bottom_center"})
+        mouth.push_back(landmarks.positionOf(lm, target));
+    const double width = (mouth[0] - mouth[1]).norm();
+    const double radius = 0.28 * width;
+    const std::size_t jaw = static_cast<std::size_t>(
+        std::find(r.rig.shapeNames.begin(), r.rig.shapeNames.end(), "jawOpen") - r.rig.shapeNames.begin());
+    ASSERT_LT(jaw, r.rig.shapeNames.size());
+    double worstSpikes = 0.0, worstTears = 0.0;
+    int torn = 0;
+    for (std::uint32_t seed = 1; seed <= 12; ++seed) {
+        Rig rig = r.rig;
+        rig.templateNeutral =
+            tangentiallyPerturbed(r.rig.templateNeutral, r.rig.binding.templateTriangles, width, seed);
+        Mesh conformed;
+        conformed.positions = rig.templateNeutral;
+        for (const Triangle& t : r.rig.binding.templateTriangles) conformed.faces.add(t);
+        rig.binding = bindToSurface(conformed, target);
+        const Positions opened = shapeOnTarget(rig, jaw);
+        const double spikes = mouthSpikes(target, opened, mouth, radius);
+        const double tears = mouthSpikes(target, opened, mouth, radius, 4.0);
+        std::printf("[seam %s] perturbed fit %2u: jawOpen spikes %5.1f, tears %5.1f\n", name, seed, spikes, tears);
+        worstSpikes = std::max(worstSpikes, spikes);
+        worstTears = std::max(worstTears, tears);
+        torn += tears > 0.0 ? 1 : 0;
+    }
+    std::printf("[seam %s] 12 perturbed fits: worst spikes %.1f (bound %.1f), worst tears %.1f (bound %.1f), %d torn\n",
+                name, worstSpikes, maxSpikes, worstTears, maxTears, torn);
+    EXPECT_LE(worstSpikes, maxSpikes);
+    EXPECT_LE(worstTears, maxTears);
+}
+
+// Measured: spikes 0.0-21.4 (median 10.7), tears in 4 of 12 fits, worst 13.4; unperturbed 0.0.
+TEST(TransferBehaviour, LeePerrySmithSeamUnderPerturbedFits) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Mesh head = readMesh(data / "lee-perry-smith-head" / "head.OBJ");
+    checkSeamUnderPerturbedFits(ict(data), head, readLandmarks(repoLandmarks("lee_perry_smith_head.json")),
+                                "lee-perry-smith", 21.5, 13.5);
+}
+
+// Measured: spikes 0.0-13.8 (median 5.4), tears in 2 of 12 fits, worst 4.1; unperturbed 4.5.
+TEST(TransferBehaviour, MakeHumanSeamUnderPerturbedFits) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Mesh body = readMesh(data / "makehuman-cc0" / "base.obj");
+    const Mesh skin = cutToVertices(body, parseVertexRanges("0-13379", body.vertexCount())).mesh;
+    checkSeamUnderPerturbedFits(ict(data), skin, readLandmarks(repoLandmarks("makehuman_base.json")), "makehuman", 14.0,
+                                4.5);
 }
 
 TEST(TransferBehaviour, LeePerrySmithHead) {
