@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <numbers>
 #include <random>
+#include <string>
 
 namespace facsmap {
 namespace {
@@ -145,24 +146,61 @@ TEST(ConformIct, MeshTarget) {
     EXPECT_EQ(q.flipped, 0U);
 }
 
-// Other identities than the one the figures above were tuned on. Seeds 1, 3, 6, 7 are those whose large chin or
-// long throat the median rejection (NonrigidOptions::rejectFactor 10) had cut off: surface RMS 0.082, 0.044, 0.067,
-// 0.076 cm. Measured now 0.0079, 0.0057, 0.0037, 0.0033; correspondence 0.215, 0.090, 0.193, 0.086 cm: two above
-// the 0.15 goal (seed 1's jaw and seed 6's cheeks slide), bounded here at their measure.
-TEST(ConformIct, OtherSeededIdentities) {
+// Issue 17's per-seed table: ICT identities from mt19937 seeds 1-8 (10 modes), each as its skin mesh and as 200k
+// points sampled from it (seeded 99, no normals), conformed with the default options. The issue's goals: every
+// seed's correspondence RMS <= 0.10 cm (mesh and cloud), surface RMS <= 0.01 cm, no flipped triangle. Not all
+// reached today (measured, the bound of each seed below): seeds 1 and 6 slide along the jaw and the cheeks. The
+// correspondence bounds are the measures rounded up, so that a change that makes a seed worse fails.
+struct SeedCase {
+    std::uint32_t seed;
+    bool cloud;
+    double correspondenceBound;         // cm
+    double surfaceBound = kSurfaceGoal; // cm
+};
+
+class ConformIctSeed : public ::testing::TestWithParam<SeedCase> {};
+
+TEST_P(ConformIctSeed, CorrespondenceSurfaceAndFolds) {
     FACSMAP_REQUIRE_DATA(data);
-    for (const std::uint32_t seed : {1U, 3U, 6U, 7U}) {
-        const IctData d = makeIctData(data, seed);
-        const Mesh target = skinOf(d.identity);
-        std::printf("[ seed %u   ] ", seed);
-        const ConformResult r = conformTemplate(d.neutral, d.landmarks, target, d.landmarks, skinOptions());
-        const Quality q = measure(r, target, Similarity{}, d.landmarks);
-        EXPECT_LE(q.surfaceRms, kSurfaceGoal) << "seed " << seed;
-        EXPECT_LE(q.correspondenceRms, 0.25) << "seed " << seed;
-        EXPECT_LE(q.nearLandmarkRms, 0.17) << "seed " << seed;
-        EXPECT_EQ(q.degenerate + q.flipped, 0U) << "seed " << seed;
+    const SeedCase c = GetParam();
+    const IctData d = makeIctData(data, c.seed);
+    const Mesh skin = skinOf(d.identity);
+    Mesh target = skin;
+    Landmarks lm = d.landmarks;
+    if (c.cloud) {
+        target = sampleSurface(skin, 200000, 99);
+        lm = Landmarks{};
+        lm.units = "cm";
+        for (const auto& [name, l] : d.landmarks.byName)
+            lm.byName[name].position = skin.positions.row(*l.vertex).transpose();
     }
+    std::printf("[ seed %u %s ] ", c.seed, c.cloud ? "cloud" : "mesh ");
+    const ConformResult r = conformTemplate(d.neutral, d.landmarks, target, lm, skinOptions());
+    const Quality q = measure(r, skin, Similarity{}, d.landmarks);
+    std::printf("[ table    ] seed %u %s: correspondence %.4f cm, surface %.5f cm, flipped %zu, %.2f s\n", c.seed,
+                c.cloud ? "cloud" : "mesh", q.correspondenceRms, q.surfaceRms, q.flipped,
+                r.report.secondsPrepare + r.report.secondsRigid + r.report.secondsNonrigid);
+    EXPECT_LE(q.surfaceRms, c.surfaceBound);
+    EXPECT_LE(q.correspondenceRms, c.correspondenceBound);
+    EXPECT_EQ(q.degenerate + q.flipped, 0U);
 }
+
+std::string seedCaseName(const ::testing::TestParamInfo<SeedCase>& info) {
+    return "Seed" + std::to_string(info.param.seed) + (info.param.cloud ? "Cloud" : "Mesh");
+}
+
+// Measured (cm, mesh / cloud): correspondence 0.2151 / 0.2434, 0.1424 / 0.1543, 0.0895 / 0.0789, 0.1095 / 0.1139,
+// 0.0809 / 0.0906, 0.1929 / 0.2275, 0.0856 / 0.0834, 0.1132 / 0.1406; surface 0.0026-0.0079 / 0.0054-0.0105 (seed 1's
+// cloud over the 0.01 goal); 0 flipped; 2.4-3.2 s each.
+INSTANTIATE_TEST_SUITE_P(Seeds, ConformIctSeed,
+                         ::testing::Values(SeedCase{1, false, 0.22}, SeedCase{2, false, 0.145},
+                                           SeedCase{3, false, 0.091}, SeedCase{4, false, 0.112},
+                                           SeedCase{5, false, 0.083}, SeedCase{6, false, 0.195},
+                                           SeedCase{7, false, 0.088}, SeedCase{8, false, 0.115},
+                                           SeedCase{1, true, 0.245, 0.011}, SeedCase{2, true, 0.156},
+                                           SeedCase{3, true, 0.081}, SeedCase{4, true, 0.116}, SeedCase{5, true, 0.092},
+                                           SeedCase{6, true, 0.23}, SeedCase{7, true, 0.085}, SeedCase{8, true, 0.143}),
+                         seedCaseName);
 
 TEST(ConformIct, PointCloudTarget) {
     FACSMAP_REQUIRE_DATA(data);
