@@ -31,6 +31,7 @@
 #include <numeric>
 #include <random>
 #include <stdexcept>
+#include <string>
 
 namespace facsmap {
 namespace {
@@ -352,6 +353,49 @@ TEST(TransferQualityIct, HardMeshTarget) {
     EXPECT_LE(m.ours.median, 0.105); // goal: half the plain pipeline's 0.21
     EXPECT_LE(m.ours.worst, 0.29);   // half of 0.58
 }
+
+// Issue 17's per-seed transfer: the whole pipeline onto the ICT identities of mt19937 seeds 1-8 (10 modes, sigma 1:
+// the identities of registration_data_test.cpp's per-seed table), as skin meshes and as 200k clouds. The issue's
+// goals: median rel_err <= 0.06 on every mesh, <= 0.08 on every cloud; NOT met on seeds 1, 6 and 8. Measured, mesh /
+// cloud: 0.1041 / 0.1335, 0.0584 / 0.0763, 0.0402 / 0.0389, 0.0549 / 0.0574, 0.0568 / 0.0517, 0.0654 / 0.0906,
+// 0.0467 / 0.0468, 0.1003 / 0.1031 (correspondence of the bound points, RMS: 0.08-0.21 / 0.11-0.31 cm), 2.8-3.7 s
+// each. The naive copy scores better on these (0.033-0.124): the reference, target + (E - neutral), is the naive copy
+// itself read through a perfect correspondence, so on ICT identities only the correspondence separates them.
+// Bounded at the measures rounded up, so that a change that makes a seed worse fails.
+struct TransferSeedCase {
+    std::uint32_t seed;
+    bool cloud;
+    double medianBound;
+};
+
+class TransferQualityIctSeed : public ::testing::TestWithParam<TransferSeedCase> {};
+
+TEST_P(TransferQualityIctSeed, MedianRelativeError) {
+    FACSMAP_REQUIRE_DATA(data);
+    const Ict& d = ict(data);
+    const TransferSeedCase c = GetParam();
+    const Mesh skin = skinMesh(d, identity(d, c.seed, 10, 1.0));
+    const std::string name = "seed " + std::to_string(c.seed) + (c.cloud ? " cloud" : " mesh");
+    const Measured m = runIct(
+        d, c.cloud ? cloudTarget(d, skin, Similarity{}, 200000, 99) : meshTarget(d, skin, Similarity{}, false, 0),
+        name.c_str());
+    EXPECT_LE(m.ours.median, c.medianBound);
+}
+
+std::string transferSeedName(const ::testing::TestParamInfo<TransferSeedCase>& info) {
+    return "Seed" + std::to_string(info.param.seed) + (info.param.cloud ? "Cloud" : "Mesh");
+}
+
+INSTANTIATE_TEST_SUITE_P(Seeds, TransferQualityIctSeed,
+                         ::testing::Values(TransferSeedCase{1, false, 0.105}, TransferSeedCase{2, false, 0.059},
+                                           TransferSeedCase{3, false, 0.041}, TransferSeedCase{4, false, 0.056},
+                                           TransferSeedCase{5, false, 0.058}, TransferSeedCase{6, false, 0.066},
+                                           TransferSeedCase{7, false, 0.047}, TransferSeedCase{8, false, 0.101},
+                                           TransferSeedCase{1, true, 0.134}, TransferSeedCase{2, true, 0.077},
+                                           TransferSeedCase{3, true, 0.040}, TransferSeedCase{4, true, 0.058},
+                                           TransferSeedCase{5, true, 0.052}, TransferSeedCase{6, true, 0.091},
+                                           TransferSeedCase{7, true, 0.047}, TransferSeedCase{8, true, 0.104}),
+                         transferSeedName);
 
 // Issue 18: the whole pipeline with the target's landmarks found automatically (landmark_search.hpp, the template's
 // face 0-9408 searched, no labels) against the same target with its true landmarks: the median rel_err within 10 %
