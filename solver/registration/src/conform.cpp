@@ -401,7 +401,9 @@ void measureFit(const Mesh& templateMesh, const TemplateRegion& region, const La
     report.distance = distanceStats(forward.distance);
     report.covered = forward.coveredOnly(all);
     const TriangleMeshQuery fittedQuery(fitted, region.triangles);
-    const TargetToTemplate back = measureTargetToTemplate(query, fittedQuery, minCos, options.threads);
+    const TargetToTemplate back = options.measureTargetToTemplate
+                                      ? measureTargetToTemplate(query, fittedQuery, minCos, options.threads)
+                                      : TargetToTemplate{};
     report.targetToTemplate = distanceStats(back.distance);
     placeInTemplate(templateMesh, region, fitted, rigid, forward.distance, result);
     std::vector<std::uint32_t> regionIndex(templateMesh.vertexCount(), UINT32_MAX);

@@ -86,6 +86,7 @@ ConformOptions landmarkRefinement(bool pointCloud) {
     o.nonrigid.stiffness = {10, 2, 0.8};
     o.rigid.maxIterations = 10;
     o.nonrigid.maxInnerIterations = pointCloud ? 8 : 5;
+    o.measureTargetToTemplate = false; // the search reads the fit, not the report
     return o;
 }
 

@@ -35,6 +35,10 @@ struct ConformOptions {
     /// Landmarks whose Umeyama residual exceeds this share of the landmarks' RMS spread make the run fail:
     /// a mislabelled landmark silently ruins a fit, so it is an error rather than a warning.
     double maxLandmarkResidual = 0.35;
+    /// Whether the report measures the target -> template distances (RegistrationReport::targetToTemplate and each
+    /// region's): a closest-point query of every target point, the report's costliest part on a dense target. The
+    /// landmark search's refinement, which reads only the fit, goes without (0.05-0.1 s of a 50k-vertex target).
+    bool measureTargetToTemplate = true;
     /// Threads of every stage (normals of a cloud, rigid, nonrigid, report); 0 = the cores. It replaces
     /// rigid.threads and nonrigid.threads; the result does not depend on it.
     unsigned threads = 0;
