@@ -118,6 +118,15 @@ Quality measure(const ConformResult& r, const Mesh& trueTarget, const Similarity
     return q;
 }
 
+// The vertex landmarks `labels` of `skin` as points, for a cloud sampled from it (a cloud has no vertex of the
+// template's numbering).
+Landmarks pointLandmarks(const Landmarks& labels, const Mesh& skin) {
+    Landmarks lm;
+    lm.units = "cm";
+    for (const auto& [name, l] : labels.byName) lm.byName[name].position = skin.positions.row(*l.vertex).transpose();
+    return lm;
+}
+
 Mesh skinOf(const Mesh& m) { return cutToVertices(m, parseVertexRanges("0-11247", m.vertexCount())).mesh; }
 
 ConformOptions skinOptions() {
@@ -149,7 +158,8 @@ TEST(ConformIct, MeshTarget) {
 // Issue 17's per-seed table: ICT identities from mt19937 seeds 1-8 (10 modes), each as its skin mesh and as 200k
 // points sampled from it (seeded 99, no normals), conformed with the default options. The issue's goals: every
 // seed's correspondence RMS <= 0.10 cm (mesh and cloud), surface RMS <= 0.01 cm, no flipped triangle. Not all
-// reached today (measured, the bound of each seed below): seeds 1 and 6 slide along the jaw and the cheeks. The
+// reached today (measured, the bound of each seed below): the fits slide along the surface, most at the top of the
+// forehead and under the chin, far from the landmarks (docs/tuning.md). The
 // correspondence bounds are the measures rounded up, so that a change that makes a seed worse fails.
 struct SeedCase {
     std::uint32_t seed;
@@ -165,15 +175,8 @@ TEST_P(ConformIctSeed, CorrespondenceSurfaceAndFolds) {
     const SeedCase c = GetParam();
     const IctData d = makeIctData(data, c.seed);
     const Mesh skin = skinOf(d.identity);
-    Mesh target = skin;
-    Landmarks lm = d.landmarks;
-    if (c.cloud) {
-        target = sampleSurface(skin, 200000, 99);
-        lm = Landmarks{};
-        lm.units = "cm";
-        for (const auto& [name, l] : d.landmarks.byName)
-            lm.byName[name].position = skin.positions.row(*l.vertex).transpose();
-    }
+    const Mesh target = c.cloud ? sampleSurface(skin, 200000, 99) : skin;
+    const Landmarks lm = c.cloud ? pointLandmarks(d.landmarks, skin) : d.landmarks;
     std::printf("[ seed %u %s ] ", c.seed, c.cloud ? "cloud" : "mesh ");
     const ConformResult r = conformTemplate(d.neutral, d.landmarks, target, lm, skinOptions());
     const Quality q = measure(r, skin, Similarity{}, d.landmarks);
@@ -182,6 +185,8 @@ TEST_P(ConformIctSeed, CorrespondenceSurfaceAndFolds) {
                 r.report.secondsPrepare + r.report.secondsRigid + r.report.secondsNonrigid);
     EXPECT_LE(q.surfaceRms, c.surfaceBound);
     EXPECT_LE(q.correspondenceRms, c.correspondenceBound);
+    // Near the landmarks, measured mesh 0.046-0.152, cloud 0.050-0.173 (seed 1 the largest of both).
+    EXPECT_LE(q.nearLandmarkRms, c.cloud ? 0.18 : 0.17);
     EXPECT_EQ(q.degenerate + q.flipped, 0U);
 }
 
@@ -208,13 +213,8 @@ TEST(ConformIct, PointCloudTarget) {
     const Mesh skin = skinOf(d.identity);
     // 200k area-weighted samples of the skin, seeded, no normals, no order.
     const Mesh cloud = sampleSurface(skin, 200000, 99);
-    // Cloud landmarks are points (a cloud has no vertex of the template's numbering).
-    Landmarks lm;
-    lm.units = "cm";
-    for (const auto& [name, l] : d.landmarks.byName) {
-        lm.byName[name].position = skin.positions.row(*l.vertex).transpose();
-    }
-    const ConformResult r = conformTemplate(d.neutral, d.landmarks, cloud, lm, skinOptions());
+    const ConformResult r =
+        conformTemplate(d.neutral, d.landmarks, cloud, pointLandmarks(d.landmarks, skin), skinOptions());
     const Quality q = measure(r, skin, Similarity{}, d.landmarks);
     // Measured 0.0073 cm (tangent-plane feet of PCA normals, cloud-edge flags, normals compared up to sign: with
     // the signed test the ear's wrongly oriented PCA normals rejected their pairs and it was 0.022).

@@ -822,6 +822,24 @@ double mouthSpikes(const Mesh& target, const Positions& shape, const std::vector
     return spikes;
 }
 
+// The mouth landmarks of a target (corners, then the lip centres), its width and the radius around them that
+// mouthSpikes scores: a little over a quarter of the mouth's width from the corners and the lip centres.
+struct Mouth {
+    std::vector<Eigen::Vector3d> points;
+    double width = 0.0;
+    double radius = 0.0;
+};
+
+Mouth mouthOf(const Landmarks& landmarks, const Mesh& target) {
+    Mouth m;
+    for (const char* lm :
+         {"mouth_corner_left", "mouth_corner_right", "upper_lip_top_center", "lower_lip_bottom_center"})
+        m.points.push_back(landmarks.positionOf(lm, target));
+    m.width = (m.points[0] - m.points[1]).norm();
+    m.radius = 0.28 * m.width;
+    return m;
+}
+
 // `maxMouthSpikes`: bound on mouthSpikes of jawOpen (negative: only printed). A closed-lip scan (Lee Perry-Smith)
 // has both template lips on its seam; a binding that lets single seam vertices follow the other lip tears the seam
 // into spikes when the mouth opens (sum 67.9 before the binding was made consistent with the target's mesh, 9.4-11.5
@@ -835,13 +853,8 @@ void checkBehaviour(const Ict& d, const Mesh& target, const Landmarks& landmarks
                 target.vertexCount(), totalSeconds(r.seconds), ours.scale());
     behaviourFigures(d, r, ours, target, name, true);
     {
-        std::vector<Eigen::Vector3d> mouth;
-        for (const char* lm :
-             {"mouth_corner_left", "mouth_corner_right", "upper_lip_top_center", "lower_lip_bottom_center"})
-            mouth.push_back(landmarks.positionOf(lm, target));
-        // Around the lips: a little over a quarter of the mouth's width from the corners and the lip centres.
-        const double radius = 0.28 * (mouth[0] - mouth[1]).norm();
-        const double spikes = mouthSpikes(r.rig.target, ours.shapes[ours.shape("jawOpen")], mouth, radius);
+        const Mouth mouth = mouthOf(landmarks, target);
+        const double spikes = mouthSpikes(r.rig.target, ours.shapes[ours.shape("jawOpen")], mouth.points, mouth.radius);
         std::printf("[behaviour %s] jawOpen lip seam spikes %.1f (bound %.1f)\n", name, spikes, maxMouthSpikes);
         if (maxMouthSpikes >= 0.0) {
             EXPECT_LE(spikes, maxMouthSpikes);
@@ -908,12 +921,7 @@ Positions tangentiallyPerturbed(const Positions& x, const std::vector<Triangle>&
 void checkSeamUnderPerturbedFits(const Ict& d, const Mesh& target, const Landmarks& landmarks, const char* name,
                                  double maxSpikes, double maxTears) {
     const TransferPipelineResult r = runTransferPipeline(d.source, nullptr, target, landmarks, skinOptions());
-    std::vector<Eigen::Vector3d> mouth;
-    for (const char* lm :
-         {"mouth_corner_left", "mouth_corner_right", "upper_lip_top_center", "lower_lip_bottom_center"})
-        mouth.push_back(landmarks.positionOf(lm, target));
-    const double width = (mouth[0] - mouth[1]).norm();
-    const double radius = 0.28 * width;
+    const Mouth mouth = mouthOf(landmarks, target);
     const std::size_t jaw = static_cast<std::size_t>(
         std::find(r.rig.shapeNames.begin(), r.rig.shapeNames.end(), "jawOpen") - r.rig.shapeNames.begin());
     ASSERT_LT(jaw, r.rig.shapeNames.size());
@@ -922,14 +930,14 @@ void checkSeamUnderPerturbedFits(const Ict& d, const Mesh& target, const Landmar
     for (std::uint32_t seed = 1; seed <= 12; ++seed) {
         Rig rig = r.rig;
         rig.templateNeutral =
-            tangentiallyPerturbed(r.rig.templateNeutral, r.rig.binding.templateTriangles, width, seed);
+            tangentiallyPerturbed(r.rig.templateNeutral, r.rig.binding.templateTriangles, mouth.width, seed);
         Mesh conformed;
         conformed.positions = rig.templateNeutral;
         for (const Triangle& t : r.rig.binding.templateTriangles) conformed.faces.add(t);
         rig.binding = bindToSurface(conformed, target);
         const Positions opened = shapeOnTarget(rig, jaw);
-        const double spikes = mouthSpikes(target, opened, mouth, radius);
-        const double tears = mouthSpikes(target, opened, mouth, radius, 4.0);
+        const double spikes = mouthSpikes(target, opened, mouth.points, mouth.radius);
+        const double tears = mouthSpikes(target, opened, mouth.points, mouth.radius, 4.0);
         std::printf("[seam %s] perturbed fit %2u: jawOpen spikes %5.1f, tears %5.1f\n", name, seed, spikes, tears);
         worstSpikes = std::max(worstSpikes, spikes);
         worstTears = std::max(worstTears, tears);
@@ -949,7 +957,7 @@ TEST(TransferBehaviour, LeePerrySmithSeamUnderPerturbedFits) {
                                 "lee-perry-smith", 21.5, 13.5);
 }
 
-// Measured: spikes 0.0-13.8 (median 5.4), tears in 2 of 12 fits, worst 4.1; unperturbed 4.5.
+// Measured: spikes 0.0-13.8 (median 5.4), tears in 2 of 12 fits, worst 4.1; unperturbed 4.8.
 TEST(TransferBehaviour, MakeHumanSeamUnderPerturbedFits) {
     FACSMAP_REQUIRE_DATA(data);
     const Mesh body = readMesh(data / "makehuman-cc0" / "base.obj");
